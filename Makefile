@@ -1,0 +1,42 @@
+# homeo — the two commands of the README are `make demo` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test install units lab docs bench lock clean
+
+# One virtual environment, installed from the exact versions in constraints.txt.
+$(STAMP): pyproject.toml constraints.txt
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || { echo "homeo needs Python >= 3.11 (set PYTHON=...)"; exit 1; }
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV) || { echo "could not create $(VENV): on Debian install python3-venv"; exit 1; }
+	$(PY) -m pip install --quiet --upgrade pip -c constraints.txt
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[test,notebooks,docs]'
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+# The FMUs are rebuilt when their sources or declarations change (the builder itself is incremental).
+units: $(STAMP)
+	@if $(PY) -c 'import homeo.fmu' 2>/dev/null; then $(VENV)/bin/homeo fmu build --quiet; fi
+
+demo: units
+	$(VENV)/bin/homeo demo
+
+test: units
+	OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q
+
+lab: $(STAMP)
+	$(VENV)/bin/jupyter lab notebooks/
+
+docs: units
+	MPLBACKEND=Agg HOMEO_FAST=1 $(VENV)/bin/sphinx-build -W -b html docs docs/_build/html
+
+bench: units
+	$(VENV)/bin/homeo bench all
+
+lock: $(STAMP)
+	{ echo "# Exact versions for reproducible installs (make installs with -c constraints.txt)."; echo "# Regenerate: make lock"; $(PY) -m pip freeze --exclude-editable | grep -v -i '^homeo'; } > constraints.txt
+
+clean:
+	rm -rf fmus/dist fmus/build docs/_build
