@@ -18,7 +18,7 @@ install: $(STAMP)
 
 # The FMUs are rebuilt when their sources or declarations change (the builder itself is incremental).
 units: $(STAMP)
-	@if $(PY) -c 'import homeo.fmu' 2>/dev/null; then $(VENV)/bin/homeo fmu build --quiet; fi
+	@if $(PY) -c 'import homeo.fmu.build' 2>/dev/null; then $(VENV)/bin/homeo fmu build --quiet; fi
 
 demo: units
 	$(VENV)/bin/homeo demo
