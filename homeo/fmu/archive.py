@@ -1,0 +1,362 @@
+"""Checking an FMU file before any importer sees it, and unpacking it safely.
+
+An FMU is a zip holding `modelDescription.xml`, native binaries and optionally sources. Importers
+treat broken files badly (some crash the whole process, one writes `..` entries outside its
+folder), so homeo reads the archive itself first:
+
+- `inspect_fmu(path)` opens the zip without extracting anything, refuses unsafe or broken entries,
+  parses `modelDescription.xml`, and returns an `FmuInfo` (FMI version, model identifier, number of
+  inputs and outputs, value references of the port variables `x`, `y` and the optional `r`);
+- `safe_extract(path, dest)` does the same checks, then writes every entry itself, each one
+  verified to land inside `dest`.
+
+Every refusal is a `HomeoError` whose one-line message names the file and what was expected.
+"""
+
+import hashlib
+import os
+import re
+import stat
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+
+from homeo.errors import HomeoError
+
+# Limits against zip bombs: an honest controller FMU is a few MB at most.
+MAX_ENTRIES = 10_000
+MAX_TOTAL_BYTES = 1 << 30  # 1 GiB uncompressed
+MAX_DESCRIPTION_BYTES = 16 << 20  # 16 MiB
+
+# Where the binary for this machine lives, per FMI version (FMI 2: platform, FMI 3: platform tuple).
+_PLATFORM_DIR = {"2.0": "linux64", "3.0": "x86_64-linux"}
+_SHARED_SUFFIX = ".so"
+
+
+@dataclass(frozen=True)
+class FmuInfo:
+    """What homeo needs to know about a checked FMU.
+
+    `x_refs`/`y_refs` are the value references of x[1..n] / y[1..m] in order (an FMI 3 array has
+    a single value reference, so the tuple has length 1 and `n_inputs` gives the element count);
+    `r_ref` is the reference of the reward input or None.
+    """
+
+    path: Path
+    fmi_version: str  # "2.0" or "3.0"
+    model_identifier: str
+    guid: str  # FMI 2 guid, FMI 3 instantiationToken
+    n_inputs: int
+    n_outputs: int
+    x_refs: tuple
+    y_refs: tuple
+    r_ref: int | None
+    binary: str  # archive path of the shared library for this platform
+    has_sources: bool
+    can_get_set_state: bool
+    can_serialize_state: bool
+    sha256: str
+    variables: dict = field(default_factory=dict, repr=False)  # name -> (value reference, causality)
+
+
+def _fail(path, message):
+    raise HomeoError(f"{path}: {message}")
+
+
+def _is_symlink(info):
+    """A zip entry made by a Unix zip from a symbolic link carries S_IFLNK in its external attributes."""
+    return stat.S_ISLNK(info.external_attr >> 16)
+
+
+def _entry_problem(name):
+    """Why the entry `name` could escape an extraction folder, or None if it cannot."""
+    if "\x00" in name:
+        return "contains a NUL byte"
+    if name.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:", name):
+        return "is an absolute path"
+    parts = re.split(r"[\\/]", name)
+    if ".." in parts:
+        return "contains '..'"
+    return None
+
+
+def _open_zip(path):
+    """Open `path` as a zip, refusing a missing file, a non-zip and a truncated archive."""
+    path = Path(path)
+    if not path.is_file():
+        _fail(path, "no such FMU file (expected a .fmu zip archive)")
+    try:
+        zf = zipfile.ZipFile(path)
+    except zipfile.BadZipFile as e:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(4)
+        if head.startswith(b"PK"):
+            _fail(path, f"truncated or damaged zip archive ({size} bytes; {e}); expected a complete FMU zip")
+        _fail(path, f"not a zip archive (starts with {head!r}); an FMU must be a zip file")
+    except OSError as e:
+        _fail(path, f"cannot read the FMU file: {e.strerror or e}")
+    return zf
+
+
+def _check_entries(path, zf):
+    """Refuse entries that would escape the extraction folder, links, and archives too large to be an FMU."""
+    infos = zf.infolist()
+    if len(infos) > MAX_ENTRIES:
+        _fail(path, f"zip has {len(infos)} entries; expected at most {MAX_ENTRIES} for an FMU")
+    total = 0
+    seen = set()
+    for info in infos:
+        problem = _entry_problem(info.filename)
+        if problem:
+            _fail(path, f"zip entry {info.filename!r} {problem}; refused (entries must stay inside the FMU folder)")
+        if _is_symlink(info):
+            _fail(path, f"zip entry {info.filename!r} is a symbolic link; refused (an FMU holds plain files only)")
+        key = info.filename.rstrip("/")
+        if key in seen:
+            _fail(path, f"zip entry {info.filename!r} appears twice; expected unique entry names")
+        seen.add(key)
+        total += info.file_size
+    if total > MAX_TOTAL_BYTES:
+        _fail(path, f"zip unpacks to {total} bytes; expected at most {MAX_TOTAL_BYTES} for an FMU")
+    return infos
+
+
+def _read_member(path, zf, name, limit):
+    info = zf.getinfo(name)
+    if info.file_size > limit:
+        _fail(path, f"{name} is {info.file_size} bytes; expected at most {limit}")
+    try:
+        return zf.read(name)
+    except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError) as e:
+        _fail(path, f"cannot read {name} from the zip ({e}); the archive is damaged or truncated")
+
+
+def _parse_description(path, raw):
+    """Parse modelDescription.xml; refuse DTDs and entities (no FMU needs them; they enable entity bombs)."""
+    if b"<!DOCTYPE" in raw or b"<!ENTITY" in raw:
+        _fail(path, "modelDescription.xml declares a DOCTYPE/ENTITY; refused (expected plain FMI XML)")
+    try:
+        root = ET.fromstring(raw)
+    except ET.ParseError as e:
+        line, col = e.position
+        reason = str(e).split(":")[0]
+        _fail(path, f"modelDescription.xml is not well-formed XML at line {line}, column {col}: {reason}")
+    if root.tag != "fmiModelDescription":
+        _fail(path, f"modelDescription.xml root element is <{root.tag}>; expected <fmiModelDescription>")
+    return root
+
+
+def _variables_fmi2(path, root):
+    """name -> (valueReference, causality, type, None) for FMI 2 ScalarVariables."""
+    out = {}
+    mv = root.find("ModelVariables")
+    if mv is None:
+        _fail(path, "modelDescription.xml has no <ModelVariables>; expected the FMI 2.0 variable list")
+    for sv in mv.findall("ScalarVariable"):
+        name, vr = sv.get("name"), sv.get("valueReference")
+        if name is None or vr is None or not vr.isdigit():
+            _fail(path, f"modelDescription.xml: ScalarVariable {name!r} has valueReference {vr!r}; expected a name and an unsigned integer")
+        kind = next((c.tag for c in sv if c.tag in ("Real", "Integer", "Boolean", "String", "Enumeration")), None)
+        out[name] = (int(vr), sv.get("causality", "local"), kind, None)
+    return out
+
+
+def _variables_fmi3(path, root):
+    """name -> (valueReference, causality, type, dims) for FMI 3 variables; dims is a list or None."""
+    out = {}
+    mv = root.find("ModelVariables")
+    if mv is None:
+        _fail(path, "modelDescription.xml has no <ModelVariables>; expected the FMI 3.0 variable list")
+    by_vr = {}
+    for v in mv:
+        name, vr = v.get("name"), v.get("valueReference")
+        if name is None or vr is None or not vr.isdigit():
+            _fail(path, f"modelDescription.xml: <{v.tag}> {name!r} has valueReference {vr!r}; expected a name and an unsigned integer")
+        by_vr[int(vr)] = v
+    for v in mv:
+        dims = None
+        dim_elems = v.findall("Dimension")
+        if dim_elems:
+            dims = []
+            for d in dim_elems:
+                if d.get("start") is not None and d.get("start").isdigit():
+                    dims.append(int(d.get("start")))
+                elif d.get("valueReference") is not None and d.get("valueReference").isdigit():
+                    sp = by_vr.get(int(d.get("valueReference")))
+                    start = sp.get("start") if sp is not None else None
+                    if start is None or not start.isdigit():
+                        _fail(path, f"modelDescription.xml: dimension of {v.get('name')!r} refers to a structural parameter without an integer start")
+                    dims.append(int(start))
+                else:
+                    _fail(path, f"modelDescription.xml: <Dimension> of {v.get('name')!r} has neither an integer start nor a valueReference")
+        out[v.get("name")] = (int(v.get("valueReference")), v.get("causality", "local"), v.tag, dims)
+    return out
+
+
+def _ports(path, version, variables):
+    """Find x, y and the optional r per the port convention; return (n, m, x_refs, y_refs, r_ref, missing)."""
+    real = ("Real",) if version == "2.0" else ("Float64",)
+    missing = []
+
+    def array(sym, causality):
+        if version == "3.0" and sym in variables:
+            vr, c, kind, dims = variables[sym]
+            if c == causality and kind in real and dims is not None and len(dims) == 1 and dims[0] > 0:
+                return dims[0], (vr,)
+            missing.append(f"{causality} Float64 array {sym!r} (1-D)")
+            return 0, ()
+        refs = []
+        k = 1
+        while f"{sym}[{k}]" in variables:
+            vr, c, kind, _ = variables[f"{sym}[{k}]"]
+            if c != causality or kind not in real:
+                missing.append(f"{sym}[{k}] as a {real[0]} {causality} (it is a {kind} {c})")
+                return 0, ()
+            refs.append(vr)
+            k += 1
+        if not refs:
+            size = "n" if sym == "x" else "m"
+            what = f"{sym}[1]..{sym}[{size}]" if version == "2.0" else f"array {sym!r} (or {sym}[1]..)"
+            missing.append(f"{causality}s {what}")
+        return len(refs), tuple(refs)
+
+    n, x_refs = array("x", "input")
+    m, y_refs = array("y", "output")
+    r_ref = None
+    if "r" in variables:
+        vr, c, kind, dims = variables["r"]
+        if c != "input" or kind not in real or dims:
+            missing.append(f"r as a scalar {real[0]} input (it is a {kind} {c})")
+        else:
+            r_ref = vr
+    return n, m, x_refs, y_refs, r_ref, missing
+
+
+def _describe_ports(variables):
+    """The unit's inputs and outputs, in one short line, for an error message."""
+    ins = [n for n, v in variables.items() if v[1] == "input"]
+    outs = [n for n, v in variables.items() if v[1] == "output"]
+
+    def short(names):
+        if not names:
+            return "none"
+        return ", ".join(names[:8]) + (f", … ({len(names)} in all)" if len(names) > 8 else "")
+
+    return f"it has inputs: {short(ins)}; outputs: {short(outs)}"
+
+
+def _sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def inspect_fmu(path, require_ports=True):
+    """Check the FMU at `path` without extracting it and return its `FmuInfo`.
+
+    Refused (HomeoError): missing file, not a zip, truncated zip, entries escaping the folder
+    (absolute, `..`, symbolic links), no or malformed modelDescription.xml, FMI version other than
+    2.0/3.0, no CoSimulation interface, no binary for this platform, and — when `require_ports` —
+    missing port variables x, y (and a mistyped r).
+    """
+    path = Path(path)
+    with _open_zip(path) as zf:
+        infos = _check_entries(path, zf)
+        names = {i.filename for i in infos}
+        if "modelDescription.xml" not in names:
+            _fail(path, "no modelDescription.xml at the top of the zip; expected an FMU (FMI 2.0 or 3.0)")
+        raw = _read_member(path, zf, "modelDescription.xml", MAX_DESCRIPTION_BYTES)
+        # Reading every member checks each CRC: a damaged or truncated archive is caught here.
+        bad = _first_bad_member(zf)
+        if bad:
+            _fail(path, f"zip entry {bad!r} is damaged (CRC or length mismatch); expected an intact FMU")
+    root = _parse_description(path, raw)
+
+    version = root.get("fmiVersion")
+    if version not in ("2.0", "3.0"):
+        _fail(path, f"fmiVersion is {version!r}; expected '2.0' or '3.0'")
+    cs = root.find("CoSimulation")
+    if cs is None:
+        iface = "Model Exchange only" if root.find("ModelExchange") is not None else "no interface element"
+        _fail(path, f"{iface}: no <CoSimulation> element; homeo runs co-simulation units (FMI {version} CoSimulation)")
+    ident = cs.get("modelIdentifier")
+    if not ident or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", ident):
+        _fail(path, f"CoSimulation modelIdentifier is {ident!r}; expected a C identifier")
+    guid = root.get("guid" if version == "2.0" else "instantiationToken") or ""
+
+    plat = _PLATFORM_DIR[version]
+    binary = f"binaries/{plat}/{ident}{_SHARED_SUFFIX}"
+    has_sources = any(n.startswith("sources/") and n.endswith((".c", ".cpp")) for n in names)
+    if binary not in names:
+        present = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
+        where = f"binaries for: {', '.join(present)}" if present else "no binaries"
+        hint = f"; it ships sources: build one with `fmpy compile {path}`" if has_sources else "; it ships no sources to build one from"
+        _fail(path, f"no binary for this platform (expected {binary}; the FMU has {where}){hint}")
+
+    variables = (_variables_fmi2 if version == "2.0" else _variables_fmi3)(path, root)
+    n, m, x_refs, y_refs, r_ref, missing = _ports(path, version, variables)
+    if require_ports and missing:
+        _fail(path, f"missing port variables: {'; '.join(missing)} — {_describe_ports(variables)}")
+
+    return FmuInfo(
+        path=path,
+        fmi_version=version,
+        model_identifier=ident,
+        guid=guid,
+        n_inputs=n,
+        n_outputs=m,
+        x_refs=x_refs,
+        y_refs=y_refs,
+        r_ref=r_ref,
+        binary=binary,
+        has_sources=has_sources,
+        can_get_set_state=cs.get("canGetAndSetFMUstate") == "true",
+        can_serialize_state=cs.get("canSerializeFMUstate") == "true",
+        sha256=_sha256(path),
+        variables={k: (v[0], v[1]) for k, v in variables.items()},
+    )
+
+
+def _first_bad_member(zf):
+    """Name of the first member whose data cannot be read back intact, or None."""
+    for info in zf.infolist():
+        if info.is_dir():
+            continue
+        try:
+            with zf.open(info) as f:
+                while f.read(1 << 20):
+                    pass
+        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, zipfile.LargeZipFile):
+            return info.filename
+    return None
+
+
+def safe_extract(path, dest, require_ports=True):
+    """Check the FMU at `path` (as `inspect_fmu`), then unpack it into the folder `dest`.
+
+    Every entry is written by this function, after verifying that its resolved target lies inside
+    `dest`; nothing is ever written outside. Returns the `FmuInfo`.
+    """
+    info = inspect_fmu(path, require_ports=require_ports)
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    root = dest.resolve()
+    with _open_zip(path) as zf:
+        for entry in _check_entries(path, zf):
+            target = (root / PurePosixPath(entry.filename.replace("\\", "/"))).resolve()
+            if target != root and root not in target.parents:
+                _fail(path, f"zip entry {entry.filename!r} would be written outside {dest}; refused")
+            if entry.is_dir():
+                target.mkdir(parents=True, exist_ok=True)
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with zf.open(entry) as src, open(target, "wb") as out:
+                while block := src.read(1 << 20):
+                    out.write(block)
+            if entry.filename.endswith(_SHARED_SUFFIX):
+                os.chmod(target, 0o755)
+    return info
