@@ -1,0 +1,144 @@
+"""The exercise checks: reference solutions pass, deliberately wrong ones are caught with a message
+that names the mistake."""
+
+import numpy as np
+import pytest
+
+from homeo import exercises as ex
+from homeo import homeokinetic as hk
+from homeo.symbolic import homeokinetic as sym
+
+
+def _parts(C, c, D, x, eta, zeta_rule=lambda eta, gp: eta / gp):
+    g = np.tanh(C @ x + c)
+    zeta = zeta_rule(eta, 1 - g * g)
+    R = C @ D
+    nu = np.linalg.solve(R, zeta)
+    chi = np.linalg.solve(R.T, nu)
+    return g, zeta, R, nu, chi
+
+
+def written_out(C, c, D, x, eta):
+    """A learner's correct solution, written independently of the library."""
+    g, zeta, R, nu, chi = _parts(C, c, D, x, eta)
+    rho = chi * g * zeta
+    return np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho
+
+
+def from_casadi(C, c, D, x, eta):
+    """−½ CasADi's automatic gradient: an independent reference that must pass too."""
+    m, n = C.shape
+    dC, dc = sym.exact_update(n, m)(C, c, D, x, eta)
+    return dC.full(), dc.full().ravel()
+
+
+@pytest.mark.parametrize("solution", [hk.closed_form_update, written_out, from_casadi])
+def test_reference_solutions_pass(solution):
+    result = ex.check_closed_form_update(solution)
+    assert result.passed, result.message
+    result.raise_if_failed()
+
+
+def _scaled(a, b):
+    return lambda *args: tuple(k * v for k, v in zip((a, b), written_out(*args)))
+
+
+def _terms(w_direct, w_indirect):
+    def fn(C, c, D, x, eta):
+        g, zeta, R, nu, chi = _parts(C, c, D, x, eta)
+        rho = chi * g * zeta
+        return w_direct * np.outer(chi, D @ nu) - 2 * w_indirect * np.outer(rho, x), -2 * rho
+    return fn
+
+
+def _chi_untransposed(C, c, D, x, eta):
+    g, zeta, R, nu, _ = _parts(C, c, D, x, eta)
+    chi = np.linalg.solve(R, nu)
+    rho = chi * g * zeta
+    return np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho
+
+
+def _zeta_rule(rule):
+    def fn(C, c, D, x, eta):
+        g, zeta, R, nu, chi = _parts(C, c, D, x, eta, rule)
+        rho = chi * g * zeta
+        return np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho
+    return fn
+
+
+WRONG = [
+    (_scaled(-1, -1), "dC: the sign is flipped"),
+    (_scaled(2, 2), "dC: twice the reference"),
+    (_scaled(-2, -2), "dC: this is the gradient"),
+    (_scaled(0.5, 0.5), "dC: half the reference"),
+    (_scaled(1, 3), "dc: off by a constant factor 3"),
+    (lambda *a: (written_out(*a)[0].T, written_out(*a)[1]), "dC: shape (5, 3), expected (3, 5) — transposed?"),
+    (lambda *a: (written_out(*a)[0], written_out(*a)[1][:, None]), "dc: shape (3, 1), expected (3,)"),
+    (lambda *a: written_out(*a)[0], "expected a pair (dC, dc), got ndarray"),
+    (_terms(1, 0), "the indirect term −2(χ∘g∘ζ)xᵀ is missing"),
+    (_terms(1, -1), "the indirect term −2(χ∘g∘ζ)xᵀ has the wrong sign"),
+    (_terms(1, 0.5), "the indirect term lacks its factor 2"),
+    (_terms(0, 1), "the direct term χ(Dν)ᵀ is missing"),
+    (_terms(-1, 1), "the direct term χ(Dν)ᵀ has the wrong sign"),
+    (_chi_untransposed, "χ must be R⁻ᵀν"),
+    (_zeta_rule(lambda eta, gp: eta * gp), "ζ is η divided by g′ element-wise"),
+    (_zeta_rule(lambda eta, gp: eta), "ζ = η ⊘ g′ is missing"),
+    (lambda *a: 1 / 0, "your function raised ZeroDivisionError"),
+    (lambda *a: tuple(np.full_like(v, np.nan) for v in written_out(*a)), "NaN or Inf"),
+]
+
+
+@pytest.mark.parametrize("wrong,expected", WRONG)
+def test_wrong_solutions_are_caught_with_the_right_message(wrong, expected):
+    result = ex.check_closed_form_update(wrong)
+    assert not result.passed
+    assert expected in result.message, result.message
+    with pytest.raises(AssertionError, match="FAILED"):
+        result.raise_if_failed()
+
+
+def test_square_transposition_is_caught_by_value():
+    def transposed(C, c, D, x, eta):
+        dC, dc = written_out(C, c, D, x, eta)
+        return (dC.T if dC.shape[0] == dC.shape[1] else dC), dc
+    result = ex.check_closed_form_update(transposed)
+    assert not result.passed and "dC" in result.message
+
+
+def test_not_attempted_is_reported_without_failing_the_notebook():
+    def stub(C, c, D, x, eta):
+        ...
+    def raises(C, c, D, x, eta):
+        raise NotImplementedError
+    for fn in (stub, raises):
+        result = ex.check_closed_form_update(fn)
+        assert not result.passed and not result.attempted
+        assert str(result).startswith("not attempted")
+
+
+def test_inputs_are_copies():
+    """A learner who modifies the arguments in place cannot corrupt the reference."""
+    def mutating(C, c, D, x, eta):
+        out = written_out(C, c, D, x, eta)
+        C *= 0
+        eta *= 0
+        return out
+    assert ex.check_closed_form_update(mutating).passed
+
+
+def test_time_loop_error_check():
+    def ref(C, c, D, x, eta):
+        g, zeta, R, nu, chi = _parts(C, c, D, x, eta)
+        return nu @ nu
+    assert ex.check_time_loop_error(ref).passed
+    assert ex.check_time_loop_error(hk.time_loop_error).passed
+    cases = [
+        (lambda C, c, D, x, eta: float(np.sum(np.linalg.solve(C @ D, eta) ** 2)), "g′ is missing"),
+        (lambda *a: np.sqrt(ref(*a)), "this is ‖ν‖"),
+        (lambda *a: -ref(*a), "the sign is flipped"),
+        (lambda *a: 2 * ref(*a), "off by a constant factor 2"),
+        (lambda *a: _parts(*a)[3], "expected a scalar"),
+    ]
+    for fn, expected in cases:
+        result = ex.check_time_loop_error(fn)
+        assert not result.passed and expected in result.message, result.message
