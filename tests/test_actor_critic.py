@@ -1,0 +1,177 @@
+"""The actor-critic in numpy: NGnet basics, the TD error's fixed point, critic convergence on a
+Markov chain against the exact value, the propagation rule, the probe noise, state round trips."""
+
+import math
+
+import numpy as np
+import pytest
+
+from homeo.actor_critic import ActorCritic, NGnet, output_function, propagate, td_error
+from homeo.errors import HomeoError
+from homeo.rng import SplitMix64
+
+
+def test_ngnet_is_normalised_and_centred():
+    net = NGnet(2, grid=5, low=-1.0, high=1.0)
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-3, 3, size=(200, 2))
+    b = net.basis(x)
+    assert b.shape == (200, 25)
+    assert np.allclose(b.sum(axis=1), 1.0, atol=1e-14) and np.all(b >= 0)
+    # far outside the grid the normalisation stays finite and picks the nearest corner
+    far = net.basis(np.array([40.0, -40.0]))
+    assert np.isfinite(far).all() and np.argmax(far) == np.argmin(np.sum((net.centres - [1, -1]) ** 2, 1))
+    # at a centre that basis function is the largest; the 2ρ² convention: a = exp(−d²/(2ρ²))
+    k = 12
+    assert np.argmax(net.basis(net.centres[k])) == k
+    q = net._exponent(net.centres[k] + [net.spacing[0], 0.0])
+    assert q[k] == pytest.approx(-0.5 / (1 / math.sqrt(2)) ** 2)
+
+
+def test_ngnet_gradient_against_finite_differences():
+    net = NGnet(3, grid=4, low=-1.0, high=2.0, width=0.8)
+    rng = np.random.default_rng(1)
+    w = rng.standard_normal(net.K)
+    for _ in range(5):
+        x = rng.uniform(-1.2, 2.2, 3)
+        G = net.basis_gradient(x)
+        h = 1e-6
+        fd = np.stack([(net.basis(x + h * e) - net.basis(x - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
+        assert np.max(np.abs(G - fd)) < 1e-8 * max(1.0, np.max(np.abs(fd)))
+        # ∂V/∂x = wᵀ ∂b/∂x, and ∂V/∂w = b (V is linear in w)
+        dV = np.array([(net.basis(x + h * e) @ w - net.basis(x - h * e) @ w) / (2 * h) for e in np.eye(3)])
+        assert np.allclose(w @ G, dV, atol=1e-7)
+    assert np.allclose(G.sum(axis=0), 0.0, atol=1e-12)  # Σ_k b_k = 1 everywhere
+
+
+def test_td_error_is_zero_on_the_exact_value_of_a_constant_reward():
+    # V = rτ solves r − V/τ + V̇ = 0 exactly, also in the backward-Euler form
+    assert td_error(0.3, 0.3 * 2.0, 0.3 * 2.0, 0.01, 2.0) == pytest.approx(0.0, abs=1e-13)
+    assert td_error(1.0, 0.0, 0.0, 0.1, 1.0) == 1.0
+
+
+@pytest.mark.parametrize("kappa", [0.0, 0.1])
+def test_critic_learns_V_equal_r_tau_for_a_constant_reward(kappa):
+    r, tau, dt = 0.4, 0.2, 0.01
+    ac = ActorCritic(2, 2, tau=tau, dt=dt, kappa=kappa, eta_V=2.0 if kappa == 0 else 20.0, seed=3)
+    path = lambda t: np.stack([1.1 * np.sin(1.3 * t), 1.1 * np.sin(2.9 * t + 0.4)], axis=-1)
+    for k in range(12000):  # 120 s of a Lissajous path over the plane: V must become rτ along it
+        ac.step(path(k * dt), r)
+    V = ac.value(path(np.arange(9000, 12000) * dt))  # the last 30 s of the path
+    assert np.max(np.abs(V - r * tau)) < 0.03 * r * tau
+
+
+@pytest.mark.parametrize("kappa", [0.0, 0.3])
+def test_critic_converges_to_the_exact_value_of_a_markov_chain(kappa):
+    """Five states on a line at the basis centres (narrow bases: tabular). The exact value of the
+    discretised chain solves V = Δt r̄ + γ P V, γ = 1 − Δt/τ (δ = 0 in expectation)."""
+    rng = np.random.default_rng(5)
+    S, dt, tau = 5, 0.1, 1.0
+    P = rng.uniform(0.1, 1.0, (S, S))
+    P /= P.sum(axis=1, keepdims=True)
+    reward = rng.uniform(-1, 1, S)  # r earned on leaving state s
+    gamma = 1.0 - dt / tau
+    V_exact = np.linalg.solve(np.eye(S) - gamma * P, dt * reward)
+    ac = ActorCritic(1, 1, grid=S, x_low=0.0, x_high=S - 1.0, width=0.15, dt=dt, tau=tau, kappa=kappa,
+                     eta_V=0.3 if kappa == 0 else 1.0, seed=1)
+    s, trace = 0, []
+    for k in range(60000):
+        r = reward[s_prev] if k else 0.0
+        ac.step([float(s)], r)
+        s_prev, s = s, rng.choice(S, p=P[s])
+        if k >= 30000:
+            trace.append(ac.value(ac.net.centres))
+    V = np.mean(trace, axis=0)
+    tol = 0.015 * np.max(np.abs(reward)) * tau  # values span ±|r|τ; the sampling noise is below this
+    assert np.max(np.abs(V - V_exact)) < tol
+    # the check discriminates: pairing r with the state entered (not left) would fail it
+    V_wrong = np.linalg.solve(np.eye(S) - gamma * P, dt * P @ reward)
+    assert np.max(np.abs(V_wrong - V_exact)) > 5 * tol
+
+
+def test_propagation_keeps_where_V_positive_and_negates_where_negative():
+    net = NGnet(2, grid=3)
+    rng = np.random.default_rng(2)
+    W = rng.standard_normal((2, net.K))
+    w_V = np.linspace(-1, 1, net.K) + 0.05  # V < 0 on the first four centres
+    V_at = net.basis(net.centres) @ w_V
+    W2, flipped = propagate(W, w_V, net)
+    assert np.array_equal(flipped, V_at < 0) and 0 < flipped.sum() < net.K
+    assert np.array_equal(W2[:, ~flipped], W[:, ~flipped])
+    assert np.array_equal(W2[:, flipped], -W[:, flipped])
+    # a value that is positive everywhere changes nothing; mode 1 flips below the mean
+    W3, f3 = propagate(W, np.abs(w_V) + 1.0, net)
+    assert not f3.any() and np.array_equal(W3, W)
+    _, f4 = propagate(W, np.abs(w_V) + 1.0, net, mode=1)
+    assert 0 < f4.sum() < net.K
+
+
+def test_pretraining_fits_the_teacher_then_switches_and_propagates():
+    rng = np.random.default_rng(3)
+    ac = ActorCritic(2, 2, phase=0, eps_H=0.05, switch_threshold=1e-3, switch_hold=2.0, auto_switch=1, seed=7)
+    M = np.array([[0.8, -0.5], [0.5, 0.8]])
+    for _ in range(20000):
+        x = rng.uniform(-1, 1, 2)
+        u = ac.step(x, x[0], teacher=M @ x)  # reward = first sensor: V changes sign across the plane
+        if ac.params["phase"] == 1:
+            break
+        assert np.allclose(u, np.tanh(M @ x))  # the teacher drives during pre-training
+    assert ac.params["phase"] == 1 and ac.switched_at > 0
+    V = ac.value(ac.net.centres)
+    assert ac.flipped == int(np.sum(V < 0)) and 0 < ac.flipped < ac.net.K
+
+
+def test_probe_noise_is_a_unit_variance_ou_process():
+    ac = ActorCritic(1, 2, tau_n=0.1, dt=0.01, seed=11)
+    ns = []
+    for _ in range(40000):
+        ac._advance_noise()
+        ns.append(ac.noise.copy())
+    ns = np.array(ns)[1000:]
+    assert np.allclose(ns.var(axis=0), 1.0, atol=0.1)
+    lag = 10  # one τ_n: correlation e^{−1}
+    corr = np.mean([np.corrcoef(ns[:-lag, j], ns[lag:, j])[0, 1] for j in range(2)])
+    assert corr == pytest.approx(math.exp(-1), abs=0.05)
+
+
+def test_splitmix_gaussian_moments():
+    g = SplitMix64(123)
+    xs = np.array([g.normal() for _ in range(50000)])
+    assert abs(xs.mean()) < 0.02 and abs(xs.var() - 1) < 0.03 and abs(np.mean(xs**4) - 3) < 0.15
+
+
+def test_output_functions():
+    v = np.linspace(-3, 3, 13)
+    assert np.array_equal(output_function(v, 0), np.tanh(v))
+    s = output_function(v, 1)
+    assert np.all(np.abs(s) < 1) and (output_function(1e-8, 1) / 1e-8) == pytest.approx(1.0)
+
+
+def test_state_round_trip_is_exact_and_same_seed_same_result():
+    rng = np.random.default_rng(0)
+    xs = rng.uniform(-1, 1, (600, 2))
+    rs = rng.uniform(0, 1, 600)
+    a = ActorCritic(2, 2, kappa=0.1, schedule=1, seed=9)
+    for x, r in zip(xs[:300], rs[:300]):
+        a.step(x, r)
+    saved = a.get_state()
+    first = np.array([a.step(x, r) for x, r in zip(xs[300:], rs[300:])])
+    a.set_state(saved)
+    second = np.array([a.step(x, r) for x, r in zip(xs[300:], rs[300:])])
+    b = ActorCritic(2, 2, kappa=0.1, schedule=1, seed=9)
+    b.set_state(saved)
+    third = np.array([b.step(x, r) for x, r in zip(xs[300:], rs[300:])])
+    assert np.array_equal(first, second) and np.array_equal(first, third)
+    c = ActorCritic(2, 2, kappa=0.1, schedule=1, seed=10)
+    assert not np.array_equal(c.W_A, ActorCritic(2, 2, seed=9).W_A)
+
+
+def test_bad_input_is_a_clear_error():
+    with pytest.raises(HomeoError, match="kappa"):
+        ActorCritic(2, 2, kappa=5.0, tau=1.0)
+    with pytest.raises(HomeoError, match="teacher"):
+        ActorCritic(2, 2, phase=0).step([0.0, 0.0], 0.0)
+    with pytest.raises(HomeoError, match="x: expected shape"):
+        ActorCritic(2, 2).step([0.0], 0.0)
+    with pytest.raises(HomeoError, match="grid"):
+        ActorCritic(2, 2).set_param("grid", 5)
