@@ -16,10 +16,16 @@ One control step t, after x_t and the reward r_t earned over (t−1, t] are obse
     w_V += η_V Δt δ_t b(x_{t−1})                           critic, TD(0) (Eq. 5)
         or  e = (1 − Δt/κ) e + Δt b(x_{t−1}),  w_V += η_V Δt δ_t e     eligibility trace, κ > 0
     W_A += η_A Δt δ_t n_{t−1} b(x_{t−1})ᵀ                   actor (Eq. 3), RL phase
-    W_A += ε_H (z_t − W_A b(x_t)) b(x_t)ᵀ                   actor fitted to a teacher, pre-training
+    W_A += ε_H (z_{t−1} − W_A b(x_{t−1})) b(x_{t−1})ᵀ         actor fitted to a teacher, pre-training
     n_t = a n_{t−1} + √(1 − a²) ξ_t,  a = e^{−Δt/τ_n}       probe noise: exact OU step, unit variance
     u_t = u_max s(W_A b(x_t) + σ n_t)                      the command (Eq. 1), RL phase
-    u_t = u_max s(z_t)                                     the teacher drives, pre-training
+    u_t = u_max s(W_A b(x_t))                              pre-training: what the actor would do
+
+In pre-training another controller (the homeokinetic one) drives and this one observes: at step t it
+is given the command y_{t−1} that the driver sent after seeing x_{t−1} (the master's observer
+convention) and fits A(x_{t−1}) to z_{t−1} = s⁻¹(y_{t−1}/u_max), the driver's pre-activation
+(`fit_target` 0; the prototype found this better), or to y_{t−1} itself (`fit_target` 1, the
+seed's wording).
 
 with s = tanh or Doya's (2/π) arctan(πx/2), σ = σ₀ or Doya's schedule σ₀ min[1, max[0, (V₁ − V)/(V₁ − V₀)]].
 All rates are continuous-time rates multiplied by Δt, except ε_H, which is per step like the
@@ -85,6 +91,13 @@ def output_function(v, kind):
     return (2.0 / math.pi) * np.arctan(0.5 * math.pi * np.asarray(v, dtype=float))
 
 
+def output_inverse(v, kind):
+    """s⁻¹(v) for |v| < 1: artanh (kind 0) or (2/π) tan(πv/2) (kind 1)."""
+    if kind == 0:
+        return np.arctanh(v)
+    return (2.0 / math.pi) * np.tan(0.5 * math.pi * np.asarray(v, dtype=float))
+
+
 def td_error(r, V, V_prev, dt, tau):
     """δ = r − V/τ + V̇ by backward Euler: r + [(1 − Δt/τ) V_t − V_{t−1}]/Δt (Eq. 4)."""
     return r + ((1.0 - dt / tau) * V - V_prev) / dt
@@ -139,6 +152,8 @@ PARAMS = (
     Param("actor_init", 0.1, 0.0, 10.0, "standard deviation of the initial actor weights (SplitMix64)"),
     Param("phase", 1, 0, 1, "0: pre-training (teacher drives, actor fitted); 1: RL", integer=True),
     Param("eps_H", 0.02, 0.0, 1.0, "pre-training: actor fit rate ε_H per step on ½‖z − A(x)‖²"),
+    Param("fit_target", 0, 0, 1,
+          "pre-training: fit A to 0 the driver's pre-activation s⁻¹(y/u_max), 1 the command y", integer=True),
     Param("fit_tau", 1.0, 1e-6, 1e4, "pre-training: time constant (s) of the low-passed fit error"),
     Param("switch_threshold", 0.05, 0.0, 1e6,
           "pre-training: the fit error counts as small below this (per motor, ½‖z − A‖²/m)"),
@@ -158,9 +173,9 @@ _CONSTRUCTION_ONLY = ("grid", "x_low", "x_high", "width", "actor_init", "seed")
 class ActorCritic:
     """Doya's actor-critic with NGnet critic and actor (controller contract).
 
-    `step(x, r, teacher=None) -> u` learns (the module docstring's steps); `step_no_learning(x)`
-    returns the deterministic command u_max s(A(x)). In phase 0 the caller passes the teacher's
-    pre-activation z_t (e.g. the homeokinetic Cx + c) and the command is u_max s(z_t).
+    `step(x, r, y_prev=None) -> u` learns (the module docstring's steps); `step_no_learning(x)`
+    returns the deterministic command u_max s(A(x)). In phase 0 the caller passes `y_prev`, the
+    command the driving controller sent at the previous step.
     """
 
     def __init__(self, n_sensors, n_motors, **params):
@@ -222,15 +237,15 @@ class ActorCritic:
 
     # -- one control step -------------------------------------------------------------------
 
-    def step(self, x, r, teacher=None):
+    def step(self, x, r, y_prev=None):
         """One control step: learn from (x_{t−1}, x_t, r_t), then return u_t (module docstring)."""
         p = self.params
         x = check_array("x", x, (self.n,))
         r = float(check_array("r", r, ()))
         if p["phase"] == 0:
-            if teacher is None:
-                raise HomeoError("ActorCritic.step: phase 0 (pre-training) needs the teacher's command z")
-            teacher = check_array("teacher", teacher, (self.m,))
+            if y_prev is None:
+                raise HomeoError("ActorCritic.step: phase 0 (pre-training) needs y_prev, the driver's last command")
+            y_prev = check_array("y_prev", y_prev, (self.m,))
         b = self.net.basis(x)
         V = float(b @ self.w_V)
         if self.k >= 1:
@@ -240,8 +255,9 @@ class ActorCritic:
         self._advance_noise()
         self.sigma = (noise_amplitude(V, p["sigma0"], p["V0"], p["V1"]) if p["schedule"] else p["sigma0"])
         if p["phase"] == 0:
-            self._fit_actor(b, teacher)
-            u = p["u_max"] * output_function(teacher, p["output"])
+            if self.k >= 1:
+                self._fit_actor(self.b_prev, self.teacher(y_prev))
+            u = p["u_max"] * output_function(self.W_A @ b, p["output"])
         else:
             u = p["u_max"] * output_function(self.W_A @ b + self.sigma * self.noise, p["output"])
         self.b_prev, self.V_prev, self.noise_prev = b, V, self.noise.copy()
@@ -266,13 +282,23 @@ class ActorCritic:
         xi = np.array([self.rng.normal() for _ in range(self.m)])
         self.noise = a * self.noise + math.sqrt(1.0 - a * a) * xi
 
+    def teacher(self, y):
+        """The fit target for a driver's command y: s⁻¹(y/u_max) (fit_target 0) or y (fit_target 1).
+
+        |y/u_max| is clipped to 1 − 10⁻⁶ first, so the target stays finite (|z| ≤ 7.3 for tanh)."""
+        p = self.params
+        if p["fit_target"] == 1:
+            return y
+        v = np.clip(y / p["u_max"], -1.0 + 1e-6, 1.0 - 1e-6)
+        return output_inverse(v, p["output"])
+
     def _fit_actor(self, b, z):
         """Gradient step on E = ½‖z − W_A b‖² and the switch rule's bookkeeping."""
         p = self.params
         err = z - self.W_A @ b
         self.W_A = self.W_A + p["eps_H"] * np.outer(err, b)
         E = 0.5 * float(err @ err) / self.m
-        self.fit_error += (p["dt"] / p["fit_tau"]) * (E - self.fit_error) if self.k >= 1 else E
+        self.fit_error += (p["dt"] / p["fit_tau"]) * (E - self.fit_error) if self.k >= 2 else E
         self.below_time = self.below_time + p["dt"] if self.fit_error < p["switch_threshold"] else 0.0
 
     def switch_ready(self):

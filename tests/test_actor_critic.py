@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from homeo.actor_critic import ActorCritic, NGnet, output_function, propagate, td_error
+from homeo.actor_critic import ActorCritic, NGnet, output_function, output_inverse, propagate, td_error
 from homeo.errors import HomeoError
 from homeo.rng import SplitMix64
 
@@ -110,15 +110,23 @@ def test_pretraining_fits_the_teacher_then_switches_and_propagates():
     rng = np.random.default_rng(3)
     ac = ActorCritic(2, 2, phase=0, eps_H=0.05, switch_threshold=1e-3, switch_hold=2.0, auto_switch=1, seed=7)
     M = np.array([[0.8, -0.5], [0.5, 0.8]])
-    for _ in range(20000):
+    y_prev = np.zeros(2)
+    for _ in range(20000):  # a driver y = tanh(Mx) on random states; the observer fits z = Mx
         x = rng.uniform(-1, 1, 2)
-        u = ac.step(x, x[0], teacher=M @ x)  # reward = first sensor: V changes sign across the plane
+        ac.step(x, x[0], y_prev=y_prev)  # reward = first sensor: V changes sign across the plane
+        y_prev = np.tanh(M @ x)
         if ac.params["phase"] == 1:
             break
-        assert np.allclose(u, np.tanh(M @ x))  # the teacher drives during pre-training
     assert ac.params["phase"] == 1 and ac.switched_at > 0
+    before = ac.get_state()["W_A"]
+    assert ac.fit_error < 1e-3
     V = ac.value(ac.net.centres)
     assert ac.flipped == int(np.sum(V < 0)) and 0 < ac.flipped < ac.net.K
+    # the fitted actor reproduces the driver where it was trained, up to the propagated signs
+    x = np.array([0.3, -0.4])
+    sign = np.where(V < 0, -1.0, 1.0)
+    W_unflipped = before * sign
+    assert np.allclose(ac.net.basis(x) @ W_unflipped.T, M @ x, atol=0.1)
 
 
 def test_probe_noise_is_a_unit_variance_ou_process():
@@ -145,6 +153,8 @@ def test_output_functions():
     assert np.array_equal(output_function(v, 0), np.tanh(v))
     s = output_function(v, 1)
     assert np.all(np.abs(s) < 1) and (output_function(1e-8, 1) / 1e-8) == pytest.approx(1.0)
+    for kind in (0, 1):
+        assert np.allclose(output_inverse(output_function(v, kind), kind), v, atol=1e-9)
 
 
 def test_state_round_trip_is_exact_and_same_seed_same_result():
@@ -169,7 +179,7 @@ def test_state_round_trip_is_exact_and_same_seed_same_result():
 def test_bad_input_is_a_clear_error():
     with pytest.raises(HomeoError, match="kappa"):
         ActorCritic(2, 2, kappa=5.0, tau=1.0)
-    with pytest.raises(HomeoError, match="teacher"):
+    with pytest.raises(HomeoError, match="y_prev"):
         ActorCritic(2, 2, phase=0).step([0.0, 0.0], 0.0)
     with pytest.raises(HomeoError, match="x: expected shape"):
         ActorCritic(2, 2).step([0.0], 0.0)
