@@ -1,0 +1,292 @@
+"""`environment.toml`: the co-simulation environment, loaded, checked and resolved.
+
+Every key the file may hold is listed once in `SCHEMA` (type, default, range, meaning); a key not
+listed, a value of the wrong type or out of range, a missing FMU and a TOML syntax error are each a
+`HomeoError` whose one-line message names the file and the key. `--set key=value` overrides any key
+(dotted, e.g. `physics.dt=0.005`, `units.controller.parameters.eps_C=0.05`).
+
+Units live under `[units.<name>]`: `fmu` (path, relative to the file's folder), `role`
+(`controller`: its outputs y drive the motors — exactly one; `observer`: it only reads x, y, r),
+`wiring` (`direct`: x[i] ← sensor i, y[j] → motor j, the port convention; `virtual_leg`: a 2 × 2
+unit drives all legs, see `sim.wiring`) and `[units.<name>.parameters]` (values of the unit's
+tunable parameters, checked against its modelDescription when the master loads it).
+"""
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from homeo.errors import HomeoError
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of environment.toml: its type, default, allowed range or choices, and meaning."""
+
+    type: type
+    default: object
+    low: float = -math.inf
+    high: float = math.inf
+    choices: tuple = ()
+    description: str = ""
+    open_low: bool = False
+
+
+SCHEMA = {
+    "name": Key(str, "hexapod", description="experiment name: runs go to <output.dir>/<name>/"),
+    "duration": Key(float, 60.0, 0.0, 1e6, open_low=True, description="simulated time (s)"),
+    "seed": Key(int, 0, 0, 2**32 - 1, description="root seed; one SeedSequence spawned per component"),
+    "control_interval": Key(float, 0.02, 0.0, 1.0, open_low=True,
+                            description="h (s) between control steps; a whole multiple of physics.dt"),
+    "physics.dt": Key(float, 0.01, 0.0, 0.05, open_low=True, description="physics step (s)"),
+    "physics.solver_iterations": Key(int, 50, 1, 1000, description="Bullet solver iterations per step"),
+    "physics.gravity": Key(float, -9.81, -50.0, 0.0, description="gravity along z (m/s²)"),
+    "physics.friction": Key(float, 1.0, 0.0, 10.0, description="lateral friction of the robot's links"),
+    "physics.settle_time": Key(float, 1.0, 0.0, 10.0,
+                               description="time (s) the robot settles with zero commands before t0"),
+    "robot.lift_limit": Key(float, math.pi / 8, 0.0, math.pi / 2, open_low=True,
+                            description="lift range ±limit (rad); y = ±1 sets θ* = ±limit"),
+    "robot.swing_limit": Key(float, math.pi / 4, 0.0, math.pi / 2, open_low=True,
+                             description="swing range ±limit (rad)"),
+    "robot.servo_rate": Key(float, 15.0, 0.0, 200.0, open_low=True,
+                            description="servo rate (1/s): joint velocity = rate·(θ* − θ), kp = rate·dt"),
+    "robot.max_torque": Key(float, 3.0, 0.0, 100.0, open_low=True, description="servo torque cap (N·m)"),
+    "robot.knee": Key(str, "rigid", choices=("rigid", "spring"), description="knee: rigid or passive spring"),
+    "robot.knee_stiffness": Key(float, 1.2, 0.0, 100.0, description="passive knee spring (N·m/rad)"),
+    "robot.knee_damping": Key(float, 0.01, 0.0, 10.0, description="passive knee damping (N·m·s/rad)"),
+    "robot.back_box": Key(bool, True, description="collision-only box on the back (keeps it off its back)"),
+    "robot.sensor_noise": Key(float, 0.05, 0.0, 1.0,
+                              description="std of Gaussian noise added to each normalised sensor"),
+    "output.dir": Key(str, "runs", description="folder for run folders (relative to the working directory)"),
+    "output.plots": Key(bool, True, description="write figures into the run folder"),
+    "output.gif": Key(bool, True, description="write hexapod.gif from the headless renderer"),
+    "output.gif_frames": Key(int, 120, 1, 2000, description="at most this many GIF frames"),
+    "output.gif_width": Key(int, 320, 32, 1920, description="GIF width in pixels (height 3/4 of it)"),
+}
+
+UNIT_KEYS = {
+    "fmu": Key(str, None, description="path of the FMU (relative to the environment file's folder)"),
+    "role": Key(str, "controller", choices=("controller", "observer"),
+                description="controller: y drives the motors; observer: reads x, y, r only"),
+    "wiring": Key(str, "direct", choices=("direct", "virtual_leg"),
+                  description="direct: x[i] ← sensor i, y[j] → motor j; virtual_leg: 2 × 2 unit"),
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# Checking values
+# ---------------------------------------------------------------------------------------------
+
+def _type_name(t):
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}[t]
+
+
+def check_value(where, key, spec, value):
+    """Return `value` converted to `spec.type`, or raise a one-line HomeoError naming `where: key`."""
+    t = spec.type
+    ok = (isinstance(value, bool) if t is bool else
+          isinstance(value, str) if t is str else
+          isinstance(value, int) and not isinstance(value, bool) if t is int else
+          isinstance(value, (int, float)) and not isinstance(value, bool))
+    if not ok:
+        raise HomeoError(f"{where}: {key}: expected {_type_name(t)}, got {value!r}")
+    if t is float:
+        value = float(value)
+        if not math.isfinite(value):
+            raise HomeoError(f"{where}: {key}: expected a finite number, got {value!r}")
+    if t in (int, float):
+        low_ok = value > spec.low if spec.open_low else value >= spec.low
+        if not (low_ok and value <= spec.high):
+            lb = "(" if spec.open_low else "["
+            raise HomeoError(f"{where}: {key}: expected a value in {lb}{spec.low:g}, {spec.high:g}], got {value!r}")
+    if spec.choices and value not in spec.choices:
+        raise HomeoError(f"{where}: {key}: expected one of {', '.join(map(repr, spec.choices))}, got {value!r}")
+    return value
+
+
+def _flatten(table, prefix=""):
+    """{'physics': {'dt': 0.01}} → {'physics.dt': 0.01}; the `units` table is kept whole."""
+    out = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and key != "units":
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _check_units(where, units, base_dir):
+    if not isinstance(units, dict) or not units:
+        raise HomeoError(f"{where}: units: expected at least one [units.<name>] table with an fmu")
+    resolved = {}
+    for name, unit in units.items():
+        if not isinstance(unit, dict):
+            raise HomeoError(f"{where}: units.{name}: expected a table, got {unit!r}")
+        u = {}
+        for k, v in unit.items():
+            key = f"units.{name}.{k}"
+            if k == "parameters":
+                if not isinstance(v, dict):
+                    raise HomeoError(f"{where}: {key}: expected a table of parameter values, got {v!r}")
+                for pk, pv in v.items():
+                    if isinstance(pv, dict) or isinstance(pv, str) or isinstance(pv, list):
+                        raise HomeoError(f"{where}: {key}.{pk}: expected a number or true/false, got {pv!r}")
+                u["parameters"] = dict(v)
+            elif k in UNIT_KEYS:
+                u[k] = check_value(where, key, UNIT_KEYS[k], v)
+            else:
+                raise HomeoError(f"{where}: unknown key {key!r}; expected one of "
+                                 f"{', '.join(sorted([*UNIT_KEYS, 'parameters']))}")
+        if "fmu" not in u:
+            raise HomeoError(f"{where}: units.{name}.fmu: missing; expected the path of an FMU")
+        path = Path(u["fmu"]).expanduser()
+        if not path.is_absolute():
+            path = (base_dir / path)
+        path = path.resolve()
+        if not path.is_file():
+            raise HomeoError(f"{where}: units.{name}.fmu: file not found: {path}"
+                             + (" (build the units with `homeo fmu build`)" if "fmus/dist" in str(path) else ""))
+        u["fmu"] = str(path)
+        u.setdefault("role", "controller")
+        u.setdefault("wiring", "direct")
+        u.setdefault("parameters", {})
+        resolved[name] = u
+    controllers = [n for n, u in resolved.items() if u["role"] == "controller"]
+    if len(controllers) > 1:
+        raise HomeoError(f"{where}: units: expected one unit with role 'controller', got {len(controllers)} "
+                         f"({', '.join(controllers)})")
+    return resolved
+
+
+def validate(raw, where, base_dir):
+    """Check a parsed environment table; return the resolved config (nested dicts, defaults filled)."""
+    flat = _flatten(raw)
+    units = flat.pop("units", None)
+    for key in flat:
+        if key not in SCHEMA:
+            section = key.rsplit(".", 1)[0] + "." if "." in key else ""
+            near = sorted(k for k in SCHEMA if k.startswith(section)) or sorted(SCHEMA)
+            raise HomeoError(f"{where}: unknown key {key!r}; expected one of {', '.join(near)}")
+    values = {k: check_value(where, k, spec, flat.get(k, spec.default)) for k, spec in SCHEMA.items()}
+    ratio = values["control_interval"] / values["physics.dt"]
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise HomeoError(f"{where}: control_interval: expected a whole multiple of physics.dt "
+                         f"({values['physics.dt']!r}), got {values['control_interval']!r}")
+    config = {}
+    for k, v in values.items():
+        node = config
+        *parents, leaf = k.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = v
+    config["units"] = _check_units(where, units if units is not None else {}, base_dir)
+    return config
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading, overriding, writing
+# ---------------------------------------------------------------------------------------------
+
+def parse_override(text):
+    """'physics.dt=0.005' → ('physics.dt', 0.005); the value is read as TOML, else as a string."""
+    if "=" not in text:
+        raise HomeoError(f"--set {text!r}: expected key=value, e.g. physics.dt=0.005")
+    key, value = (s.strip() for s in text.split("=", 1))
+    if not key:
+        raise HomeoError(f"--set {text!r}: expected key=value with a non-empty key")
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value
+    return key, parsed
+
+
+def apply_override(raw, key, value):
+    """Set the dotted `key` in the nested table `raw` (creating tables on the way)."""
+    node = raw
+    *parents, leaf = key.split(".")
+    for p in parents:
+        nxt = node.setdefault(p, {})
+        if not isinstance(nxt, dict):
+            raise HomeoError(f"--set {key}: {p!r} is a value, not a table")
+        node = nxt
+    node[leaf] = value
+
+
+def load_config(path="environment.toml", overrides=(), controller=None, duration=None, seed=None):
+    """Load, override and check the environment at `path`; return the resolved config dict.
+
+    `overrides` are 'key=value' strings (`--set`); `controller` replaces the FMU of the controller
+    unit (its parameters then start from the new FMU's own defaults); `duration` and `seed` override
+    the keys of the same name. Relative FMU paths are taken from the file's folder, except
+    `controller`, which is taken from the working directory.
+    """
+    path = Path(path)
+    where = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise HomeoError(f"{where}: environment file not found") from None
+    except OSError as e:
+        raise HomeoError(f"{where}: cannot read the environment file ({e.strerror})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise HomeoError(f"{where}: TOML syntax error: {e}") from None
+    raw = copy.deepcopy(raw)
+    if controller is not None:
+        units = raw.setdefault("units", {})
+        names = [n for n, u in units.items() if isinstance(u, dict) and u.get("role", "controller") == "controller"]
+        name = names[0] if names else "controller"
+        units[name] = {"fmu": str(Path(controller).expanduser().resolve()), "role": "controller",
+                       "wiring": units.get(name, {}).get("wiring", "direct") if names else "direct"}
+    for text_kv in overrides:
+        apply_override(raw, *parse_override(text_kv))
+    if duration is not None:
+        raw["duration"] = duration
+    if seed is not None:
+        raw["seed"] = seed
+    return validate(raw, where, path.resolve().parent)
+
+
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def to_toml(config):
+    """The resolved config as TOML text (scalars first, then tables, in order)."""
+    lines = []
+
+    def table(prefix, node):
+        scalars = {k: v for k, v in node.items() if not isinstance(v, dict)}
+        tables = {k: v for k, v in node.items() if isinstance(v, dict)}
+        if prefix and (scalars or not tables):
+            lines.append(f"\n[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+        for k, v in tables.items():
+            table(f"{prefix}.{k}" if prefix else k, v)
+
+    table("", config)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def robot_params(config):
+    """The `RobotParams` of a resolved config."""
+    from sim.hexapod import RobotParams
+
+    return RobotParams(**config["robot"])
+
+
+def physics_params(config):
+    """The `PhysicsParams` of a resolved config."""
+    from sim.hexapod import PhysicsParams
+
+    return PhysicsParams(**config["physics"])

@@ -1,0 +1,149 @@
+"""The co-simulation master: a fixed-step loop over the hexapod and its units.
+
+One control step k, with t_k = t0 + k·h from the integer counter k (never accumulated):
+
+    read sensors x_k (+ noise) and reward r_k = (p_x(t_k) − p_x(t_{k−1})) / h
+    → set every unit's inputs (x_k; r_k; an observer with y inputs also gets y_{k−1}, the commands
+      that produced r_k)
+    → doStep(t_k, h) on every unit
+    → read the controller's outputs y_k (they belong to t_k + h: the one-step delay of the
+      homeokinetic time loop)
+    → send y_k to the servos → advance physics by h (h/dt physics steps) → record the row.
+
+Before t0 the robot has settled at rest with y = 0.
+"""
+
+import numpy as np
+
+from homeo.errors import HomeoError
+from sim.hexapod import N_JOINTS
+from sim.wiring import wiring_matrices
+
+POSE = ("px", "py", "pz", "roll", "pitch", "yaw")
+COLUMNS = (("t",) + tuple(f"x{i}" for i in range(1, N_JOINTS + 1))
+           + tuple(f"q{i}" for i in range(1, N_JOINTS + 1))
+           + tuple(f"y{i}" for i in range(1, N_JOINTS + 1)) + ("r",) + POSE + ("up",))
+_X = slice(1, 13)
+_Q = slice(13, 25)
+_Y = slice(25, 37)
+_R = 37
+_POSE = slice(38, 44)
+_UP = 44
+
+
+class Master:
+    """Steps `hexapod` and `units` (each with a `wiring` kind) every `h` seconds.
+
+    `units` is a list of (unit, wiring) pairs; the one unit with role 'controller' drives the motors
+    (without one the motors stay at 0). `noise_std` and `noise_rng` (a numpy Generator) give the
+    Gaussian sensor noise. Each recorded row holds t, x (what the units saw), q (noise-free
+    normalised angles), y (motor commands sent), r, the trunk pose and its up-axis z component.
+    """
+
+    def __init__(self, hexapod, units, h, noise_std=0.0, noise_rng=None, t0=0.0):
+        dt = hexapod.physics.dt
+        self.hexapod, self.h, self.t0 = hexapod, float(h), float(t0)
+        self.substeps = int(round(h / dt))
+        if self.substeps < 1 or abs(self.substeps * dt - h) > 1e-9 * h:
+            raise HomeoError(f"control interval {h!r}: expected a whole multiple of physics.dt {dt!r}")
+        self.units, self.controller = [], None
+        for unit, wiring in units:
+            S, M = wiring_matrices(wiring, unit.n_inputs, unit.n_outputs,
+                                   where=f"units.{unit.name}")
+            identity = wiring == "direct"
+            self.units.append((unit, None if identity else S))
+            if unit.role == "controller":
+                if self.controller is not None:
+                    raise HomeoError("units: expected one unit with role 'controller', got two")
+                self.controller, self._M = unit, (None if identity else M)
+        self.noise_std = float(noise_std)
+        self.noise_rng = noise_rng
+        if self.noise_std > 0 and noise_rng is None:
+            raise HomeoError("sensor noise > 0 needs a random generator")
+        self._noise = np.zeros(N_JOINTS)
+        self._limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
+        self.k = 0
+        self._motors = np.zeros(N_JOINTS)
+        self._prev_x = hexapod.trunk_position()[0]
+
+    def step(self, row):
+        """One control step k; fills `row` (length len(COLUMNS)) and advances k."""
+        hx, h = self.hexapod, self.h
+        t = self.t0 + self.k * h
+        q = np.clip(hx.joint_angles() / self._limits, -1.0, 1.0)
+        if self.noise_std > 0:
+            self.noise_rng.standard_normal(out=self._noise)
+            self._noise *= self.noise_std
+            x = np.clip(q + self._noise, -1.0, 1.0)
+        else:
+            x = q.copy()
+        pose = hx.pose()
+        r = (pose[0] - self._prev_x) / h
+        self._prev_x = pose[0]
+        y_prev = self._motors
+        for unit, S in self.units:
+            if S is None:
+                unit.set_inputs(x, y_prev, r)
+            else:
+                unit.set_inputs(S @ x, S @ y_prev, r)
+        for unit, _ in self.units:
+            unit.do_step(t, h)
+        if self.controller is not None:
+            out = self.controller.outputs
+            y = np.clip(out if self._M is None else self._M @ out, -1.0, 1.0)
+            if not np.all(np.isfinite(out)):
+                raise HomeoError(f"units.{self.controller.name}: output y is not finite at t = {t!r} "
+                                 f"(step {self.k}); the run stopped there")
+        else:
+            y = np.zeros(N_JOINTS)
+        hx.set_motors(y)
+        for _ in range(self.substeps):
+            hx.step()
+        self._motors = y
+        row[0] = t
+        row[_X] = x
+        row[_Q] = q
+        row[_Y] = y
+        row[_R] = r
+        row[_POSE] = pose
+        row[_UP] = hx.up_z()
+        self.k += 1
+
+    def run(self, steps, rows=None, on_block=None, block=50, on_step=None):
+        """Run `steps` control steps into `rows` (allocated if None); return rows.
+
+        `self.completed` counts the rows filled (also when the run stops early).
+
+        `on_block(rows_slice)` is called with every `block` new rows (and the remainder at the end)
+        — the CSV writer streams through it; `on_step(k)` after every step (frames, progress).
+        """
+        if rows is None:
+            rows = np.zeros((steps, len(COLUMNS)))
+        start, self.completed = 0, 0
+        try:
+            for i in range(steps):
+                self.step(rows[i])
+                self.completed = i + 1
+                if on_step is not None:
+                    on_step(i)
+                if on_block is not None and self.completed - start >= block:
+                    on_block(rows[start:self.completed])
+                    start = self.completed
+        finally:
+            if on_block is not None and start < self.completed:
+                on_block(rows[start:self.completed])
+        return rows
+
+
+def bare_loop(hexapod, motors, h):
+    """The physics loop alone at the same control rate: read the sensors and trunk pose, send the
+    precomputed commands `motors` (steps × 12), advance h — no units, no noise, no recording.
+    """
+    substeps = int(round(h / hexapod.physics.dt))
+    limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
+    for y in motors:
+        np.clip(hexapod.joint_angles() / limits, -1.0, 1.0)
+        hexapod.pose()
+        hexapod.set_motors(y)
+        for _ in range(substeps):
+            hexapod.step()

@@ -1,0 +1,297 @@
+"""One co-simulation run from a resolved environment, and its run folder.
+
+`run_environment(config)` builds the hexapod and the units, runs the master for `duration`, and
+returns a `RunResult` (rows, summary, learned matrices, frames). With an output folder it also
+writes, as described in design.md:
+
+    <output.dir>/<name>/<stamp>_s<seed>/
+        config.toml       the resolved environment (every key, defaults filled, absolute FMU paths)
+        meta.json         versions, FMU sha256 and FMI version, the root seed and each component's seed
+        timeseries.csv    t, x1..x12, q1..q12, y1..y12, r, px, py, pz, roll, pitch, yaw, up —
+                          streamed every second of simulated time, so a stopped run keeps its rows
+        summary.json      mean_speed, distance, steps, sim_time, wall_time, real_time_factor,
+                          coordination (pc1_share, tripod_index, dominant_frequency), joint std, …
+        reward.png, legs.png, C_<unit>.png, hexapod.gif
+
+Seeds: one root `SeedSequence(seed)` is spawned into one child per component, in a fixed order:
+[sensor noise, then every unit in the order of the environment file]; a unit with a `seed`
+parameter gets the first 32-bit word of its child (unless the file sets it).
+"""
+
+import datetime
+import json
+import math
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from homeo.errors import HomeoError
+from sim.config import physics_params, robot_params, to_toml
+from sim.hexapod import Hexapod
+from sim.master import COLUMNS, Master
+from sim.metrics import coordination
+from sim.units import FmuUnit
+
+CSV_FORMAT = "%.17g"  # 17 significant digits: every float64 round-trips exactly
+
+
+@dataclass
+class RunResult:
+    """What a run computed: the rows (steps × len(COLUMNS)), the summary, learned matrices per unit
+    (e.g. {'controller': {'C': array}}), the GIF frames, and the run folder (or None)."""
+
+    config: dict
+    rows: np.ndarray
+    summary: dict
+    learned: dict = field(default_factory=dict)
+    frames: list = field(default_factory=list)
+    folder: Path | None = None
+    columns: tuple = COLUMNS
+
+    def column(self, name):
+        return self.rows[:, self.columns.index(name)]
+
+    def block(self, prefix):
+        """All columns `prefix1..prefix12` (e.g. 'q') as a (steps × 12) array."""
+        idx = [i for i, c in enumerate(self.columns) if c[0] == prefix and c[1:].isdigit()]
+        return self.rows[:, idx]
+
+
+def component_seeds(config):
+    """The root SeedSequence spawned per component: (noise SeedSequence, {unit name: 32-bit seed})."""
+    root = np.random.SeedSequence(config["seed"])
+    children = root.spawn(1 + len(config["units"]))
+    unit_seeds = {name: int(child.generate_state(1, dtype=np.uint32)[0] & 0x7FFFFFFF)
+                  for name, child in zip(config["units"], children[1:])}
+    return children[0], unit_seeds
+
+
+def _versions():
+    import fmpy
+    import pybullet  # noqa: F401
+
+    from importlib.metadata import PackageNotFoundError, version
+
+    def v(name):
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return None
+
+    return {"homeo": v("homeo"), "python": platform.python_version(), "numpy": np.__version__,
+            "pybullet": v("pybullet"), "fmpy": fmpy.__version__, "platform": platform.platform()}
+
+
+def new_run_folder(config, root=None):
+    """Create and return `<root or output.dir>/<name>/<UTC stamp>_s<seed>/` (suffixed if it exists)."""
+    base = Path(root if root is not None else config["output"]["dir"]) / config["name"]
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d-%H%M%S")
+    folder = base / f"{stamp}_s{config['seed']}"
+    k = 1
+    while folder.exists():
+        folder = base / f"{stamp}_s{config['seed']}-{k}"
+        k += 1
+    folder.mkdir(parents=True)
+    return folder
+
+
+def load_units(config, unit_seeds, where):
+    """FmuUnit per [units.<name>], in file order; closes those already opened if one fails."""
+    units = []
+    try:
+        for name, u in config["units"].items():
+            units.append((FmuUnit(name, u["fmu"], u["parameters"], role=u["role"], seed=unit_seeds[name],
+                                  where=where), u["wiring"]))
+    except Exception:
+        for unit, _ in units:
+            unit.close()
+        raise
+    return units
+
+
+def summarise(config, rows, final_pose, wall_time, steps_planned):
+    """The summary dict of a run's rows (see the module docstring for the keys)."""
+    h = config["control_interval"]
+    steps = rows.shape[0]
+    sim_time = steps * h
+    q = rows[:, COLUMNS.index("q1"):COLUMNS.index("q12") + 1]
+    px0 = rows[0, COLUMNS.index("px")] if steps else 0.0
+    distance = (final_pose[0] - px0) if steps else 0.0
+    half = rows[steps // 2:]
+    last = rows[max(0, steps - int(round(20.0 / h))):]
+    q_last = last[:, COLUMNS.index("q1"):COLUMNS.index("q12") + 1]
+    up = rows[:, COLUMNS.index("up")]
+    summary = {
+        "mean_speed": distance / sim_time if sim_time > 0 else 0.0,
+        "distance": distance,
+        "steps": steps,
+        "steps_planned": steps_planned,
+        "complete": steps == steps_planned,
+        "sim_time": sim_time,
+        "wall_time": wall_time,
+        "real_time_factor": sim_time / wall_time if wall_time > 0 else math.inf,
+        "control_rate": 1.0 / h,
+        "lateral_drift": (final_pose[1] - rows[0, COLUMNS.index("py")]) if steps else 0.0,
+        "joint_std_last_20s": float(np.mean(np.std(q_last, axis=0))) if steps else 0.0,
+        "joint_std_first_1s": float(np.mean(np.std(q[:int(round(1.0 / h))], axis=0))) if steps else 0.0,
+        "finite": bool(np.all(np.isfinite(rows))),
+        "upside_down_at_end": bool(final_pose[-1] < 0.0),
+        "min_up": float(np.min(up)) if steps else 1.0,
+        "coordination_window": [float(half[0, 0]), float(rows[-1, 0] + h)] if steps else [0.0, 0.0],
+    }
+    if steps >= 4:
+        summary.update(coordination(half[:, COLUMNS.index("q1"):COLUMNS.index("q12") + 1], h))
+    return summary
+
+
+def _learned(units):
+    out = {}
+    for unit, _ in units:
+        mats = {k: unit.read_local(k) for k in ("C", "c", "D", "d")}
+        mats = {k: v for k, v in mats.items() if v is not None}
+        if mats:
+            out[unit.name] = mats
+    return out
+
+
+def _describe_learned(learned):
+    out = {}
+    for name, mats in learned.items():
+        if "C" in mats and mats["C"].ndim == 2:
+            C = mats["C"]
+            off = C[~np.eye(*C.shape, dtype=bool)] if C.shape[0] == C.shape[1] else C.ravel()
+            out[name] = {"C_diag_mean": float(np.mean(np.diag(C))),
+                         "C_offdiag_abs_mean": float(np.mean(np.abs(off))) if off.size else 0.0}
+    return out
+
+
+def _progress_bar(steps, progress):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=steps, unit="step", desc="homeo run", mininterval=0.5, leave=False)
+
+
+def run_environment(config, folder=None, progress=None, where="environment.toml"):
+    """Run the resolved `config`; write the run folder `folder` (a Path, or None for no files).
+
+    Returns a RunResult. If the run stops early (an exception, Ctrl-C), what was computed is kept:
+    the rows streamed so far stay in timeseries.csv and summary.json is written with
+    `"complete": false` before the exception propagates.
+    """
+    h = config["control_interval"]
+    steps = int(round(config["duration"] / h))
+    noise_ss, unit_seeds = component_seeds(config)
+    out = config["output"]
+    want_gif = folder is not None and out["gif"]
+    frame_every = max(1, math.ceil(steps / out["gif_frames"])) if want_gif else 0
+    gif_size = (out["gif_width"], out["gif_width"] * 3 // 4)
+
+    units = load_units(config, unit_seeds, where)
+    hexapod = None
+    csv = None
+    try:
+        hexapod = Hexapod(robot_params(config), physics_params(config))
+        master = Master(hexapod, units, h, noise_std=config["robot"]["sensor_noise"],
+                        noise_rng=np.random.default_rng(noise_ss))
+        if folder is not None:
+            folder = Path(folder)
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
+            meta = {"versions": _versions(), "seed": config["seed"],
+                    "seeds": {"sensor_noise": {"entropy": config["seed"], "spawn_key": list(noise_ss.spawn_key)},
+                              **{f"units.{n}.seed": unit.parameters.get("seed", s)
+                                 for (unit, _), (n, s) in zip(units, unit_seeds.items())}},
+                    "units": {u.name: {"fmu": str(u.path), "sha256": u.info.sha256,
+                                       "fmi_version": u.info.fmi_version,
+                                       "model_identifier": u.info.model_identifier,
+                                       "role": u.role, "wiring": w, "parameters": u.parameters}
+                              for u, w in units},
+                    "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                    "command": sys.argv}
+            (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+            csv = open(folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
+            csv.write(",".join(COLUMNS) + "\n")
+
+        def write_block(block):
+            np.savetxt(csv, block, fmt=CSV_FORMAT, delimiter=",")
+            csv.flush()
+
+        frames = []
+        bar = _progress_bar(steps, progress)
+
+        def on_step(i):
+            if frame_every and i % frame_every == 0:
+                frames.append(hexapod.render(*gif_size))
+            if bar is not None and (i + 1) % 50 == 0:
+                bar.update(50)
+
+        rows = np.zeros((steps, len(COLUMNS)))
+        start = time.perf_counter()
+        try:
+            master.run(steps, rows, on_block=write_block if csv else None,
+                       block=max(1, int(round(1.0 / h))), on_step=on_step)
+        finally:
+            wall = time.perf_counter() - start
+            if bar is not None:
+                bar.close()
+            done = rows[:master.completed]
+            final = (*hexapod.pose(), hexapod.up_z())
+            summary = summarise(config, done, final, wall, steps)
+            learned = _learned(units)
+            summary["learned"] = _describe_learned(learned)
+            if folder is not None:
+                (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        result = RunResult(config=config, rows=done, summary=summary, learned=learned, frames=frames,
+                           folder=folder)
+        if folder is not None:
+            if learned:
+                np.savez(folder / "learned.npz", **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()})
+            if out["plots"]:
+                from sim.plots import plot_run
+
+                plot_run(result, folder)
+            if frames:
+                write_gif(frames, folder / "hexapod.gif", frame_every * h)
+        return result
+    finally:
+        if csv is not None:
+            csv.close()
+        if hexapod is not None:
+            hexapod.close()
+        for unit, _ in units:
+            unit.close()
+
+
+def write_gif(frames, path, frame_seconds):
+    """An animated GIF of `frames` (arrays H × W × 3), shown at the simulated pace (≥ 20 ms/frame)."""
+    from PIL import Image
+
+    images = [Image.fromarray(f) for f in frames]
+    images[0].save(path, save_all=True, append_images=images[1:],
+                   duration=max(20, int(round(1000 * frame_seconds))), loop=0, optimize=False)
+    return path
+
+
+def run(config, out=None, progress=None, where="environment.toml"):
+    """`homeo run`: make a new run folder under `out` (or output.dir), run, return the RunResult."""
+    folder = new_run_folder(config, out)
+    return run_environment(config, folder, progress=progress, where=where)
+
+
+def check_config_units(config, where="environment.toml"):
+    """Load and free every unit of `config` once (checks FMU files and parameters); raise HomeoError."""
+    _, unit_seeds = component_seeds(config)
+    for unit, _ in load_units(config, unit_seeds, where):
+        unit.close()
+
+
+__all__ = ["RunResult", "run", "run_environment", "component_seeds", "summarise", "write_gif",
+           "new_run_folder", "HomeoError"]

@@ -1,0 +1,298 @@
+"""Units in the co-simulation loop: an FMU (FMI 2.0 or 3.0) stepped through FMPy's low-level calls
+with preallocated buffers, or a Python function with the same interface (for tests and examples).
+
+Every unit offers `set_inputs(x, y, r)`, `do_step(t, h)` and `outputs` (an array, valid after
+`do_step`; for an observer it may be empty). Ports follow the port convention: inputs `x[1..n]`,
+outputs `y[1..m]`, optional input `r` (FMI 3.0: arrays `x`, `y`). An observer unit may also declare
+`y[1..m]` as *inputs*: it then receives the motor commands.
+"""
+
+import ctypes
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
+
+from homeo.errors import HomeoError
+from homeo.fmu.archive import safe_extract
+
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_UINT_P = ctypes.POINTER(ctypes.c_uint32)
+_FLOAT_TYPES = ("Real", "Float64")
+_INT_TYPES = ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64",
+              "Enumeration")
+
+
+class Port:
+    """The value references of one port (x, y or r) and a float64 buffer of its values."""
+
+    def __init__(self, refs, size):
+        self.refs = np.asarray(refs, dtype=np.uint32)
+        self.values = np.zeros(size)
+        self.size = size
+        self.refs_p = self.refs.ctypes.data_as(_UINT_P)
+        self.values_p = self.values.ctypes.data_as(_DOUBLE_P)
+
+
+def _find_port(md, sym, causality):
+    """The Port for x/y/r of `causality` in a modelDescription, or None if the unit has none."""
+    by_name = {v.name: v for v in md.modelVariables}
+    v = by_name.get(sym)
+    if v is not None and v.causality == causality and v.type in _FLOAT_TYPES:
+        size = int(np.prod(v.shape)) if v.shape else 1
+        return Port([v.valueReference], size)
+    refs, k = [], 1
+    while (v := by_name.get(f"{sym}[{k}]")) is not None and v.causality == causality and v.type in _FLOAT_TYPES:
+        refs.append(v.valueReference)
+        k += 1
+    return Port(refs, len(refs)) if refs else None
+
+
+def _matrix_locals(md, name):
+    """(refs, shape, fmi3_array) of a learned matrix/vector `name` exposed as locals, or None.
+
+    FMI 2.0: scalars `C[i,j]` (1-based) or `c[i]`; FMI 3.0: one array variable `C`.
+    """
+    by_name = {v.name: v for v in md.modelVariables}
+    v = by_name.get(name)
+    if v is not None and v.shape:
+        return [v.valueReference], tuple(v.shape), True
+    cells = {}
+    pat = re.compile(rf"^{re.escape(name)}\[(\d+)(?:,(\d+))?\]$")
+    for var in md.modelVariables:
+        m = pat.match(var.name)
+        if m and var.type in _FLOAT_TYPES:
+            cells[(int(m[1]), int(m[2] or 1))] = var.valueReference
+    if not cells:
+        return None
+    rows, cols = max(i for i, _ in cells), max(j for _, j in cells)
+    try:
+        refs = [cells[(i, j)] for i in range(1, rows + 1) for j in range(1, cols + 1)]
+    except KeyError:
+        return None
+    shape = (rows, cols) if any(pat.match(n) and "," in n for n in by_name) else (rows,)
+    return refs, shape, False
+
+
+class FmuUnit:
+    """An FMU co-simulation unit in the loop.
+
+    `name` (the [units.<name>] key), `path`, `parameters` (name → value, checked against the
+    modelDescription: unknown names, read-only variables and values outside min/max are refused),
+    `role` ('controller' needs x inputs and y outputs; 'observer' needs x inputs), `seed` (set as the
+    unit's `seed` parameter when it has one and `parameters` does not give it).
+    """
+
+    def __init__(self, name, path, parameters=None, role="controller", seed=None, t0=0.0, where=None):
+        self.name, self.path, self.role = name, Path(path), role
+        self.where = where or str(path)
+        self._dir = Path(tempfile.mkdtemp(prefix=f"homeo_{name}_"))
+        self.fmu = None
+        try:
+            self.info = safe_extract(path, self._dir, require_ports=(role == "controller"))
+            self.md = read_model_description(str(self._dir))
+            self.fmi3 = self.info.fmi_version == "3.0"
+            self.x = _find_port(self.md, "x", "input")
+            self.y = _find_port(self.md, "y", "output")
+            self.y_in = _find_port(self.md, "y", "input")
+            self.r = _find_port(self.md, "r", "input")
+            if self.x is None:
+                raise HomeoError(f"{self.path}: unit {name!r} has no inputs x[1..n] (port convention)")
+            if role == "controller" and self.y is None:
+                raise HomeoError(f"{self.path}: unit {name!r} has no outputs y[1..m] (port convention)")
+            self.parameters = self._check_parameters(dict(parameters or {}), seed)
+            self._instantiate(t0)
+        except Exception:
+            self.close()
+            raise
+        self.outputs = self.y.values if self.y is not None else np.zeros(0)
+
+    # -- parameters ---------------------------------------------------------------------------
+
+    def tunable_parameters(self):
+        """name → ModelVariable of the unit's parameters that may be set before initialisation."""
+        return {v.name: v for v in self.md.modelVariables
+                if v.causality == "parameter" and v.variability in ("fixed", "tunable")}
+
+    def _check_parameters(self, given, seed):
+        params = self.tunable_parameters()
+        out = {}
+        for key, value in given.items():
+            full = f"units.{self.name}.parameters.{key}"
+            v = params.get(key)
+            if v is None:
+                raise HomeoError(f"{self.where}: {full}: {self.path.name} has no such tunable parameter; "
+                                 f"expected one of {', '.join(sorted(params)) or '(none)'}")
+            if v.type == "Boolean":
+                if not isinstance(value, (bool, int)) or value not in (0, 1):
+                    raise HomeoError(f"{self.where}: {full}: expected true or false, got {value!r}")
+                out[key] = bool(value)
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise HomeoError(f"{self.where}: {full}: expected a number, got {value!r}")
+            if v.type in _INT_TYPES and value != int(value):
+                raise HomeoError(f"{self.where}: {full}: expected an integer, got {value!r}")
+            lo = float(v.min) if v.min is not None else -np.inf
+            hi = float(v.max) if v.max is not None else np.inf
+            if not (np.isfinite(value) and lo <= value <= hi):
+                raise HomeoError(f"{self.where}: {full}: expected a value in [{lo:g}, {hi:g}] "
+                                 f"({self.path.name}), got {value!r}")
+            out[key] = int(value) if v.type in _INT_TYPES else float(value)
+        if seed is not None and "seed" in params and "seed" not in out:
+            v = params["seed"]
+            hi = int(float(v.max)) if v.max is not None else 2**31 - 1
+            out["seed"] = int(seed) % (hi + 1) if v.type in _INT_TYPES else float(int(seed) % (hi + 1))
+        return out
+
+    def _set_parameter(self, var, value):
+        vr = [var.valueReference]
+        f = self.fmu
+        if var.type == "Boolean":
+            (f.setBoolean if self.fmi3 else f.setBoolean)(vr, [value])
+        elif var.type in _INT_TYPES:
+            if self.fmi3:
+                getattr(f, "set" + var.type if var.type != "Enumeration" else "setInt64")(vr, [value])
+            else:
+                f.setInteger(vr, [value])
+        else:
+            (f.setFloat64 if self.fmi3 else f.setReal)(vr, [value])
+
+    # -- life cycle ---------------------------------------------------------------------------
+
+    def _instantiate(self, t0):
+        ident = self.md.coSimulation.modelIdentifier
+        kw = dict(guid=self.md.guid, unzipDirectory=str(self._dir), modelIdentifier=ident,
+                  instanceName=self.name)
+        if self.fmi3:
+            self.fmu = FMU3Slave(**kw)
+            self.fmu.instantiate()
+        else:
+            self.fmu = FMU2Slave(**kw)
+            self.fmu.instantiate()
+            self.fmu.setupExperiment(startTime=t0)
+        params = self.tunable_parameters()
+        for key, value in self.parameters.items():
+            self._set_parameter(params[key], value)
+        if self.fmi3:
+            self.fmu.enterInitializationMode(startTime=t0)
+        else:
+            self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        c = self.fmu.component
+        if self.fmi3:
+            self._event, self._terminate, self._early, self._last = (
+                fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+            refs = (ctypes.byref(self._event), ctypes.byref(self._terminate),
+                    ctypes.byref(self._early), ctypes.byref(self._last))
+            set_f, get_f, step_f = self.fmu.fmi3SetFloat64, self.fmu.fmi3GetFloat64, self.fmu.fmi3DoStep
+            self._set = lambda p: set_f(c, p.refs_p, len(p.refs), p.values_p, p.size)
+            self._get = lambda p: get_f(c, p.refs_p, len(p.refs), p.values_p, p.size)
+            no_set_state = fmi3Boolean(True)
+            self._step = lambda t, h: step_f(c, t, h, no_set_state, *refs)
+        else:
+            set_f, get_f, step_f = self.fmu.fmi2SetReal, self.fmu.fmi2GetReal, self.fmu.fmi2DoStep
+            self._set = lambda p: set_f(c, p.refs_p, p.size, p.values_p)
+            self._get = lambda p: get_f(c, p.refs_p, p.size, p.values_p)
+            self._step = lambda t, h: step_f(c, t, h, 1)
+
+    # -- the loop -----------------------------------------------------------------------------
+
+    @property
+    def n_inputs(self):
+        return self.x.size
+
+    @property
+    def n_outputs(self):
+        return self.y.size if self.y is not None else 0
+
+    def set_inputs(self, x, y=None, r=0.0):
+        """Write x (and, for an observer with y inputs, the motor commands y) and r into the unit."""
+        self.x.values[:] = x
+        self._set(self.x)
+        if self.y_in is not None and y is not None:
+            self.y_in.values[:] = y
+            self._set(self.y_in)
+        if self.r is not None:
+            self.r.values[0] = r
+            self._set(self.r)
+
+    def do_step(self, t, h):
+        """doStep(t, h), then read the outputs into `self.outputs` (they belong to t + h)."""
+        self._step(t, h)
+        if self.y is not None:
+            self._get(self.y)
+
+    def read_local(self, name):
+        """A learned matrix or vector exposed as locals (e.g. 'C'), as an array, or None."""
+        found = _matrix_locals(self.md, name)
+        if found is None:
+            return None
+        refs, shape, is_array = found
+        n = int(np.prod(shape))
+        if self.fmi3:
+            values = self.fmu.getFloat64(refs, nValues=n)
+        else:
+            values = self.fmu.getReal(refs)
+        return np.asarray(values, dtype=float).reshape(shape)
+
+    def close(self):
+        if self.fmu is not None:
+            try:
+                self.fmu.terminate()
+            except Exception:
+                pass
+            try:
+                self.fmu.freeInstance()
+            except Exception:
+                pass
+            self.fmu = None
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+class PythonUnit:
+    """A Python function in the loop with a unit's interface: `fn(t, x, r) -> y` (m values).
+
+    For tests and examples: an open-loop pattern written in numpy, or a numpy controller
+    (`PythonUnit.from_controller(ctrl)` calls `ctrl.step(x)`).
+    """
+
+    fmi3 = False
+
+    def __init__(self, fn, n_inputs, n_outputs, name="python", role="controller"):
+        self.fn, self.name, self.role = fn, name, role
+        self.x = np.zeros(n_inputs)
+        self.r = 0.0
+        self.outputs = np.zeros(n_outputs)
+        self.parameters = {}
+        self.path = None
+        self.info = None
+
+    @classmethod
+    def from_controller(cls, ctrl, name="python"):
+        return cls(lambda t, x, r: ctrl.step(x), ctrl.n, ctrl.m, name=name)
+
+    @property
+    def n_inputs(self):
+        return self.x.size
+
+    @property
+    def n_outputs(self):
+        return self.outputs.size
+
+    def set_inputs(self, x, y=None, r=0.0):
+        self.x[:] = x
+        self.r = r
+
+    def do_step(self, t, h):
+        self.outputs[:] = self.fn(t, self.x.copy(), self.r)
+
+    def read_local(self, name):
+        return None
+
+    def close(self):
+        pass
