@@ -15,7 +15,10 @@ Before t0 the robot has settled at rest with y = 0.
 
 import numpy as np
 
+from fmpy.fmi1 import FMICallException
+
 from homeo.errors import HomeoError
+from sim.faults import LearnedCheck, call_failed, check_outputs
 from sim.hexapod import N_JOINTS
 from sim.wiring import wiring_matrices
 
@@ -62,6 +65,9 @@ class Master:
             raise HomeoError("sensor noise > 0 needs a random generator")
         self._noise = np.zeros(N_JOINTS)
         self._limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
+        # Learned locals are checked for divergence every `check_every` steps (sim.faults).
+        self._learned_checks = [LearnedCheck(unit) for unit, _ in self.units]
+        self.check_every = 10
         self.k = 0
         self._motors = np.zeros(N_JOINTS)
         self._prev_x = hexapod.trunk_position()[0]
@@ -81,19 +87,23 @@ class Master:
         r = (pose[0] - self._prev_x) / h
         self._prev_x = pose[0]
         y_prev = self._motors
-        for unit, S in self.units:
-            if S is None:
-                unit.set_inputs(x, y_prev, r)
-            else:
-                unit.set_inputs(S @ x, S @ y_prev, r)
-        for unit, _ in self.units:
-            unit.do_step(t, h)
+        try:
+            for unit, S in self.units:
+                if S is None:
+                    unit.set_inputs(x, y_prev, r)
+                else:
+                    unit.set_inputs(S @ x, S @ y_prev, r)
+            for unit, _ in self.units:
+                unit.do_step(t, h)
+                check_outputs(unit.name, self.k, t, unit.outputs)
+        except FMICallException as e:  # an error status: name the unit, the step and the FMI call
+            raise call_failed(unit.name, self.k, t, e, getattr(unit, "log", None)) from None
+        if self.k % self.check_every == 0:
+            for check in self._learned_checks:
+                check(self.k, t)
         if self.controller is not None:
             out = self.controller.outputs
             y = np.clip(out if self._M is None else self._M @ out, -1.0, 1.0)
-            if not np.all(np.isfinite(out)):
-                raise HomeoError(f"units.{self.controller.name}: output y is not finite at t = {t!r} "
-                                 f"(step {self.k}); the run stopped there")
         else:
             y = np.zeros(N_JOINTS)
         hx.set_motors(y)

@@ -235,9 +235,13 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
 
         rows = np.zeros((steps, len(COLUMNS)))
         start = time.perf_counter()
+        error = None
         try:
             master.run(steps, rows, on_block=write_block if csv else None,
                        block=max(1, int(round(1.0 / h))), on_step=on_step)
+        except BaseException as e:  # a unit fault, Ctrl-C, …: keep what was computed, record why
+            error = e
+            raise
         finally:
             wall = time.perf_counter() - start
             if bar is not None:
@@ -245,10 +249,19 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             done = rows[:master.completed]
             final = (*hexapod.pose(), hexapod.up_z())
             summary = summarise(config, done, final, wall, steps)
-            learned = _learned(units)
+            try:
+                learned = _learned(units)
+            except Exception:  # a failed unit may refuse to be read; the fault is what matters
+                if error is None:
+                    raise
+                learned = {}
             summary["learned"] = _describe_learned(learned)
+            if error is not None:
+                summary["error"] = str(error) or type(error).__name__
             if folder is not None:
                 (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+                if error is not None:
+                    (folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
         result = RunResult(config=config, rows=done, summary=summary, learned=learned, frames=frames,
                            folder=folder)
         if folder is not None:

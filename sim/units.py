@@ -20,6 +20,7 @@ from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
 from homeo.errors import HomeoError
 from homeo.fmu.archive import safe_extract
+from sim.faults import UnitLog
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _UINT_P = ctypes.POINTER(ctypes.c_uint32)
@@ -168,12 +169,13 @@ class FmuUnit:
         ident = self.md.coSimulation.modelIdentifier
         kw = dict(guid=self.md.guid, unzipDirectory=str(self._dir), modelIdentifier=ident,
                   instanceName=self.name)
+        self.log = UnitLog()  # the unit's last log messages, quoted when it fails
         if self.fmi3:
             self.fmu = FMU3Slave(**kw)
-            self.fmu.instantiate()
+            self.fmu.instantiate(logMessage=self.log.fmi3_logger())
         else:
             self.fmu = FMU2Slave(**kw)
-            self.fmu.instantiate()
+            self.fmu.instantiate(callbacks=self.log.fmi2_callbacks())
             self.fmu.setupExperiment(startTime=t0)
         params = self.tunable_parameters()
         for key, value in self.parameters.items():

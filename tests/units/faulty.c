@@ -2,7 +2,8 @@
  *
  * y[j] = gain * x[j] (j = 1..N) after each doStep, with three ways to misbehave at a chosen step
  * (parameters, -1 = never): at step `nan_step` output y[nan_index] becomes NaN (or +Inf when
- * `use_inf` is 1); from step `error_step` on, fmi2DoStep returns fmi2Error. Compiled with -DBUG_OVERRUN
+ * `use_inf` is 1); from step `error_step` on, fmi2DoStep returns fmi2Error; the "learned" local `w`
+ * (start 1) is multiplied by `growth` every step, so growth > 1 makes learning diverge. Compiled with -DBUG_OVERRUN
  * it writes one element past its output array in fmi2GetReal, with -DBUG_LEAK fmi2FreeInstance
  * frees nothing (for testing that the fuzz harness detects memory errors and leaks). All state is in the instance; the FMU state is the whole instance copy.
  */
@@ -17,7 +18,8 @@
 #endif
 #define MAGIC 0x46415554u /* "FAUT" */
 
-enum { VR_X = 0, VR_Y = VR_X + N, VR_R = VR_Y + N, VR_GAIN, VR_NAN_STEP, VR_NAN_INDEX, VR_USE_INF, VR_ERROR_STEP, N_VR };
+enum { VR_X = 0, VR_Y = VR_X + N, VR_R = VR_Y + N, VR_GAIN, VR_NAN_STEP, VR_NAN_INDEX, VR_USE_INF, VR_ERROR_STEP,
+       VR_GROWTH, VR_W, N_VR };
 
 typedef struct {
     unsigned magic;
@@ -47,6 +49,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     u->s.magic = MAGIC;
     u->s.v[VR_GAIN] = 1.0;
     u->s.v[VR_NAN_STEP] = u->s.v[VR_ERROR_STEP] = -1;
+    u->s.v[VR_GROWTH] = u->s.v[VR_W] = 1.0;
     return u;
 }
 
@@ -76,6 +79,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     u->s.magic = MAGIC;
     u->s.v[VR_GAIN] = 1.0;
     u->s.v[VR_NAN_STEP] = u->s.v[VR_ERROR_STEP] = -1;
+    u->s.v[VR_GROWTH] = u->s.v[VR_W] = 1.0;
     return fmi2OK;
 }
 
@@ -96,7 +100,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Unit *u = c;
     if (!u || (n && (!vr || !value))) return fmi2Error;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_VR || (vr[i] >= VR_Y && vr[i] < VR_R)) {
+        if (vr[i] >= N_VR || (vr[i] >= VR_Y && vr[i] < VR_R) || vr[i] == VR_W) {
             log_error(u, "fmi2SetReal: not an input or parameter");
             return fmi2Error;
         }
@@ -120,6 +124,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         long j = (long)s->v[VR_NAN_INDEX];
         if (j >= 1 && j <= N) s->v[VR_Y + j - 1] = s->v[VR_USE_INF] != 0 ? INFINITY : NAN;
     }
+    s->v[VR_W] *= s->v[VR_GROWTH];
     s->k++;
     return fmi2OK;
 }

@@ -2,7 +2,8 @@
 
 y = gain·x, N inputs and outputs plus the reward input r (the port convention), with parameters
 that make it misbehave at a chosen step: `nan_step`/`nan_index`/`use_inf` (an output turns NaN or
-Inf), `error_step` (fmi2DoStep returns fmi2Error from that step on).
+Inf), `error_step` (fmi2DoStep returns fmi2Error from that step on), `growth` (the local `w` is
+multiplied by it every step: learning that diverges).
 """
 
 import subprocess
@@ -13,7 +14,7 @@ import fmpy
 
 HERE = Path(__file__).parent
 GUID = "{faulty-unit}"
-PARAMETERS = [("gain", 1.0), ("nan_step", -1), ("nan_index", 1), ("use_inf", 0), ("error_step", -1)]
+PARAMETERS = [("gain", 1.0), ("nan_step", -1), ("nan_index", 1), ("use_inf", 0), ("error_step", -1), ("growth", 1.0)]
 
 
 def model_description(n):
@@ -25,6 +26,7 @@ def model_description(n):
     rows.append(f'<ScalarVariable name="r" valueReference="{2 * n}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>')
     for k, (name, start) in enumerate(PARAMETERS):
         rows.append(f'<ScalarVariable name="{name}" valueReference="{2 * n + 1 + k}" causality="parameter" variability="tunable"><Real start="{start}"/></ScalarVariable>')
+    rows.append(f'<ScalarVariable name="w" valueReference="{2 * n + 1 + len(PARAMETERS)}" causality="local" variability="continuous" initial="exact"><Real start="1"/></ScalarVariable>')
     outputs = "".join(f'<Unknown index="{n + j + 1}" dependencies=""/>' for j in range(n))
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             f'<fmiModelDescription fmiVersion="2.0" modelName="Faulty" guid="{GUID}" variableNamingConvention="structured" numberOfEventIndicators="0">'

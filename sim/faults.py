@@ -1,0 +1,184 @@
+"""Faults of a unit during a run: an error status, non-finite outputs, diverging learning.
+
+Each becomes a `UnitFault` (a `HomeoError`: one line, no traceback) naming the unit, the control
+step k, the time t_k and the variable or FMI function at fault, plus the unit's last error message
+from its logger. The run loop stops at the first fault; what was computed up to that step stays in
+the run folder (see `sim.run`), together with the fault.
+"""
+
+import collections
+import ctypes
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+
+from homeo.errors import HomeoError
+
+# A learned variable larger than this in magnitude counts as diverged (homeokinetic C, A stay O(1)).
+DIVERGENCE_BOUND = 1e6
+
+
+class UnitFault(HomeoError):
+    """A unit failed mid-run. Attributes: unit, step, t, variable (or FMI function), what."""
+
+    def __init__(self, unit, step, t, variable, what):
+        self.unit, self.step, self.t, self.variable, self.what = unit, step, t, variable, what
+        super().__init__(f"units.{unit}: {variable} {what} at step {step} (t = {t:.6g} s); "
+                         f"the run stopped there")
+
+
+class UnitLog:
+    """Keeps a unit's last log messages (status, category, text) from its FMI logger callback.
+
+    `fmi2_callbacks()` gives FMPy's callback structure (with FMPy's native proxy that formats the
+    variadic FMI 2 arguments), `fmi3_logger()` the FMI 3 log function; both must stay referenced
+    while the instance lives (this object holds them).
+    """
+
+    STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+    def __init__(self, keep=20):
+        self.messages = collections.deque(maxlen=keep)
+        self._keep_alive = []
+
+    def _record(self, status, category, message):
+        def text(s):
+            return s.decode("utf-8", "replace") if isinstance(s, bytes) else str(s or "")
+
+        self.messages.append((int(status), text(category), text(message)))
+
+    def fmi2_callbacks(self):
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.fmi2 import calloc, free
+
+        def logger(env, name, status, category, message):
+            self._record(status, category, message)
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # no native proxy for this platform: messages keep their format string
+            pass
+        self._keep_alive.append(cb)
+        return cb
+
+    def fmi3_logger(self):
+        def logger(env, status, category, message):
+            self._record(status, category, message)
+
+        return logger
+
+    def last_error(self):
+        """The most recent message with status warning or worse, as 'status: text', or ''."""
+        for status, _, text in reversed(self.messages):
+            if status >= 1:
+                return f"{self.STATUS[status] if status < 6 else status}: {text}"
+        return ""
+
+
+def call_failed(unit, step, t, exc, log=None):
+    """The UnitFault for an FMI call that returned an error status (FMPy's FMICallException)."""
+    status = getattr(exc, "status", None)
+    label = UnitLog.STATUS[status] if isinstance(status, int) and 0 <= status < 6 else str(status)
+    what = f"returned status {label}"
+    last = log.last_error() if log is not None else ""
+    if last:
+        what += f" (the unit said: {last})"
+    return UnitFault(unit, step, t, getattr(exc, "function", "an FMI call"), what)
+
+
+def check_outputs(unit, step, t, values, name="y"):
+    """Raise a UnitFault naming the first non-finite element `y[j]` (1-based) of `values`."""
+    if np.all(np.isfinite(values)):
+        return
+    j = int(np.flatnonzero(~np.isfinite(values))[0])
+    raise UnitFault(unit, step, t, f"output {name}[{j + 1}]", f"is {float(values[j])!r}")
+
+
+def learned_variables(md):
+    """[(name, value references, element count, shape)] of a unit's Real/Float64 locals.
+
+    FMI 2: each scalar local (e.g. `C[3,4]`) is its own entry; FMI 3: one entry per array.
+    """
+    out = []
+    for v in md.modelVariables:
+        if v.causality == "local" and v.type in ("Real", "Float64"):
+            shape = tuple(int(s) for s in v.shape) if getattr(v, "shape", None) else ()
+            out.append((v.name, v.valueReference, int(np.prod(shape)) if shape else 1, shape))
+    return out
+
+
+def _element_name(name, shape, flat):
+    """`C[i,j]` (1-based) for element `flat` of an FMI 3 array `C` of `shape`."""
+    if not shape:
+        return name
+    idx = np.unravel_index(flat, shape)
+    return f"{name}[{','.join(str(int(i) + 1) for i in idx)}]"
+
+
+def check_learning(unit, step, t, names, values, shapes=None, bound=DIVERGENCE_BOUND):
+    """Raise a UnitFault if a learned value is non-finite or larger than `bound` in magnitude.
+
+    `names[i]` is the variable of `values[i]` (FMI 2), or, with `shapes`, `names`/`shapes` describe
+    consecutive arrays laid out in `values` (FMI 3).
+    """
+    values = np.asarray(values, dtype=float)
+    bad = ~np.isfinite(values) | (np.abs(values) > bound)
+    if not bad.any():
+        return
+    i = int(np.flatnonzero(bad)[0])
+    if shapes is None:
+        variable = names[i]
+    else:
+        offset = 0
+        for name, shape in zip(names, shapes):
+            size = int(np.prod(shape)) if shape else 1
+            if i < offset + size:
+                variable = _element_name(name, shape, i - offset)
+                break
+            offset += size
+    what = f"is {float(values[i])!r}" if not np.isfinite(values[i]) else f"is {values[i]:.3g}, beyond ±{bound:g}"
+    raise UnitFault(unit, step, t, f"learned {variable}", f"{what}: learning diverged")
+
+
+def as_fault(unit, step, t, exc, log=None):
+    """Convert an exception raised by a unit call into a UnitFault (others pass through)."""
+    if isinstance(exc, FMICallException):
+        return call_failed(unit, step, t, exc, log)
+    return exc
+
+
+class LearnedCheck:
+    """Reads a unit's learned locals (Real/Float64 `local` variables) and checks them.
+
+    Calling it with (step, t) raises a UnitFault when one is non-finite or beyond `bound`. A unit
+    without locals (or a Python unit) is never at fault here.
+    """
+
+    def __init__(self, unit, bound=DIVERGENCE_BOUND):
+        self.unit, self.bound = unit, bound
+        md = getattr(unit, "md", None)
+        self.variables = learned_variables(md) if md is not None else []
+        self.refs = [vr for _, vr, _, _ in self.variables]
+        self.count = sum(n for _, _, n, _ in self.variables)
+
+    def __call__(self, step, t):
+        if not self.variables or getattr(self.unit, "fmu", None) is None:
+            return
+        f = self.unit.fmu
+        try:
+            if self.unit.fmi3:
+                values = f.getFloat64(self.refs, nValues=self.count)
+            else:
+                values = f.getReal(self.refs)
+        except FMICallException as e:
+            raise call_failed(self.unit.name, step, t, e, getattr(self.unit, "log", None)) from None
+        names = [v[0] for v in self.variables]
+        shapes = [v[3] for v in self.variables] if self.unit.fmi3 else None
+        check_learning(self.unit.name, step, t, names, values, shapes, self.bound)
