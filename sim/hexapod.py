@@ -22,9 +22,32 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet
-import pybullet_data
-from pybullet_utils.bullet_client import BulletClient
+
+
+@contextlib.contextmanager
+def _quiet(stream):
+    """Silence what the Bullet library prints on `stream` (its build time on import, a stray
+    'argv[0]=' on connect): those lines come from C, below Python's sys.stdout/sys.stderr."""
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    stream.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
+with _quiet(sys.stderr):
+    import pybullet
+import pybullet_data  # noqa: E402
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
 LEG_NAMES = ("RR", "RL", "MR", "ML", "FR", "FL")
 TRIPODS = ((0, 3, 4), (1, 2, 5))
@@ -194,25 +217,6 @@ def hexapod_urdf(p):
 # The world
 # ---------------------------------------------------------------------------------------------
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """Silence what the Bullet library prints on stdout while connecting (a stray 'argv[0]=')."""
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(fd)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), fd)
-            yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-
-
 class Hexapod:
     """The hexapod standing on a plane in its own headless PyBullet client.
 
@@ -223,7 +227,7 @@ class Hexapod:
 
     def __init__(self, robot=RobotParams(), physics=PhysicsParams(), fixed_base=False):
         self.robot, self.physics = robot, physics
-        with _quiet_stdout():
+        with _quiet(sys.stdout):
             self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self._build(fixed_base)
         self._limits = np.array([robot.lift_limit, robot.swing_limit] * N_LEGS)

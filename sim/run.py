@@ -141,6 +141,7 @@ def summarise(config, rows, final_pose, wall_time, steps_planned):
         "finite": bool(np.all(np.isfinite(rows))),
         "upside_down_at_end": bool(final_pose[-1] < 0.0),
         "min_up": float(np.min(up)) if steps else 1.0,
+        "final_position": [float(v) for v in final_pose[:3]],
         "coordination_window": [float(half[0, 0]), float(rows[-1, 0] + h)] if steps else [0.0, 0.0],
     }
     if steps >= 4:
