@@ -18,10 +18,31 @@ def _gradcheck(args):
 
 
 def _demo(args):
-    from sim.lag_demo import run_lag_demo
+    from sim.demo import demo, describe
 
-    path = run_lag_demo(args.out)
-    print(f"demo: homeokinetic controller on a 4-joint lag plant; figure written to {path}")
+    result = demo(out=args.out, duration=args.duration)
+    print("demo: the homeokinetic unit on the hexapod, from rest, sensor noise on")
+    print(describe(result))
+    return 0
+
+
+def _run(args):
+    from sim.config import load_config
+
+    config = load_config(args.config, overrides=args.set, controller=args.controller,
+                         duration=args.duration, seed=args.seed)
+    from sim.demo import describe
+    from sim.run import run
+
+    print(describe(run(config, out=args.out, where=args.config)))
+    return 0
+
+
+def _bench(args):
+    from sim.bench import bench_cosim, format_cosim
+
+    if args.what in ("cosim", "all"):
+        print(format_cosim(bench_cosim(args.config, duration=args.duration, repeats=args.repeats)))
     return 0
 
 
@@ -33,9 +54,27 @@ def build_parser():
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_gradcheck)
 
-    p = sub.add_parser("demo", help="run the main demonstration")
-    p.add_argument("--out", default="runs/demo")
+    p = sub.add_parser("demo", help="build the units if needed and run the default environment")
+    p.add_argument("--out", default=None, help="folder for run folders (default: output.dir, runs/)")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds (default 60)")
     p.set_defaults(func=_demo)
+
+    p = sub.add_parser("run", help="run a co-simulation environment and write a run folder")
+    p.add_argument("config", nargs="?", default="environment.toml", help="environment file")
+    p.add_argument("--controller", metavar="PATH", help="swap the controller FMU (its own defaults)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated seconds")
+    p.add_argument("--seed", type=int, metavar="N", help="root seed")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override any key, e.g. physics.dt=0.005 (repeatable)")
+    p.add_argument("--out", metavar="DIR", help="folder for run folders (default: output.dir)")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
+    p.add_argument("what", choices=["cosim", "all"], help="cosim: full loop vs bare physics loop")
+    p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
+    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
+    p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
+    p.set_defaults(func=_bench)
     return parser
 
 
