@@ -26,11 +26,16 @@ demo: units
 test: units
 	OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q
 
+# JupyterLab on the tutorial series (LAB_ARGS=--no-browser on a headless machine).
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab notebooks/
+	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $(LAB_ARGS)
 
+# The site, warnings as errors. The tutorials are executed through myst-nb's cache (a notebook runs
+# again only when it changed), in fast mode unless HOMEO_FAST=0. No MPLBACKEND here: the notebooks'
+# kernels must keep their inline backend so that the figures appear on the pages.
+HOMEO_FAST ?= 1
 docs: units
-	MPLBACKEND=Agg HOMEO_FAST=1 $(VENV)/bin/sphinx-build -W -b html docs docs/_build/html
+	env -u MPLBACKEND HOMEO_FAST=$(HOMEO_FAST) $(VENV)/bin/sphinx-build -W --keep-going -b html docs docs/_build/html
 
 bench: units
 	$(VENV)/bin/homeo bench all

@@ -1,0 +1,217 @@
+"""Sphinx helpers of the homeo documentation: pages generated from the code so they cannot drift.
+
+Both directives are for MyST pages: they write MyST (headings, fenced directives) and parse it in
+place.
+
+- ``homeo-cli``: the command-line reference, one section per (sub)command, from the argparse parser
+  that `homeo` itself uses (`homeo.cli.build_parser`).
+- ``homeo-api <package>``: the API reference of every module of a package, found by walking it,
+  rendered by autodoc from the docstrings.
+- docstrings are written as plain text shaped like the maths (indented equation blocks, ∘, ᵀ, |v|,
+  **params); `plain_docstring` turns each into reStructuredText that shows it as written: indented
+  blocks become literal blocks, characters with a meaning in reStructuredText are escaped, and
+  `single backticks` become code.
+"""
+
+import argparse
+import importlib
+import pkgutil
+import re
+
+from docutils import nodes
+from docutils.statemachine import StringList
+from sphinx.util.docutils import SphinxDirective
+from sphinx.util.nodes import nested_parse_with_titles
+
+# ---------------------------------------------------------------------------------------------
+# The CLI reference
+# ---------------------------------------------------------------------------------------------
+
+
+def iter_commands(parser, words=()):
+    """Yield (words, parser) for a parser and, depth first, every subcommand under it."""
+    yield words, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from iter_commands(sub, (*words, name))
+
+
+class CliDirective(SphinxDirective):
+    """Render `homeo --help` and the help of every subcommand, each in its own section."""
+
+    has_content = False
+
+    def run(self):
+        from homeo.cli import build_parser
+
+        parser = build_parser()
+        lines = []
+        for words, sub in iter_commands(parser):
+            title = " ".join(("homeo", *words))
+            lines += [f"{'#' * min(2 + max(len(words) - 1, 0), 4)} `{title}`", "", "````text"]
+            lines += sub.format_help().rstrip().splitlines()
+            lines += ["````", ""]
+        node = nodes.section()
+        node.document = self.state.document
+        nested_parse_with_titles(self.state, StringList(lines, source="homeo.cli.build_parser"), node)
+        return node.children
+
+
+# ---------------------------------------------------------------------------------------------
+# The API reference
+# ---------------------------------------------------------------------------------------------
+
+
+def iter_modules(package):
+    """The names of `package` and all its modules and subpackages, sorted."""
+    pkg = importlib.import_module(package)
+    names = [package]
+    for info in pkgutil.walk_packages(pkg.__path__, prefix=package + "."):
+        names.append(info.name)
+    return sorted(names)
+
+
+class ApiDirective(SphinxDirective):
+    """``homeo-api <package>``: one section per module, with autodoc's automodule and its members."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self):
+        lines = []
+        for name in iter_modules(self.arguments[0]):
+            # autodoc writes reStructuredText, so it runs inside eval-rst
+            lines += [f"## `{name}`", "", "```{eval-rst}", f".. automodule:: {name}", "   :members:",
+                      "```", ""]
+        node = nodes.section()
+        node.document = self.state.document
+        nested_parse_with_titles(self.state, StringList(lines, source=f"api of {self.arguments[0]}"), node)
+        return node.children
+
+
+# ---------------------------------------------------------------------------------------------
+# Plain-text docstrings to reStructuredText
+# ---------------------------------------------------------------------------------------------
+
+_BULLET = re.compile(r"^(\s*)([-*+]|\d+\.)\s+\S")
+_RULE = re.compile(r"^\s*([=\-~^#*])\1{2,}\s*$")
+_CODE = re.compile(r"(?<![`:\w])`([^`\n]+)`(?![`\w])")
+_TRAILING_UNDERSCORE = re.compile(r"(\w)_(?=[\s\-.,:;!?/'\")\]}>]|$)")
+
+
+def escape_text(line):
+    """Escape a line of prose: backslashes, *, |, a trailing _ and stray backticks; `x` → ``x``."""
+    parts = []
+    pos = 0
+    for m in _CODE.finditer(line):
+        parts.append(_escape_plain(line[pos:m.start()]))
+        parts.append("``" + m.group(1).strip() + "``" if m.group(1).strip() else "")
+        pos = m.end()
+    parts.append(_escape_plain(line[pos:]))
+    return "".join(parts)
+
+
+def _escape_plain(text):
+    text = text.replace("\\", "\\\\")
+    for ch in "*|`":
+        text = text.replace(ch, "\\" + ch)
+    return _TRAILING_UNDERSCORE.sub(r"\1\\_", text)
+
+
+def plain_to_rst(lines):
+    """Convert a prepared (dedented) docstring to reStructuredText that displays as written.
+
+    Paragraphs stay paragraphs; a bullet list stays a list (its continuation lines may be indented);
+    any other indented block becomes a literal block; "-----" rules under a word become a rubric.
+    """
+    out = []
+    in_literal = False
+    in_list = False
+    for line in lines:
+        stripped = line.strip()
+        indent = len(line) - len(line.lstrip())
+        if not stripped:
+            out.append("")
+            in_list = False
+            continue
+        if _RULE.match(line) and out and out[-1].strip():
+            out[-1] = f".. rubric:: {out[-1].strip()}"
+            out.append("")
+            continue
+        if in_literal and indent > 0:
+            out.append("    " + line)
+            continue
+        if in_literal:
+            in_literal = False
+            if out[-1].strip():
+                out.append("")
+        if _BULLET.match(line) and indent == 0:
+            if out and out[-1].strip() and not in_list:
+                out.append("")
+            in_list = True
+            out.append(escape_text(line))
+            continue
+        if in_list and indent > 0:
+            out.append(" " * indent + escape_text(line.lstrip()))
+            continue
+        if indent > 0:
+            if out and out[-1].strip():
+                out.append("")
+            out += ["::", ""]
+            out.append("    " + line)
+            in_literal = True
+            continue
+        if in_list:
+            out.append("")
+            in_list = False
+        out.append(escape_text(line))
+    return out
+
+
+def plain_docstring(app, what, name, obj, options, lines):
+    """autodoc-process-docstring: replace `lines` in place by their reStructuredText form."""
+    lines[:] = plain_to_rst(list(lines))
+
+
+# ---------------------------------------------------------------------------------------------
+# Toctree globs for pages that may not exist yet
+# ---------------------------------------------------------------------------------------------
+
+_GLOB = re.compile(r"[*?\[]")
+
+
+def drop_empty_globs(app, docname, source):
+    """source-read: in toctrees, drop glob entries that match no document (Sphinx warns on them,
+    without a warning type that `suppress_warnings` could name). Pages that other parts of the
+    project write later (a unit reference, more theory pages) then appear once they exist."""
+    from sphinx.util.matching import patfilter
+    from sphinx.util.osutil import SEP
+
+    found = set(app.env.found_docs) - {docname}
+    base = docname.rsplit(SEP, 1)[0] + SEP if SEP in docname else ""
+    out, in_toctree = [], False
+    for line in source[0].splitlines(keepends=True):
+        stripped = line.strip()
+        if stripped.startswith("```{toctree}"):
+            in_toctree, remaining = True, set(found)
+        elif in_toctree and stripped.startswith("```"):
+            in_toctree = False
+        elif in_toctree and stripped and not stripped.startswith(":"):
+            if _GLOB.search(stripped):
+                matched = patfilter(remaining, base + stripped)
+                if not matched:
+                    continue
+                remaining -= set(matched)
+            else:
+                remaining.discard(base + stripped)
+        out.append(line)
+    source[0] = "".join(out)
+
+
+def setup(app):
+    app.connect("source-read", drop_empty_globs)
+    app.add_directive("homeo-cli", CliDirective)
+    app.add_directive("homeo-api", ApiDirective)
+    app.connect("autodoc-process-docstring", plain_docstring)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}

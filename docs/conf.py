@@ -1,0 +1,56 @@
+"""Sphinx configuration of the homeo documentation (`make docs`).
+
+The tutorials are the notebooks of `notebooks/` (reached through the `tutorials` link), rendered by
+myst-nb. They are executed through myst-nb's cache: a notebook runs again only when its code
+changed. HOMEO_DOCS_EXECUTE overrides the mode ("off" renders them without outputs: the test suite
+does that, because it executes every notebook in its own test).
+"""
+
+import os
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE / "_ext"))
+
+import homeo  # noqa: E402
+
+project = "homeo"
+author = "The homeo developers"
+copyright = "the homeo developers"
+release = version = homeo.__version__
+
+extensions = ["myst_nb", "sphinx.ext.autodoc", "homeo_docs"]
+source_suffix = {".md": "myst-nb", ".ipynb": "myst-nb"}
+exclude_patterns = ["_build", "**/.ipynb_checkpoints", "_ext"]
+root_doc = "index"
+
+# Markdown
+myst_enable_extensions = ["dollarmath", "colon_fence"]
+myst_heading_anchors = 3
+
+# Notebooks
+nb_execution_mode = os.environ.get("HOMEO_DOCS_EXECUTE", "cache")
+nb_execution_cache_path = str(HERE / "_build" / ".jupyter_cache")
+nb_execution_timeout = 900
+nb_execution_raise_on_error = True
+nb_execution_in_temp = True
+nb_merge_streams = True
+
+# API reference
+autodoc_default_options = {"member-order": "bysource"}
+autodoc_typehints = "description"
+autodoc_inherit_docstrings = False
+
+# Pages that other parts of the project may or may not have written yet are listed as globs in
+# the toctrees; a glob that matches nothing is not an error.
+suppress_warnings = ["toc.empty_glob"]
+
+html_theme = "sphinx_book_theme"
+html_title = "homeo"
+html_theme_options = {
+    "show_toc_level": 2,
+    "use_download_button": True,
+    "home_page_in_toc": True,
+}
+html_static_path = []
