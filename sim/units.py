@@ -288,6 +288,7 @@ class PythonUnit:
 
     def set_inputs(self, x, y=None, r=0.0):
         self.x[:] = x
+        self.y_in = None if y is None else np.array(y)
         self.r = r
 
     def do_step(self, t, h):
