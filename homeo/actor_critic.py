@@ -312,6 +312,7 @@ class ActorCritic:
         self.W_A, flipped = propagate(self.W_A, self.w_V, self.net, self.params["propagate_mode"])
         self.flipped = int(np.sum(flipped))
         self.switched_at = self.k
+        self.noise_prev = np.zeros(self.m)  # no probe was applied in pre-training: nothing to credit
         self.params = self._resolve({**self.params, "phase": 1})
         return self.flipped
 

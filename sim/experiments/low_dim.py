@@ -1,0 +1,233 @@
+"""The seed's low-dimensional task: a 2-DoF virtual leg learns to walk by actor-critic RL, from a
+random actor or after homeokinetic pre-training (seed Figs. 2 and 3).
+
+The virtual leg (`sim.wiring`, wiring 'virtual_leg'): one (lift, swing) command drives all six legs,
+tripod {0, 3, 4} in phase and {1, 2, 5} in anti-phase; its two sensors are the sign-corrected mean
+(lift, swing) over the six legs. Everything runs through the co-simulation master:
+
+- condition R (random init): the ActorCritic unit is the controller from t = 0;
+- condition H (pre-trained): the 2 × 2 Homeokinetic unit drives while the ActorCritic unit observes
+  (it sees x, r and the driver's last command y, fits its actor to the driver's pre-activation and
+  learns the critic on-policy); at the switch the actor is propagated (keep where V > 0, negate where
+  V < 0) and the ActorCritic unit becomes the controller, on the same time axis.
+
+Rewards given to the critic: 'speed' = |forward speed| (the seed's walking reward; the master's r
+is the trunk's forward displacement over the control interval / h), 'lift' = the virtual leg's lift
+sensor x₁ (the seed's Fig. 2 toy reward, "related to the vertical position of one leg").
+
+Progress is measured as the net speed over `window`-second windows (|displacement| / window): a
+per-step |v| also pays for shuffling in place.
+"""
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from homeo.actor_critic import ActorCritic
+from homeo.errors import HomeoError
+from homeo.homeokinetic import Homeokinetic
+from sim.hexapod import Hexapod, PhysicsParams, RobotParams
+from sim.master import COLUMNS, Master
+
+HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
+ACTOR_CRITIC = {"grid": 7, "tau": 1.0, "eta_V": 1.0, "eta_A": 5.0, "sigma0": 0.5, "tau_n": 0.1,
+                "actor_init": 0.1, "eps_H": 0.02, "schedule": 0, "output": 0}
+REWARDS = ("speed", "lift")
+
+
+@dataclass
+class LowDimConfig:
+    """One low-dimensional run. Times in seconds; `homeokinetic` and `actor_critic` are parameter
+    dicts for `homeo.homeokinetic.PARAMS` and `homeo.actor_critic.PARAMS` (merged over the defaults
+    above, the prototype's working settings); `switch` is 'fixed' (at `pretrain`) or 'rule' (the
+    ActorCritic switch rule, checked every window, at the latest at `pretrain`).
+
+    `virtual_noise` is the std of the sensor noise on the virtual leg's two sensors: the master adds
+    Gaussian noise of std virtual_noise·√6 to each of the 12 joints, and the sign-corrected mean over
+    six legs brings it back to virtual_noise (0.05: the prototype's setting; with 0.05 per joint,
+    i.e. 0.02 on the virtual leg, homeokinesis found no limit cycle)."""
+
+    duration: float = 2400.0
+    pretrain: float = 600.0
+    switch: str = "fixed"
+    window: float = 5.0
+    control_interval: float = 0.01
+    virtual_noise: float = 0.05
+    reward: str = "speed"
+    homeokinetic: dict = field(default_factory=dict)
+    actor_critic: dict = field(default_factory=dict)
+    root_seed: int = 0
+
+    def check(self):
+        """Refuse inconsistent settings with one line naming the key."""
+        if self.switch not in ("fixed", "rule"):
+            raise HomeoError(f"switch: expected 'fixed' or 'rule', got {self.switch!r}")
+        if self.reward not in REWARDS:
+            raise HomeoError(f"reward: expected one of {REWARDS}, got {self.reward!r}")
+        if not 0 < self.window <= self.duration:
+            raise HomeoError(f"window: expected 0 < window ≤ duration ({self.duration}), got {self.window}")
+        if not 0 <= self.pretrain < self.duration:
+            raise HomeoError(f"pretrain: expected 0 ≤ pretrain < duration ({self.duration}), got {self.pretrain}")
+        steps = self.window / self.control_interval
+        if abs(steps - round(steps)) > 1e-9:
+            raise HomeoError(f"window: expected a whole number of control intervals "
+                             f"({self.control_interval}), got {self.window}")
+        return self
+
+
+# ---------------------------------------------------------------------------------------------
+# numpy controllers as units of the master (same interface as sim.units.FmuUnit)
+# ---------------------------------------------------------------------------------------------
+
+class NumpyUnit:
+    """A numpy controller in the master's loop: `set_inputs(x, y, r)`, `do_step(t, h)`, `outputs`.
+
+    kind 'homeokinetic': y = ctrl.step(x). kind 'actor_critic': y = ctrl.step(x, reward(x, r), y_prev)
+    — as an observer it receives the motor commands y_{k−1} through the master (observer convention).
+    """
+
+    def __init__(self, ctrl, kind, name, role="controller", reward=None):
+        self.ctrl, self.kind, self.name, self.role, self.reward = ctrl, kind, name, role, reward
+        self.x = np.zeros(ctrl.n)
+        self.y_in = np.zeros(ctrl.m)
+        self.r = 0.0
+        self.outputs = np.zeros(ctrl.m)
+        self.parameters = dict(ctrl.params)
+        self.path = self.info = None
+
+    n_inputs = property(lambda self: self.ctrl.n)
+    n_outputs = property(lambda self: self.ctrl.m)
+
+    def set_inputs(self, x, y=None, r=0.0):
+        self.x[:] = x
+        if y is not None:
+            self.y_in[:] = y
+        self.r = r
+
+    def do_step(self, t, h):
+        if self.kind == "homeokinetic":
+            self.outputs[:] = self.ctrl.step(self.x)
+        else:
+            self.outputs[:] = self.ctrl.step(self.x, self.reward(self.x, self.r), self.y_in)
+
+    def read_local(self, name):
+        return self.ctrl.inspect().get(name)
+
+    def close(self):
+        pass
+
+
+def reward_function(kind):
+    """r for the critic from the virtual sensors x and the master's forward speed v."""
+    if kind == "speed":
+        return lambda x, v: abs(v)
+    return lambda x, v: float(x[0])
+
+
+def component_seeds(root_seed, seed):
+    """Seeds of one run from SeedSequence([root, seed]), spawned in a fixed order:
+    (sensor-noise Generator seed sequence, homeokinetic seed, actor-critic seed). The two conditions
+    of one seed share them: same noise stream, same initial actor."""
+    noise, homeo, ac = np.random.SeedSequence([int(root_seed), int(seed)]).spawn(3)
+    return noise, int(homeo.generate_state(1)[0] >> 1), int(ac.generate_state(1, np.uint64)[0] >> 1)
+
+
+def _actor_critic(config, seed, **extra):
+    params = {**ACTOR_CRITIC, **config.actor_critic, "dt": config.control_interval, "seed": seed, **extra}
+    return ActorCritic(2, 2, **params)
+
+
+# ---------------------------------------------------------------------------------------------
+# One run of condition R or H
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class RunOutcome:
+    """What one run of one condition produced (small: summaries per window, weights at key times)."""
+
+    condition: str
+    seed: int
+    t: np.ndarray            # window end times (s)
+    v5: np.ndarray           # signed net forward speed per window (m/s)
+    reward: np.ndarray       # mean critic reward per window
+    up_min: np.ndarray       # lowest up-axis z per window (< 0: upside down)
+    switch_time: float       # s; 0 for R
+    flipped: int             # centres the propagation negated (−1 for R)
+    fit_error: float         # low-passed fit error at the switch (nan for R)
+    W_A_init: np.ndarray
+    W_A_switch: np.ndarray   # before propagation (H) / = init (R)
+    W_A_final: np.ndarray
+    w_V_switch: np.ndarray
+    w_V_final: np.ndarray
+    C_switch: np.ndarray     # homeokinetic C at the switch (zeros for R)
+
+
+def _run_windows(master, n_windows, window_steps, rows, hexapod, out, stop=None):
+    """Run whole windows; append (t_end, v5, mean r, min up) to `out`; stop early when stop() is true."""
+    for _ in range(n_windows):
+        x0 = hexapod.trunk_position()[0]
+        master.run(window_steps, rows=rows)
+        x1 = hexapod.trunk_position()[0]
+        h = master.h
+        out.append((master.t0 + master.k * h, (x1 - x0) / (window_steps * h),
+                    float(np.mean(rows[:, COLUMNS.index("r")])), float(np.min(rows[:, COLUMNS.index("up")]))))
+        if stop is not None and stop():
+            return True
+    return False
+
+
+def run_condition(config, seed, condition):
+    """Run condition 'R' or 'H' of `config` (a LowDimConfig) for seed `seed`; returns a RunOutcome."""
+    config.check()
+    if condition not in ("R", "H"):
+        raise HomeoError(f"condition: expected 'R' or 'H', got {condition!r}")
+    noise_ss, homeo_seed, ac_seed = component_seeds(config.root_seed, seed)
+    h = config.control_interval
+    window_steps = int(round(config.window / h))
+    n_windows = int(round(config.duration / config.window))
+    rng = np.random.default_rng(noise_ss)
+    reward = reward_function(config.reward)
+    rows = np.zeros((window_steps, len(COLUMNS)))
+    physics = PhysicsParams()
+    out = []
+    noise = config.virtual_noise * math.sqrt(6.0)
+    with Hexapod(RobotParams(sensor_noise=noise), physics) as hexapod:
+        if condition == "R":
+            ac = _actor_critic(config, ac_seed, phase=1)
+            W_init = ac.W_A.copy()
+            unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
+            master = Master(hexapod, [(unit, "virtual_leg")], h, noise, rng)
+            _run_windows(master, n_windows, window_steps, rows, hexapod, out)
+            W_switch, w_V_switch, C_switch, t_switch, flipped, fit = W_init, ac.w_V * 0, np.zeros((2, 2)), 0.0, -1, math.nan
+        else:
+            hk = Homeokinetic(2, 2, **{**HOMEOKINETIC, **config.homeokinetic, "seed": homeo_seed % 2**31})
+            ac = _actor_critic(config, ac_seed, phase=0)
+            W_init = ac.W_A.copy()
+            driver = NumpyUnit(hk, "homeokinetic", "homeokinetic")
+            observer = NumpyUnit(ac, "actor_critic", "actor_critic", role="observer", reward=reward)
+            master = Master(hexapod, [(driver, "virtual_leg"), (observer, "virtual_leg")], h,
+                            noise, rng)
+            pre_windows = int(round(config.pretrain / config.window))
+            stop = ac.switch_ready if config.switch == "rule" else None
+            _run_windows(master, pre_windows, window_steps, rows, hexapod, out, stop)
+            t_switch = master.t0 + master.k * h
+            W_switch, w_V_switch, C_switch, fit = ac.W_A.copy(), ac.w_V.copy(), hk.C.copy(), ac.fit_error
+            flipped = ac.switch_to_rl()
+            unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
+            master = Master(hexapod, [(unit, "virtual_leg")], h, noise, rng, t0=t_switch)
+            _run_windows(master, n_windows - len(out), window_steps, rows, hexapod, out)
+    t, v5, r, up = (np.array(c) for c in zip(*out))
+    return RunOutcome(condition, int(seed), t, v5, r, up, float(t_switch), int(flipped), float(fit),
+                      W_init, W_switch, ac.W_A.copy(), w_V_switch, ac.w_V.copy(), C_switch)
+
+
+def run_task(task):
+    """Sweep entry point: task = (config as dict, seed, condition) → RunOutcome (picklable)."""
+    config, seed, condition = task
+    return run_condition(LowDimConfig(**config), seed, condition)
+
+
+def config_dict(config):
+    """A LowDimConfig as a plain dict (for sweeps and summary.json)."""
+    return asdict(config)
