@@ -32,15 +32,21 @@ def _zeta(C, c, x, eta, z_clip=None):
     return eta / (1 - g * g)
 
 
-def _error(C, c, D, x, eta, lam=None, z_clip=None):
+def _solve(A, b, linsol=None):
+    """A⁻¹b; `linsol` names a CasADi linear solver plugin for MX (e.g. "ldl" for the symmetric
+    positive definite matrices of the regularised rule), None keeps CasADi's default."""
+    return ca.solve(A, b) if linsol is None else ca.solve(A, b, linsol)
+
+
+def _error(C, c, D, x, eta, lam=None, z_clip=None, linsol=None):
     """E = ‖R⁻¹ζ‖² (λ = None) or E_λ = ‖Rᵀ(RRᵀ + λI)⁻¹ζ‖², R = CD."""
     zeta = _zeta(C, c, x, eta, z_clip)
     R = C @ D
     if lam is None:
-        nu = ca.solve(R, zeta)
+        nu = _solve(R, zeta, linsol)
     else:
         m = R.shape[0]
-        nu = R.T @ ca.solve(R @ R.T + lam * ca.DM.eye(m), zeta)
+        nu = R.T @ _solve(R @ R.T + lam * ca.DM.eye(m), zeta, linsol)
     return ca.sumsqr(nu)
 
 
@@ -91,7 +97,7 @@ def seed_closed_form(n, m, kind="MX"):
 STEP_PARAMS = ("eps_C", "eps_A", "lam", "eta_clip", "z_clip", "dC_clip", "dc_clip", "dD_clip")
 
 
-def controller_step(n, m, kind="MX"):
+def controller_step(n, m, kind="MX", linsol=None):
     """`homeokinetic_step` — one full control step of `homeo.homeokinetic.Homeokinetic`.
 
     Inputs: C, c, D, d, x_prev, y_prev, x, the parameters of STEP_PARAMS, and `gate` (1 learns,
@@ -100,7 +106,13 @@ def controller_step(n, m, kind="MX"):
     The update of C, c is −½ ∂E_λ/∂(C, c) by automatic differentiation of the regularised error with
     g′ at clip(z, ±z_clip), holding η, D, x_prev fixed; the increments are scaled by the rates and
     the gate and clipped element-wise, as in the numpy controller.
+
+    `linsol` (MX only) selects the linear solver of the two regularised solves, (DᵀD + λI)⁻¹ and
+    (RRᵀ + λI)⁻¹, both symmetric positive definite for λ > 0: "ldl" generates C about twice as fast
+    as the default QR (docs/fmu_reference.md has the figures).
     """
+    if linsol is not None and kind != "MX":
+        raise ValueError(f"linsol: only for kind='MX', got kind={kind!r}")
     s = _sym(kind)
     C, c, D, d = s("C", m, n), s("c", m), s("D", n, m), s("d", n)
     x_prev, y_prev, x = s("x_prev", n), s("y_prev", m), s("x", n)
@@ -111,13 +123,13 @@ def controller_step(n, m, kind="MX"):
         return ca.fmin(ca.fmax(a, -b), b)
 
     xi = x - (D @ y_prev + d)                                              # Eq. 8, actual − predicted
-    eta = ca.solve(D.T @ D + p["lam"] * ca.DM.eye(m), D.T @ xi)            # Eq. 9, regularised D⁺
+    eta = _solve(D.T @ D + p["lam"] * ca.DM.eye(m), D.T @ xi, linsol)      # Eq. 9, regularised D⁺
     eta = clip(eta, p["eta_clip"])
 
     # The error as a function of fresh symbols, so that its gradient holds η, D, x_prev fixed.
     Cs, cs, Ds, xs, etas = _symbols(n, m, kind)
     lams, zcs = s("lam_"), s("z_clip_")
-    E = _error(Cs, cs, Ds, xs, etas, lams, zcs)
+    E = _error(Cs, cs, Ds, xs, etas, lams, zcs, linsol)
     grad = ca.Function("dE_lambda_clipped", [Cs, cs, Ds, xs, etas, lams, zcs],
                        [-0.5 * ca.gradient(E, Cs), -0.5 * ca.gradient(E, cs)])
     dC, dc = grad(C, c, D, x_prev, eta, p["lam"], p["z_clip"])

@@ -1,0 +1,245 @@
+"""Write everything that must agree about a unit from its declaration (`homeo.fmu.variables`):
+modelDescription.xml (FMI 2.0 and 3.0), the C header `config.h` (identifier, token, sizes, the
+`Variables` struct, value references), `variables.c` (the variable table and start values), the
+FMI 3.0 `buildDescription.xml`, and the C code of the unit's CasADi functions.
+
+The token (FMI 2.0 GUID, FMI 3.0 instantiationToken) is a placeholder here; the builder replaces it
+by a hash of the whole content (`homeo.fmu.build`).
+"""
+
+import math
+import tempfile
+from pathlib import Path
+from xml.sax.saxutils import escape, quoteattr
+
+import homeo
+
+TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
+
+_C_TYPE = {"Float64": "double", "Int32": "int32_t"}
+_C_ENUM = {
+    "Float64": "TYPE_FLOAT64", "Int32": "TYPE_INT32",
+    "parameter": "CAUSALITY_PARAMETER", "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT",
+    "local": "CAUSALITY_LOCAL", "fixed": "VARIABILITY_FIXED", "tunable": "VARIABILITY_TUNABLE",
+    "discrete": "VARIABILITY_DISCRETE", "continuous": "VARIABILITY_CONTINUOUS",
+}
+TIME_DESCRIPTION = "the communication point: the start of the next step (value reference 0, read-only)"
+LOG_CATEGORIES = (
+    ("logEvents", "initialization and other events"),
+    ("logStatusWarning", "calls that returned a warning"),
+    ("logStatusError", "calls that were refused or failed, with the reason"),
+)
+
+
+def _number(value, type_):
+    return str(int(value)) if type_ == "Int32" else repr(float(value))
+
+
+def _c_number(value, type_):
+    if math.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return repr(float(value))
+
+
+def _range_attributes(v):
+    attrs = ""
+    if math.isfinite(v.low):
+        attrs += f' min="{_number(v.low, v.type)}"'
+    if math.isfinite(v.high):
+        attrs += f' max="{_number(v.high, v.type)}"'
+    return attrs
+
+
+def _initial(v):
+    return "exact" if v.start is not None else "calculated"
+
+
+def _header(unit, fmi_version, token):
+    tool = f"homeo {homeo.__version__}"
+    token_attr = "guid" if fmi_version == 2 else "instantiationToken"
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            f'<fmiModelDescription fmiVersion="{fmi_version}.0" modelName="{unit.name}" '
+            f'{token_attr}="{token}"\n  description={quoteattr(unit.description)}\n'
+            f'  generationTool="{tool}" variableNamingConvention="structured"'
+            + (' numberOfEventIndicators="0"' if fmi_version == 2 else "") + ">\n")
+
+
+def _log_categories():
+    lines = ["  <LogCategories>"]
+    lines += [f'    <Category name="{n}" description={quoteattr(d)}/>' for n, d in LOG_CATEGORIES]
+    return lines + ["  </LogCategories>"]
+
+
+def model_description(unit, fmi_version, source_files, token=TOKEN_PLACEHOLDER):
+    """modelDescription.xml for FMI `fmi_version` (2 or 3), listing `source_files` (FMI 2.0)."""
+    if fmi_version == 2:
+        return _model_description_2(unit, source_files, token)
+    if fmi_version == 3:
+        return _model_description_3(unit, token)
+    raise ValueError(f"fmi_version: expected 2 or 3, got {fmi_version!r}")
+
+
+def _model_description_2(unit, source_files, token):
+    out = [_header(unit, 2, token).rstrip("\n")]
+    out.append(f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
+               'canGetAndSetFMUstate="true" canSerializeFMUstate="true" '
+               'canNotUseMemoryManagementFunctions="true">')
+    out.append("    <SourceFiles>")
+    out += [f'      <File name="{f}"/>' for f in source_files]
+    out.append("    </SourceFiles>")
+    out.append("  </CoSimulation>")
+    out += _log_categories()
+    out.append(f'  <DefaultExperiment startTime="0" stepSize="{unit.step_size!r}"/>')
+    out.append("  <ModelVariables>")
+    out.append(f'    <!-- 1 --><ScalarVariable name="time" valueReference="0" causality="independent" '
+               f'variability="continuous"\n      description={quoteattr(TIME_DESCRIPTION)}>')
+    out += ["      <Real/>", "    </ScalarVariable>"]
+    index, outputs = 1, []
+    refs = unit.value_references(2)
+    for v in unit.variables:
+        tag = "Real" if v.type == "Float64" else "Integer"
+        for k, name in enumerate(v.element_names()):
+            index += 1
+            if v.causality == "output":
+                outputs.append(index)
+            attrs = (f'name="{name}" valueReference="{refs[v.name] + k}" causality="{v.causality}" '
+                     f'variability="{v.variability}"')
+            if v.causality in ("parameter", "output", "local"):
+                attrs += f' initial="{_initial(v)}"'
+            out.append(f"    <!-- {index} --><ScalarVariable {attrs}\n      description={quoteattr(v.description)}>")
+            type_attrs = _range_attributes(v)
+            if v.start is not None:
+                type_attrs += f' start="{_number(v.start, v.type)}"'
+            out.append(f"      <{tag}{type_attrs}/>")
+            out.append("    </ScalarVariable>")
+    out.append("  </ModelVariables>")
+    out.append("  <ModelStructure>")
+    out.append("    <Outputs>")
+    out += [f'      <Unknown index="{i}" dependencies=""/>' for i in outputs]
+    out.append("    </Outputs>")
+    out.append("    <InitialUnknowns>")
+    out += [f'      <Unknown index="{i}" dependencies=""/>' for i in outputs]
+    out.append("    </InitialUnknowns>")
+    out.append("  </ModelStructure>")
+    out.append("</fmiModelDescription>")
+    return "\n".join(out) + "\n"
+
+
+def _model_description_3(unit, token):
+    out = [_header(unit, 3, token).rstrip("\n")]
+    out.append(f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
+               'canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" '
+               'providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false"/>')
+    out += _log_categories()
+    out.append(f'  <DefaultExperiment startTime="0" stepSize="{unit.step_size!r}"/>')
+    out.append("  <ModelVariables>")
+    out.append(f'    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"\n'
+               f'      description={quoteattr(TIME_DESCRIPTION)}/>')
+    refs = unit.value_references(3)
+    outputs = []
+    for v in unit.variables:
+        attrs = (f'name="{v.name}" valueReference="{refs[v.name]}" causality="{v.causality}" '
+                 f'variability="{v.variability}"')
+        if v.causality in ("parameter", "output", "local"):
+            attrs += f' initial="{_initial(v)}"'
+        attrs += _range_attributes(v)
+        if v.start is not None:
+            attrs += ' start="' + " ".join([_number(v.start, v.type)] * v.count) + '"'
+        if v.causality == "output":
+            outputs.append(refs[v.name])
+        line = f"    <{v.type} {attrs}\n      description={quoteattr(v.description)}"
+        if v.shape:
+            out.append(line + ">")
+            out += [f'      <Dimension start="{s}"/>' for s in v.shape]
+            out.append(f"    </{v.type}>")
+        else:
+            out.append(line + "/>")
+    out.append("  </ModelVariables>")
+    out.append("  <ModelStructure>")
+    out += [f'    <Output valueReference="{r}" dependencies=""/>' for r in outputs]
+    out += [f'    <InitialUnknown valueReference="{r}" dependencies=""/>' for r in outputs]
+    out.append("  </ModelStructure>")
+    out.append("</fmiModelDescription>")
+    return "\n".join(out) + "\n"
+
+
+def build_description(unit, source_files):
+    """FMI 3.0 sources/buildDescription.xml: one C99 source file set."""
+    files = "\n".join(f'      <SourceFile name="{f}"/>' for f in source_files)
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
+            f'  <BuildConfiguration modelIdentifier="{unit.name}">\n'
+            '    <SourceFileSet language="C99">\n'
+            f"{files}\n"
+            "    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n")
+
+
+def config_header(unit, function_sizes, token=TOKEN_PLACEHOLDER):
+    """config.h: identifier, token, sizes, the Variables struct and the value references.
+
+    `function_sizes`: {function name: (sz_arg, sz_res, sz_iw, sz_w)} of the CasADi functions.
+    """
+    guard = f"HOMEO_CONFIG_{unit.name.upper()}_H"
+    out = [f"/* Generated by homeo.fmu.generate from the declaration of unit {unit.name}: do not edit. */",
+           f"#ifndef {guard}", f"#define {guard}", "", "#include <stdint.h>", "",
+           f"#define UNIT_IDENTIFIER {unit.name}", f'#define UNIT_IDENTIFIER_STRING "{unit.name}"',
+           f'#define UNIT_TOKEN "{token}"', f"#define UNIT_N_VARIABLES {len(unit.variables)}"]
+    out += [f"#define UNIT_{k.upper()} {int(v)}" for k, v in sorted(unit.sizes.items())]
+    for name, sizes in sorted(function_sizes.items()):
+        for what, size in zip(("SZ_ARG", "SZ_RES", "SZ_IW", "SZ_W"), sizes):
+            out.append(f"#define {name.upper()}_{what} {int(size)}")
+    out += ["", "/* Every declared variable; arrays in row-major order. */", "typedef struct {"]
+    for v in unit.variables:
+        dims = f"[{v.count}]" if v.shape else ""
+        out.append(f"    {_C_TYPE[v.type]} {v.name}{dims}; /* {v.causality}: {_c_comment(v.description)} */")
+    out += ["} Variables;", ""]
+    refs3, refs2 = unit.value_references(3), unit.value_references(2)
+    out.append("/* FMI 3.0 value references (one per variable) */")
+    out.append("enum { " + ", ".join(f"VR3_{v.name} = {refs3[v.name]}" for v in unit.variables) + " };")
+    out.append("/* FMI 2.0 value references of the first element (one per element) */")
+    out.append("enum { " + ", ".join(f"VR2_{v.name} = {refs2[v.name]}" for v in unit.variables) + " };")
+    out += ["", f"#endif /* {guard} */", ""]
+    return "\n".join(out)
+
+
+def _c_comment(text):
+    return text.replace("*/", "* /").replace("\n", " ")
+
+
+def variables_source(unit):
+    """variables.c: the variable table the glue uses for get/set, and the start values."""
+    refs3, refs2 = unit.value_references(3), unit.value_references(2)
+    out = [f"/* Generated by homeo.fmu.generate from the declaration of unit {unit.name}: do not edit. */",
+           "#include <math.h>", "#include <stddef.h>", "", '#include "unit.h"', "",
+           "const VariableInfo UNIT_VARIABLES[UNIT_N_VARIABLES] = {"]
+    for v in unit.variables:
+        out.append(f'    {{"{v.name}", {refs3[v.name]}, {refs2[v.name]}, {v.count}, offsetof(Variables, {v.name}), '
+                   f"{_C_ENUM[v.type]}, {_C_ENUM[v.causality]}, {_C_ENUM[v.variability]}, "
+                   f"{_c_number(v.low, v.type)}, {_c_number(v.high, v.type)}}},")
+    out += ["};", "", "void unit_start_values(Variables *v) {", "    size_t i;"]
+    for v in unit.variables:
+        value = 0 if v.start is None else v.start
+        literal = _number(value, v.type)
+        if v.shape:
+            out.append(f"    for (i = 0; i < {v.count}; i++) v->{v.name}[i] = {literal};")
+        else:
+            out.append(f"    v->{v.name} = {literal};")
+    out += ["    (void)i;", "}", ""]
+    return "\n".join(out)
+
+
+def casadi_sources(unit):
+    """C code of the unit's CasADi functions: ({file name: text}, {function name: work sizes})."""
+    import casadi as ca
+
+    files, sizes = {}, {}
+    for make in unit.functions:
+        f = make()
+        name = f.name()
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
+            cg.add(f)
+            cg.generate(tmp + "/")
+            for path in sorted(Path(tmp).iterdir()):
+                files[path.name] = path.read_text()
+        sizes[name] = (f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w())
+    return files, sizes

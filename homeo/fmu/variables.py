@@ -1,0 +1,121 @@
+"""The declaration of a unit: its variables, once, and what the generator needs besides.
+
+A unit is a `Unit` holding `Variable`s. Everything that must agree — both modelDescription.xml
+files, the C header with value references and sizes, the build description and the unit's table in
+docs/fmu_reference.md — is written from this one declaration by `homeo.fmu.generate`.
+
+Value references: FMI 3.0 numbers the variables 1, 2, … in declaration order (an array is one
+variable); FMI 2.0 numbers the scalar elements 1, 2, … in the same order, arrays in row-major order
+with names `x[1]`, `C[1,2]`.
+"""
+
+import math
+import re
+from dataclasses import dataclass, field
+
+from homeo.errors import HomeoError
+
+CAUSALITIES = ("parameter", "input", "output", "local")
+VARIABILITIES = ("fixed", "tunable", "discrete", "continuous")
+TYPES = ("Float64", "Int32")
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One variable of a unit (scalar when `shape` is (), else an array in row-major order).
+
+    `start`: the start value (parameters and inputs; a number fills an array); None for outputs
+    and locals, whose values are calculated (outputs are 0 until the first step). `equation`: where
+    its meaning comes from (cited in the docs table). `low`/`high`: the accepted range of a
+    parameter or input; the unit refuses values outside it. `unit`: physical unit, for the docs.
+    """
+
+    name: str
+    causality: str
+    variability: str
+    description: str
+    shape: tuple = ()
+    start: float | None = None
+    equation: str = ""
+    type: str = "Float64"
+    low: float = -math.inf
+    high: float = math.inf
+    unit: str = ""
+
+    @property
+    def count(self):
+        """Number of scalar elements."""
+        return math.prod(self.shape)
+
+    def element_names(self):
+        """FMI 2.0 names of the elements: `x` for a scalar, `x[1]`… or `C[1,1]`… (row-major)."""
+        if not self.shape:
+            return [self.name]
+        if len(self.shape) == 1:
+            return [f"{self.name}[{i + 1}]" for i in range(self.shape[0])]
+        rows, cols = self.shape
+        return [f"{self.name}[{i + 1},{j + 1}]" for i in range(rows) for j in range(cols)]
+
+
+@dataclass(frozen=True)
+class Unit:
+    """A unit: model identifier `name`, its model folder `fmus/<model>/`, variables, sizes, and the
+    CasADi functions to code-generate (callables returning a `casadi.Function`, called at build)."""
+
+    name: str
+    model: str
+    description: str
+    variables: tuple
+    sizes: dict = field(default_factory=dict)
+    functions: tuple = ()
+    step_size: float = 0.01
+
+    def __post_init__(self):
+        check_unit(self)
+
+    def variable(self, name):
+        """The variable called `name`."""
+        for v in self.variables:
+            if v.name == name:
+                return v
+        raise HomeoError(f"unit {self.name}: no variable {name!r}")
+
+    def value_references(self, fmi_version):
+        """Dict name -> value reference (FMI 3.0) or name -> first element's reference (FMI 2.0)."""
+        refs, next_ref = {}, 1
+        for v in self.variables:
+            refs[v.name] = next_ref
+            next_ref += v.count if fmi_version == 2 else 1
+        return refs
+
+
+def check_unit(unit):
+    """Refuse a declaration the generator cannot turn into a valid unit, naming what is wrong."""
+    if not _IDENTIFIER.match(unit.name):
+        raise HomeoError(f"unit name {unit.name!r}: expected a C identifier")
+    seen = set()
+    for v in unit.variables:
+        where = f"unit {unit.name}, variable {v.name!r}"
+        if not _IDENTIFIER.match(v.name) or v.name in seen:
+            raise HomeoError(f"{where}: expected a unique C identifier")
+        seen.add(v.name)
+        if v.causality not in CAUSALITIES:
+            raise HomeoError(f"{where}: causality {v.causality!r}, expected one of {CAUSALITIES}")
+        if v.variability not in VARIABILITIES:
+            raise HomeoError(f"{where}: variability {v.variability!r}, expected one of {VARIABILITIES}")
+        if v.type not in TYPES:
+            raise HomeoError(f"{where}: type {v.type!r}, expected one of {TYPES}")
+        if (v.causality == "parameter") != (v.variability in ("fixed", "tunable")):
+            raise HomeoError(f"{where}: parameters are fixed or tunable, other variables discrete or continuous")
+        needs_start = v.causality in ("parameter", "input")
+        if needs_start and v.start is None:
+            raise HomeoError(f"{where}: {v.causality}s need a start value")
+        if not needs_start and v.start is not None:
+            raise HomeoError(f"{where}: {v.causality}s are calculated and take no start value")
+        if needs_start and not (v.low <= v.start <= v.high):
+            raise HomeoError(f"{where}: start {v.start} outside [{v.low}, {v.high}]")
+        if len(v.shape) > 2 or any(int(s) < 1 for s in v.shape):
+            raise HomeoError(f"{where}: shape {v.shape}, expected () or 1 or 2 positive sizes")
+        if not v.description:
+            raise HomeoError(f"{where}: expected a description")

@@ -1,0 +1,15 @@
+"""The units this project builds: one declaration module per unit (see fmus/README.md).
+
+`UNITS` lists every unit `homeo fmu build` writes; a new unit adds its declaration here.
+"""
+
+from homeo.units import homeokinetic, tripod_pattern
+
+
+def all_units():
+    """Every unit to build, as `homeo.fmu.variables.Unit` declarations."""
+    return [
+        homeokinetic.declare("Homeokinetic", 12, 12),
+        homeokinetic.declare("Homeokinetic2", 2, 2),
+        tripod_pattern.declare(),
+    ]
