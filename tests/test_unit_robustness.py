@@ -54,3 +54,14 @@ def test_harness_catches_a_leak(tmp_path):
     assert not results["fuzz"].clean and "LeakSanitizer" in results["fuzz"].report
     c = results["cycles"].counters
     assert c["rss_kb_end"] - c["rss_kb_at_10pct"] > 4 * GROWTH_KB
+
+
+UNITS = [f"fmus/dist/{v}/{name}.fmu" for v in ("fmi2", "fmi3") for name in ("Homeokinetic", "Homeokinetic2", "TripodPattern")]
+
+
+@pytest.mark.parametrize("fmu", UNITS)
+def test_project_unit_is_robust(tmp_path, fmu):
+    path = ROOT / fmu
+    assert path.is_file(), f"{fmu} is missing: build the units with `make units`"
+    assert_clean(check_unit(path, seeds=[7], ops=1500, cycles=10_000, valgrind_ops=300, valgrind_cycles=0,
+                            work=tmp_path))

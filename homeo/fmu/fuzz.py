@@ -151,8 +151,10 @@ class Harness:
         return FuzzResult(str(self.fmu), label, clean, counters, "\n".join(noisy[:40]))
 
 
-def check_unit(fmu, seeds=range(3), ops=2000, cycles=10_000, valgrind_ops=500, work=None):
-    """Fuzz one FMU: sanitizer runs for each seed, one valgrind run, one cycle run. Returns [FuzzResult]."""
+def check_unit(fmu, seeds=range(3), ops=2000, cycles=10_000, valgrind_ops=500, valgrind_cycles=200, work=None):
+    """Fuzz one FMU: a sanitizer run per seed, valgrind runs (a call sequence of `valgrind_ops`
+    calls, `valgrind_cycles` instantiate/free cycles), and `cycles` plain cycles with RSS sampled.
+    Returns [FuzzResult]."""
     tmp = tempfile.mkdtemp(prefix="homeo-fuzz-") if work is None else work
     try:
         h = Harness(fmu, tmp)
@@ -163,7 +165,8 @@ def check_unit(fmu, seeds=range(3), ops=2000, cycles=10_000, valgrind_ops=500, w
         plain_exe, shipped = h.build(sanitize=False)
         if valgrind_ops and shutil.which("valgrind"):
             results.append(h.run(plain_exe, shipped, "fuzz", 12345, valgrind_ops, valgrind=True))
-            results.append(h.run(plain_exe, shipped, "cycles", 200, valgrind=True))
+            if valgrind_cycles:
+                results.append(h.run(plain_exe, shipped, "cycles", valgrind_cycles, valgrind=True))
         if cycles:
             results.append(h.run(plain_exe, shipped, "cycles", cycles))
         return results
