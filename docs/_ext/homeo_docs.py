@@ -181,36 +181,47 @@ def plain_docstring(app, what, name, obj, options, lines):
 _GLOB = re.compile(r"[*?\[]")
 
 
-def drop_empty_globs(app, docname, source):
-    """source-read: in toctrees, drop glob entries that match no document (Sphinx warns on them,
-    without a warning type that `suppress_warnings` could name). Pages that other parts of the
-    project write later (a unit reference, more theory pages) then appear once they exist."""
-    from sphinx.util.matching import patfilter
-    from sphinx.util.osutil import SEP
-
-    found = set(app.env.found_docs) - {docname}
-    base = docname.rsplit(SEP, 1)[0] + SEP if SEP in docname else ""
-    out, in_toctree = [], False
-    for line in source[0].splitlines(keepends=True):
+def _toctree_entries(text):
+    """Yield (line index, entry) for every document entry inside the file's ```{toctree} fences."""
+    in_toctree = False
+    for i, line in enumerate(text):
         stripped = line.strip()
         if stripped.startswith("```{toctree}"):
-            in_toctree, remaining = True, set(found)
+            in_toctree = True
         elif in_toctree and stripped.startswith("```"):
             in_toctree = False
         elif in_toctree and stripped and not stripped.startswith(":"):
-            if _GLOB.search(stripped):
-                matched = patfilter(remaining, base + stripped)
-                if not matched:
-                    continue
-                remaining -= set(matched)
-            else:
-                remaining.discard(base + stripped)
-        out.append(line)
-    source[0] = "".join(out)
+            yield i, stripped
+
+
+def expand_globs(app, docname, source):
+    """source-read: expand the toctree globs of a page into explicit entries, once per page.
+
+    A document is listed once in the page: explicit entries anywhere in the page come first, then
+    each glob takes, in order, the matching documents that are not listed yet. A glob that matches
+    nothing disappears (Sphinx would warn, without a warning type `suppress_warnings` could name).
+    So pages that other parts of the project write later appear by themselves — a last toctree
+    with the entry `*` collects every top-level page not listed above it.
+    """
+    from sphinx.util.matching import patfilter
+    from sphinx.util.osutil import SEP
+
+    base = docname.rsplit(SEP, 1)[0] + SEP if SEP in docname else ""
+    lines = source[0].splitlines(keepends=True)
+    entries = list(_toctree_entries(lines))
+    remaining = set(app.env.found_docs) - {docname}
+    remaining -= {base + e for _, e in entries if not _GLOB.search(e)}
+    for i, entry in entries:
+        if _GLOB.search(entry):
+            matched = sorted(patfilter(remaining, base + entry))
+            remaining -= set(matched)
+            indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
+            lines[i] = "".join(f"{indent}{name[len(base):]}\n" for name in matched)
+    source[0] = "".join(lines)
 
 
 def setup(app):
-    app.connect("source-read", drop_empty_globs)
+    app.connect("source-read", expand_globs)
     app.add_directive("homeo-cli", CliDirective)
     app.add_directive("homeo-api", ApiDirective)
     app.connect("autodoc-process-docstring", plain_docstring)
