@@ -22,17 +22,25 @@ from sim.run import run_environment
 
 
 def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overrides=()):
-    """Time both loops `repeats` times on `duration` simulated seconds; return a dict of figures."""
+    """Time the loops `repeats` times on `duration` simulated seconds; return a dict of figures.
+
+    full: the master with the units, rows recorded in memory (what `run_environment` does without
+    a folder); full_csv: the same streaming timeseries.csv into a run folder; bare: the physics loop
+    replaying the full loop's commands. Each repeat runs all three, one after the other.
+    """
     config = load_config(config_path, overrides=overrides, duration=duration)
     config = copy.deepcopy(config)
     config["output"].update(plots=False, gif=False)
     h = config["control_interval"]
-    full, bare, same = [], [], True
+    full, full_csv, bare, same = [], [], [], True
     for _ in range(repeats):
-        with tempfile.TemporaryDirectory(prefix="homeo_bench_") as tmp:
-            result = run_environment(config, folder=tmp, progress=False)
+        result = run_environment(config, folder=None, progress=False)
         sim_time = result.summary["sim_time"]
         full.append(sim_time / result.summary["wall_time"])
+        with tempfile.TemporaryDirectory(prefix="homeo_bench_") as tmp:
+            with_csv = run_environment(config, folder=tmp, progress=False)
+        full_csv.append(sim_time / with_csv.summary["wall_time"])
+        same = same and np.array_equal(result.rows, with_csv.rows)
         motors = result.block("y").copy()
         hexapod = Hexapod(robot_params(config), physics_params(config))
         try:
@@ -44,24 +52,31 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
         finally:
             hexapod.close()
     units = {name: u["fmu"] for name, u in config["units"].items()}
-    f, b = statistics.median(full), statistics.median(bare)
+    f, fc, b = statistics.median(full), statistics.median(full_csv), statistics.median(bare)
     return {"duration": duration, "repeats": repeats, "dt": config["physics"]["dt"],
             "solver_iterations": config["physics"]["solver_iterations"], "control_rate": 1.0 / h,
-            "units": units, "full_rtf": full, "bare_rtf": bare, "full_median": f, "bare_median": b,
-            "ratio": f / b, "same_trajectory": same}
+            "units": units, "full_rtf": full, "full_csv_rtf": full_csv, "bare_rtf": bare,
+            "full_median": f, "full_csv_median": fc, "bare_median": b,
+            "ratio": f / b, "ratio_csv": fc / b, "same_trajectory": same}
 
 
 def format_cosim(r):
     """The benchmark's figures as a few printed lines."""
     units = ", ".join(f"{k} = {v}" for k, v in r["units"].items())
+
+    def runs(key):
+        return ", ".join(f"{v:.1f}" for v in r[key])
+
     return "\n".join([
         f"co-simulation loop, {r['duration']:g} s simulated, dt {r['dt']:g} s, {r['solver_iterations']} solver "
-        f"iterations, {r['control_rate']:g} Hz control, {r['repeats']} alternating repeats",
+        f"iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, loops interleaved",
         f"units: {units}",
-        f"full loop (hexapod + units + noise + CSV): real-time factor {r['full_median']:.1f}× "
-        f"(runs: {', '.join(f'{v:.1f}' for v in r['full_rtf'])})",
-        f"bare physics loop (same commands replayed): real-time factor {r['bare_median']:.1f}× "
-        f"(runs: {', '.join(f'{v:.1f}' for v in r['bare_rtf'])})",
+        f"bare physics loop (sensors, pose, servos, physics; the same commands replayed): "
+        f"real-time factor {r['bare_median']:.1f}x (runs: {runs('bare_rtf')})",
+        f"full loop (hexapod + units + sensor noise + rows in memory): real-time factor "
+        f"{r['full_median']:.1f}x (runs: {runs('full_rtf')})",
+        f"full loop streaming timeseries.csv as `homeo run` does: real-time factor "
+        f"{r['full_csv_median']:.1f}x (runs: {runs('full_csv_rtf')})",
         f"ratio full / bare = {r['ratio']:.3f} ({'meets' if r['ratio'] >= 0.9 else 'misses'} the 0.90 target); "
-        f"same trajectory in both loops: {'yes' if r['same_trajectory'] else 'NO'}",
+        f"with the CSV {r['ratio_csv']:.3f}; same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}",
     ])

@@ -15,6 +15,7 @@ Conventions (documented in docs/hexapod.md and tested in tests/test_hexapod_conv
 """
 
 import contextlib
+import functools
 import math
 import os
 import sys
@@ -266,10 +267,29 @@ class Hexapod:
         self._kp = [rb.servo_rate * ph.dt] * N_JOINTS
         self._kd = [1.0] * N_JOINTS
         self._force = [rb.max_torque] * N_JOINTS
+        self._bind_fast_calls()
+
+    def _bind_fast_calls(self):
+        """The calls made every step, bound once to this client (skips BulletClient's lookup)."""
+        cid = self.client._client
+        self._get_joint_states = functools.partial(pybullet.getJointStates, self.body, self.joints,
+                                                   physicsClientId=cid)
+        self._get_base = functools.partial(pybullet.getBasePositionAndOrientation, self.body,
+                                           physicsClientId=cid)
+        self._euler = functools.partial(pybullet.getEulerFromQuaternion, physicsClientId=cid)
+        self._motor = functools.partial(pybullet.setJointMotorControlArray, self.body, self.joints,
+                                        pybullet.POSITION_CONTROL, physicsClientId=cid)
+        self._step_simulation = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
 
     def joint_angles(self):
         """The 12 hip angles (rad) in sensor order."""
-        return np.array([s[0] for s in self.client.getJointStates(self.body, self.joints)])
+        return np.array([s[0] for s in self._get_joint_states()])
+
+    def state(self):
+        """(joint angles, (x, y, z, roll, pitch, yaw), up_z) with one call per quantity."""
+        pos, orn = self._get_base()
+        qx, qy = orn[0], orn[1]
+        return self.joint_angles(), (*pos, *self._euler(orn)), 1.0 - 2.0 * (qx * qx + qy * qy)
 
     def sensors(self, noise=None):
         """x = clip(θ/limit + noise, −1, 1) in sensor order; `noise` is an array of 12 or None."""
@@ -281,9 +301,8 @@ class Hexapod:
     def set_motors(self, y):
         """Servo set-points θ* = clip(y, −1, 1)·limit, in motor order."""
         np.multiply(np.clip(y, -1.0, 1.0), self._limits, out=self._targets)
-        self.client.setJointMotorControlArray(
-            self.body, self.joints, pybullet.POSITION_CONTROL, targetPositions=self._targets.tolist(),
-            positionGains=self._kp, velocityGains=self._kd, forces=self._force)
+        self._motor(targetPositions=self._targets.tolist(), positionGains=self._kp,
+                    velocityGains=self._kd, forces=self._force)
 
     def step(self):
         """Advance physics by one dt (applying the passive knee springs first if there are any)."""
@@ -293,7 +312,7 @@ class Hexapod:
             tau = [-rb.knee_stiffness * q - rb.knee_damping * qd for q, qd, *_ in states]
             self.client.setJointMotorControlArray(self.body, self.knees, pybullet.TORQUE_CONTROL,
                                                   forces=tau)
-        self.client.stepSimulation()
+        self._step_simulation()
 
     def trunk_position(self):
         """Trunk centre (x, y, z) in m."""
@@ -306,8 +325,8 @@ class Hexapod:
 
     def up_z(self):
         """World z component of the trunk's up axis (1 upright, < 0 upside down)."""
-        orn = self.client.getBasePositionAndOrientation(self.body)[1]
-        return self.client.getMatrixFromQuaternion(orn)[8]
+        qx, qy = self._get_base()[1][:2]
+        return 1.0 - 2.0 * (qx * qx + qy * qy)  # R[2][2] of the unit quaternion
 
     def upside_down(self):
         return self.up_z() < 0.0

@@ -67,7 +67,7 @@ class Master:
         self._limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
         # Learned locals are checked for divergence every `check_every` steps (sim.faults).
         self._learned_checks = [LearnedCheck(unit) for unit, _ in self.units]
-        self.check_every = 10
+        self.check_every = max(1, int(round(1.0 / h)))  # once per simulated second
         self.k = 0
         self._motors = np.zeros(N_JOINTS)
         self._prev_x = hexapod.trunk_position()[0]
@@ -76,14 +76,14 @@ class Master:
         """One control step k; fills `row` (length len(COLUMNS)) and advances k."""
         hx, h = self.hexapod, self.h
         t = self.t0 + self.k * h
-        q = np.clip(hx.joint_angles() / self._limits, -1.0, 1.0)
+        angles, pose, up = hx.state()
+        q = np.clip(angles / self._limits, -1.0, 1.0)
         if self.noise_std > 0:
             self.noise_rng.standard_normal(out=self._noise)
             self._noise *= self.noise_std
             x = np.clip(q + self._noise, -1.0, 1.0)
         else:
             x = q.copy()
-        pose = hx.pose()
         r = (pose[0] - self._prev_x) / h
         self._prev_x = pose[0]
         y_prev = self._motors
@@ -116,7 +116,7 @@ class Master:
         row[_Y] = y
         row[_R] = r
         row[_POSE] = pose
-        row[_UP] = hx.up_z()
+        row[_UP] = up
         self.k += 1
 
     def run(self, steps, rows=None, on_block=None, block=50, on_step=None):
@@ -152,8 +152,8 @@ def bare_loop(hexapod, motors, h):
     substeps = int(round(h / hexapod.physics.dt))
     limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
     for y in motors:
-        np.clip(hexapod.joint_angles() / limits, -1.0, 1.0)
-        hexapod.pose()
+        angles, pose, up = hexapod.state()
+        np.clip(angles / limits, -1.0, 1.0)
         hexapod.set_motors(y)
         for _ in range(substeps):
             hexapod.step()

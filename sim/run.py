@@ -9,7 +9,9 @@ writes, as described in design.md:
         meta.json         versions, FMU sha256 and FMI version, the root seed and each component's seed
         timeseries.csv    t, x1..x12, q1..q12, y1..y12, r, px, py, pz, roll, pitch, yaw, up —
                           streamed every second of simulated time, so a stopped run keeps its rows
-        summary.json      mean_speed, distance, steps, sim_time, wall_time, real_time_factor,
+        summary.json      mean_speed, distance, steps, sim_time, wall_time (the loop, with the CSV
+                          streaming, without rendering the GIF frames: that is render_time),
+                          real_time_factor = sim_time / wall_time,
                           coordination (pc1_share, tripod_index, dominant_frequency), joint std, …
         reward.png, legs.png, C_<unit>.png, hexapod.gif
 
@@ -105,7 +107,7 @@ def load_units(config, unit_seeds, where):
     try:
         for name, u in config["units"].items():
             units.append((FmuUnit(name, u["fmu"], u["parameters"], role=u["role"], seed=unit_seeds[name],
-                                  where=where), u["wiring"]))
+                                  where=where, h=config["control_interval"]), u["wiring"]))
     except Exception:
         for unit, _ in units:
             unit.close()
@@ -221,16 +223,22 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             csv = open(folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
             csv.write(",".join(COLUMNS) + "\n")
 
+        row_format = ",".join([CSV_FORMAT] * len(COLUMNS)) + "\n"
+
         def write_block(block):
-            np.savetxt(csv, block, fmt=CSV_FORMAT, delimiter=",")
+            csv.write("".join(row_format % tuple(r) for r in block.tolist()))
             csv.flush()
 
         frames = []
         bar = _progress_bar(steps, progress)
 
+        render_time = [0.0]
+
         def on_step(i):
             if frame_every and i % frame_every == 0:
+                t_render = time.perf_counter()
                 frames.append(hexapod.render(*gif_size))
+                render_time[0] += time.perf_counter() - t_render
             if bar is not None and (i + 1) % 50 == 0:
                 bar.update(50)
 
@@ -244,12 +252,13 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             error = e
             raise
         finally:
-            wall = time.perf_counter() - start
+            wall = time.perf_counter() - start - render_time[0]
             if bar is not None:
                 bar.close()
             done = rows[:master.completed]
             final = (*hexapod.pose(), hexapod.up_z())
             summary = summarise(config, done, final, wall, steps)
+            summary["render_time"] = render_time[0]
             try:
                 learned = _learned(units)
             except Exception:  # a failed unit may refuse to be read; the fault is what matters

@@ -86,17 +86,25 @@ class FmuUnit:
     `name` (the [units.<name>] key), `path`, `parameters` (name → value, checked against the
     modelDescription: unknown names, read-only variables and values outside min/max are refused),
     `role` ('controller' needs x inputs and y outputs; 'observer' needs x inputs), `seed` (set as the
-    unit's `seed` parameter when it has one and `parameters` does not give it).
+    unit's `seed` parameter when it has one and `parameters` does not give it), `h` (the control
+    interval, set as the unit's `dt` parameter when it has one and `parameters` does not give it:
+    units that count their own time, like TripodPattern, then keep the master's clock).
     """
 
-    def __init__(self, name, path, parameters=None, role="controller", seed=None, t0=0.0, where=None):
+    def __init__(self, name, path, parameters=None, role="controller", seed=None, t0=0.0, where=None,
+                 h=None):
         self.name, self.path, self.role = name, Path(path), role
         self.where = where or str(path)
         self._dir = Path(tempfile.mkdtemp(prefix=f"homeo_{name}_"))
         self.fmu = None
         try:
             self.info = safe_extract(path, self._dir, require_ports=(role == "controller"))
-            self.md = read_model_description(str(self._dir))
+            try:
+                self.md = read_model_description(str(self._dir))
+            except Exception as e:  # FMPy's validation of the modelDescription
+                first = str(e).strip().splitlines()
+                raise HomeoError(f"{self.path}: modelDescription.xml refused by FMPy: "
+                                 f"{' '.join(s.strip('- ') for s in first[1:3] or first)}") from None
             self.fmi3 = self.info.fmi_version == "3.0"
             self.x = _find_port(self.md, "x", "input")
             self.y = _find_port(self.md, "y", "output")
@@ -106,7 +114,7 @@ class FmuUnit:
                 raise HomeoError(f"{self.path}: unit {name!r} has no inputs x[1..n] (port convention)")
             if role == "controller" and self.y is None:
                 raise HomeoError(f"{self.path}: unit {name!r} has no outputs y[1..m] (port convention)")
-            self.parameters = self._check_parameters(dict(parameters or {}), seed)
+            self.parameters = self._check_parameters(dict(parameters or {}), seed, h)
             self._instantiate(t0)
         except Exception:
             self.close()
@@ -120,7 +128,7 @@ class FmuUnit:
         return {v.name: v for v in self.md.modelVariables
                 if v.causality == "parameter" and v.variability in ("fixed", "tunable")}
 
-    def _check_parameters(self, given, seed):
+    def _check_parameters(self, given, seed, h=None):
         params = self.tunable_parameters()
         out = {}
         for key, value in given.items():
@@ -144,6 +152,8 @@ class FmuUnit:
                 raise HomeoError(f"{self.where}: {full}: expected a value in [{lo:g}, {hi:g}] "
                                  f"({self.path.name}), got {value!r}")
             out[key] = int(value) if v.type in _INT_TYPES else float(value)
+        if h is not None and "dt" in params and "dt" not in out and params["dt"].type in _FLOAT_TYPES:
+            out["dt"] = float(h)  # a unit that counts its own time gets the control interval
         if seed is not None and "seed" in params and "seed" not in out:
             v = params["seed"]
             hi = int(float(v.max)) if v.max is not None else 2**31 - 1
