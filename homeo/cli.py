@@ -43,6 +43,20 @@ def _bench(args):
 
     if args.what in ("cosim", "all"):
         print(format_cosim(bench_cosim(args.config, duration=args.duration, repeats=args.repeats)))
+    if args.what in ("sweep", "all"):
+        from sim.sweep import bench_sweep, format_bench_sweep
+
+        print(format_bench_sweep(bench_sweep()))
+    return 0
+
+
+def _reproduce(args):
+    from sim.experiments.reproduce import FIGURES
+
+    kw = {"out": args.out, "fast": args.fast}
+    if args.figure == "fig3":
+        kw.update(seeds=args.seeds, workers=args.workers, scheduler=args.scheduler)
+    print(FIGURES[args.figure](**kw))
     return 0
 
 
@@ -70,11 +84,21 @@ def build_parser():
     p.set_defaults(func=_run)
 
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
-    p.add_argument("what", choices=["cosim", "all"], help="cosim: full loop vs bare physics loop")
+    p.add_argument("what", choices=["cosim", "sweep", "all"],
+                   help="cosim: full loop vs bare physics loop; sweep: 2 worker processes vs 1")
     p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
     p.set_defaults(func=_bench)
+
+    p = sub.add_parser("reproduce", help="reproduce a figure of the seed paper (fig2, fig3)")
+    p.add_argument("figure", choices=["fig2", "fig3"])
+    p.add_argument("--fast", action="store_true", help="the short version (seconds, not minutes)")
+    p.add_argument("--seeds", type=int, metavar="N", help="fig3: seeds per condition (default 10)")
+    p.add_argument("--workers", type=int, default=2, metavar="W", help="fig3: local worker processes")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="fig3: run on a Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
+    p.set_defaults(func=_reproduce)
     return parser
 
 

@@ -97,3 +97,39 @@ def throughput(fn, tasks, workers, scheduler=None):
         _map(ex, fn, tasks)
         wall = time.perf_counter() - start
     return len(tasks) / wall, wall
+
+
+def bench_sweep(tasks=6, seconds=20.0):
+    """`homeo bench sweep`: throughput of 1 and 2 local workers on the same low-dimensional runs.
+
+    Each task is one run of condition H (`seconds` of simulated time, half of it pre-training).
+    Both pools run the same tasks one after the other in this process; the results must be equal.
+    Returns rates (tasks/s), their ratio, whether the results matched, and the load average.
+    """
+    import numpy as np
+
+    from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
+
+    task = config_dict(LowDimConfig(duration=seconds, pretrain=seconds / 2))
+    work = [(task, seed, "H") for seed in range(int(tasks))]
+    load_before = os.getloadavg()
+    out = {}
+    results = {}
+    for workers in (1, 2):
+        with open_executor(workers) as ex:
+            _map(ex, warm_up, [run_task.__module__] * (2 * workers))
+            start = time.perf_counter()
+            results[workers] = _map(ex, run_task, work)
+            out[workers] = len(work) / (time.perf_counter() - start)
+    same = all(np.array_equal(a.v5, b.v5) and np.array_equal(a.W_A_final, b.W_A_final)
+               for a, b in zip(results[1], results[2]))
+    return {"tasks": len(work), "sim_seconds_per_task": seconds, "rate_1": out[1], "rate_2": out[2],
+            "speedup": out[2] / out[1], "identical_results": same, "cpus": os.cpu_count(),
+            "load_before": load_before, "load_after": os.getloadavg()}
+
+
+def format_bench_sweep(b):
+    return (f"sweep: {b['tasks']} runs of {b['sim_seconds_per_task']:g} s simulated (condition H)\n"
+            f"  1 worker  {b['rate_1']:.3f} runs/s\n  2 workers {b['rate_2']:.3f} runs/s\n"
+            f"  speed-up {b['speedup']:.2f}× (target ≥ 1.7×); results identical: {b['identical_results']}\n"
+            f"  {b['cpus']} CPUs; load average before {b['load_before'][0]:.2f}, after {b['load_after'][0]:.2f}")
