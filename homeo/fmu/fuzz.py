@@ -178,7 +178,7 @@ def check_unit(fmu, seeds=range(3), ops=2000, cycles=10_000, valgrind_ops=500, v
 def format_result(r):
     c = r.counters
     extra = ""
-    if "rss_kb_end" in c:
+    if "rss_kb_end" in c and "valgrind" not in r.mode:  # under valgrind RSS holds its freed-block queue
         extra = f" rss {c['rss_kb_at_10pct']} kB at 10% → {c['rss_kb_end']} kB at end (growth {c['rss_kb_end'] - c['rss_kb_at_10pct']} kB)"
     status = "clean" if r.clean else "FAILED"
     calls = sum(c.get(k, 0) for k in ("ok", "warning", "discard", "error", "fatal", "other"))
