@@ -41,12 +41,41 @@ def _run(args):
 def _bench(args):
     from sim.bench import bench_cosim, format_cosim
 
+    if args.what in ("fmu", "all"):
+        from homeo.fmu.bench import bench_fmu, format_bench
+
+        print(format_bench(bench_fmu()))
     if args.what in ("cosim", "all"):
         print(format_cosim(bench_cosim(args.config, duration=args.duration, repeats=args.repeats)))
     if args.what in ("sweep", "all"):
         from sim.sweep import bench_sweep, format_bench_sweep
 
         print(format_bench_sweep(bench_sweep()))
+    return 0
+
+
+def _fmu_build(args):
+    from homeo.fmu.build import build_all
+
+    for b in build_all(force=args.force):
+        if not args.quiet or b.rebuilt:
+            print(f"{'built  ' if b.rebuilt else 'current'} {b.path}")
+    return 0
+
+
+def _fmu_check(args):
+    from homeo.fmu.check import check_all
+
+    verdicts = check_all(args.paths)
+    for v in verdicts:
+        print(v.line())
+    return 0 if all(v.ok for v in verdicts) else 1
+
+
+def _fmu_docs(args):
+    from homeo.fmu.docs import write_reference
+
+    print(f"wrote the unit tables of {write_reference()}")
     return 0
 
 
@@ -83,9 +112,22 @@ def build_parser():
     p.add_argument("--out", metavar="DIR", help="folder for run folders (default: output.dir)")
     p.set_defaults(func=_run)
 
+    p = sub.add_parser("fmu", help="build, check and document the FMI co-simulation units")
+    fmu = p.add_subparsers(dest="fmu_command", required=True)
+    q = fmu.add_parser("build", help="build every unit into fmus/dist/fmi2 and fmus/dist/fmi3 (when changed)")
+    q.add_argument("--quiet", action="store_true", help="print only the units that were rebuilt")
+    q.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
+    q.set_defaults(func=_fmu_build)
+    q = fmu.add_parser("check", help="validate units, test determinism and FMU state round trips")
+    q.add_argument("paths", nargs="+", metavar="PATH", help=".fmu files")
+    q.set_defaults(func=_fmu_check)
+    q = fmu.add_parser("docs", help="rewrite the unit tables of docs/fmu_reference.md from the declarations")
+    q.set_defaults(func=_fmu_docs)
+
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
-    p.add_argument("what", choices=["cosim", "sweep", "all"],
-                   help="cosim: full loop vs bare physics loop; sweep: 2 worker processes vs 1")
+    p.add_argument("what", choices=["fmu", "cosim", "sweep", "all"],
+                   help="fmu: the 12×12 unit vs the numpy step; cosim: full loop vs bare physics loop; "
+                        "sweep: 2 worker processes vs 1")
     p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")

@@ -5,6 +5,8 @@ doStep(t_k, h) with t_k = t0 + k·h from an integer counter, and returns the out
 to t_k + h. Works for FMI 2.0 (scalar variables) and FMI 3.0 (arrays) units.
 """
 
+import shutil
+
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -17,23 +19,57 @@ def _variables_by_name(md):
     return {v.name: v for v in md.modelVariables}
 
 
-class Session:
-    """One instance of a unit at `path` (a .fmu file or an extracted folder)."""
+def _fmi2_callbacks(log):
+    """FMI 2.0 callbacks whose logger hands (status, category, formatted message) to `log`."""
+    from ctypes import byref
 
-    def __init__(self, path, params=None, h=0.01, t0=0.0, instance_name="unit", logger=None,
-                 unzipdir=None, model_description=None):
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(
+        lambda env, name, status, category, message: log(status, category.decode(), message.decode()))
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    return cb
+
+
+def _fmi3_logger(log):
+    return lambda env, status, category, message: log(status, category.decode(), message.decode())
+
+
+class Session:
+    """One instance of a unit at `path` (a .fmu file or an extracted folder).
+
+    The unit's log messages are collected in `messages` as (status, category, text); `guid`
+    overrides the token passed to instantiate (to test refusals).
+    """
+
+    def __init__(self, path, params=None, h=0.01, t0=0.0, instance_name="unit", unzipdir=None,
+                 model_description=None, guid=None, logging_on=False):
         self.md = model_description or read_model_description(str(path))
         self.version = int(self.md.fmiVersion[0])
+        self._own_dir = unzipdir is None
         self.unzipdir = unzipdir or extract(str(path))
         cls = FMU2Slave if self.version == 2 else FMU3Slave
-        self.fmu = cls(guid=self.md.guid if self.version == 2 else self.md.instantiationToken,
-                       unzipDirectory=self.unzipdir, modelIdentifier=self.md.coSimulation.modelIdentifier,
-                       instanceName=instance_name)
+        token = guid or (self.md.guid if self.version == 2 else self.md.instantiationToken)
+        self.fmu = cls(guid=token, unzipDirectory=self.unzipdir,
+                       modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
         self.vars = _variables_by_name(self.md)
-        if self.version == 2:
-            self.fmu.instantiate(callbacks=logger)
-        else:
-            self.fmu.instantiate(logMessage=logger)
+        self.messages = []
+        log = lambda status, category, text: self.messages.append((status, category, text))  # noqa: E731
+        try:
+            if self.version == 2:
+                self._callbacks = _fmi2_callbacks(log)
+                self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+            else:
+                self.fmu.instantiate(logMessage=_fmi3_logger(log), loggingOn=logging_on)
+        except Exception:
+            reason = self.messages[-1][2] if self.messages else "no reason logged"
+            raise HomeoError(f"{self.md.modelName}: instantiate refused: {reason}") from None
         self.h, self.t0, self.k = h, t0, 0
         self.x_refs, self.n_x = self.refs("x")
         self.y_refs, self.n_y = self.refs("y")
@@ -106,3 +142,5 @@ class Session:
         """Terminate and free the instance."""
         self.fmu.terminate()
         self.fmu.freeInstance()
+        if self._own_dir:
+            shutil.rmtree(self.unzipdir, ignore_errors=True)
