@@ -110,3 +110,16 @@ def test_cli_prints_one_line_and_exits_2(env):
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "physics.dt: expected a number" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_every_key_is_documented_and_set_in_the_shipped_file():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    doc = (root / "docs" / "environment.md").read_text()
+    assert all(f"`{key}`" in doc for key in SCHEMA)
+    shipped = tomllib.loads((root / "environment.toml").read_text())
+    assert shipped["units"]["controller"]["fmu"] == "fmus/dist/fmi2/Homeokinetic.fmu"
+    assert shipped["robot"]["sensor_noise"] == 0.05
+    # the learning rate times the control rate stays at the stable limit of 5 s⁻¹
+    assert shipped["units"]["controller"]["parameters"]["eps_C"] / shipped["control_interval"] <= 5.0

@@ -130,3 +130,19 @@ def test_urdf_has_back_box_only_when_asked_and_mass_is_one_kilogram():
         assert total == pytest.approx(1.0, abs=1e-9)
     finally:
         h.close()
+
+
+def test_passive_knee_spring_returns_a_displaced_tibia():
+    h = Hexapod(RobotParams(knee="spring"), fixed_base=True)
+    try:
+        knee = h.knees[2]
+        h.client.resetJointState(h.body, knee, 0.3)
+        angles = []
+        for _ in range(300):
+            h.step()
+            angles.append(h.client.getJointState(h.body, knee)[0])
+        assert abs(angles[-1]) < 0.1 < 0.3  # pulled back toward 0 by −k·θ − d·θ̇ (with gravity's sag)
+        assert min(angles) < 0.25  # it moved
+    finally:
+        h.close()
+    assert Hexapod(RobotParams(knee="rigid")).knees == []

@@ -110,8 +110,10 @@ def test_fmu_in_the_loop_equals_the_numpy_rule_on_the_recorded_sensors(homeokine
 def test_fmi3_build_gives_the_same_run_as_fmi2():
     a = run(config(duration=10.0))
     b = run(config(f'units.controller.fmu="{DIST / "fmi3" / "Homeokinetic.fmu"}"', duration=10.0))
-    assert np.max(np.abs(a.rows - b.rows)) <= 1e-12 * max(1.0, np.max(np.abs(a.rows)))
-    assert np.max(np.abs(a.learned["controller"]["C"] - b.learned["controller"]["C"])) <= 1e-12
+    assert b.summary["finite"] and a.summary["joint_std_last_20s"] > 0.1
+    # the same C model code inside both FMI versions' glue: bit-identical runs
+    assert np.array_equal(a.rows, b.rows)
+    assert np.array_equal(a.learned["controller"]["C"], b.learned["controller"]["C"])
 
 
 def tripod(direction, duration=20.0):
@@ -186,3 +188,19 @@ def test_bad_unit_parameters_name_the_key(setting, expected):
 def test_missing_fmu_names_the_key():
     with pytest.raises(HomeoError, match="units.controller.fmu: file not found"):
         config('units.controller.fmu="fmus/dist/fmi2/Nope.fmu"')
+
+
+@pytest.mark.slow
+def test_twenty_minutes_at_the_default_rate_do_not_degenerate():
+    """ε_C = 0.1 at 50 Hz (ε_C × rate = 5 s⁻¹) for 20 simulated minutes: C keeps a positive diagonal
+    near its self-regulated value and the joints keep exploring (the degenerate state seen at
+    ε_C × rate = 10 s⁻¹ has C_ii ≈ −4.5 and small chatter)."""
+    res = run(config(duration=1200.0))
+    s = res.summary
+    C = res.learned["controller"]["C"]
+    assert s["complete"] and s["finite"] and not s["upside_down_at_end"] and s["min_up"] > 0.0
+    assert np.all(np.diag(C) > 0.5) and np.mean(np.diag(C)) < 3.0
+    assert s["joint_std_last_20s"] > 0.3
+    q = res.block("q")
+    for start in range(0, 60000, 6000):  # every 2-minute window keeps moving
+        assert np.mean(np.std(q[start:start + 6000], axis=0)) > 0.3
