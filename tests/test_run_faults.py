@@ -24,10 +24,10 @@ def faulty_fmu(tmp_path_factory):
     return build_faulty_fmu(tmp_path_factory.mktemp("faulty"))
 
 
-def environment(tmp_path, fmu, **parameters):
+def environment(tmp_path, fmu, duration=1.0, **parameters):
     params = "\n".join(f"{k} = {v!r}" for k, v in parameters.items())
     text = f"""name = "faulty"
-duration = 1.0
+duration = {duration}
 seed = 3
 control_interval = {H}
 
@@ -51,10 +51,10 @@ wiring = "direct"
     return load_config(path)
 
 
-def run_until_fault(tmp_path, fmu, **parameters):
+def run_until_fault(tmp_path, fmu, duration=1.0, **parameters):
     folder = tmp_path / "run"
     with pytest.raises(UnitFault) as e:
-        run_environment(environment(tmp_path, fmu, **parameters), folder, progress=False)
+        run_environment(environment(tmp_path, fmu, duration, **parameters), folder, progress=False)
     return e.value, folder
 
 
@@ -105,8 +105,10 @@ def test_error_status_names_the_call_and_quotes_the_unit(tmp_path, faulty_fmu):
 
 
 def test_diverging_learning_names_the_variable(tmp_path, faulty_fmu):
-    # w = 10^k after k steps: beyond 1e6 after step 6; it is checked every 10 steps, at step 10.
-    fault, folder = run_until_fault(tmp_path, faulty_fmu, growth=10.0)
-    assert (fault.step, fault.variable) == (10, "learned w")
-    assert "beyond ±1e+06: learning diverged" in str(fault)
-    assert_folder_keeps_rows_and_error(folder, fault, 10)
+    # w = 1.5^(k+1) after step k; the master checks learned locals once per simulated second
+    # (k = 0, 50, 100, …): w = 1.5 at k = 0 is fine, 1.5^51 ≈ 1e9 at k = 50 is beyond 1e6.
+    check_every = int(round(1.0 / H))
+    fault, folder = run_until_fault(tmp_path, faulty_fmu, duration=2.0, growth=1.5)
+    assert (fault.step, fault.variable) == (check_every, "learned w")
+    assert f"learned w is {1.5 ** (check_every + 1):.3g}, beyond ±1e+06: learning diverged" in str(fault)
+    assert_folder_keeps_rows_and_error(folder, fault, check_every)
