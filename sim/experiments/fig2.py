@@ -20,9 +20,8 @@ import numpy as np
 
 from homeo.actor_critic import NGnet, output_function, propagate
 from homeo.fast import fast
-from homeo.homeokinetic import Homeokinetic
-from sim.experiments.low_dim import (HOMEOKINETIC, LowDimConfig, NumpyUnit, _actor_critic, component_seeds,
-                                     config_dict, reward_function)
+from sim.experiments.low_dim import (LowDimConfig, NumpyUnit, _actor_critic, component_seeds, config_dict,
+                                     homeokinetic_driver, reward_function)
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
 from sim.wiring import wiring_matrices
@@ -62,15 +61,17 @@ def fig2(config=None):
     h = task.control_interval
     steps = int(round(task.pretrain / h))
     noise = task.virtual_noise * math.sqrt(6.0)
-    hk = Homeokinetic(2, 2, **{**HOMEOKINETIC, **task.homeokinetic, "seed": homeo_seed % 2**31})
+    driver = homeokinetic_driver(task, homeo_seed)
     critics = {r: _actor_critic(task, ac_seed, phase=0) for r in ("lift", "speed")}
     W_init = critics["lift"].W_A.copy()
-    units = [(NumpyUnit(hk, "homeokinetic", "homeokinetic"), "virtual_leg")]
+    units = [(driver, "virtual_leg")]
     units += [(NumpyUnit(ac, "actor_critic", f"actor_critic_{r}", role="observer",
                          reward=reward_function(r)), "virtual_leg") for r, ac in critics.items()]
     with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:
         master = Master(hexapod, units, h, noise, np.random.default_rng(noise_ss))
         rows = master.run(steps)
+    C = driver.read_local("C")
+    driver.close()
     maps = {}
     for r, ac in critics.items():
         W_prop, flipped = propagate(ac.W_A, ac.w_V, ac.net, ac.params["propagate_mode"])
@@ -79,7 +80,7 @@ def fig2(config=None):
     S, _ = wiring_matrices("virtual_leg", 2, 2)  # the sign-corrected mean over the six legs
     q = rows[-int(round(config.trail / h)):, COLUMNS.index("q1"):COLUMNS.index("q12") + 1]
     trail = q @ S.T  # noise-free virtual sensors (lift, swing)
-    return Fig2Result(config, critics["lift"].net, maps, trail, hk.C.copy())
+    return Fig2Result(config, critics["lift"].net, maps, trail, C)
 
 
 def summarise(result):

@@ -26,14 +26,18 @@ import numpy as np
 
 from homeo.actor_critic import ActorCritic
 from homeo.errors import HomeoError
+from homeo.fmu.build import DIST
 from homeo.homeokinetic import Homeokinetic
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
+from sim.units import FmuUnit
 
 HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
-ACTOR_CRITIC = {"grid": 7, "tau": 1.0, "eta_V": 1.0, "eta_A": 5.0, "sigma0": 0.5, "tau_n": 0.1,
-                "actor_init": 0.1, "eps_H": 0.02, "schedule": 0, "output": 0}
+# The prototype's working settings (width 1: ρ = one grid spacing, its "width = grid spacing").
+ACTOR_CRITIC = {"grid": 7, "width": 1.0, "tau": 1.0, "eta_V": 1.0, "eta_A": 5.0, "sigma0": 0.5,
+                "tau_n": 0.1, "actor_init": 0.1, "eps_H": 0.02, "schedule": 0, "output": 0}
 REWARDS = ("speed", "lift")
+HOMEOKINETIC2_FMU = DIST / "fmi2" / "Homeokinetic2.fmu"
 
 
 @dataclass
@@ -46,7 +50,10 @@ class LowDimConfig:
     `virtual_noise` is the std of the sensor noise on the virtual leg's two sensors: the master adds
     Gaussian noise of std virtual_noise·√6 to each of the 12 joints, and the sign-corrected mean over
     six legs brings it back to virtual_noise (0.05: the prototype's setting; with 0.05 per joint,
-    i.e. 0.02 on the virtual leg, homeokinesis found no limit cycle)."""
+    i.e. 0.02 on the virtual leg, homeokinesis found no limit cycle).
+
+    `driver` is how the homeokinetic controller runs in condition H: 'fmu' (the Homeokinetic2 unit,
+    FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a NumpyUnit)."""
 
     duration: float = 2400.0
     pretrain: float = 600.0
@@ -57,10 +64,13 @@ class LowDimConfig:
     reward: str = "speed"
     homeokinetic: dict = field(default_factory=dict)
     actor_critic: dict = field(default_factory=dict)
+    driver: str = "fmu"
     root_seed: int = 0
 
     def check(self):
         """Refuse inconsistent settings with one line naming the key."""
+        if self.driver not in ("fmu", "numpy"):
+            raise HomeoError(f"driver: expected 'fmu' or 'numpy', got {self.driver!r}")
         if self.switch not in ("fixed", "rule"):
             raise HomeoError(f"switch: expected 'fixed' or 'rule', got {self.switch!r}")
         if self.reward not in REWARDS:
@@ -133,6 +143,17 @@ def component_seeds(root_seed, seed):
     return noise, int(homeo.generate_state(1)[0] >> 1), int(ac.generate_state(1, np.uint64)[0] >> 1)
 
 
+def homeokinetic_driver(config, seed):
+    """The 2 × 2 homeokinetic controller as the driving unit: the Homeokinetic2 FMU or numpy."""
+    params = {**HOMEOKINETIC, **config.homeokinetic, "seed": seed % 2**31}
+    if config.driver == "numpy":
+        return NumpyUnit(Homeokinetic(2, 2, **params), "homeokinetic", "homeokinetic")
+    path = HOMEOKINETIC2_FMU
+    if not path.is_file():
+        raise HomeoError(f"{path}: the Homeokinetic2 unit is not built; run `homeo fmu build` (or use driver 'numpy')")
+    return FmuUnit("homeokinetic", path, parameters=params, role="controller")
+
+
 def _actor_critic(config, seed, **extra):
     params = {**ACTOR_CRITIC, **config.actor_critic, "dt": config.control_interval, "seed": seed, **extra}
     return ActorCritic(2, 2, **params)
@@ -201,10 +222,9 @@ def run_condition(config, seed, condition):
             _run_windows(master, n_windows, window_steps, rows, hexapod, out)
             W_switch, w_V_switch, C_switch, t_switch, flipped, fit = W_init, ac.w_V * 0, np.zeros((2, 2)), 0.0, -1, math.nan
         else:
-            hk = Homeokinetic(2, 2, **{**HOMEOKINETIC, **config.homeokinetic, "seed": homeo_seed % 2**31})
             ac = _actor_critic(config, ac_seed, phase=0)
             W_init = ac.W_A.copy()
-            driver = NumpyUnit(hk, "homeokinetic", "homeokinetic")
+            driver = homeokinetic_driver(config, homeo_seed)
             observer = NumpyUnit(ac, "actor_critic", "actor_critic", role="observer", reward=reward)
             master = Master(hexapod, [(driver, "virtual_leg"), (observer, "virtual_leg")], h,
                             noise, rng)
@@ -212,7 +232,8 @@ def run_condition(config, seed, condition):
             stop = ac.switch_ready if config.switch == "rule" else None
             _run_windows(master, pre_windows, window_steps, rows, hexapod, out, stop)
             t_switch = master.t0 + master.k * h
-            W_switch, w_V_switch, C_switch, fit = ac.W_A.copy(), ac.w_V.copy(), hk.C.copy(), ac.fit_error
+            W_switch, w_V_switch, C_switch, fit = ac.W_A.copy(), ac.w_V.copy(), driver.read_local("C"), ac.fit_error
+            driver.close()
             flipped = ac.switch_to_rl()
             unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
             master = Master(hexapod, [(unit, "virtual_leg")], h, noise, rng, t0=t_switch)

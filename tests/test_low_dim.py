@@ -1,0 +1,112 @@
+"""The low-dimensional task through the master, the Fig. 2/3 pipeline in fast mode, and sweeps that
+give the same results with 1 and 2 worker processes and through a Dask LocalCluster."""
+
+import json
+import subprocess
+import sys
+
+import distributed
+import numpy as np
+import pytest
+
+from homeo.errors import HomeoError
+from sim.experiments import fig2 as fig2_mod
+from sim.experiments import fig3 as fig3_mod
+from sim.experiments.low_dim import LowDimConfig, config_dict, run_condition, run_task
+from sim.sweep import run_sweep
+
+SHORT = LowDimConfig(duration=10.0, pretrain=5.0)
+
+
+def _same(a, b):
+    return (np.array_equal(a.v5, b.v5) and np.array_equal(a.W_A_final, b.W_A_final)
+            and np.array_equal(a.w_V_final, b.w_V_final) and a.switch_time == b.switch_time)
+
+
+def test_condition_H_switches_on_the_same_time_axis_and_is_deterministic():
+    a = run_condition(SHORT, 3, "H")
+    b = run_condition(SHORT, 3, "H")
+    assert _same(a, b)
+    assert a.switch_time == 5.0 and np.allclose(a.t, np.arange(1, 3) * 5.0)
+    assert a.flipped == 0  # r = |v| ≥ 0: V > 0 at every centre, the propagation keeps everything
+    assert np.all(a.w_V_switch > 0)
+    # pre-training fitted the actor (it moved away from the random start) and the driver learned
+    assert np.max(np.abs(a.W_A_switch - a.W_A_init)) > 0.05
+    assert not np.allclose(a.C_switch, np.eye(2))
+    r = run_condition(SHORT, 3, "R")
+    assert np.array_equal(r.W_A_init, a.W_A_init)  # the two conditions share the initial actor
+    assert r.switch_time == 0.0 and r.flipped == -1
+
+
+def test_numpy_and_fmu_drivers_both_run():
+    cfg = LowDimConfig(duration=10.0, pretrain=5.0, driver="numpy")
+    a = run_condition(cfg, 0, "H")
+    b = run_condition(SHORT, 0, "H")
+    assert a.v5.shape == b.v5.shape and np.all(np.isfinite(a.v5)) and np.all(np.isfinite(b.v5))
+
+
+def test_bad_settings_are_one_line_errors():
+    with pytest.raises(HomeoError, match="switch"):
+        LowDimConfig(switch="sometimes").check()
+    with pytest.raises(HomeoError, match="pretrain"):
+        LowDimConfig(duration=10.0, pretrain=20.0).check()
+    with pytest.raises(HomeoError, match="window"):
+        LowDimConfig(window=0.015).check()
+    r = subprocess.run([sys.executable, "-m", "homeo.cli", "reproduce", "fig3", "--fast", "--seeds", "1"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--seeds" in r.stderr
+
+
+def test_sweep_results_do_not_depend_on_workers_or_dask():
+    task = config_dict(SHORT)
+    tasks = [(task, s, c) for s in (0, 1) for c in ("R", "H")]
+    one = run_sweep(run_task, tasks, workers=1)
+    two = run_sweep(run_task, tasks, workers=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        dask = run_sweep(run_task, tasks, scheduler=cluster.scheduler_address)
+    for a, b, c in zip(one, two, dask):
+        assert _same(a, b) and _same(a, c)
+    assert not _same(one[0], one[2])  # different seeds differ
+
+
+def test_fast_pipeline_fig2_and_fig3(tmp_path):
+    res2 = fig2_mod.fig2(fig2_mod.Fig2Config.fast())
+    s2, p2 = fig2_mod.write_fig2(res2, tmp_path / "fig2")
+    assert p2.is_file() and p2.stat().st_size > 10000
+    toy, walk = s2["rewards"]["lift"], s2["rewards"]["speed"]
+    assert walk["flipped_centres"] == 0 and walk["V_range"][0] > 0  # |v| ≥ 0: V > 0 everywhere
+    assert 0 < toy["flipped_centres"] < toy["of_centres"]            # the toy reward changes sign
+    res3 = fig3_mod.fig3(fig3_mod.Fig3Config.fast(workers=2))
+    s3, p3 = fig3_mod.write_fig3(res3, tmp_path / "fig3")
+    assert p3.is_file()
+    saved = json.loads((tmp_path / "fig3" / "summary.json").read_text())
+    assert saved["per_seed"]["H"][0]["switch_time"] == 20.0
+    assert 0.0 <= saved["mann_whitney_p"] <= 1.0 and -1.0 <= saved["cliffs_delta"] <= 1.0
+
+
+def test_fig3_statistics_against_hand_computed_values():
+    """Time to threshold, final speed and Cliff's δ on synthetic curves with known answers."""
+    t = np.arange(1, 21) * 5.0
+
+    class Run:
+        def __init__(self, v5, switch=0.0, seed=0):
+            self.t, self.v5, self.switch_time, self.seed = t, np.asarray(v5, float), switch, seed
+            self.flipped, self.fit_error, self.up_min = 0, 0.0, np.ones(20)
+
+    ramp = Run(np.r_[np.zeros(10), np.full(10, -0.5)])  # backward walker: |v5| counts
+    assert fig3_mod.final_speed(ramp, 25.0) == 0.5
+    # 10 s spans (2 windows): the first span with mean ≥ 0.25 ends at window 11 (t = 55 s)
+    assert fig3_mod.time_to_threshold(ramp, 0.25, 10.0, 5.0) == 55.0
+    assert fig3_mod.time_to_threshold(ramp, 0.25, 10.0, 5.0, after=70.0) == 80.0
+    assert fig3_mod.time_to_threshold(ramp, 0.9, 10.0, 5.0) is None
+    cfg = fig3_mod.Fig3Config(seeds=3, task=LowDimConfig(duration=100.0, pretrain=50.0), final=25.0,
+                              smooth=10.0)
+    runs = {"R": [Run(np.full(20, v), seed=i) for i, v in enumerate((0.1, 0.2, 0.3))],
+            "H": [Run(np.full(20, v), 50.0, i) for i, v in enumerate((0.25, 0.4, 0.5))]}
+    s = fig3_mod.summarise(fig3_mod.Fig3Result(cfg, runs))
+    # U_H = pairs (h, r) with h > r: 0.25 beats 0.1, 0.2; 0.4 and 0.5 beat all three → 8 of 9
+    assert s["mann_whitney_U_H_vs_R"] == 8.0
+    assert s["cliffs_delta"] == pytest.approx(2 * 8 / 9 - 1)
+    assert s["threshold"] == pytest.approx(0.9 * 0.2)
+    assert [r["time_to_threshold"] for r in s["per_seed"]["R"]] == [None, 10.0, 10.0]
