@@ -163,7 +163,7 @@ PARAMS = (
           integer=True),
     Param("propagate_mode", 0, 0, 1, "propagation reference: 0 V = 0 (the seed), 1 mean of V",
           integer=True),
-    Param("seed", 0, 0, 2**63 - 1, "seed of the initial actor weights and the probe noise (SplitMix64)",
+    Param("seed", 0, 0, 2**31 - 1, "seed of the initial actor weights and the probe noise (SplitMix64)",
           integer=True),
 )
 
@@ -200,6 +200,7 @@ class ActorCritic:
         self.below_time = 0.0
         self.switched_at = -1
         self.flipped = 0
+        self.last_phase = p["phase"]
         self.k = 0
 
     def _resolve(self, given):
@@ -246,6 +247,8 @@ class ActorCritic:
             if y_prev is None:
                 raise HomeoError("ActorCritic.step: phase 0 (pre-training) needs y_prev, the driver's last command")
             y_prev = check_array("y_prev", y_prev, (self.m,))
+        if p["phase"] == 1 and self.last_phase == 0:  # the phase parameter was set to 1: switch now
+            self._switch()
         b = self.net.basis(x)
         V = float(b @ self.w_V)
         if self.k >= 1:
@@ -264,6 +267,7 @@ class ActorCritic:
         self.k += 1
         if p["phase"] == 0 and p["auto_switch"] and self.switch_ready():
             self.switch_to_rl()
+        self.last_phase = self.params["phase"]
         return u
 
     def _learn_critic(self, r, V):
@@ -308,13 +312,18 @@ class ActorCritic:
     def switch_to_rl(self):
         """End pre-training: propagate the actor (`propagate`) and continue in phase 1 (RL).
 
-        Returns the number of basis centres whose command was negated."""
+        Setting the parameter `phase` from 0 to 1 does the same at the start of the next step (that is
+        how the unit is switched). Returns the number of basis centres whose command was negated."""
+        self.params = self._resolve({**self.params, "phase": 1})
+        self._switch()
+        return self.flipped
+
+    def _switch(self):
         self.W_A, flipped = propagate(self.W_A, self.w_V, self.net, self.params["propagate_mode"])
         self.flipped = int(np.sum(flipped))
         self.switched_at = self.k
         self.noise_prev = np.zeros(self.m)  # no probe was applied in pre-training: nothing to credit
-        self.params = self._resolve({**self.params, "phase": 1})
-        return self.flipped
+        self.last_phase = 1
 
     # -- inspection and state ---------------------------------------------------------------
 
@@ -326,7 +335,7 @@ class ActorCritic:
 
     _ARRAYS = ("W_A", "w_V", "e", "noise", "b_prev", "noise_prev")
     _SCALARS = ("V_prev", "delta", "sigma", "fit_error", "below_time")
-    _INTEGERS = ("switched_at", "flipped", "k")
+    _INTEGERS = ("switched_at", "flipped", "last_phase", "k")
 
     def get_state(self):
         """Everything that determines future outputs, as a dict of copies (the FMU state)."""

@@ -140,7 +140,7 @@ def component_seeds(root_seed, seed):
     (sensor-noise Generator seed sequence, homeokinetic seed, actor-critic seed). The two conditions
     of one seed share them: same noise stream, same initial actor."""
     noise, homeo, ac = np.random.SeedSequence([int(root_seed), int(seed)]).spawn(3)
-    return noise, int(homeo.generate_state(1)[0] >> 1), int(ac.generate_state(1, np.uint64)[0] >> 1)
+    return noise, int(homeo.generate_state(1)[0] >> 1), int(ac.generate_state(1)[0] >> 1)
 
 
 def homeokinetic_driver(config, seed):
