@@ -8,12 +8,19 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Value reference of the independent variable `time`, in both FMI versions. */
+/* Value reference of the independent variable `time` (FMI 3.0; FMI 2.0 units do not declare it). */
 #define VR_TIME 0
 
 static const char STATE_MAGIC[8] = {'H', 'O', 'M', 'E', 'O', 'F', 'M', 'U'};
 
 static const char *MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated"};
+
+/* The shortest of %.15g / %.17g that reads back as x. */
+static const char *number(char buf[32], double x) {
+    snprintf(buf, 32, "%.15g", x);
+    if (strtod(buf, NULL) != x) snprintf(buf, 32, "%.17g", x);
+    return buf;
+}
 
 static char *copy_string(const char *s) {
     size_t n = strlen(s) + 1;
@@ -152,17 +159,18 @@ Status instance_terminate(Instance *in) {
 
 Status instance_do_step(Instance *in, double t, double h) {
     double tolerance;
+    char a[32], b[32];
     if (instance_check_mode(in, "doStep", MASK(MODE_STEP))) return STATUS_ERROR;
     if (!(isfinite(h) && h > 0.0))
-        return instance_error(in, "doStep: communication step size h = %g, expected h > 0", h);
+        return instance_error(in, "doStep: communication step size h = %s, expected h > 0", number(a, h));
     tolerance = 1e-9 * fmax(1.0, fabs(in->now.time));
     if (!isfinite(t) || fabs(t - in->now.time) > tolerance)
-        return instance_error(in, "doStep: communication point t = %.17g, expected %.17g (the end of the last step)",
-                              t, in->now.time);
+        return instance_error(in, "doStep: communication point t = %s, expected %s (the end of the last step)",
+                              number(a, t), number(b, in->now.time));
     if (model_step(&in->now.v, &in->now.s, &in->scratch, in->now.steps, in->message, sizeof in->message)) {
         char why[sizeof in->message];
         memcpy(why, in->message, sizeof why);
-        return instance_error(in, "doStep at t = %.17g: %s", t, why);
+        return instance_error(in, "doStep at t = %s: %s", number(a, t), why);
     }
     in->now.steps++;
     in->now.time = t + h;
@@ -223,7 +231,7 @@ Status instance_get(Instance *in, const char *function, VarType type, const uint
     for (i = 0; i < n_vr; i++) {
         const VariableInfo *var;
         size_t first, count;
-        if (vr[i] == VR_TIME && type == TYPE_FLOAT64 && at < n_values) {
+        if (!scalar_vrs && vr[i] == VR_TIME && type == TYPE_FLOAT64 && at < n_values) {
             ((double *)values)[at++] = in->now.time;
             continue;
         }
@@ -254,14 +262,14 @@ static Status check_settable(Instance *in, const char *function, const VariableI
 
 static Status check_value(Instance *in, const char *function, const VariableInfo *var, size_t element,
                           const void *value) {
-    char label[160];
+    char label[160], a[32], b[32], c[32];
     double x = var->type == TYPE_FLOAT64 ? *(const double *)value : (double)*(const int32_t *)value;
     if (var->count > 1) snprintf(label, sizeof label, "%s (element %u)", var->name, (unsigned)element + 1);
     else snprintf(label, sizeof label, "%s", var->name);
     if (!isfinite(x)) return instance_error(in, "%s: %s = %g, expected a finite value", function, label, x);
     if (x < var->min || x > var->max)
-        return instance_error(in, "%s: %s = %.17g, expected a value in [%.17g, %.17g]", function, label, x,
-                              var->min, var->max);
+        return instance_error(in, "%s: %s = %s, expected a value in [%s, %s]", function, label, number(a, x),
+                              number(b, var->min), number(c, var->max));
     return STATUS_OK;
 }
 
@@ -274,7 +282,7 @@ Status instance_set(Instance *in, const char *function, VarType type, const uint
     for (i = 0; i < n_vr; i++) {
         const VariableInfo *var;
         size_t first, count;
-        if (vr[i] == VR_TIME) return instance_error(in, "%s: time (value reference 0) is the independent "
+        if (!scalar_vrs && vr[i] == VR_TIME) return instance_error(in, "%s: time (value reference 0) is the independent "
                                                     "variable and cannot be set", function);
         if (resolve(in, function, type, vr[i], scalar_vrs, &var, &first, &count)) return STATUS_ERROR;
         if (check_settable(in, function, var)) return STATUS_ERROR;
@@ -351,7 +359,7 @@ Status instance_deserialize(Instance *in, const unsigned char *bytes, size_t siz
     Mode mode;
     Snapshot *s;
     if (!bytes || !state) return instance_error(in, "deserializeFMUState: null buffer or state pointer");
-    if (size != instance_serialized_size())
+    if (size < HEADER_SIZE)
         return instance_error(in, "deserializeFMUState: %u bytes, expected %u", (unsigned)size,
                               (unsigned)instance_serialized_size());
     memcpy(&hash, bytes + sizeof STATE_MAGIC, sizeof hash);
@@ -359,6 +367,9 @@ Status instance_deserialize(Instance *in, const unsigned char *bytes, size_t siz
     if (memcmp(bytes, STATE_MAGIC, sizeof STATE_MAGIC) != 0 || hash != token_hash() || payload != sizeof(Snapshot))
         return instance_error(in, "deserializeFMUState: the bytes are not a state of this build of "
                               UNIT_IDENTIFIER_STRING);
+    if (size != instance_serialized_size())
+        return instance_error(in, "deserializeFMUState: %u bytes, expected %u", (unsigned)size,
+                              (unsigned)instance_serialized_size());
     memcpy(&mode, bytes + HEADER_SIZE + offsetof(Snapshot, mode), sizeof mode);
     if ((unsigned)mode > MODE_TERMINATED)
         return instance_error(in, "deserializeFMUState: corrupt state (mode %u)", (unsigned)mode);

@@ -23,7 +23,7 @@ _C_ENUM = {
     "local": "CAUSALITY_LOCAL", "fixed": "VARIABILITY_FIXED", "tunable": "VARIABILITY_TUNABLE",
     "discrete": "VARIABILITY_DISCRETE", "continuous": "VARIABILITY_CONTINUOUS",
 }
-TIME_DESCRIPTION = "the communication point: the start of the next step (value reference 0, read-only)"
+TIME_DESCRIPTION = "the communication point: the start of the next step (FMI 3.0 only, read-only)"
 LOG_CATEGORIES = (
     ("logEvents", "initialization and other events"),
     ("logStatusWarning", "calls that returned a warning"),
@@ -90,11 +90,10 @@ def _model_description_2(unit, source_files, token):
     out.append("  </CoSimulation>")
     out += _log_categories()
     out.append(f'  <DefaultExperiment startTime="0" stepSize="{unit.step_size!r}"/>')
+    # No `time` variable: it is optional in FMI 2.0, and the FMI Library (libcosim) refuses an
+    # independent variable without a start value, which FMI 2.0 forbids it to have.
     out.append("  <ModelVariables>")
-    out.append(f'    <!-- 1 --><ScalarVariable name="time" valueReference="0" causality="independent" '
-               f'variability="continuous"\n      description={quoteattr(TIME_DESCRIPTION)}>')
-    out += ["      <Real/>", "    </ScalarVariable>"]
-    index, outputs = 1, []
+    index, outputs = 0, []
     refs = unit.value_references(2)
     for v in unit.variables:
         tag = "Real" if v.type == "Float64" else "Integer"

@@ -1,0 +1,38 @@
+"""The same FMI 2.0 unit in three importers — FMPy, Ecos (ecospy) and libcosim (libcosimpy) — gives
+the same outputs; each third-party importer runs in its own process, so a crash cannot take the
+test run down."""
+
+import numpy as np
+import pytest
+
+from homeo.fmu.build import DIST, build_all
+from homeo.fmu.check import test_inputs as fixed_inputs
+from homeo.fmu.importers import run_in_subprocess
+from homeo.fmu.run import Session
+
+STEPS = 2000
+
+
+@pytest.fixture(scope="module", autouse=True)
+def units():
+    build_all()
+
+
+def fmpy_outputs(fmu, xs):
+    s = Session(fmu)
+    ys = np.array([s.step(x) for x in xs])
+    s.close()
+    return ys
+
+
+@pytest.mark.parametrize("importer", ["ecos", "libcosim"])
+@pytest.mark.parametrize("name", ["Homeokinetic", "TripodPattern"])
+def test_unit_gives_the_same_outputs_as_in_fmpy(importer, name):
+    fmu = DIST / "fmi2" / f"{name}.fmu"
+    xs = fixed_inputs(12, STEPS)
+    expected = fmpy_outputs(fmu, xs)
+    ys, log = run_in_subprocess(importer, fmu, xs)
+    assert ys.shape == expected.shape
+    assert np.max(np.abs(ys - expected)) <= 1e-12 * max(1.0, np.max(np.abs(expected)))
+    assert np.std(expected[-500:]) > 0.01  # the outputs move: the comparison is not of constants
+    assert "error" not in log.lower(), log
