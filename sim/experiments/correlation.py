@@ -1,0 +1,287 @@
+"""The pieces of the high-dimensional experiment (seed Figs. 4–9), shared by the figure modules.
+
+The pipeline: a controller drives the hexapod (the designed matrix P, the 12-DoF homeokinetic
+controller, or the 2-DoF virtual-leg homeokinetic controller, wired by `sim.wiring`) while the 12-D sensors x, motors y
+and forward reward r are recorded → a `CorrelationLearner` reads the record (Eqs. 13–15; the same
+numbers as if it had observed live, since it never acts) → H = g·W̄ᵀ/ρ(W̄) closes the loop
+y = tanh(Hx) → forward speed and tripod phase metrics.
+
+Three ways of learning, each a set of `CorrelationLearner` parameters:
+
+- `PRINTED`: Eq. 14 as the seed prints it (x_t with y_t, uncentred r⁺).
+- `VARIANT`: the same with the sensors lagged `lag` steps behind the motors (x_{t−lag} with y_t).
+- `NO_REWARD`: Eq. 13 (no reward weighting), x_t with y_t.
+
+Seeds flow from one root: `streams(seed)` spawns one numpy `SeedSequence` per named component.
+"""
+
+import json
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from homeo.correlation import CorrelationLearner, describe, sign_agreement
+from homeo.errors import HomeoError
+from homeo.fast import fast as fast_env
+from homeo.homeokinetic import Homeokinetic
+from homeo.linear_controller import LinearController, closed_loop_matrix, designed_matrix, normalise
+from sim.rollout import FEET, rollout
+
+
+@dataclass(frozen=True)
+class Config:
+    """Every number of the experiment (times in simulated seconds unless `_steps`)."""
+
+    seed: int = 0                      # root seed (one SeedSequence per component)
+    seeds: int = 1                     # how many seeds (seed, seed + 1, …) the multi-seed figures run
+    workers: int = 1                   # worker processes for multi-seed figures (results do not depend on it)
+    control_every: int = 2             # physics steps (dt 0.01 s) per control step: 50 Hz
+    gain: float = 2.0                  # closed-loop gain g: spectral radius of every H and of P/ρ(P)·g
+    theta: float = 0.8                 # designed P: rotation per step of each leg's (lift, swing)
+    c: float = 0.5                     # designed P: strength of the tripod couplings
+    eval_noise: float = 0.05           # sensor noise in closed loop (kicks the loop off the rest state)
+    eval_seconds: float = 60.0         # closed-loop evaluation of a learned matrix
+    eval_skip: float = 20.0            # start-up excluded from speed measurements
+    explore_seconds: float = 1200.0    # exploration recorded for learning (the seed's 20 minutes)
+    hk_eps_C: float = 0.1              # 12-DoF homeokinesis (ε_C·f_ctrl = 5 s⁻¹, the stable limit)
+    hk_noise: float = 0.05             # its sensor noise (without noise nothing is learned)
+    vl_eps_C: float = 0.2              # virtual-leg homeokinesis
+    vl_noise: float = 0.1              # its sensor noise (0.05 gave no cycles at 50 Hz here)
+    tau_W: float = 500.0               # Eq. 13 time constant (control steps)
+    eps_W: float = 1e-4                # Eq. 15 rate
+    lag: int = 10                      # the variant's sensor lag (control steps)
+    P_seconds: float = 300.0           # P's own walk, learned from without reward (fig4)
+    closed_loop_seconds: float = 1200.0  # fig8: each condition's closed loop
+    window: float = 5.0                # speed windows for confidence intervals
+    blend_learn_steps: int = 1000      # fig9: learn from P alone
+    blend_end_steps: int = 20000       # fig9: γ reaches 1 here
+    blend_after_steps: int = 20000     # fig9: closed loop after the ramp
+    gamma0: float = 0.05               # fig9: γ at the start of the ramp
+
+
+def fast_config(**changes):
+    """The same pipeline in seconds, for the test suite: short records, one seed."""
+    short = dict(explore_seconds=60.0, eval_seconds=26.0, eval_skip=6.0, P_seconds=30.0,
+                 closed_loop_seconds=26.0, blend_learn_steps=200, blend_end_steps=800,
+                 blend_after_steps=300)
+    return replace(Config(), **{**short, **changes})
+
+
+def make_config(fast=False, **changes):
+    """`Config` with `changes`; unknown names are a `HomeoError` naming them."""
+    known = {f.name for f in fields(Config)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise HomeoError(f"experiment config: unknown key {unknown[0]!r}; expected one of {sorted(known)}")
+    return fast_config(**changes) if fast else replace(Config(), **changes)
+
+
+PRINTED = dict(lag=0, reward_weighted=1, rectify=1, centre_reward=0)
+NO_REWARD = dict(lag=0, reward_weighted=0)
+
+
+def variant(cfg):
+    """The learner options of the variant that walks: x_{t−lag} with y_t, uncentred r⁺."""
+    return dict(lag=cfg.lag, reward_weighted=1, rectify=1, centre_reward=0)
+
+
+STREAMS = ("designed", "homeokinetic", "virtual_leg", "eval_printed", "eval_variant", "eval_no_reward",
+           "eval_from_P", "closed_designed", "closed_learned", "closed_printed", "blend", "spare")
+
+
+def streams(seed):
+    """One SeedSequence per named component, spawned from the root `seed` in a fixed order."""
+    return dict(zip(STREAMS, np.random.SeedSequence(seed).spawn(len(STREAMS))))
+
+
+# ---------------------------------------------------------------------------------------------
+# Controllers and runs
+# ---------------------------------------------------------------------------------------------
+
+
+def designed(cfg):
+    """P at the configured θ, c, scaled to spectral radius g (the matrix the loop runs)."""
+    return normalise(designed_matrix(cfg.theta, cfg.c), cfg.gain)
+
+
+def run_designed(cfg, seed, seconds, **kw):
+    return rollout(LinearController(12, 12, H=designed(cfg)), seconds, seed, noise=cfg.eval_noise,
+                   control_every=cfg.control_every, **kw)
+
+
+def run_homeokinetic(cfg, seed, seconds):
+    ctrl = Homeokinetic(12, 12, eps_C=cfg.hk_eps_C)
+    return rollout(ctrl, seconds, seed, noise=cfg.hk_noise, control_every=cfg.control_every)
+
+
+def run_virtual_leg(cfg, seed, seconds):
+    """The 2 × 2 homeokinetic controller on the virtual leg (`sim.wiring` 'virtual_leg': one (lift,
+    swing) for all legs, tripod {0, 3, 4} in phase, {1, 2, 5} in anti-phase, sensors the
+    sign-corrected mean leg); the record holds the robot's 12-D x and y."""
+    ctrl = Homeokinetic(2, 2, eps_C=cfg.vl_eps_C)
+    return rollout(ctrl, seconds, seed, noise=cfg.vl_noise, control_every=cfg.control_every,
+                   wiring="virtual_leg")
+
+
+def run_matrix(cfg, H, seed, seconds):
+    return rollout(LinearController(12, 12, H=H), seconds, seed, noise=cfg.eval_noise,
+                   control_every=cfg.control_every)
+
+
+def learn(record, cfg, options):
+    """Feed a record's (x_k, y_k, r_k) to a fresh `CorrelationLearner`; return it."""
+    learner = CorrelationLearner(12, 12, tau_W=cfg.tau_W, eps_W=cfg.eps_W, **options)
+    for x, y, r in zip(record.x, record.y, record.r):
+        learner.step(x, y, r)
+    return learner
+
+
+# ---------------------------------------------------------------------------------------------
+# Measurements
+# ---------------------------------------------------------------------------------------------
+
+
+def speed_ci(record, skip, window):
+    """Mean forward speed after `skip` seconds and a 95 % interval from `window`-second windows.
+
+    The interval is mean ± 1.96·sd/√n over the n windowed speeds (normal approximation; windows
+    of a periodic gait are nearly independent at 5 s).
+    """
+    k0 = int(np.searchsorted(record.t, skip))
+    per = max(1, int(round(window / record.h)))
+    xs = record.trunk[k0::per, 0]
+    v = np.diff(xs) / (per * record.h)
+    mean = record.mean_speed(skip)
+    half = float(1.96 * np.std(v, ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float("nan")
+    return {"mean_speed": mean, "ci95": [mean - half, mean + half], "windows": int(len(v))}
+
+
+def tripod_phase(record, skip):
+    """Correlations of the feet's horizontal positions: FR with ML (same tripod, +1 in a tripod
+    gait) and FR with FL (other tripod, −1)."""
+    k0 = int(np.searchsorted(record.t, skip))
+    f = record.feet[k0:]
+    fr, ml, fl = (f[:, FEET.index(leg)] for leg in (4, 3, 5))
+
+    def corr(a, b):
+        if np.std(a) < 1e-9 or np.std(b) < 1e-9:
+            return 0.0
+        return float(np.corrcoef(a, b)[0, 1])
+
+    return {"corr_FR_ML": corr(fr, ml), "corr_FR_FL": corr(fr, fl)}
+
+
+def measure(record, cfg, skip=None):
+    """Speed with CI, tripod phase metrics, and whether the robot stayed upright."""
+    skip = cfg.eval_skip if skip is None else skip
+    return {**speed_ci(record, skip, cfg.window), **tripod_phase(record, skip),
+            "upright": bool(np.min(record.up) > 0.0)}
+
+
+def matrix_report(H, cfg, P=None):
+    """`describe(H)` plus, when P is given, the fraction of P's non-zero entries whose sign H shares."""
+    d = describe(H)
+    if P is not None:
+        d["sign_agreement_with_P"] = sign_agreement(H, P)
+    return d
+
+
+def learned_and_evaluated(record, cfg, options, seed, P=None):
+    """Learn from `record` with `options`, close the loop, measure: (H, report dict)."""
+    learner = learn(record, cfg, options)
+    H = closed_loop_matrix(learner.W_bar, cfg.gain)
+    ev = run_matrix(cfg, H, seed, cfg.eval_seconds)
+    return H, learner.W_bar, {"learner": options, **matrix_report(H, cfg, P), **measure(ev, cfg)}
+
+
+# ---------------------------------------------------------------------------------------------
+# Output
+# ---------------------------------------------------------------------------------------------
+
+
+def _jsonable(v):
+    if isinstance(v, dict):
+        return {k: _jsonable(u) for k, u in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(u) for u in v]
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def write_summary(out_dir, name, cfg, summary):
+    """Write summary.json (config and results) into `out_dir`; return its path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "summary.json"
+    path.write_text(json.dumps(_jsonable({"figure": name, "config": asdict(cfg), **summary}), indent=2) + "\n")
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# `homeo reproduce fig4 … fig9`
+# ---------------------------------------------------------------------------------------------
+
+FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
+
+
+def _figure_module(name):
+    from sim.experiments import fig4, fig5_7, fig8, fig9
+
+    return {"fig4": (fig4.run, fig4.plot), "fig5": (fig5_7.run, fig5_7.plot_fig5),
+            "fig6": (fig5_7.run, fig5_7.plot_fig6), "fig7": (fig5_7.run, fig5_7.plot_fig7),
+            "fig8": (fig8.run, fig8.plot), "fig9": (fig9.run, fig9.plot)}[name]
+
+
+def reproduce(name, out="runs", fast=False, seed=0, seeds=None, workers=1):
+    """Run figure `name` (fig4 … fig9), write `<out>/<name>/<stamp>/` with the figure and
+    summary.json; return (folder, summary dict, figure path)."""
+    import datetime
+
+    if name not in FIGURES:
+        raise HomeoError(f"figure {name!r}: expected one of {', '.join(FIGURES)}")
+    if seeds is not None and seeds < 1:
+        raise HomeoError(f"--seeds: expected at least 1, got {seeds}")
+    changes = {"seed": seed, "workers": workers}
+    if seeds is not None:
+        changes["seeds"] = seeds
+    elif name == "fig8" and not fast:
+        changes["seeds"] = 6
+    cfg = make_config(fast or fast_env(), **changes)
+    run, plot = _figure_module(name)
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    folder = Path(out) / name / stamp
+    folder.mkdir(parents=True, exist_ok=False)
+    result = run(cfg)
+    path = plot(result, folder)
+    write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
+    return folder, result["summary"], path
+
+
+def describe_summary(name, s):
+    """A few lines a person reads after `homeo reproduce figN`."""
+    def cond(label, d):
+        lo, hi = d["ci95"]
+        extra = f", ∠λ₁ {d['leading_angle']:.2f} rad" if "leading_angle" in d else ""
+        return f"  {label:28s} v = {d['mean_speed']:+.3f} m/s [{lo:+.3f}, {hi:+.3f}]{extra}"
+
+    lines = [f"{name}:"]
+    if name == "fig4":
+        for key in ("designed", "learned_from_P_no_reward", "printed_pipeline", "variant",
+                    "variant_without_reward"):
+            lines.append(cond(key, s[key]))
+    elif name in ("fig5", "fig6", "fig7"):
+        for key, d in s.items():
+            lines.append(cond(key, d) + f", corr FR–ML {d['corr_FR_ML']:+.2f}, FR–FL {d['corr_FR_FL']:+.2f}")
+    elif name == "fig8":
+        med = s["median_speed"]
+        lines.append("  median speed over seeds " + ", ".join(f"{k} {v:+.3f}" for k, v in med.items()))
+        lines.append(f"  learned / designed (median) = {s['learned_over_designed_median']:.2f}; learned walks "
+                     f"forward in {s['learned_walks_forward']} of {len(s['seeds'])} seeds")
+    elif name == "fig9":
+        for key in ("frozen", "continued"):
+            lines.append(cond(f"closed loop, learning {key}", s[key]["closed_loop"]))
+    return "\n".join(lines)

@@ -1,0 +1,94 @@
+"""Run a controller on the hexapod through the co-simulation master and record what happened.
+
+The master (`sim.master.Master`) runs the loop: at control step k it reads x_k (+ noise), steps
+the controller, sends y_k to the servos and advances physics by h; its row k holds x_k, y_k and
+r_k, the reward of the *previous* command. Here the record is re-indexed so that row k of a
+`Record` pairs the command y_k with the reward it earned: r_k = forward trunk displacement during
+[t_k, t_k + h] / h, and `trunk[k]` is the trunk position at t_k + h.
+
+`observers(k, x_k, y_k, r_k)` are called once that reward is known (one step later, so the last
+step is observed after the loop); `hooks(k)` run before step k (e.g. a γ schedule).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.hexapod import Hexapod, PhysicsParams, RobotParams
+from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS, Master
+from sim.units import PythonUnit
+
+FEET = (4, 3, 5)  # front right, middle left (same tripod), front left (other tripod); seed Fig. 7
+
+
+@dataclass
+class Record:
+    """Per control step: time t, sensors x, motors y, reward r earned by y, trunk (x, y, z) at the
+    end of the step, up-axis z, and the horizontal (x, trunk frame) positions of the feet in `FEET`."""
+
+    h: float
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    r: np.ndarray
+    trunk: np.ndarray
+    up: np.ndarray
+    feet: np.ndarray
+
+    def mean_speed(self, start=0.0):
+        """Net forward speed (m/s) from time `start` to the end: trunk displacement / time."""
+        k = int(np.searchsorted(self.t, start))
+        if k >= len(self.t) - 1:
+            return 0.0
+        return float((self.trunk[-1, 0] - self.trunk[k, 0]) / (self.t[-1] - self.t[k]))
+
+
+def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers=(), hooks=(),
+            wiring="direct", robot=RobotParams(), physics=PhysicsParams()):
+    """Run `controller` for `seconds` of simulated time; return a `Record`.
+
+    `controller` is a unit (FMU or Python, anything the master steps) or any object with
+    `step(x) -> y` and `n`, `m`, which is wrapped in a `PythonUnit`; `wiring` is how its ports meet
+    the robot's 12 signals (`sim.wiring`: 'direct', or 'virtual_leg' for a 2 × 2 controller). The
+    record always holds the robot's 12 sensors and 12 motor commands. `seed` (an int or a numpy
+    `SeedSequence`) seeds the sensor noise of std `noise` on each joint.
+    """
+    unit = controller if hasattr(controller, "do_step") else PythonUnit.from_controller(controller)
+    h = control_every * physics.dt
+    steps = int(round(seconds / h))
+    feet = np.zeros((steps, len(FEET)))
+    with Hexapod(robot, physics) as bot:
+        master = Master(bot, [(unit, wiring)], h, noise_std=noise,
+                        noise_rng=np.random.default_rng(seed))
+        rows = np.zeros((steps + 1, len(COLUMNS)))
+
+        def before(k):
+            for hook in hooks:
+                hook(k)
+
+        def after(k):
+            feet[k] = [bot.foot_position(leg)[0] for leg in FEET]
+            if k >= 1:
+                for obs in observers:
+                    obs(k - 1, rows[k - 1, _X], rows[k - 1, _Y], rows[k, _R])
+            if k + 1 < steps:
+                before(k + 1)
+
+        if steps:
+            before(0)
+        _run(master, rows, steps, after)
+        # The reward of the last command: one more sensor read's worth of trunk displacement.
+        last = np.array(bot.trunk_position())
+    r = np.append(rows[1:steps, _R], (last[0] - rows[steps - 1, _POSE][0]) / h) if steps else np.zeros(0)
+    trunk = np.vstack([rows[1:steps, _POSE][:, :3], last]) if steps else np.zeros((0, 3))
+    rec = Record(h, np.arange(steps) * h, rows[:steps, _X].copy(), rows[:steps, _Y].copy(), r, trunk,
+                 rows[:steps, _UP].copy(), feet)
+    for obs in observers:
+        if steps:
+            obs(steps - 1, rec.x[-1], rec.y[-1], rec.r[-1])
+    return rec
+
+
+def _run(master, rows, steps, after):
+    """`master.run` over the first `steps` rows, calling `after(k)` once row k is filled."""
+    master.run(steps, rows=rows[:steps], on_step=after)

@@ -1,0 +1,88 @@
+"""The high-dimensional experiment on the real hexapod: the designed matrix walks, Eq. 13 on its
+walk recovers its structure, the record's bookkeeping, determinism, and every figure in fast mode."""
+
+import json
+
+import numpy as np
+import pytest
+
+from homeo.correlation import CorrelationLearner, leading_angle, sign_agreement, tripod_structure
+from homeo.linear_controller import LinearController, closed_loop_matrix, designed_matrix, normalise
+from sim.experiments.correlation import FIGURES, NO_REWARD, make_config, reproduce
+from sim.rollout import rollout
+
+
+def walk(P, seconds=40.0, seed=0, **kw):
+    return rollout(LinearController(12, 12, H=normalise(P, 2.0)), seconds, seed, **kw)
+
+
+def test_designed_matrix_walks_forward_in_closed_loop_and_reversed_walks_backward():
+    fwd = walk(designed_matrix(0.8, 0.5))
+    assert fwd.mean_speed(10.0) > 0.5
+    assert np.min(fwd.up) > 0.9
+    k = int(10.0 / fwd.h)
+    fr_ml = np.corrcoef(fwd.feet[k:, 0], fwd.feet[k:, 1])[0, 1]  # same tripod: in phase
+    fr_fl = np.corrcoef(fwd.feet[k:, 0], fwd.feet[k:, 2])[0, 1]  # other tripod: anti-phase
+    assert fr_ml > 0.9 and fr_fl < -0.5
+    assert walk(designed_matrix(-0.8, 0.5)).mean_speed(10.0) < -0.5
+    # At gain 1 the rest state is stable: no gait.
+    rest = rollout(LinearController(12, 12, H=normalise(designed_matrix(), 0.9)), 20.0, 0)
+    assert abs(rest.mean_speed(5.0)) < 0.05
+
+
+def test_eq13_on_the_designed_walk_recovers_its_sign_structure_and_walks():
+    P = normalise(designed_matrix(0.8, 0.5), 2.0)
+    rec = walk(designed_matrix(0.8, 0.5), seconds=60.0)
+    learner = CorrelationLearner(12, 12, tau_W=500, eps_W=1e-3, **NO_REWARD)
+    for x, y, r in zip(rec.x, rec.y, rec.r):
+        learner.step(x, y, r)
+    H = closed_loop_matrix(learner.W_bar, 2.0)
+    t = tripod_structure(H)
+    assert t["is_tripod"], t
+    assert sign_agreement(H, P) >= 0.95
+    assert abs(leading_angle(H) - 0.8) < 0.3
+    assert rollout(LinearController(12, 12, H=H), 40.0, 1).mean_speed(10.0) > 0.5
+
+
+def test_record_pairs_each_command_with_the_reward_it_earned():
+    seen = []
+    rec = walk(designed_matrix(), seconds=4.0, observers=[lambda k, x, y, r: seen.append((k, x.copy(), y.copy(), r))])
+    dx = np.diff(np.concatenate([[rec.trunk[0, 0] - rec.r[0] * rec.h], rec.trunk[:, 0]]))
+    np.testing.assert_allclose(rec.r, dx / rec.h, atol=1e-12)
+    assert [s[0] for s in seen] == list(range(len(rec.t)))
+    for k, x, y, r in seen:
+        assert np.array_equal(x, rec.x[k]) and np.array_equal(y, rec.y[k]) and r == rec.r[k]
+    np.testing.assert_allclose(rec.y[1:], np.tanh(normalise(designed_matrix(), 2.0) @ rec.x[1:].T).T, atol=1e-12)
+
+
+def test_same_seed_same_record_and_seed_matters():
+    a, b, c = (walk(designed_matrix(), seconds=6.0, seed=s) for s in (3, 3, 4))
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.trunk, b.trunk)
+    assert not np.array_equal(a.x, c.x)
+
+
+def test_unknown_config_key_is_named():
+    from homeo.errors import HomeoError
+
+    with pytest.raises(HomeoError, match="tau_w"):
+        make_config(tau_w=3)
+    with pytest.raises(HomeoError, match="fig10"):
+        reproduce("fig10", out="unused")
+
+
+@pytest.mark.parametrize("name", FIGURES)
+def test_every_figure_runs_in_fast_mode(name, tmp_path):
+    folder, summary, path = reproduce(name, out=tmp_path, fast=True)
+    assert path.exists() and path.stat().st_size > 10_000
+    written = json.loads((folder / "summary.json").read_text())
+    assert written["figure"] == name and written["fast"] is True
+    if name == "fig4":
+        assert summary["designed"]["mean_speed"] > 0.5
+        assert summary["learned_from_P_no_reward"]["tripod_is_tripod"]
+        for key in ("printed_pipeline", "variant"):
+            assert 0.0 <= summary[key]["leading_angle"] <= np.pi
+    if name == "fig8":
+        assert set(summary["median_speed"]) == {"designed", "homeokinetic", "learned", "printed"}
+        assert summary["median_speed"]["designed"] > 0.5
+    if name == "fig9":
+        assert summary["frozen"]["speed_designed_phase"] > 0.3
