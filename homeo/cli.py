@@ -28,10 +28,15 @@ def _demo(args):
 
 def _run(args):
     from sim.config import load_config
+    from sim.demo import describe
 
+    if args.resume:
+        from sim.run import resume_run
+
+        print(describe(resume_run(args.resume)))
+        return 0
     config = load_config(args.config, overrides=args.set, controller=args.controller,
                          duration=args.duration, seed=args.seed)
-    from sim.demo import describe
     from sim.run import run
 
     print(describe(run(config, out=args.out, where=args.config)))
@@ -110,6 +115,7 @@ def build_parser():
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any key, e.g. physics.dt=0.005 (repeatable)")
     p.add_argument("--out", metavar="DIR", help="folder for run folders (default: output.dir)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run interrupted (SIGINT/SIGTERM) in run folder DIR")
     p.set_defaults(func=_run)
 
     p = sub.add_parser("fmu", help="build, check and document the FMI co-simulation units")
@@ -150,7 +156,10 @@ def main(argv=None):
         return args.func(args)
     except HomeoError as e:
         print(f"homeo {args.command}: {e}", file=sys.stderr)
-        return 2
+        return getattr(e, "exit_status", 2)  # 2: a user mistake; 128 + signal: interrupted
+    except KeyboardInterrupt:
+        print(f"homeo {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -119,10 +119,12 @@ class Master:
         row[_UP] = up
         self.k += 1
 
-    def run(self, steps, rows=None, on_block=None, block=50, on_step=None):
+    def run(self, steps, rows=None, on_block=None, block=50, on_step=None, should_stop=None):
         """Run `steps` control steps into `rows` (allocated if None); return rows.
 
-        `self.completed` counts the rows filled (also when the run stops early).
+        `self.completed` counts the rows filled (also when the run stops early). `should_stop()`
+        is polled before every step: when it turns true the loop ends there (a signal, see
+        sim.checkpoint).
 
         `on_block(rows_slice)` is called with every `block` new rows (and the remainder at the end)
         — the CSV writer streams through it; `on_step(k)` after every step (frames, progress).
@@ -132,6 +134,8 @@ class Master:
         start, self.completed = 0, 0
         try:
             for i in range(steps):
+                if should_stop is not None and should_stop():
+                    break
                 self.step(rows[i])
                 self.completed = i + 1
                 if on_step is not None:

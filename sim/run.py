@@ -24,6 +24,7 @@ import datetime
 import json
 import math
 import platform
+import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -32,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from homeo.errors import HomeoError
+from sim.checkpoint import CHECKPOINT, RunInterrupted, StopSignals, load_checkpoint, restore, write_checkpoint
 from sim.config import physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
@@ -182,12 +184,14 @@ def _progress_bar(steps, progress):
     return tqdm(total=steps, unit="step", desc="homeo run", mininterval=0.5, leave=False)
 
 
-def run_environment(config, folder=None, progress=None, where="environment.toml"):
+def run_environment(config, folder=None, progress=None, where="environment.toml", resume=None):
     """Run the resolved `config`; write the run folder `folder` (a Path, or None for no files).
 
     Returns a RunResult. If the run stops early (an exception, Ctrl-C), what was computed is kept:
     the rows streamed so far stay in timeseries.csv and summary.json is written with
-    `"complete": false` before the exception propagates.
+    `"complete": false` before the exception propagates. On SIGINT/SIGTERM the loop stops at a
+    step boundary, a checkpoint is written into the folder and `RunInterrupted` is raised;
+    `resume` ("replay" or "snapshot", see sim.checkpoint) continues such a run in `folder`.
     """
     h = config["control_interval"]
     steps = int(round(config["duration"] / h))
@@ -204,7 +208,13 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         hexapod = Hexapod(robot_params(config), physics_params(config))
         master = Master(hexapod, units, h, noise_std=config["robot"]["sensor_noise"],
                         noise_rng=np.random.default_rng(noise_ss))
-        if folder is not None:
+        k0 = 0
+        if resume is not None:
+            folder = Path(folder)
+            before = restore(folder, load_checkpoint(folder), master, units, physics=resume)
+            k0 = before.shape[0]
+            csv = _reopen_csv(Path(folder) / "timeseries.csv", k0)
+        elif folder is not None:
             folder = Path(folder)
             folder.mkdir(parents=True, exist_ok=True)
             (folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
@@ -235,6 +245,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         render_time = [0.0]
 
         def on_step(i):
+            i += k0
             if frame_every and i % frame_every == 0:
                 t_render = time.perf_counter()
                 frames.append(hexapod.render(*gif_size))
@@ -243,11 +254,21 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 bar.update(50)
 
         rows = np.zeros((steps, len(COLUMNS)))
+        if k0:
+            rows[:k0] = before
+            if bar is not None:
+                bar.update(k0)
         start = time.perf_counter()
         error = None
         try:
-            master.run(steps, rows, on_block=write_block if csv else None,
-                       block=max(1, int(round(1.0 / h))), on_step=on_step)
+            with StopSignals() as stop:
+                master.run(steps - k0, rows[k0:], on_block=write_block if csv else None,
+                           block=max(1, int(round(1.0 / h))), on_step=on_step, should_stop=stop.requested)
+            if stop.signum is not None:
+                if csv is not None:
+                    csv.flush()
+                    write_checkpoint(folder, master, units)
+                raise RunInterrupted(stop.signum, master.k, master.t0 + master.k * h, folder)
         except BaseException as e:  # a unit fault, Ctrl-C, …: keep what was computed, record why
             error = e
             raise
@@ -255,7 +276,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             wall = time.perf_counter() - start - render_time[0]
             if bar is not None:
                 bar.close()
-            done = rows[:master.completed]
+            done = rows[:k0 + master.completed]
             final = (*hexapod.pose(), hexapod.up_z())
             summary = summarise(config, done, final, wall, steps)
             summary["render_time"] = render_time[0]
@@ -266,6 +287,8 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                     raise
                 learned = {}
             summary["learned"] = _describe_learned(learned)
+            if k0:
+                summary["resumed_at_step"] = k0
             if error is not None:
                 summary["error"] = str(error) or type(error).__name__
             if folder is not None:
@@ -274,6 +297,8 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                     (folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
         result = RunResult(config=config, rows=done, summary=summary, learned=learned, frames=frames,
                            folder=folder)
+        if resume is not None:
+            shutil.rmtree(Path(folder) / CHECKPOINT, ignore_errors=True)  # used up: the run is complete
         if folder is not None:
             if learned:
                 np.savez(folder / "learned.npz", **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()})
@@ -291,6 +316,31 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             hexapod.close()
         for unit, _ in units:
             unit.close()
+
+
+def _reopen_csv(path, k):
+    """Open the time series of an interrupted run for appending, keeping its header and first k rows."""
+    with open(path, "r", encoding="utf-8", newline="\n") as f:
+        lines = f.readlines()
+    if len(lines) < k + 1:
+        raise HomeoError(f"{path}: {len(lines) - 1} rows, expected at least {k} (the checkpointed step)")
+    if len(lines) > k + 1:
+        with open(path, "w", encoding="utf-8", newline="\n") as f:
+            f.writelines(lines[:k + 1])
+    return open(path, "a", encoding="utf-8", newline="\n")
+
+
+def resume_run(folder, progress=None, physics="replay"):
+    """`homeo run --resume DIR`: continue the interrupted run in the run folder DIR."""
+    from sim.config import load_config
+
+    folder = Path(folder)
+    if not (folder / "config.toml").is_file():
+        raise HomeoError(f"{folder}: no config.toml; expected the run folder of an interrupted `homeo run`")
+    load_checkpoint(folder)
+    where = str(folder / "config.toml")
+    return run_environment(load_config(folder / "config.toml"), folder, progress=progress, where=where,
+                           resume=physics)
 
 
 def write_gif(frames, path, frame_seconds):
@@ -316,5 +366,5 @@ def check_config_units(config, where="environment.toml"):
         unit.close()
 
 
-__all__ = ["RunResult", "run", "run_environment", "component_seeds", "summarise", "write_gif",
+__all__ = ["RunResult", "run", "run_environment", "resume_run", "component_seeds", "summarise", "write_gif",
            "new_run_folder", "HomeoError"]

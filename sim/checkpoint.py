@@ -1,0 +1,212 @@
+"""Interrupt and resume a run: SIGINT/SIGTERM stop the loop at a step boundary, the time series
+is flushed and a checkpoint is written; `homeo run --resume DIR` continues the run in DIR.
+
+The checkpoint (`<run folder>/checkpoint/`) holds, after the last completed step K:
+
+    state.json           K, t_K, the last motor command y_{K−1}, the trunk x at step K−1 (for the
+                         reward), the sensor-noise generator's state and the noise it drew
+                         ahead, and per unit its FMU file's sha256 and its serialized-state file
+    units/<name>.state   the unit's serialized FMU state (fmi2SerializeFMUstate / fmi3SerializeFMUState)
+    physics.bullet       the PyBullet world (saveBullet)
+
+Resuming restores the units from their serialized states (exact: the state is the unit's whole
+memory) and the noise generator (exact). For the physics there are two ways:
+- "replay" (the default): a fresh hexapod, settled as at the start, is driven with the commands
+  y_0 … y_{K−1} from timeseries.csv (stored with 17 significant digits, so exactly). Bullet is
+  deterministic for identical commands, so the world is bit-identical to the live one and the
+  resumed run continues exactly as if never interrupted. Cost: the physics alone for K steps.
+- "snapshot": `restoreState` from physics.bullet — instant, but Bullet does not reproduce a live
+  continuation exactly (its contact/warm-start caches are not part of the snapshot), so the
+  trajectory drifts away from the uninterrupted one after step K.
+"""
+
+import hashlib
+import json
+import shutil
+import signal
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from homeo.errors import HomeoError
+from sim.master import COLUMNS
+
+CHECKPOINT = "checkpoint"
+_Y = slice(COLUMNS.index("y1"), COLUMNS.index("y12") + 1)
+_PX = COLUMNS.index("px")
+
+
+class RunInterrupted(HomeoError):
+    """The run was stopped by a signal; a checkpoint was written. `exit_status` is 128 + signal."""
+
+    def __init__(self, signum, step, t, folder):
+        self.signum, self.step, self.folder = signum, step, folder
+        self.exit_status = 128 + signum
+        name = signal.Signals(signum).name
+        where = (f"time series flushed and checkpoint written; continue with `homeo run --resume {folder}`"
+                 if folder is not None else "no run folder, nothing to resume")
+        super().__init__(f"interrupted by {name} after step {step} (t = {t:.6g} s); {where}")
+
+
+class StopSignals:
+    """While active, SIGINT and SIGTERM only set `signum`; the loop polls `requested()` each step.
+
+    A second signal of either kind raises KeyboardInterrupt at once (for a loop that hangs).
+    Outside the main thread signals cannot be caught; the context then does nothing.
+    """
+
+    def __init__(self):
+        self.signum = None
+        self._old = {}
+
+    def requested(self):
+        return self.signum is not None
+
+    def _handle(self, signum, frame):
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for s, old in self._old.items():
+            signal.signal(s, old)
+        self._old.clear()
+        return False
+
+
+def master_state(master):
+    """The master's loop state after step k: k, the last command y_{k−1}, the trunk x at step k−1
+    (for the reward), the sensor-noise generator and the noise it has drawn ahead (if it draws in
+    blocks). JSON floats are written with repr, so every value round-trips exactly."""
+    d = {"k": master.k, "motors": master._motors.tolist(), "prev_x": float(master._prev_x),
+         "noise_rng": master.noise_rng.bit_generator.state if master.noise_rng is not None else None}
+    if hasattr(master, "_noise_block"):
+        d["noise_block"] = master._noise_block.tolist()
+        d["noise_i"] = int(master._noise_i)
+    return d
+
+
+def set_master_state(master, d):
+    """Inverse of `master_state`."""
+    master.k = int(d["k"])
+    master._motors = np.asarray(d["motors"], dtype=float)
+    master._prev_x = float(d["prev_x"])
+    if d["noise_rng"] is not None:
+        master.noise_rng.bit_generator.state = d["noise_rng"]
+    if "noise_block" in d:
+        master._noise_block[...] = np.asarray(d["noise_block"], dtype=float)
+        master._noise_i = int(d["noise_i"])
+
+
+def _serialize_unit(unit):
+    f = unit.fmu
+    if unit.fmi3:
+        state = f.getFMUState()
+        try:
+            return f.serializeFMUState(state)
+        finally:
+            f.freeFMUState(state)
+    state = f.getFMUstate()
+    try:
+        return f.serializeFMUstate(state)
+    finally:
+        f.freeFMUstate(state)
+
+
+def _restore_unit(unit, data):
+    f = unit.fmu
+    if unit.fmi3:
+        state = f.deserializeFMUState(data)
+        try:
+            f.setFMUState(state)
+        finally:
+            f.freeFMUState(state)
+    else:
+        state = f.deSerializeFMUstate(data)
+        try:
+            f.setFMUstate(state)
+        finally:
+            f.freeFMUstate(state)
+
+
+def write_checkpoint(folder, master, units):
+    """Write `<folder>/checkpoint/` for the state after master.k completed steps; return its path."""
+    cp = Path(folder) / CHECKPOINT
+    tmp = Path(folder) / (CHECKPOINT + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    (tmp / "units").mkdir(parents=True)
+    unit_entries = {}
+    for unit, _ in units:
+        if getattr(unit, "fmu", None) is None:
+            raise HomeoError(f"units.{unit.name}: only FMU units can be checkpointed")
+        if not (unit.info.can_serialize_state and unit.info.can_get_set_state):
+            raise HomeoError(f"{unit.path}: unit {unit.name!r} cannot serialize its FMU state "
+                             f"(canSerializeFMUstate); the run cannot be checkpointed")
+        data = _serialize_unit(unit)
+        name = f"units/{unit.name}.state"
+        (tmp / name).write_bytes(data)
+        unit_entries[unit.name] = {"state": name, "sha256": unit.info.sha256,
+                                   "state_sha256": hashlib.sha256(data).hexdigest()}
+    master.hexapod.client.saveBullet(str(tmp / "physics.bullet"))
+    state = {"t": master.t0 + master.k * master.h, "units": unit_entries, "physics": "physics.bullet",
+             **master_state(master)}
+    (tmp / "state.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
+    shutil.rmtree(cp, ignore_errors=True)
+    tmp.rename(cp)  # the checkpoint appears whole or not at all
+    return cp
+
+
+def read_rows(folder, k):
+    """The first `k` rows of `<folder>/timeseries.csv` (exact: written with 17 significant digits)."""
+    path = Path(folder) / "timeseries.csv"
+    rows = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, max_rows=k) if k else np.zeros((0, len(COLUMNS)))
+    if rows.shape != (k, len(COLUMNS)):
+        raise HomeoError(f"{path}: expected at least {k} rows of {len(COLUMNS)} columns for the checkpoint, "
+                         f"got {rows.shape[0]}")
+    return rows
+
+
+def load_checkpoint(folder):
+    """state.json of `<folder>/checkpoint/`, or a HomeoError saying what is missing."""
+    path = Path(folder) / CHECKPOINT / "state.json"
+    if not path.is_file():
+        raise HomeoError(f"{Path(folder)}: no checkpoint ({CHECKPOINT}/state.json) to resume from; "
+                         f"expected the folder of an interrupted `homeo run`")
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def restore(folder, state, master, units, physics="replay"):
+    """Bring a fresh `master` (its hexapod settled, its units initialised) to the checkpointed step.
+
+    Returns the K rows already computed (read back from timeseries.csv).
+    """
+    folder = Path(folder)
+    k = int(state["k"])
+    rows = read_rows(folder, k)
+    for unit, _ in units:
+        entry = state["units"].get(unit.name)
+        if entry is None:
+            raise HomeoError(f"{folder / CHECKPOINT}: no state for unit {unit.name!r}")
+        if entry["sha256"] != unit.info.sha256:
+            raise HomeoError(f"{unit.path}: not the FMU the run started with (sha256 differs); "
+                             f"expected the file recorded in {folder / 'meta.json'}")
+        _restore_unit(unit, (folder / CHECKPOINT / entry["state"]).read_bytes())
+    hx = master.hexapod
+    if physics == "replay":
+        for y in rows[:, _Y]:
+            hx.set_motors(y)
+            for _ in range(master.substeps):
+                hx.step()
+    elif physics == "snapshot":
+        hx.client.restoreState(fileName=str(folder / CHECKPOINT / state["physics"]))
+    else:
+        raise HomeoError(f"resume physics {physics!r}: expected 'replay' or 'snapshot'")
+    set_master_state(master, state)
+    return rows
