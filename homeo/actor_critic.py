@@ -302,7 +302,7 @@ class ActorCritic:
         err = z - self.W_A @ b
         self.W_A = self.W_A + p["eps_H"] * np.outer(err, b)
         E = 0.5 * float(err @ err) / self.m
-        self.fit_error += (p["dt"] / p["fit_tau"]) * (E - self.fit_error) if self.k >= 2 else E
+        self.fit_error = E if self.k < 2 else self.fit_error + (p["dt"] / p["fit_tau"]) * (E - self.fit_error)
         self.below_time = self.below_time + p["dt"] if self.fit_error < p["switch_threshold"] else 0.0
 
     def switch_ready(self):

@@ -3,7 +3,7 @@
 `UNITS` lists every unit `homeo fmu build` writes; a new unit adds its declaration here.
 """
 
-from homeo.units import homeokinetic, tripod_pattern
+from homeo.units import actor_critic, homeokinetic, tripod_pattern
 
 
 def all_units():
@@ -12,4 +12,5 @@ def all_units():
         homeokinetic.declare("Homeokinetic", 12, 12),
         homeokinetic.declare("Homeokinetic2", 2, 2),
         tripod_pattern.declare(),
+        actor_critic.declare("ActorCritic2", 2, 2, 7),
     ]
