@@ -243,3 +243,24 @@ def test_ports_not_required_for_a_plain_check(tmp_path):
     md = description_fmi2(n=0, m=0, reward=False)
     info = inspect_fmu(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}), require_ports=False)
     assert info.n_inputs == 0 and info.n_outputs == 0
+
+
+@pytest.mark.parametrize("case", ["not a zip", "escaping entry", "model exchange only"])
+def test_the_run_loader_refuses_before_any_importer_sees_the_file(tmp_path, monkeypatch, case):
+    import sim.units
+
+    seen = []
+    monkeypatch.setattr(sim.units, "read_model_description", lambda *a, **k: seen.append(a))
+    monkeypatch.setattr(sim.units, "FMU2Slave", lambda *a, **k: seen.append(a))
+    monkeypatch.setattr(sim.units, "FMU3Slave", lambda *a, **k: seen.append(a))
+    p = tmp_path / "unit.fmu"
+    if case == "not a zip":
+        p.write_bytes(b"garbage")
+    elif case == "escaping entry":
+        make_fmu(p, {**good_entries(), "../../outside.txt": "x"})
+    else:
+        make_fmu(p, {**good_entries(), "modelDescription.xml": description_fmi2(interface="ModelExchange")})
+    with pytest.raises(HomeoError) as e:
+        sim.units.FmuUnit("controller", p)
+    assert str(p) in str(e.value) and seen == []
+    assert not (tmp_path.parent / "outside.txt").exists()

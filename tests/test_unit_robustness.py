@@ -65,3 +65,21 @@ def test_project_unit_is_robust(tmp_path, fmu):
     assert path.is_file(), f"{fmu} is missing: build the units with `make units`"
     assert_clean(check_unit(path, seeds=[7], ops=1500, cycles=10_000, valgrind_ops=300, valgrind_cycles=0,
                             work=tmp_path))
+
+
+def test_fmi3_harness_catches_an_overrun(tmp_path):
+    """A project FMI 3 unit with one out-of-bounds write injected into its shipped sources."""
+    import zipfile
+
+    src = ROOT / "fmus/dist/fmi3/TripodPattern.fmu"
+    bad = tmp_path / "TripodPattern.fmu"
+    anchor = b"    CHECK_INSTANCE(instance);\n    return (fmi3Status)instance_get(INSTANCE(instance), \"fmi3GetFloat64\""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "sources/fmi3.c":
+                assert anchor in data
+                data = data.replace(anchor, b"    if (values) values[nValues] = 0.0;\n" + anchor)
+            zout.writestr(item, data)
+    (fuzz,) = check_unit(bad, seeds=[0], ops=500, cycles=0, valgrind_ops=0, work=tmp_path / "w")
+    assert not fuzz.clean and "heap-buffer-overflow" in fuzz.report and "fmi3GetFloat64" in fuzz.report
