@@ -13,7 +13,7 @@
 
 static const char STATE_MAGIC[8] = {'H', 'O', 'M', 'E', 'O', 'F', 'M', 'U'};
 
-static const char *MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated"};
+static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated"};
 
 /* The shortest of %.15g / %.17g that reads back as x. */
 static const char *number(char buf[32], double x) {
