@@ -1,14 +1,16 @@
 """`homeo bench cosim`: the real-time factor of the full co-simulation loop beside the bare physics loop.
 
-Full loop: `sim.run.run_environment` as `homeo run` runs it (hexapod + the environment's units through
-FMPy's low-level calls, sensor noise, timeseries.csv streamed to a temporary folder; no plots, no GIF).
-Bare loop: a fresh hexapod with the same physics and control rate that reads its sensors and pose and
-replays the motor commands the full loop sent — the same trajectory, without units, noise or
-recording. Both are timed in one process, alternately, `repeats` times; medians and their ratio are
-reported (target: full ≥ 90 % of bare).
+Full loop: the master stepping the hexapod and the environment's units (FMPy low-level calls with
+preallocated buffers, sensor noise, rows kept in memory). Bare loop: the same physics and control
+rate, reading the sensors and the trunk pose and replaying the commands the full loop sent — the same
+trajectory, without units, noise or recording. The two alternate every 5 simulated seconds inside
+one process, `repeats` times; medians and their ratio are printed (target: full ≥ 90 % of bare), by
+wall clock and by the loop thread's CPU time. `homeo run`'s loop, which also streams
+timeseries.csv, is timed beside them.
 """
 
 import copy
+import os
 import statistics
 import tempfile
 import time
@@ -17,66 +19,99 @@ import numpy as np
 
 from sim.config import load_config, physics_params, robot_params
 from sim.hexapod import Hexapod
-from sim.master import bare_loop
-from sim.run import run_environment
+from sim.master import COLUMNS, Master, bare_loop
+from sim.run import component_seeds, load_units, run_environment
+
+
+def _interleaved(config, chunk_steps=250):
+    """One full loop and one bare loop over `duration`, alternating every `chunk_steps` control
+    steps (the bare loop replays the chunk the full loop just computed), so both see the same
+    machine load. Returns ({'full', 'bare'} → wall seconds, the same → CPU seconds, rows, bare pose)."""
+    h = config["control_interval"]
+    steps = int(round(config["duration"] / h))
+    noise_ss, unit_seeds = component_seeds(config)
+    units = load_units(config, unit_seeds, "bench")
+    full_hx = Hexapod(robot_params(config), physics_params(config))
+    bare_hx = Hexapod(robot_params(config), physics_params(config))
+    wall, cpu = {"full": 0.0, "bare": 0.0}, {"full": 0.0, "bare": 0.0}
+    rows = np.zeros((steps, len(COLUMNS)))
+    try:
+        master = Master(full_hx, units, h, noise_std=config["robot"]["sensor_noise"],
+                        noise_rng=np.random.default_rng(noise_ss))
+        for a in range(0, steps, chunk_steps):
+            b = min(steps, a + chunk_steps)
+            w, c = time.perf_counter(), time.thread_time()
+            for i in range(a, b):
+                master.step(rows[i])
+            wall["full"] += time.perf_counter() - w
+            cpu["full"] += time.thread_time() - c
+            motors = rows[a:b, COLUMNS.index("y1"):COLUMNS.index("y12") + 1]
+            w, c = time.perf_counter(), time.thread_time()
+            bare_loop(bare_hx, motors, h)
+            wall["bare"] += time.perf_counter() - w
+            cpu["bare"] += time.thread_time() - c
+        same = np.array_equal(np.asarray(full_hx.trunk_position()), np.asarray(bare_hx.trunk_position()))
+    finally:
+        full_hx.close()
+        bare_hx.close()
+        for unit, _ in units:
+            unit.close()
+    return wall, cpu, rows, same
 
 
 def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overrides=()):
-    """Time the loops `repeats` times on `duration` simulated seconds; return a dict of figures.
+    """Real-time factors of the full loop and of the bare physics loop, `repeats` times over
+    `duration` simulated seconds; return a dict of figures.
 
-    full: the master with the units, rows recorded in memory (what `run_environment` does without
-    a folder); full_csv: the same streaming timeseries.csv into a run folder; bare: the physics loop
-    replaying the full loop's commands. Each repeat runs all three, one after the other.
+    full: the master stepping the hexapod and the environment's units (sensor noise, rows kept in
+    memory); bare: the same physics at the same control rate that reads the sensors and pose and
+    replays the full loop's commands — the same trajectory, without units, noise or recording. The
+    two alternate every 5 simulated seconds so both see the same machine load. Factors are given by
+    wall clock and by the loop thread's CPU time. Also timed: `homeo run`'s loop streaming
+    timeseries.csv into a run folder (wall clock and CPU, from its summary).
     """
-    config = load_config(config_path, overrides=overrides, duration=duration)
-    config = copy.deepcopy(config)
+    config = copy.deepcopy(load_config(config_path, overrides=overrides, duration=duration))
     config["output"].update(plots=False, gif=False)
-    h = config["control_interval"]
-    full, full_csv, bare, same = [], [], [], True
+    keys = ("full", "bare", "full_csv")
+    wall, cpu = {k: [] for k in keys}, {k: [] for k in keys}
+    same = True
     for _ in range(repeats):
-        result = run_environment(config, folder=None, progress=False)
-        sim_time = result.summary["sim_time"]
-        full.append(sim_time / result.summary["wall_time"])
+        w, c, rows, same_pose = _interleaved(config)
+        sim_time = rows.shape[0] * config["control_interval"]
+        for k in ("full", "bare"):
+            wall[k].append(sim_time / w[k])
+            cpu[k].append(sim_time / c[k])
         with tempfile.TemporaryDirectory(prefix="homeo_bench_") as tmp:
             with_csv = run_environment(config, folder=tmp, progress=False)
-        full_csv.append(sim_time / with_csv.summary["wall_time"])
-        same = same and np.array_equal(result.rows, with_csv.rows)
-        motors = result.block("y").copy()
-        hexapod = Hexapod(robot_params(config), physics_params(config))
-        try:
-            start = time.perf_counter()
-            bare_loop(hexapod, motors, h)
-            bare.append(sim_time / (time.perf_counter() - start))
-            same = same and np.array_equal(np.asarray(hexapod.trunk_position()),
-                                           np.asarray(result.summary["final_position"]))
-        finally:
-            hexapod.close()
-    units = {name: u["fmu"] for name, u in config["units"].items()}
-    f, fc, b = statistics.median(full), statistics.median(full_csv), statistics.median(bare)
+        wall["full_csv"].append(sim_time / with_csv.summary["wall_time"])
+        cpu["full_csv"].append(sim_time / with_csv.summary["cpu_time"])
+        same = same and same_pose and np.array_equal(rows, with_csv.rows)
+    med = {clock: {k: statistics.median(v) for k, v in d.items()} for clock, d in (("wall", wall), ("cpu", cpu))}
     return {"duration": duration, "repeats": repeats, "dt": config["physics"]["dt"],
-            "solver_iterations": config["physics"]["solver_iterations"], "control_rate": 1.0 / h,
-            "units": units, "full_rtf": full, "full_csv_rtf": full_csv, "bare_rtf": bare,
-            "full_median": f, "full_csv_median": fc, "bare_median": b,
-            "ratio": f / b, "ratio_csv": fc / b, "same_trajectory": same}
+            "solver_iterations": config["physics"]["solver_iterations"],
+            "control_rate": 1.0 / config["control_interval"],
+            "units": {name: u["fmu"] for name, u in config["units"].items()},
+            "wall": wall, "cpu": cpu, "median": med,
+            "ratio": {c: med[c]["full"] / med[c]["bare"] for c in med},
+            "ratio_csv": {c: med[c]["full_csv"] / med[c]["bare"] for c in med},
+            "load_average": os.getloadavg()[0], "cores": os.cpu_count(), "same_trajectory": same}
 
 
 def format_cosim(r):
     """The benchmark's figures as a few printed lines."""
     units = ", ".join(f"{k} = {v}" for k, v in r["units"].items())
-
-    def runs(key):
-        return ", ".join(f"{v:.1f}" for v in r[key])
-
-    return "\n".join([
-        f"co-simulation loop, {r['duration']:g} s simulated, dt {r['dt']:g} s, {r['solver_iterations']} solver "
-        f"iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, loops interleaved",
-        f"units: {units}",
-        f"bare physics loop (sensors, pose, servos, physics; the same commands replayed): "
-        f"real-time factor {r['bare_median']:.1f}x (runs: {runs('bare_rtf')})",
-        f"full loop (hexapod + units + sensor noise + rows in memory): real-time factor "
-        f"{r['full_median']:.1f}x (runs: {runs('full_rtf')})",
-        f"full loop streaming timeseries.csv as `homeo run` does: real-time factor "
-        f"{r['full_csv_median']:.1f}x (runs: {runs('full_csv_rtf')})",
-        f"ratio full / bare = {r['ratio']:.3f} ({'meets' if r['ratio'] >= 0.9 else 'misses'} the 0.90 target); "
-        f"with the CSV {r['ratio_csv']:.3f}; same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}",
-    ])
+    lines = [f"co-simulation loop, {r['duration']:g} s simulated, dt {r['dt']:g} s, {r['solver_iterations']} "
+             f"solver iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, alternating every 5 s; "
+             f"load average {r['load_average']:.1f} on {r['cores']} cores",
+             f"units: {units}"]
+    for clock, label in (("cpu", "by CPU time"), ("wall", "by wall clock")):
+        m, runs = r["median"][clock], r[clock]
+        lines.append(f"real-time factor {label}: bare physics loop {m['bare']:.1f}x, full loop {m['full']:.1f}x, "
+                     f"homeo run's loop streaming timeseries.csv {m['full_csv']:.1f}x "
+                     f"(runs: bare {', '.join(f'{v:.0f}' for v in runs['bare'])}; "
+                     f"full {', '.join(f'{v:.0f}' for v in runs['full'])})")
+        lines.append(f"  ratio full / bare = {r['ratio'][clock]:.3f} "
+                     f"({'meets' if r['ratio'][clock] >= 0.9 else 'misses'} the 0.90 target); "
+                     f"with the CSV {r['ratio_csv'][clock]:.3f}")
+    lines.append(f"same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}")
+    return "\n".join(lines)

@@ -300,7 +300,10 @@ class Hexapod:
 
     def set_motors(self, y):
         """Servo set-points θ* = clip(y, −1, 1)·limit, in motor order."""
-        np.multiply(np.clip(y, -1.0, 1.0), self._limits, out=self._targets)
+        t = self._targets
+        np.minimum(y, 1.0, out=t)
+        np.maximum(t, -1.0, out=t)
+        np.multiply(t, self._limits, out=t)
         self._motor(targetPositions=self._targets.tolist(), positionGains=self._kp,
                     velocityGains=self._kd, forces=self._force)
 

@@ -13,6 +13,8 @@ One control step k, with t_k = t0 + k·h from the integer counter k (never accum
 Before t0 the robot has settled at rest with y = 0.
 """
 
+import math
+
 import numpy as np
 
 from fmpy.fmi1 import FMICallException
@@ -32,6 +34,15 @@ _Y = slice(25, 37)
 _R = 37
 _POSE = slice(38, 44)
 _UP = 44
+
+
+NOISE_BLOCK = 500  # sensor noise is drawn 500 control steps at a time (same stream, fewer calls)
+
+
+def unit_clip(a):
+    """clip(a, −1, 1) in place (two ufunc calls: cheaper than np.clip for 12 values); returns a."""
+    np.minimum(a, 1.0, out=a)
+    return np.maximum(a, -1.0, out=a)
 
 
 class Master:
@@ -63,7 +74,8 @@ class Master:
         self.noise_rng = noise_rng
         if self.noise_std > 0 and noise_rng is None:
             raise HomeoError("sensor noise > 0 needs a random generator")
-        self._noise = np.zeros(N_JOINTS)
+        self._noise_block = np.zeros((NOISE_BLOCK, N_JOINTS))
+        self._noise_i = NOISE_BLOCK
         self._limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
         # Learned locals are checked for divergence every `check_every` steps (sim.faults).
         self._learned_checks = [LearnedCheck(unit) for unit, _ in self.units]
@@ -73,17 +85,18 @@ class Master:
         self._prev_x = hexapod.trunk_position()[0]
 
     def step(self, row):
-        """One control step k; fills `row` (length len(COLUMNS)) and advances k."""
+        """One control step k; fills `row` (length len(COLUMNS)) and advances k.
+
+        x, q and y are computed in place in `row` (no temporary arrays on the hot path)."""
         hx, h = self.hexapod, self.h
         t = self.t0 + self.k * h
         angles, pose, up = hx.state()
-        q = np.clip(angles / self._limits, -1.0, 1.0)
+        q, x, y = row[_Q], row[_X], row[_Y]
+        unit_clip(np.divide(angles, self._limits, out=q))
         if self.noise_std > 0:
-            self.noise_rng.standard_normal(out=self._noise)
-            self._noise *= self.noise_std
-            x = np.clip(q + self._noise, -1.0, 1.0)
+            unit_clip(np.add(q, self._next_noise(), out=x))
         else:
-            x = q.copy()
+            x[:] = q
         r = (pose[0] - self._prev_x) / h
         self._prev_x = pose[0]
         y_prev = self._motors
@@ -95,7 +108,9 @@ class Master:
                     unit.set_inputs(S @ x, S @ y_prev, r)
             for unit, _ in self.units:
                 unit.do_step(t, h)
-                check_outputs(unit.name, self.k, t, unit.outputs)
+                out = unit.outputs
+                if out.size and not math.isfinite(out @ out):  # cheap screen; check_outputs names the culprit
+                    check_outputs(unit.name, self.k, t, out)
         except FMICallException as e:  # an error status: name the unit, the step and the FMI call
             raise call_failed(unit.name, self.k, t, e, getattr(unit, "log", None)) from None
         if self.k % self.check_every == 0:
@@ -103,21 +118,31 @@ class Master:
                 check(self.k, t)
         if self.controller is not None:
             out = self.controller.outputs
-            y = np.clip(out if self._M is None else self._M @ out, -1.0, 1.0)
+            if self._M is None:
+                y[:] = out
+            else:
+                np.matmul(self._M, out, out=y)
+            unit_clip(y)
         else:
-            y = np.zeros(N_JOINTS)
+            y[:] = 0.0
         hx.set_motors(y)
         for _ in range(self.substeps):
             hx.step()
         self._motors = y
         row[0] = t
-        row[_X] = x
-        row[_Q] = q
-        row[_Y] = y
         row[_R] = r
         row[_POSE] = pose
         row[_UP] = up
         self.k += 1
+
+    def _next_noise(self):
+        """The next 12 noise values, N(0, noise_std²), drawn from the generator in blocks."""
+        if self._noise_i == len(self._noise_block):
+            self.noise_rng.standard_normal(out=self._noise_block)
+            self._noise_block *= self.noise_std
+            self._noise_i = 0
+        self._noise_i += 1
+        return self._noise_block[self._noise_i - 1]
 
     def run(self, steps, rows=None, on_block=None, block=50, on_step=None, should_stop=None):
         """Run `steps` control steps into `rows` (allocated if None); return rows.
@@ -157,7 +182,7 @@ def bare_loop(hexapod, motors, h):
     limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
     for y in motors:
         angles, pose, up = hexapod.state()
-        np.clip(angles / limits, -1.0, 1.0)
+        unit_clip(np.divide(angles, limits, out=angles))
         hexapod.set_motors(y)
         for _ in range(substeps):
             hexapod.step()

@@ -242,14 +242,15 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         frames = []
         bar = _progress_bar(steps, progress)
 
-        render_time = [0.0]
+        render_time = [0.0, 0.0]  # wall, CPU
 
         def on_step(i):
             i += k0
             if frame_every and i % frame_every == 0:
-                t_render = time.perf_counter()
+                t_render, c_render = time.perf_counter(), time.thread_time()
                 frames.append(hexapod.render(*gif_size))
                 render_time[0] += time.perf_counter() - t_render
+                render_time[1] += time.thread_time() - c_render
             if bar is not None and (i + 1) % 50 == 0:
                 bar.update(50)
 
@@ -258,7 +259,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             rows[:k0] = before
             if bar is not None:
                 bar.update(k0)
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         error = None
         try:
             with StopSignals() as stop:
@@ -274,12 +275,14 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             raise
         finally:
             wall = time.perf_counter() - start - render_time[0]
+            cpu = time.thread_time() - cpu_start - render_time[1]
             if bar is not None:
                 bar.close()
             done = rows[:k0 + master.completed]
             final = (*hexapod.pose(), hexapod.up_z())
             summary = summarise(config, done, final, wall, steps)
             summary["render_time"] = render_time[0]
+            summary["cpu_time"] = cpu  # CPU time of the loop's thread: robust on a shared machine
             try:
                 learned = _learned(units)
             except Exception:  # a failed unit may refuse to be read; the fault is what matters
