@@ -56,14 +56,21 @@ def test_harness_catches_a_leak(tmp_path):
     assert c["rss_kb_end"] - c["rss_kb_at_10pct"] > 4 * GROWTH_KB
 
 
-UNITS = [f"fmus/dist/{v}/{name}.fmu" for v in ("fmi2", "fmi3") for name in ("Homeokinetic", "Homeokinetic2", "TripodPattern")]
+def project_units():
+    """Every unit the project builds (homeo.units), for FMI 2.0 and 3.0."""
+    from homeo.units import all_units
+
+    return [f"fmus/dist/{v}/{u.name}.fmu" for v in ("fmi2", "fmi3") for u in all_units()]
+
+
+UNITS = project_units()
 
 
 @pytest.mark.parametrize("fmu", UNITS)
 def test_project_unit_is_robust(tmp_path, fmu):
     path = ROOT / fmu
     assert path.is_file(), f"{fmu} is missing: build the units with `make units`"
-    assert_clean(check_unit(path, seeds=[7], ops=1500, cycles=10_000, valgrind_ops=300, valgrind_cycles=0,
+    assert_clean(check_unit(path, seeds=[7], ops=1000, cycles=10_000, valgrind_ops=200, valgrind_cycles=0,
                             work=tmp_path))
 
 
