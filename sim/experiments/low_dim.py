@@ -30,7 +30,7 @@ from homeo.fmu.build import DIST
 from homeo.homeokinetic import Homeokinetic
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
-from sim.units import FmuUnit
+from sim.units import FmuUnit, _find_port
 
 HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
 # The prototype's working settings (width 1: ρ = one grid spacing, its "width = grid spacing").
@@ -38,6 +38,7 @@ ACTOR_CRITIC = {"grid": 7, "width": 1.0, "tau": 1.0, "eta_V": 1.0, "eta_A": 5.0,
                 "tau_n": 0.1, "actor_init": 0.1, "eps_H": 0.02, "schedule": 0, "output": 0}
 REWARDS = ("speed", "lift")
 HOMEOKINETIC2_FMU = DIST / "fmi2" / "Homeokinetic2.fmu"
+ACTOR_CRITIC2_FMU = DIST / "fmi2" / "ActorCritic2.fmu"
 
 
 @dataclass
@@ -53,7 +54,8 @@ class LowDimConfig:
     i.e. 0.02 on the virtual leg, homeokinesis found no limit cycle).
 
     `driver` is how the homeokinetic controller runs in condition H: 'fmu' (the Homeokinetic2 unit,
-    FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a NumpyUnit)."""
+    FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a NumpyUnit); `learner` likewise for
+    the actor-critic: 'numpy' (homeo.actor_critic) or 'fmu' (the ActorCritic2 unit)."""
 
     duration: float = 2400.0
     pretrain: float = 600.0
@@ -65,12 +67,15 @@ class LowDimConfig:
     homeokinetic: dict = field(default_factory=dict)
     actor_critic: dict = field(default_factory=dict)
     driver: str = "fmu"
+    learner: str = "numpy"
     root_seed: int = 0
 
     def check(self):
         """Refuse inconsistent settings with one line naming the key."""
         if self.driver not in ("fmu", "numpy"):
             raise HomeoError(f"driver: expected 'fmu' or 'numpy', got {self.driver!r}")
+        if self.learner not in ("fmu", "numpy"):
+            raise HomeoError(f"learner: expected 'fmu' or 'numpy', got {self.learner!r}")
         if self.switch not in ("fixed", "rule"):
             raise HomeoError(f"switch: expected 'fixed' or 'rule', got {self.switch!r}")
         if self.reward not in REWARDS:
@@ -128,6 +133,47 @@ class NumpyUnit:
         pass
 
 
+class ActorCriticFmu(FmuUnit):
+    """The ActorCritic2 unit in the master's loop: its input `r` gets the critic's reward computed
+    from (x, master's r), its input `y_teacher` the motor commands y_{k−1} the master hands to
+    observers; `switch()` sets the tunable parameter phase to 1 (the unit propagates and starts RL).
+    """
+
+    def __init__(self, params, reward, role):
+        super().__init__("actor_critic", ACTOR_CRITIC2_FMU, parameters=params, role="controller")
+        self.role, self.reward = role, reward
+        self.teacher = _find_port(self.md, "y_teacher", "input")
+
+    def set_inputs(self, x, y=None, r=0.0):
+        super().set_inputs(x, None, self.reward(x, r))
+        if y is not None:
+            self.teacher.values[:] = y
+            self._set(self.teacher)
+
+    def switch(self):
+        self._set_parameter(self.tunable_parameters()["phase"], 1)
+
+    @property
+    def W_A(self):
+        return self.read_local("W_A")
+
+    @property
+    def w_V(self):
+        return self.read_local("w_V")
+
+    @property
+    def flipped(self):
+        return int(self.read_local_scalar("flipped"))
+
+    @property
+    def fit_error(self):
+        return self.read_local_scalar("fit_error")
+
+    def read_local_scalar(self, name):
+        v = {v.name: v for v in self.md.modelVariables}[name]
+        return float(self.fmu.getReal([v.valueReference])[0])
+
+
 def reward_function(kind):
     """r for the critic from the virtual sensors x and the master's forward speed v."""
     if kind == "speed":
@@ -152,6 +198,18 @@ def homeokinetic_driver(config, seed):
     if not path.is_file():
         raise HomeoError(f"{path}: the Homeokinetic2 unit is not built; run `homeo fmu build` (or use driver 'numpy')")
     return FmuUnit("homeokinetic", path, parameters=params, role="controller")
+
+
+def learner(config, seed, phase, reward, role):
+    """The actor-critic for a run: a numpy ActorCritic (wrapped later) or the ActorCritic2 unit."""
+    if config.learner == "numpy":
+        return _actor_critic(config, seed, phase=phase)
+    if not ACTOR_CRITIC2_FMU.is_file():
+        raise HomeoError(f"{ACTOR_CRITIC2_FMU}: the ActorCritic2 unit is not built; run `homeo fmu build`")
+    params = {**ACTOR_CRITIC, **config.actor_critic, "dt": config.control_interval, "seed": seed, "phase": phase}
+    if params.pop("grid") != 7:
+        raise HomeoError(f"actor_critic.grid: the ActorCritic2 unit is built for a 7 × 7 grid, got {config.actor_critic['grid']}")
+    return ActorCriticFmu(params, reward, role)
 
 
 def _actor_critic(config, seed, **extra):
@@ -215,17 +273,18 @@ def run_condition(config, seed, condition):
     noise = config.virtual_noise * math.sqrt(6.0)
     with Hexapod(RobotParams(sensor_noise=noise), physics) as hexapod:
         if condition == "R":
-            ac = _actor_critic(config, ac_seed, phase=1)
+            ac = learner(config, ac_seed, 1, reward, "controller")
             W_init = ac.W_A.copy()
-            unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
+            unit = ac if config.learner == "fmu" else NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
             master = Master(hexapod, [(unit, "virtual_leg")], h, noise, rng)
             _run_windows(master, n_windows, window_steps, rows, hexapod, out)
-            W_switch, w_V_switch, C_switch, t_switch, flipped, fit = W_init, ac.w_V * 0, np.zeros((2, 2)), 0.0, -1, math.nan
+            W_switch, w_V_switch, C_switch, t_switch, fit = W_init, ac.w_V * 0, np.zeros((2, 2)), 0.0, math.nan
         else:
-            ac = _actor_critic(config, ac_seed, phase=0)
+            ac = learner(config, ac_seed, 0, reward, "observer")
             W_init = ac.W_A.copy()
             driver = homeokinetic_driver(config, homeo_seed)
-            observer = NumpyUnit(ac, "actor_critic", "actor_critic", role="observer", reward=reward)
+            observer = ac if config.learner == "fmu" else NumpyUnit(ac, "actor_critic", "actor_critic",
+                                                                   role="observer", reward=reward)
             master = Master(hexapod, [(driver, "virtual_leg"), (observer, "virtual_leg")], h,
                             noise, rng)
             pre_windows = int(round(config.pretrain / config.window))
@@ -234,13 +293,22 @@ def run_condition(config, seed, condition):
             t_switch = master.t0 + master.k * h
             W_switch, w_V_switch, C_switch, fit = ac.W_A.copy(), ac.w_V.copy(), driver.read_local("C"), ac.fit_error
             driver.close()
-            flipped = ac.switch_to_rl()
-            unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
+            if config.learner == "fmu":
+                ac.switch()  # propagates at the unit's next step
+                ac.role = "controller"
+                unit = ac
+            else:
+                ac.switch_to_rl()
+                unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
             master = Master(hexapod, [(unit, "virtual_leg")], h, noise, rng, t0=t_switch)
             _run_windows(master, n_windows - len(out), window_steps, rows, hexapod, out)
+        W_final, w_V_final = ac.W_A.copy(), ac.w_V.copy()
+        flipped = ac.flipped if condition == "H" else -1
+        if config.learner == "fmu":
+            ac.close()
     t, v5, r, up = (np.array(c) for c in zip(*out))
     return RunOutcome(condition, int(seed), t, v5, r, up, float(t_switch), int(flipped), float(fit),
-                      W_init, W_switch, ac.W_A.copy(), w_V_switch, ac.w_V.copy(), C_switch)
+                      W_init, W_switch, W_final, w_V_switch, w_V_final, C_switch)
 
 
 def run_task(task):
