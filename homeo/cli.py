@@ -20,9 +20,8 @@ def _gradcheck(args):
 def _demo(args):
     from sim.demo import demo, describe
 
-    result = demo(out=args.out, duration=args.duration)
-    print("demo: the homeokinetic unit on the hexapod, from rest, sensor noise on")
-    print(describe(result))
+    print("demo: the homeokinetic unit drives the hexapod from rest, sensor noise on", flush=True)
+    print(describe(demo(out=args.out, duration=args.duration)))
     return 0
 
 
@@ -87,10 +86,24 @@ def _fmu_docs(args):
 def _reproduce(args):
     from sim.experiments.reproduce import FIGURES
 
+    if args.figure in CORRELATION_FIGURES:
+        return _reproduce_correlation(args)
     kw = {"out": args.out, "fast": args.fast}
     if args.figure == "fig3":
         kw.update(seeds=args.seeds, workers=args.workers, scheduler=args.scheduler)
     print(FIGURES[args.figure](**kw))
+    return 0
+
+
+CORRELATION_FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
+
+
+def _reproduce_correlation(args):
+    from sim.experiments.correlation import describe_summary, reproduce
+
+    folder, summary, path = reproduce(args.figure, out=args.out, fast=args.fast, seeds=args.seeds,
+                                      workers=args.workers)
+    print(f"{describe_summary(args.figure, summary)}\nfigure {path}; summary {folder / 'summary.json'}")
     return 0
 
 
@@ -139,11 +152,11 @@ def build_parser():
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
     p.set_defaults(func=_bench)
 
-    p = sub.add_parser("reproduce", help="reproduce a figure of the seed paper (fig2, fig3)")
-    p.add_argument("figure", choices=["fig2", "fig3"])
+    p = sub.add_parser("reproduce", help="reproduce a figure of the seed paper (fig2 … fig9)")
+    p.add_argument("figure", choices=["fig2", "fig3", *CORRELATION_FIGURES])
     p.add_argument("--fast", action="store_true", help="the short version (seconds, not minutes)")
-    p.add_argument("--seeds", type=int, metavar="N", help="fig3: seeds per condition (default 10)")
-    p.add_argument("--workers", type=int, default=2, metavar="W", help="fig3: local worker processes")
+    p.add_argument("--seeds", type=int, metavar="N", help="fig3: seeds per condition (default 10); fig8: seeds (default 6)")
+    p.add_argument("--workers", type=int, default=2, metavar="W", help="fig3, fig8: local worker processes")
     p.add_argument("--scheduler", metavar="ADDRESS", help="fig3: run on a Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
     p.set_defaults(func=_reproduce)

@@ -53,7 +53,7 @@ def demo(out=None, environment=DEFAULT_ENVIRONMENT, overrides=(), duration=None,
 def describe(result):
     """A few lines a user reads after a run: where the results are and what emerged."""
     s = result.summary
-    lines = [f"run folder: {result.folder}",
+    lines = [f"run folder: {Path(result.folder).resolve()}",
              f"  {s['steps']} control steps, {s['sim_time']:g} s simulated in {s['wall_time']:.1f} s "
              f"(real-time factor {s['real_time_factor']:.0f}×){'' if s['complete'] else ' — INCOMPLETE'}",
              f"  forward distance {s['distance']:+.3f} m, mean speed {s['mean_speed']:+.3f} m/s, "
@@ -68,4 +68,5 @@ def describe(result):
         lines.append(f"  unit {name}: mean diagonal of C {d['C_diag_mean']:.3f}, mean |off-diagonal| "
                      f"{d['C_offdiag_abs_mean']:.3f}")
     lines.append(f"  files: {', '.join(sorted(p.name for p in Path(result.folder).iterdir()))}")
+    lines.append("  what the files are: docs/environment.md (run folder), docs/hexapod.md (what emerges)")
     return "\n".join(lines)
