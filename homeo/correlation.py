@@ -92,7 +92,9 @@ def correlation(x, y, tau_W, rho=None):
 
 def reward_weight(r, rectify=True):
     """ρ = r⁺ = max(r, 0) (Eq. 14), or the signed r when `rectify` is false."""
-    return max(r, 0.0) if rectify else r
+    if not rectify:
+        return r
+    return r if r > 0.0 else 0.0
 
 
 class _Moments:
@@ -170,6 +172,7 @@ class CorrelationLearner:
         self.W_bar = np.zeros((n, m))
         self.x_hist = np.zeros((self.params["lag"] + 1, n))  # x_{t−lag} … x_t, newest last
         self.r_mean = 0.0  # sliding ⟨ρ⟩ for the centred option
+        self.rho = 0.0  # the weight ρ_t of the last pair learned from
         self.k = 0  # steps observed
         self.samples = 0  # (x_{t−lag}, y_t) pairs learned from
 
@@ -202,6 +205,7 @@ class CorrelationLearner:
             self.samples += 1
             alpha = max(1.0 / self.samples, 1.0 / self.params["tau_W"])
             rho = self.weight(r, alpha)
+            self.rho = rho
             self.moments.update(alpha, self.x_hist[0], y, rho)
             self.W = self.moments.W()
             self.W_bar = self.W_bar + self.params["eps_W"] * (self.W - self.W_bar)
@@ -214,7 +218,7 @@ class CorrelationLearner:
     def get_state(self):
         """Everything that determines future results, as a dict of copies (the FMU state)."""
         return {"moments": self.moments.state(), "W": self.W.copy(), "W_bar": self.W_bar.copy(),
-                "x_hist": self.x_hist.copy(), "r_mean": self.r_mean, "k": self.k,
+                "x_hist": self.x_hist.copy(), "r_mean": self.r_mean, "rho": self.rho, "k": self.k,
                 "samples": self.samples, "params": dict(self.params)}
 
     def set_state(self, state):
@@ -229,7 +233,7 @@ class CorrelationLearner:
                          ("mrx", (n,)), ("mry", (m,)), ("mrxy", (n, m))):
             check_array(f"state['moments'][{k!r}]", mom[k], shape)
         self.moments.load(mom)
-        self.r_mean = float(state["r_mean"])
+        self.r_mean, self.rho = float(state["r_mean"]), float(state["rho"])
         self.k, self.samples = int(state["k"]), int(state["samples"])
         self.params = params
 
