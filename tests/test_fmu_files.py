@@ -264,3 +264,23 @@ def test_the_run_loader_refuses_before_any_importer_sees_the_file(tmp_path, monk
         sim.units.FmuUnit("controller", p)
     assert str(p) in str(e.value) and seen == []
     assert not (tmp_path.parent / "outside.txt").exists()
+
+
+def test_the_fmpy_compile_hint_works(tmp_path):
+    """A project unit without its linux binary is refused with the hint; following it fixes the unit."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = Path(__file__).parent.parent / "fmus/dist/fmi2/TripodPattern.fmu"
+    p = tmp_path / "TripodPattern.fmu"
+    with zipfile.ZipFile(src) as a, zipfile.ZipFile(p, "w") as b:
+        for item in a.infolist():
+            if not item.filename.startswith("binaries/linux64/"):
+                b.writestr(item, a.read(item))
+    msg = refused(p, "no binary for this platform", "fmpy compile")
+    command = msg.split("`")[1].split()
+    fmpy = Path(sys.executable).with_name(command[0])
+    subprocess.run([str(fmpy), *command[1:]], check=True, capture_output=True)
+    info = inspect_fmu(p)
+    assert info.binary == "binaries/linux64/TripodPattern.so" and (info.n_inputs, info.n_outputs) == (12, 12)
