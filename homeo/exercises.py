@@ -297,3 +297,106 @@ def check_time_loop_error(fn, trials=6, seed=1):
     if exact:
         return Check(False, _factor_message("E", alpha, update=False))
     return Check(False, "E: does not match νᵀν, ν = (CD)⁻¹(η ⊘ g′(Cx + c))")
+
+
+# ---------------------------------------------------------------------------------------------
+# The TD error of the continuous-time actor-critic (Eq. 4)
+# ---------------------------------------------------------------------------------------------
+
+def check_td_error(fn, trials=200, seed=2):
+    """Check `fn(r, V, V_prev, dt, tau) -> δ` against δ = r − V/τ + V̇ by backward Euler,
+    δ = r + [(1 − Δt/τ) V − V_prev]/Δt (`homeo.actor_critic.td_error`), on random scalars."""
+    from homeo.actor_critic import td_error
+
+    rng = np.random.default_rng(seed)
+    got, ref, variants = [], [], {}
+    slips = {
+        "the time derivative V̇ is (V − V_prev)/Δt, not (V_prev − V)/Δt":
+            lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * Vp - V) / dt,
+        "the discount term −V/τ is missing (δ = r + V̇ would not discount the future)":
+            lambda r, V, Vp, dt, tau: r + (V - Vp) / dt,
+        "the discount term has the wrong sign: δ = r − V/τ + V̇":
+            lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * V - Vp) / dt,
+        "this is the discrete TD error r + γV − V_prev without the 1/Δt: divide the value terms by Δt":
+            lambda r, V, Vp, dt, tau: r + (1 - dt / tau) * V - Vp,
+        "the discount uses V_prev; by backward Euler it is −V/τ at the new state":
+            lambda r, V, Vp, dt, tau: r - Vp / tau + (V - Vp) / dt,
+    }
+    for _ in range(trials):
+        args = (rng.normal(), rng.normal(), rng.normal(), rng.choice([0.01, 0.02, 0.05]), rng.choice([0.5, 1.0, 2.0]))
+        out, msg = _call(fn, args)
+        if msg:
+            return _not_attempted(msg)
+        a = np.asarray(out, dtype=float)
+        if a.size != 1:
+            return Check(False, f"δ: expected a scalar, got shape {a.shape}")
+        got.append(float(a.reshape(())))
+        ref.append(td_error(*args))
+        for words, slip in slips.items():
+            variants.setdefault(words, []).append(slip(*args))
+    got, ref = np.array(got), np.array(ref)
+    if np.allclose(got, ref, rtol=1e-10, atol=1e-12):
+        return Check(True, f"δ agrees with r − V/τ + V̇ (backward Euler, Eq. 4) on {trials} random draws")
+    for words, values in variants.items():
+        if np.allclose(got, values, rtol=1e-10, atol=1e-12):
+            return Check(False, "δ: " + words)
+    alpha, exact = _fit_factor([got], [ref])
+    if exact:
+        return Check(False, _factor_message("δ", alpha, update=False))
+    return Check(False, "δ: does not match r + [(1 − Δt/τ) V − V_prev]/Δt")
+
+
+# ---------------------------------------------------------------------------------------------
+# The reward-weighted correlation (Eq. 14)
+# ---------------------------------------------------------------------------------------------
+
+def check_reward_weighted_correlation(fn, trials=4, seed=3):
+    """Check `fn(x, y, r) -> W` against Eq. 14 over a whole record with plain means:
+    W_ij = ⟨r⁺ x̃_i ỹ_j⟩ / √(⟨x̃_i²⟩⟨ỹ_j²⟩), x̃ = x − ⟨x⟩, ỹ = y − ⟨y⟩, r⁺ = max(r, 0);
+    x (N × n), y (N × m), r (N,); W is n × m (rows sensors, columns motors)."""
+    from homeo.correlation import correlation
+
+    rng = np.random.default_rng(seed)
+    shapes = ((5, 3), (4, 4), (6, 2))
+    findings = []
+    got_all, ref_all, alt = [], [], {}
+    for k in range(trials):
+        n, m = shapes[k % len(shapes)]
+        N = 200
+        x = rng.normal(size=(N, n)) + 0.3
+        y = 0.5 * x[:, :m] @ rng.normal(size=(m, m)) + rng.normal(size=(N, m)) - 0.2
+        r = rng.normal(size=N) + 0.2
+        out, msg = _call(fn, (x, y, r))
+        if msg:
+            return _not_attempted(msg)
+        W, msg = _as_array("W", out, (n, m))
+        if msg:
+            return Check(False, msg + f" for n = {n} sensors, m = {m} motors (rows are sensors)")
+        rho = np.maximum(r, 0.0)
+        ref = correlation(x, y, tau_W=N, rho=rho)
+        got_all.append(W)
+        ref_all.append(ref)
+        xt, yt = x - x.mean(0), y - y.mean(0)
+        den = np.sqrt(np.outer((xt ** 2).mean(0), (yt ** 2).mean(0)))
+        candidates = {
+            "use r⁺ = max(r, 0) as the weight, not the signed reward r": (r[:, None] * xt).T @ yt / N / den,
+            "the reward weight is missing: this is Eq. 13, the plain correlation": xt.T @ yt / N / den,
+            "subtract the means first: x̃ = x − ⟨x⟩, ỹ = y − ⟨y⟩":
+                (rho[:, None] * x).T @ y / N / np.sqrt(np.outer((x ** 2).mean(0), (y ** 2).mean(0))),
+            "only the numerator is weighted; the denominator is the unweighted √(⟨x̃²⟩⟨ỹ²⟩)":
+                (rho[:, None] * xt).T @ yt / N / den * (1.0 / max(rho.mean(), 1e-300)),
+        }
+        for words, value in candidates.items():
+            alt.setdefault(words, []).append(value)
+    if all(_close(g, r_, np.max(np.abs(r_))) for g, r_ in zip(got_all, ref_all)):
+        return Check(True, f"W agrees with Eq. 14 on {trials} random records")
+    for words, values in alt.items():
+        if all(_close(g, v, np.max(np.abs(v))) for g, v in zip(got_all, values)):
+            return Check(False, "W: " + words)
+    alpha, exact = _fit_factor(got_all, ref_all)
+    if exact:
+        findings.append(_factor_message("W", alpha, update=False) +
+                        (" (mixing N and N − 1 in the averages?)" if abs(alpha - 1) < 0.02 else ""))
+    else:
+        findings.append("W: does not match ⟨r⁺ x̃ ỹᵀ⟩ / √(⟨x̃²⟩⟨ỹ²⟩)")
+    return Check(False, "\n".join(findings))

@@ -142,3 +142,55 @@ def test_time_loop_error_check():
     for fn, expected in cases:
         result = ex.check_time_loop_error(fn)
         assert not result.passed and expected in result.message, result.message
+
+
+def test_td_error_check():
+    from homeo.actor_critic import td_error
+
+    def written_out(r, V, V_prev, dt, tau):
+        return r - V / tau + (V - V_prev) / dt
+    assert ex.check_td_error(td_error).passed
+    assert ex.check_td_error(written_out).passed
+    cases = [
+        (lambda r, V, Vp, dt, tau: r + (V - Vp) / dt, "the discount term −V/τ is missing"),
+        (lambda r, V, Vp, dt, tau: r + (1 - dt / tau) * V - Vp, "discrete TD error"),
+        (lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * Vp - V) / dt, "not (V_prev − V)/Δt"),
+        (lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * V - Vp) / dt, "the discount term has the wrong sign"),
+        (lambda r, V, Vp, dt, tau: r - Vp / tau + (V - Vp) / dt, "the discount uses V_prev"),
+        (lambda r, V, Vp, dt, tau: 2 * written_out(r, V, Vp, dt, tau), "off by a constant factor 2"),
+        (lambda r, V, Vp, dt, tau: [written_out(r, V, Vp, dt, tau)] * 2, "expected a scalar"),
+    ]
+    for fn, expected in cases:
+        result = ex.check_td_error(fn)
+        assert not result.passed and expected in result.message, result.message
+
+
+def _eq14(x, y, r):
+    xt, yt = x - x.mean(0), y - y.mean(0)
+    rho = np.maximum(r, 0.0)
+    return (rho[:, None] * xt).T @ yt / len(x) / np.sqrt(np.outer((xt ** 2).mean(0), (yt ** 2).mean(0)))
+
+
+def test_reward_weighted_correlation_check():
+    from homeo.correlation import correlation
+    assert ex.check_reward_weighted_correlation(_eq14).passed
+    assert ex.check_reward_weighted_correlation(
+        lambda x, y, r: correlation(x, y, len(x), np.maximum(r, 0))).passed
+
+    def _signed(x, y, r):
+        xt, yt = x - x.mean(0), y - y.mean(0)
+        return (r[:, None] * xt).T @ yt / len(x) / np.sqrt(np.outer((xt ** 2).mean(0), (yt ** 2).mean(0)))
+
+    cases = [
+        (_signed, "use r⁺ = max(r, 0)"),
+        (lambda x, y, r: _eq14(x, y, np.ones(len(x))), "the reward weight is missing"),
+        (lambda x, y, r: _eq14(x, y, r).T, "transposed?"),
+        (lambda x, y, r: (np.maximum(r, 0)[:, None] * x).T @ y / len(x)
+         / np.sqrt(np.outer((x ** 2).mean(0), (y ** 2).mean(0))), "subtract the means first"),
+        (lambda x, y, r: _eq14(x, y, r) * len(x) / (len(x) - 1), "mixing N and N − 1"),
+        (lambda x, y, r: _eq14(x, y, r) / np.maximum(r, 0).mean(), "only the numerator is weighted"),
+        (lambda x, y, r: np.zeros((x.shape[1], y.shape[1])) + 0.1, "does not match"),
+    ]
+    for fn, expected in cases:
+        result = ex.check_reward_weighted_correlation(fn)
+        assert not result.passed and expected in result.message, result.message
