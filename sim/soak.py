@@ -33,33 +33,40 @@ def rss_mb():
 
 @dataclass
 class SoakResult:
-    """Per block of `sample` simulated seconds: end time (s), RSS (MiB), wall time (s); totals."""
+    """Per block of `sample` simulated seconds: end time (s), RSS (MiB), wall and CPU time (s).
+
+    The CPU time (this process) does not depend on what else the machine is running, so its
+    real-time factor is the one to judge steadiness by; the wall-clock factor is shown beside it.
+    """
 
     h: float
     sim_time: list = field(default_factory=list)
     rss: list = field(default_factory=list)
     wall: list = field(default_factory=list)
+    cpu: list = field(default_factory=list)
     finite: bool = True
     steps: int = 0
 
-    def rtf(self):
-        """Real-time factor of each block (simulated seconds per wall second)."""
+    def rtf(self, clock="cpu"):
+        """Real-time factor of each block: simulated seconds per CPU (or wall) second."""
         dt = np.diff([0.0, *self.sim_time])
-        return dt / np.asarray(self.wall)
+        return dt / np.asarray(self.cpu if clock == "cpu" else self.wall)
 
     def growth_mb(self):
         """RSS growth from the end of the first block (warm-up: caches, first allocations) to the end."""
         return self.rss[-1] - self.rss[0]
 
     def table(self):
-        lines = ["  sim time (s)   RSS (MiB)   wall (s)   real-time factor"]
-        for t, m, w, f in zip(self.sim_time, self.rss, self.wall, self.rtf()):
-            lines.append(f"  {t:12.0f}   {m:9.1f}   {w:8.2f}   {f:16.1f}")
-        r = self.rtf()
+        lines = ["  sim time (s)   RSS (MiB)   CPU (s)   wall (s)   real-time factor CPU / wall"]
+        for t, m, c, w, fc, fw in zip(self.sim_time, self.rss, self.cpu, self.wall, self.rtf(), self.rtf("wall")):
+            lines.append(f"  {t:12.0f}   {m:9.1f}   {c:7.2f}   {w:8.2f}   {fc:10.1f} / {fw:.1f}")
+        r, rw = self.rtf(), self.rtf("wall")
         lines.append(f"RSS growth after the first block: {self.growth_mb():+.2f} MiB over "
                      f"{self.sim_time[-1] - self.sim_time[0]:.0f} simulated s; all values finite: "
-                     f"{'yes' if self.finite else 'NO'}; real-time factor min {r.min():.1f}, median "
-                     f"{np.median(r):.1f}, max {r.max():.1f}, last/first {r[-1] / r[0]:.2f}")
+                     f"{'yes' if self.finite else 'NO'}")
+        lines.append(f"real-time factor (CPU): min {r.min():.1f}, median {np.median(r):.1f}, max {r.max():.1f}, "
+                     f"last/first {r[-1] / r[0]:.2f}; (wall clock, depends on machine load): median "
+                     f"{np.median(rw):.1f}, min {rw.min():.1f}")
         return "\n".join(lines)
 
 
@@ -84,11 +91,12 @@ def soak(config, duration, sample=60.0, csv_path=None, where="environment.toml")
         with open(csv_path, "w", encoding="utf-8") as csv:
             csv.write(",".join(COLUMNS) + "\n")
             for _ in range(n_blocks):
-                start = time.perf_counter()
+                start, cpu = time.perf_counter(), time.process_time()
                 master.run(block, rows)
                 np.savetxt(csv, rows, fmt=CSV_FORMAT, delimiter=",")
                 csv.flush()
                 result.wall.append(time.perf_counter() - start)
+                result.cpu.append(time.process_time() - cpu)
                 result.finite &= bool(np.all(np.isfinite(rows)))
                 result.steps += block
                 result.sim_time.append(result.steps * h)
