@@ -38,7 +38,8 @@ def _run(args):
                          duration=args.duration, seed=args.seed)
     from sim.run import run
 
-    print(describe(run(config, out=args.out, where=args.config)))
+    print(describe(run(config, out=args.out, where=args.config,
+                       on_start=lambda folder: print(f"writing {folder}", flush=True))))
     return 0
 
 

@@ -47,7 +47,8 @@ def demo(out=None, environment=DEFAULT_ENVIRONMENT, overrides=(), duration=None,
     config = load_config(environment, overrides=overrides, duration=duration)
     from sim.run import run
 
-    return run(config, out=out, progress=progress, where=str(environment))
+    return run(config, out=out, progress=progress, where=str(environment),
+               on_start=lambda folder: print(f"writing {folder}", flush=True))
 
 
 def describe(result):

@@ -356,9 +356,14 @@ def write_gif(frames, path, frame_seconds):
     return path
 
 
-def run(config, out=None, progress=None, where="environment.toml"):
-    """`homeo run`: make a new run folder under `out` (or output.dir), run, return the RunResult."""
+def run(config, out=None, progress=None, where="environment.toml", on_start=None):
+    """`homeo run`: make a new run folder under `out` (or output.dir), run, return the RunResult.
+
+    `on_start(folder)` is called once the folder exists (the CLI prints it, so that a user who
+    stops the run knows where its rows are)."""
     folder = new_run_folder(config, out)
+    if on_start is not None:
+        on_start(folder)
     return run_environment(config, folder, progress=progress, where=where)
 
 
