@@ -30,7 +30,8 @@ def description_fmi2(n=3, m=2, reward=True, interface="CoSimulation", version="2
 def description_fmi3(n=4, m=4):
     """A minimal FMI 3.0 modelDescription.xml with array ports x, y and a structural size for y."""
     return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="3.0" modelName="Unit" '
-            'instantiationToken="{tok}"><CoSimulation modelIdentifier="Unit"/><ModelVariables>'
+            'instantiationToken="{tok}"><CoSimulation modelIdentifier="Unit" canGetAndSetFMUState="true" '
+            'canSerializeFMUState="true"/><ModelVariables>'
             f'<UInt64 name="m" valueReference="9" causality="structuralParameter" variability="fixed" start="{m}"/>'
             f'<Float64 name="x" valueReference="1" causality="input" start="0"><Dimension start="{n}"/></Float64>'
             '<Float64 name="y" valueReference="2" causality="output"><Dimension valueReference="9"/></Float64>'
@@ -84,6 +85,7 @@ def test_good_fmi3_arrays_are_described(tmp_path):
     assert (info.fmi_version, info.n_inputs, info.n_outputs) == ("3.0", 4, 4)
     assert info.x_refs == (1,) and info.y_refs == (2,) and info.r_ref == 3
     assert info.guid == "{tok}" and not info.has_sources
+    assert info.can_get_set_state and info.can_serialize_state  # FMI 3.0 spells them ...FMUState
 
 
 def test_safe_extract_writes_the_fmu_inside_dest(tmp_path):

@@ -314,8 +314,9 @@ def inspect_fmu(path, require_ports=True):
         r_ref=r_ref,
         binary=binary,
         has_sources=has_sources,
-        can_get_set_state=cs.get("canGetAndSetFMUstate") == "true",
-        can_serialize_state=cs.get("canSerializeFMUstate") == "true",
+        # FMI 2.0 spells the attributes ...FMUstate, FMI 3.0 ...FMUState
+        can_get_set_state=(cs.get("canGetAndSetFMUstate") or cs.get("canGetAndSetFMUState")) == "true",
+        can_serialize_state=(cs.get("canSerializeFMUstate") or cs.get("canSerializeFMUState")) == "true",
         sha256=_sha256(path),
         variables={k: (v[0], v[1]) for k, v in variables.items()},
     )
