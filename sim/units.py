@@ -164,12 +164,11 @@ class FmuUnit:
         vr = [var.valueReference]
         f = self.fmu
         if var.type == "Boolean":
-            (f.setBoolean if self.fmi3 else f.setBoolean)(vr, [value])
+            f.setBoolean(vr, [value])
+        elif var.type in _INT_TYPES and self.fmi3:  # setInt32, setUInt64, …; enumerations are Int64
+            getattr(f, "setInt64" if var.type == "Enumeration" else "set" + var.type)(vr, [value])
         elif var.type in _INT_TYPES:
-            if self.fmi3:
-                getattr(f, "set" + var.type if var.type != "Enumeration" else "setInt64")(vr, [value])
-            else:
-                f.setInteger(vr, [value])
+            f.setInteger(vr, [value])
         else:
             (f.setFloat64 if self.fmi3 else f.setReal)(vr, [value])
 
