@@ -67,6 +67,26 @@ def test_signal_flushes_rows_and_writes_checkpoint(tmp_path, monkeypatch, uninte
     assert (cp / "units" / "controller.state").stat().st_size > 1000  # C, A, buffers, counter, RNG
 
 
+def test_fmi3_unit_resumes_bit_identically(tmp_path, monkeypatch):
+    fmi3 = config()
+    fmi3["units"]["controller"]["fmu"] = str(ROOT / "fmus/dist/fmi3/Homeokinetic.fmu")
+    full = run_environment(fmi3, tmp_path / "full", progress=False)
+    step = Master.step
+
+    def step_then_signal(self, row):
+        step(self, row)
+        if self.k == K:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(Master, "step", step_then_signal)
+    with pytest.raises(RunInterrupted):
+        run_environment(fmi3, tmp_path / "run", progress=False)
+    monkeypatch.setattr(Master, "step", step)
+    resumed = resume_run(tmp_path / "run", progress=False)
+    assert (tmp_path / "run/timeseries.csv").read_bytes() == (tmp_path / "full/timeseries.csv").read_bytes()
+    np.testing.assert_array_equal(resumed.learned["controller"]["C"], full.learned["controller"]["C"])
+
+
 @pytest.mark.parametrize("physics", ["replay", "snapshot"])
 def test_resume_is_bit_identical_to_the_uninterrupted_run(tmp_path, monkeypatch, uninterrupted, physics):
     folder = tmp_path / "run"

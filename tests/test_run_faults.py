@@ -112,3 +112,33 @@ def test_diverging_learning_names_the_variable(tmp_path, faulty_fmu):
     assert (fault.step, fault.variable) == (check_every, "learned w")
     assert f"learned w is {1.5 ** (check_every + 1):.3g}, beyond ±1e+06: learning diverged" in str(fault)
     assert_folder_keeps_rows_and_error(folder, fault, check_every)
+
+
+# The same faults from a unit built with the project's own toolchain, FMI 2.0 and FMI 3.0.
+from faulty_toolchain import build as build_toolchain_unit  # noqa: E402
+
+
+@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
+def toolchain_fmu(request, tmp_path_factory):
+    return build_toolchain_unit(tmp_path_factory.mktemp(f"faulty{request.param}"), request.param)
+
+
+def test_toolchain_unit_nan_output(tmp_path, toolchain_fmu):
+    fault, folder = run_until_fault(tmp_path, toolchain_fmu, nan_step=9, nan_index=4)
+    assert str(fault).startswith("units.controller: output y[4] is nan at step 9 (t = 0.18 s)")
+    assert_folder_keeps_rows_and_error(folder, fault, 9)
+
+
+def test_toolchain_unit_error_status_quotes_the_reason(tmp_path, toolchain_fmu):
+    fault, folder = run_until_fault(tmp_path, toolchain_fmu, error_step=12)
+    function = "fmi2DoStep" if "fmi2" in str(toolchain_fmu) else "fmi3DoStep"
+    assert fault.variable == function and fault.step == 12
+    assert "deliberate failure at step 12" in str(fault)
+    assert_folder_keeps_rows_and_error(folder, fault, 12)
+
+
+def test_toolchain_unit_diverging_learning(tmp_path, toolchain_fmu):
+    check_every = int(round(1.0 / H))
+    fault, folder = run_until_fault(tmp_path, toolchain_fmu, duration=2.0, growth=1.5)
+    assert (fault.step, fault.variable) == (check_every, "learned w")
+    assert_folder_keeps_rows_and_error(folder, fault, check_every)
