@@ -264,13 +264,12 @@ static Status check_value(Instance *in, const char *function, const VariableInfo
                           const void *value) {
     char label[160], a[32], b[32], c[32];
     double x = var->type == TYPE_FLOAT64 ? *(const double *)value : (double)*(const int32_t *)value;
+    if (isfinite(x) && x >= var->min && x <= var->max) return STATUS_OK;
     if (var->count > 1) snprintf(label, sizeof label, "%s (element %u)", var->name, (unsigned)element + 1);
     else snprintf(label, sizeof label, "%s", var->name);
     if (!isfinite(x)) return instance_error(in, "%s: %s = %g, expected a finite value", function, label, x);
-    if (x < var->min || x > var->max)
-        return instance_error(in, "%s: %s = %s, expected a value in [%s, %s]", function, label, number(a, x),
-                              number(b, var->min), number(c, var->max));
-    return STATUS_OK;
+    return instance_error(in, "%s: %s = %s, expected a value in [%s, %s]", function, label, number(a, x),
+                          number(b, var->min), number(c, var->max));
 }
 
 Status instance_set(Instance *in, const char *function, VarType type, const uint32_t vr[], size_t n_vr,

@@ -1,10 +1,11 @@
 """`homeo fmu check`: is this unit fit to hand to an importer? One verdict line per unit.
 
 Checks, in order (the first failure stops that unit): the archive and its modelDescription.xml
-(`homeo.fmu.archive.inspect_fmu`: safe entries, a binary for this platform, the port variables),
-`fmpy validate`, `fmutool -check` (fmu-manipulation-toolbox), a determinism rollout (two instances,
-the same inputs, bit-identical outputs), and an FMU state round trip (save, run on, restore, rerun:
-bit-identical; the same through serialized bytes) when the unit declares it can.
+(`homeo.fmu.archive.inspect_fmu`: safe entries, a binary for this platform), `fmpy validate`,
+`fmutool -check` (fmu-manipulation-toolbox), a determinism rollout (two instances, every Float64
+input driven by the same sequence, bit-identical Float64 outputs), and an FMU state round trip (save,
+run on, restore, rerun: bit-identical; the same through serialized bytes) when the unit declares
+it can. Any co-simulation unit can be checked, not only those following the port convention.
 """
 
 import subprocess
@@ -57,43 +58,82 @@ def _fmutool(path):
     return None
 
 
-def _rollout(folder, md, xs):
-    from homeo.fmu.run import Session
+class _Driver:
+    """Drives every Float64 (FMI 2.0: Real) input of a unit and reads every such output."""
 
-    s = Session(None, unzipdir=folder, model_description=md)
+    def __init__(self, folder, md):
+        from homeo.fmu.run import Session
+
+        self.s = Session(None, unzipdir=folder, model_description=md)
+        floats = ("Real", "Float64")
+        size = lambda v: int(np.prod([int(d.start) for d in v.dimensions])) if getattr(v, "dimensions", None) else 1  # noqa: E731
+        ins = [v for v in md.modelVariables if v.causality == "input" and v.type in floats]
+        outs = [v for v in md.modelVariables if v.causality == "output" and v.type in floats]
+        self.in_refs, self.n_in = [v.valueReference for v in ins], sum(size(v) for v in ins)
+        self.out_refs, self.n_out = [v.valueReference for v in outs], sum(size(v) for v in outs)
+
+    def step(self, u):
+        f, s = self.s.fmu, self.s
+        if self.in_refs:
+            (f.setReal(self.in_refs, list(u)) if s.version == 2 else f.setFloat64(self.in_refs, list(u)))
+        f.doStep(currentCommunicationPoint=s.t0 + s.k * s.h, communicationStepSize=s.h)
+        s.k += 1
+        if not self.out_refs:
+            return np.zeros(0)
+        return np.array(f.getReal(self.out_refs) if s.version == 2 else f.getFloat64(self.out_refs, self.n_out))
+
+    def get_state(self):
+        f = self.s.fmu
+        return f.getFMUstate() if self.s.version == 2 else f.getFMUState()
+
+    def set_state(self, state):
+        f = self.s.fmu
+        f.setFMUstate(state) if self.s.version == 2 else f.setFMUState(state)
+
+    def free_state(self, state):
+        f = self.s.fmu
+        f.freeFMUstate(state) if self.s.version == 2 else f.freeFMUState(state)
+
+    def reserialize(self, state):
+        """The state through bytes: serialize, free, deserialize."""
+        f = self.s.fmu
+        if self.s.version == 2:
+            raw = f.serializeFMUstate(state)
+            f.freeFMUstate(state)
+            return f.deSerializeFMUstate(raw)
+        raw = f.serializeFMUState(state)
+        f.freeFMUState(state)
+        return f.deserializeFMUState(raw)
+
+
+def _rollout(folder, md, steps):
+    d = _Driver(folder, md)
     try:
-        return np.array([s.step(x) for x in xs])
+        us = test_inputs(d.n_in, steps)
+        return np.array([d.step(u) for u in us])
     finally:
-        s.close()
+        d.s.close()
 
 
-def _state_round_trip(folder, md, xs, serialize):
-    from homeo.fmu.run import Session
-
-    half = len(xs) // 2
-    s = Session(None, unzipdir=folder, model_description=md)
+def _state_round_trip(folder, md, steps, serialize):
+    d = _Driver(folder, md)
     try:
-        for x in xs[:half]:
-            s.step(x)
-        state = s.fmu.getFMUState() if s.version == 3 else s.fmu.getFMUstate()
-        k = s.k
-        first = np.array([s.step(x) for x in xs[half:]])
+        us = test_inputs(d.n_in, steps)
+        half = steps // 2
+        for u in us[:half]:
+            d.step(u)
+        state = d.get_state()
+        k = d.s.k
+        first = np.array([d.step(u) for u in us[half:]])
         if serialize:
-            if s.version == 3:
-                raw = s.fmu.serializeFMUState(state)
-                s.fmu.freeFMUState(state)
-                state = s.fmu.deserializeFMUState(raw)
-            else:
-                raw = s.fmu.serializeFMUstate(state)
-                s.fmu.freeFMUstate(state)
-                state = s.fmu.deSerializeFMUstate(raw)
-        s.fmu.setFMUState(state) if s.version == 3 else s.fmu.setFMUstate(state)
-        s.k = k
-        second = np.array([s.step(x) for x in xs[half:]])
-        s.fmu.freeFMUState(state) if s.version == 3 else s.fmu.freeFMUstate(state)
+            state = d.reserialize(state)
+        d.set_state(state)
+        d.s.k = k
+        second = np.array([d.step(u) for u in us[half:]])
+        d.free_state(state)
         return np.array_equal(first, second)
     finally:
-        s.close()
+        d.s.close()
 
 
 def check_fmu(path, steps=ROLLOUT_STEPS):
@@ -107,7 +147,7 @@ def check_fmu(path, steps=ROLLOUT_STEPS):
     v = Verdict(path, ok=False)
     try:
         with tempfile.TemporaryDirectory(prefix="homeo-check-") as tmp:
-            info = safe_extract(path, tmp)
+            info = safe_extract(path, tmp, require_ports=False)
             v.label = f"FMI {info.fmi_version} {info.model_identifier}"
             v.passed.append("archive")
             problems = validate_fmu(str(path))
@@ -121,8 +161,7 @@ def check_fmu(path, steps=ROLLOUT_STEPS):
                 return v
             v.passed.append("fmutool -check")
             md = read_model_description(tmp)
-            xs = test_inputs(info.n_inputs, steps)
-            a, b = _rollout(tmp, md, xs), _rollout(tmp, md, xs)
+            a, b = _rollout(tmp, md, steps), _rollout(tmp, md, steps)
             if not (np.array_equal(a, b) and np.all(np.isfinite(a))):
                 v.problem = f"determinism: two instances with the same inputs differ or give non-finite outputs"
                 return v
@@ -131,10 +170,10 @@ def check_fmu(path, steps=ROLLOUT_STEPS):
             can_state = bool(md.coSimulation.canGetAndSetFMUstate)
             can_serialize = bool(md.coSimulation.canSerializeFMUstate)
             if can_state:
-                if not _state_round_trip(tmp, md, xs, serialize=False):
+                if not _state_round_trip(tmp, md, steps, serialize=False):
                     v.problem = "state round trip: the rerun after setFMUState differs"
                     return v
-                if can_serialize and not _state_round_trip(tmp, md, xs, serialize=True):
+                if can_serialize and not _state_round_trip(tmp, md, steps, serialize=True):
                     v.problem = "state round trip: the rerun after deserializing the state differs"
                     return v
                 v.passed.append("state round trip" + (" (serialized too)" if can_serialize else ""))
