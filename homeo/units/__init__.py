@@ -3,7 +3,7 @@
 `UNITS` lists every unit `homeo fmu build` writes; a new unit adds its declaration here.
 """
 
-from homeo.units import actor_critic, homeokinetic, tripod_pattern
+from homeo.units import actor_critic, correlation, homeokinetic, linear_controller, tripod_pattern
 
 
 def all_units():
@@ -13,4 +13,6 @@ def all_units():
         homeokinetic.declare("Homeokinetic2", 2, 2),
         tripod_pattern.declare(),
         actor_critic.declare("ActorCritic2", 2, 2, 7),
+        correlation.declare("CorrelationLearner", 12, 12),
+        linear_controller.declare("LinearController", 12, 12),
     ]
