@@ -69,6 +69,14 @@ def test_first_output_and_one_step_delay():
     np.testing.assert_allclose(s.step(x0), np.tanh(0.8 * x0), rtol=0, atol=1e-15)
 
 
+@pytest.mark.parametrize("version", [2, 3])
+def test_outputs_do_not_depend_on_the_last_bits_of_h(version):
+    xs = fixed_inputs(12, 300)
+    a = Session(path(version), params=PARAMS, h=0.01)
+    b = Session(path(version), params=PARAMS, h=0.01 * (1 + 4e-16), t0=1e-17)
+    np.testing.assert_array_equal(np.array([a.step(x) for x in xs]), np.array([b.step(x) for x in xs]))
+
+
 def _run_with_state(version):
     xs = fixed_inputs(12, STEPS)
     s = Session(path(version), params=PARAMS)

@@ -127,8 +127,8 @@ class Session:
         else:
             values = self.fmu.getFloat64(refs, nValues=count)
         a = np.array(values, dtype=float)
-        return float(a[0]) if count == 1 and len(refs) == 1 and name in self.vars and \
-            not getattr(self.vars[name], "dimensions", None) else a
+        scalar = name in self.vars and not getattr(self.vars[name], "dimensions", None)
+        return float(a[0]) if scalar else a
 
     def step(self, x):
         """Set inputs x, doStep(t_k, h), return the outputs (the values at t_k + h)."""
