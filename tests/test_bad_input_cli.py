@@ -49,7 +49,8 @@ def homeo_run(tmp_path, text, *extra):
 def one_line_error(r, *fragments):
     assert r.returncode == 2, (r.returncode, r.stderr)
     assert "Traceback" not in r.stderr, r.stderr
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    # one error line; `homeo run` may also have announced its run folder before it started
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("writing ")]
     assert len(lines) == 1, r.stderr
     for f in fragments:
         assert f in lines[0], lines[0]

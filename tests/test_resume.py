@@ -157,7 +157,8 @@ def test_cli_sigint_then_resume(tmp_path):
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
-    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and "interrupted by SIGINT" in err
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("writing ")]
+    assert "Traceback" not in err and len(lines) == 1 and "interrupted by SIGINT" in lines[0]
     folder = csv.parent
     r = homeo("run", "--resume", folder)
     out, err = r.communicate(timeout=120)
