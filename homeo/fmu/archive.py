@@ -361,3 +361,25 @@ def safe_extract(path, dest, require_ports=True):
             if entry.filename.endswith(_SHARED_SUFFIX):
                 os.chmod(target, 0o755)
     return info
+
+
+def main(argv=None):
+    """`python -m homeo.fmu.archive X.fmu …`: the archive checks alone — nothing is extracted or loaded."""
+    import sys
+
+    status = 0
+    for path in (sys.argv[1:] if argv is None else argv):
+        try:
+            i = inspect_fmu(path, require_ports=False)
+        except HomeoError as e:
+            print(e, file=sys.stderr)
+            status = 2
+            continue
+        print(f"{path}: FMI {i.fmi_version} co-simulation unit {i.model_identifier}, {i.n_inputs} inputs x, "
+              f"{i.n_outputs} outputs y{', reward r' if i.r_ref is not None else ''}; binary {i.binary}; "
+              f"sha256 {i.sha256}")
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
