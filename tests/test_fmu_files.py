@@ -286,3 +286,26 @@ def test_the_fmpy_compile_hint_works(tmp_path):
     subprocess.run([str(fmpy), *command[1:]], check=True, capture_output=True)
     info = inspect_fmu(p)
     assert info.binary == "binaries/linux64/TripodPattern.so" and (info.n_inputs, info.n_outputs) == (12, 12)
+
+
+def test_zip_bomb_limits(tmp_path, monkeypatch):
+    import homeo.fmu.archive as archive
+
+    p = make_fmu(tmp_path / "big.fmu", {**good_entries(), "resources/zeros.bin": bytes(200_000)})
+    monkeypatch.setattr(archive, "MAX_TOTAL_BYTES", 100_000)
+    refused(p, "unpacks to", "expected at most 100000")
+    monkeypatch.setattr(archive, "MAX_TOTAL_BYTES", 1 << 30)
+    monkeypatch.setattr(archive, "MAX_ENTRIES", 3)
+    refused(p, "zip has 4 entries; expected at most 3")
+
+
+def test_archive_command_checks_without_loading(tmp_path, capsys):
+    from homeo.fmu.archive import main
+
+    good = make_fmu(tmp_path / "good.fmu", good_entries())
+    bad = tmp_path / "bad.fmu"
+    bad.write_text("no")
+    assert main([str(good), str(bad)]) == 2
+    out, err = capsys.readouterr()
+    assert "FMI 2.0 co-simulation unit Unit, 3 inputs x, 2 outputs y, reward r" in out
+    assert err.strip() == f"{bad}: not a zip archive (starts with b'no'); an FMU must be a zip file"
