@@ -30,6 +30,7 @@ COLUMNS = (("t",) + tuple(f"x{i}" for i in range(1, N_JOINTS + 1))
            + tuple(f"y{i}" for i in range(1, N_JOINTS + 1)) + ("r",) + POSE + ("up",))
 _X = slice(1, 13)
 _Q = slice(13, 25)
+_XQ = slice(1, 25)
 _Y = slice(25, 37)
 _R = 37
 _POSE = slice(38, 44)
@@ -92,11 +93,12 @@ class Master:
         t = self.t0 + self.k * h
         angles, pose, up = hx.state()
         q, x, y = row[_Q], row[_X], row[_Y]
-        unit_clip(np.divide(angles, self._limits, out=q))
+        np.divide(angles, self._limits, out=q)
         if self.noise_std > 0:
-            unit_clip(np.add(q, self._next_noise(), out=x))
+            np.add(q, self._next_noise(), out=x)
         else:
             x[:] = q
+        unit_clip(row[_XQ])  # x = clip(θ/limit + n), q = clip(θ/limit), in one pass
         r = (pose[0] - self._prev_x) / h
         self._prev_x = pose[0]
         y_prev = self._motors

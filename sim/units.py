@@ -195,21 +195,37 @@ class FmuUnit:
             self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
         c = self.fmu.component
+        for p in (self.x, self.y, self.y_in, self.r):
+            if p is not None:
+                self._port_args(p)
         if self.fmi3:
             self._event, self._terminate, self._early, self._last = (
                 fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
-            refs = (ctypes.byref(self._event), ctypes.byref(self._terminate),
-                    ctypes.byref(self._early), ctypes.byref(self._last))
-            set_f, get_f, step_f = self.fmu.fmi3SetFloat64, self.fmu.fmi3GetFloat64, self.fmu.fmi3DoStep
-            self._set = lambda p: set_f(c, p.refs_p, len(p.refs), p.values_p, p.size)
-            self._get = lambda p: get_f(c, p.refs_p, len(p.refs), p.values_p, p.size)
-            no_set_state = fmi3Boolean(True)
-            self._step = lambda t, h: step_f(c, t, h, no_set_state, *refs)
+            self._set_f, self._get_f = self.fmu.fmi3SetFloat64, self.fmu.fmi3GetFloat64
+            step_f, no_set_state = self.fmu.fmi3DoStep, fmi3Boolean(True)
+            flags = (no_set_state, ctypes.byref(self._event), ctypes.byref(self._terminate),
+                     ctypes.byref(self._early), ctypes.byref(self._last))
+            self._step = lambda t, h: step_f(c, t, h, *flags)
         else:
-            set_f, get_f, step_f = self.fmu.fmi2SetReal, self.fmu.fmi2GetReal, self.fmu.fmi2DoStep
-            self._set = lambda p: set_f(c, p.refs_p, p.size, p.values_p)
-            self._get = lambda p: get_f(c, p.refs_p, p.size, p.values_p)
+            self._set_f, self._get_f = self.fmu.fmi2SetReal, self.fmu.fmi2GetReal
+            step_f = self.fmu.fmi2DoStep
             self._step = lambda t, h: step_f(c, t, h, 1)
+
+    def _port_args(self, p):
+        """The argument tuple of fmi2Set/GetReal or fmi3Set/GetFloat64 for port `p`, built once."""
+        if getattr(p, "args", None) is None:
+            c = self.fmu.component
+            p.args = ((c, p.refs_p, len(p.refs), p.values_p, p.size) if self.fmi3 else
+                      (c, p.refs_p, p.size, p.values_p))
+        return p.args
+
+    def _set(self, p):
+        """Write the buffer of port `p` into the unit."""
+        self._set_f(*self._port_args(p))
+
+    def _get(self, p):
+        """Read the unit's values of port `p` into its buffer."""
+        self._get_f(*self._port_args(p))
 
     # -- the loop -----------------------------------------------------------------------------
 
@@ -224,19 +240,19 @@ class FmuUnit:
     def set_inputs(self, x, y=None, r=0.0):
         """Write x (and, for an observer with y inputs, the motor commands y) and r into the unit."""
         self.x.values[:] = x
-        self._set(self.x)
+        self._set_f(*self.x.args)
         if self.y_in is not None and y is not None:
             self.y_in.values[:] = y
-            self._set(self.y_in)
+            self._set_f(*self.y_in.args)
         if self.r is not None:
             self.r.values[0] = r
-            self._set(self.r)
+            self._set_f(*self.r.args)
 
     def do_step(self, t, h):
         """doStep(t, h), then read the outputs into `self.outputs` (they belong to t + h)."""
         self._step(t, h)
         if self.y is not None:
-            self._get(self.y)
+            self._get_f(*self.y.args)
 
     def read_local(self, name):
         """A learned matrix or vector exposed as locals (e.g. 'C'), as an array, or None."""
