@@ -3,7 +3,8 @@
 The unit is driven through FMPy's raw ctypes functions (set inputs, doStep, get outputs) with
 preallocated buffers, the way a master loop calls it; the numpy reference is
 `homeo.homeokinetic.Homeokinetic.step` on the same inputs. Both run in this process, alternating,
-best of `repeats`; the result is printed as a ratio.
+best of `repeats`; the result is printed as a ratio. Times are CPU time of the calling thread
+(`time.thread_time`), so that other processes on a shared machine do not inflate them.
 """
 
 import ctypes
@@ -44,24 +45,24 @@ def _time_fmu(path, xs, h=0.01):
         x_vr = (ctypes.c_uint32 * n)(*s.x_refs)
         y_vr = (ctypes.c_uint32 * n)(*s.y_refs)
         set_real, do_step, get_real = dll.fmi2SetReal, dll.fmi2DoStep, dll.fmi2GetReal
-        start = time.perf_counter()
+        start = time.thread_time()
         for k in range(len(xs)):
             set_real(c, x_vr, n, x_ptrs[k])
             do_step(c, times[k], h, 1)
             get_real(c, y_vr, n, y_ptr)
-        elapsed = time.perf_counter() - start
+        elapsed = time.thread_time() - start
     else:
         x_vr = (ctypes.c_uint32 * 1)(*s.x_refs)
         y_vr = (ctypes.c_uint32 * 1)(*s.y_refs)
         set_f, do_step, get_f = dll.fmi3SetFloat64, dll.fmi3DoStep, dll.fmi3GetFloat64
         flag, last = ctypes.c_bool(), ctypes.c_double()
         ref = ctypes.byref
-        start = time.perf_counter()
+        start = time.thread_time()
         for k in range(len(xs)):
             set_f(c, x_vr, 1, x_ptrs[k], n)
             do_step(c, times[k], h, True, ref(flag), ref(flag), ref(flag), ref(last))
             get_f(c, y_vr, 1, y_ptr, n)
-        elapsed = time.perf_counter() - start
+        elapsed = time.thread_time() - start
     y_last = y.copy()
     s.close()
     return elapsed / len(xs) * 1e6, y_last
@@ -71,10 +72,10 @@ def _time_numpy(xs):
     from homeo.homeokinetic import Homeokinetic
 
     ctrl = Homeokinetic(xs.shape[1], xs.shape[1])
-    start = time.perf_counter()
+    start = time.thread_time()
     for x in xs:
         y = ctrl.step(x)
-    return (time.perf_counter() - start) / len(xs) * 1e6, y
+    return (time.thread_time() - start) / len(xs) * 1e6, y
 
 
 def bench_fmu(steps=2000, repeats=3, name="Homeokinetic", dist=DIST):
@@ -98,7 +99,7 @@ def bench_fmu(steps=2000, repeats=3, name="Homeokinetic", dist=DIST):
 
 def format_bench(r):
     """The bench table, with the ratio and the targets."""
-    lines = [f"bench fmu: Homeokinetic {r.n}×{r.n}, {r.steps} steps, best of {r.repeats} (µs per step)"]
+    lines = [f"bench fmu: Homeokinetic {r.n}×{r.n}, {r.steps} steps, best of {r.repeats} (CPU µs per step)"]
     for v, us in sorted(r.fmu_us.items()):
         lines.append(f"  unit, FMI {v}.0 via FMPy raw calls (set x, doStep, get y)  {us:8.2f}   "
                      f"numpy/unit = {r.numpy_us / us:5.1f}×")
