@@ -204,3 +204,35 @@ def test_twenty_minutes_at_the_default_rate_do_not_degenerate():
     q = res.block("q")
     for start in range(0, 60000, 6000):  # every 2-minute window keeps moving
         assert np.mean(np.std(q[start:start + 6000], axis=0)) > 0.3
+
+
+def test_controller_plus_correlation_observer_reading_x_y_r():
+    """Homeokinetic controller + CorrelationLearner observer (inputs x, y, r) in one loop: the
+    observer's learned W equals the numpy rule fed, from the rows, with (x_k, y_{k−1}, r_k)."""
+    from homeo.correlation import CorrelationLearner
+
+    cfg = config(f'units.learner.fmu="{DIST / "fmi2" / "CorrelationLearner.fmu"}"', 'units.learner.role="observer"',
+                 duration=6.0)
+    alone = run(config(duration=6.0))
+    from sim.config import physics_params, robot_params
+    from sim.master import Master
+    from sim.run import load_units
+
+    noise_ss, seeds = component_seeds(cfg)
+    units = load_units(cfg, seeds, "test")
+    hexapod = Hexapod(robot_params(cfg), physics_params(cfg))
+    try:
+        m = Master(hexapod, units, cfg["control_interval"], 0.05, np.random.default_rng(noise_ss))
+        rows = m.run(alone.rows.shape[0])
+        W = units[1][0].read_local("W")
+    finally:
+        hexapod.close()
+        for u, _ in units:
+            u.close()
+    assert np.array_equal(rows, alone.rows)  # observing changes nothing
+    ref = CorrelationLearner(12, 12)
+    y_prev = np.vstack([np.zeros(12), rows[:-1, 25:37]])
+    for x, y, r in zip(rows[:, 1:13], y_prev, rows[:, 37]):
+        ref.step(x, y, r)
+    assert np.max(np.abs(ref.W)) > 0.01
+    assert np.max(np.abs(W - ref.W)) < 1e-9
