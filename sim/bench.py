@@ -113,5 +113,9 @@ def format_cosim(r):
         lines.append(f"  ratio full / bare = {r['ratio'][clock]:.3f} "
                      f"({'meets' if r['ratio'][clock] >= 0.9 else 'misses'} the 0.90 target); "
                      f"with the CSV {r['ratio_csv'][clock]:.3f}")
+    h = 1.0 / r["control_rate"]
+    bare_us = 1e6 * h / r["median"]["cpu"]["bare"]
+    extra_us = 1e6 * h / r["median"]["cpu"]["full"] - bare_us
+    lines.append(f"per control step (CPU): bare loop {bare_us:.0f} µs, the units and the master add {extra_us:.0f} µs")
     lines.append(f"same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}")
     return "\n".join(lines)
