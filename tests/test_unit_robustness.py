@@ -68,10 +68,14 @@ UNITS = project_units()
 
 @pytest.mark.parametrize("fmu", UNITS)
 def test_project_unit_is_robust(tmp_path, fmu):
+    """Random call sequences (ASan/UBSan, valgrind), 10⁴ cycles, and no mutable global state."""
+    from homeo.fmu.fuzz import writable_globals
+
     path = ROOT / fmu
     assert path.is_file(), f"{fmu} is missing: build the units with `make units`"
     assert_clean(check_unit(path, seeds=[7], ops=1000, cycles=10_000, valgrind_ops=200, valgrind_cycles=0,
-                            work=tmp_path))
+                            work=tmp_path / "fuzz"))
+    assert writable_globals(path, tmp_path / "symbols") == []
 
 
 def test_fmi3_harness_catches_an_overrun(tmp_path):
@@ -90,3 +94,21 @@ def test_fmi3_harness_catches_an_overrun(tmp_path):
             zout.writestr(item, data)
     (fuzz,) = check_unit(bad, seeds=[0], ops=500, cycles=0, valgrind_ops=0, work=tmp_path / "w")
     assert not fuzz.clean and "heap-buffer-overflow" in fuzz.report and "fmi3GetFloat64" in fuzz.report
+
+
+def test_global_state_is_detected(tmp_path):
+    """A unit with one static counter in its sources is reported."""
+    import zipfile
+
+    src = ROOT / "fmus/dist/fmi2/TripodPattern.fmu"
+    bad = tmp_path / "TripodPattern.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "sources/model.c":
+                data += b"\nint calls_so_far;\nstatic double last_phase = 1.0;\nvoid touch(void) { calls_so_far++; last_phase += 1.0; }\n"
+            zout.writestr(item, data)
+    from homeo.fmu.fuzz import writable_globals
+
+    found = writable_globals(bad, tmp_path / "w")
+    assert any(f.startswith("calls_so_far (.bss") for f in found) and any(f.startswith("last_phase (.data") for f in found)

@@ -151,6 +151,29 @@ class Harness:
         return FuzzResult(str(self.fmu), label, clean, counters, "\n".join(noisy[:40]))
 
 
+CRT_OBJECTS = {"completed.0", "__dso_handle", "__TMC_END__"}  # the C runtime's own, in every .so
+
+
+def writable_globals(fmu, work):
+    """Objects of the unit's C code in writable sections (.data, .bss): mutable global state.
+
+    The shipped binary is stripped, so the unit is rebuilt from its sources (unstripped) and its
+    symbol table read with objdump; read-only tables (.rodata, .data.rel.ro) are fine.
+    """
+    h = Harness(fmu, work)
+    lib = h.work / f"{h.info.model_identifier}_symbols.so"
+    srcs = [str(p) for p in _sources(h.unpacked, h.info.fmi_version)]
+    _compile(["gcc", "-std=c99", "-O2", "-shared", "-fPIC", f"-I{_fmi_headers()}", f"-I{h.unpacked / 'sources'}",
+              *srcs, "-lm", "-o", str(lib)])
+    table = _run(["objdump", "-t", str(lib)]).stdout
+    found = []
+    for line in table.splitlines():
+        parts = line.split()
+        if len(parts) >= 6 and parts[-3] in (".data", ".bss") and parts[-1] not in CRT_OBJECTS:
+            found.append(f"{parts[-1]} ({parts[-3]}, {int(parts[-2], 16)} bytes)")
+    return found
+
+
 def check_unit(fmu, seeds=range(3), ops=2000, cycles=10_000, valgrind_ops=500, valgrind_cycles=200, work=None):
     """Fuzz one FMU: a sanitizer run per seed, valgrind runs (a call sequence of `valgrind_ops`
     calls, `valgrind_cycles` instantiate/free cycles), and `cycles` plain cycles with RSS sampled.
