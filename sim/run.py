@@ -298,6 +298,9 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
                 if error is not None:
                     (folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
+                    if learned:  # the learned matrices as they were when the run stopped
+                        np.savez(folder / "learned.npz",
+                                 **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()})
         result = RunResult(config=config, rows=done, summary=summary, learned=learned, frames=frames,
                            folder=folder)
         if resume is not None:

@@ -64,6 +64,7 @@ def test_signal_flushes_rows_and_writes_checkpoint(tmp_path, monkeypatch, uninte
     cp = folder / "checkpoint"
     state = json.loads((cp / "state.json").read_text())
     assert state["k"] == K and (cp / "physics.bullet").stat().st_size > 0
+    assert "controller.C" in np.load(folder / "learned.npz").files  # C as it was when the run stopped
     assert (cp / "units" / "controller.state").stat().st_size > 1000  # C, A, buffers, counter, RNG
 
 
