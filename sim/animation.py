@@ -76,3 +76,38 @@ def show(frames, frame_seconds):
     from IPython.display import Image
 
     return Image(data=gif_bytes(frames, frame_seconds), format="gif")
+
+
+def walking_rows(seconds=8.0, seed=0, gain=2.0, h=0.02):
+    """Rows of the designed closed-loop tripod gait y = tanh(g·P/ρ(P)·x) (notebook 02), from rest."""
+    from homeo.linear_controller import LinearController, designed_matrix, normalise
+    from sim.master import Master
+    from sim.units import PythonUnit
+
+    ctrl = LinearController(N_JOINTS, N_JOINTS, P=normalise(designed_matrix(), gain), gamma=0.0)
+    with Hexapod() as bot:
+        master = Master(bot, [(PythonUnit.from_controller(ctrl), "direct")], h, noise_std=0.05,
+                        noise_rng=np.random.default_rng(seed))
+        return master.run(int(round(seconds / h)))
+
+
+def walking_gif(path, seconds=8.0, show=3.0, frames=30, width=280, seed=0):
+    """Write the README's picture: the last `show` seconds of `walking_rows(seconds)` as a GIF.
+
+    `python -m sim.animation docs/images/hexapod_walking.gif` regenerates the committed file."""
+    from pathlib import Path
+
+    h = 0.02
+    rows = walking_rows(seconds, seed, h=h)
+    rows = rows[-int(round(show / h)):]
+    images, index = frames_from_rows(rows, count=frames, width=width)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(gif_bytes(images, (index[1] - index[0]) * h if len(index) > 1 else h))
+    return path
+
+
+if __name__ == "__main__":
+    import sys
+
+    print(walking_gif(sys.argv[1] if len(sys.argv) > 1 else "hexapod_walking.gif"))

@@ -55,3 +55,19 @@ def test_bad_input_is_named():
         animation.frames_from_rows(np.zeros((0, len(COLUMNS))))
     with pytest.raises(HomeoError, match="no frames"):
         animation.gif_bytes([], 0.1)
+
+
+def test_the_readme_picture_is_made_by_its_command_and_stays_small(tmp_path):
+    path = animation.walking_gif(tmp_path / "w.gif", seconds=6.0, show=1.0, frames=4, width=64)
+    gif = Image.open(path)
+    assert gif.n_frames == 4 and gif.size == (64, 48)
+    committed = animation.__file__.replace("sim/animation.py", "docs/images/hexapod_walking.gif")
+    assert Image.open(committed).n_frames == 30
+    import os
+    assert os.path.getsize(committed) < 300_000
+
+
+def test_the_walking_rows_walk():
+    rows = animation.walking_rows(seconds=8.0)
+    px = rows[:, COLUMNS.index("px")]
+    assert px[-1] - px[len(px) // 2] > 1.0  # > 0.25 m/s over the last 4 s (measured ~1.2 m/s)
