@@ -15,6 +15,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 import uuid
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
@@ -89,6 +90,8 @@ def _compiler_version(cc):
 
 
 def _compile(cc, sources_dir, output, extra=()):
+    if not shutil.which(cc):
+        raise HomeoError(f"building {output.stem}: the C compiler {cc} was not found (on Debian: apt install gcc)")
     c_files = sorted(p.name for p in sources_dir.glob("*.c"))
     cmd = [cc, *CFLAGS, f"-I{fmi_headers()}", "-I.", *c_files, "-lm", "-o", str(output), *extra]
     r = subprocess.run(cmd, cwd=sources_dir, capture_output=True, text=True)
@@ -142,11 +145,13 @@ def build_unit(unit, fmi_version, dist=DIST, build=BUILD, force=False):
             entries[f"binaries/{windows_dir}/{unit.name}.dll"] = dll.read_bytes()
     data = _zip_bytes(entries)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp_out = out.with_suffix(".fmu.tmp")
+    tmp_out = out.with_name(f".{out.name}.{os.getpid()}.{threading.get_ident()}.tmp")  # builds may run in parallel
     tmp_out.write_bytes(data)
     os.replace(tmp_out, out)
     stamp.parent.mkdir(parents=True, exist_ok=True)
-    stamp.write_text(key.hexdigest())
+    tmp_stamp = stamp.with_name(f".{stamp.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    tmp_stamp.write_text(key.hexdigest())
+    os.replace(tmp_stamp, stamp)
     return Built(out, True, token)
 
 
