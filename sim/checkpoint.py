@@ -182,10 +182,12 @@ def load_checkpoint(folder):
     return json.loads(path.read_text(encoding="utf-8"))
 
 
-def restore(folder, state, master, units, physics="replay"):
+def restore(folder, state, master, units, physics="replay", on_replay=None):
     """Bring a fresh `master` (its hexapod settled, its units initialised) to the checkpointed step.
 
-    Returns the K rows already computed (read back from timeseries.csv).
+    Returns the K rows already computed (read back from timeseries.csv). With "replay",
+    `on_replay(i)` is called after the physics of step i has been replayed (e.g. to render the
+    frames of the steps before the interruption again: the world is the same).
     """
     folder = Path(folder)
     k = int(state["k"])
@@ -200,10 +202,12 @@ def restore(folder, state, master, units, physics="replay"):
         _restore_unit(unit, (folder / CHECKPOINT / entry["state"]).read_bytes())
     hx = master.hexapod
     if physics == "replay":
-        for y in rows[:, _Y]:
+        for i, y in enumerate(rows[:, _Y]):
             hx.set_motors(y)
             for _ in range(master.substeps):
                 hx.step()
+            if on_replay is not None:
+                on_replay(i)
     elif physics == "snapshot":
         hx.client.restoreState(fileName=str(folder / CHECKPOINT / state["physics"]))
     else:

@@ -209,9 +209,16 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         master = Master(hexapod, units, h, noise_std=config["robot"]["sensor_noise"],
                         noise_rng=np.random.default_rng(noise_ss))
         k0 = 0
+        frames = []
         if resume is not None:
             folder = Path(folder)
-            before = restore(folder, load_checkpoint(folder), master, units, physics=resume)
+
+            def render_replayed(i):  # the frames before the interruption: the replayed world is the same
+                if frame_every and i % frame_every == 0:
+                    frames.append(hexapod.render(*gif_size))
+
+            before = restore(folder, load_checkpoint(folder), master, units, physics=resume,
+                             on_replay=render_replayed)
             k0 = before.shape[0]
             csv = _reopen_csv(Path(folder) / "timeseries.csv", k0)
         elif folder is not None:
@@ -239,7 +246,6 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             csv.write("".join(row_format % tuple(r) for r in block.tolist()))
             csv.flush()
 
-        frames = []
         bar = _progress_bar(steps, progress)
 
         render_time = [0.0, 0.0]  # wall, CPU
@@ -367,7 +373,12 @@ def run(config, out=None, progress=None, where="environment.toml", on_start=None
     folder = new_run_folder(config, out)
     if on_start is not None:
         on_start(folder)
-    return run_environment(config, folder, progress=progress, where=where)
+    try:
+        return run_environment(config, folder, progress=progress, where=where)
+    except HomeoError:
+        if not any(folder.iterdir()):  # refused before anything was written: leave no empty folder
+            folder.rmdir()
+        raise
 
 
 def check_config_units(config, where="environment.toml"):

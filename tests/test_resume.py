@@ -105,6 +105,28 @@ def test_resume_is_bit_identical_to_the_uninterrupted_run(tmp_path, monkeypatch,
     assert not (folder / "checkpoint").exists()  # used up
 
 
+def test_resumed_gif_frames_equal_the_uninterrupted_ones(tmp_path, monkeypatch):
+    gif = config(6.0)
+    gif["output"].update(gif=True, gif_frames=12, gif_width=64)
+    full = run_environment(gif, tmp_path / "full", progress=False)
+    step = Master.step
+
+    def step_then_signal(self, row):
+        step(self, row)
+        if self.k == 157:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(Master, "step", step_then_signal)
+    with pytest.raises(RunInterrupted):
+        run_environment(gif, tmp_path / "run", progress=False)
+    monkeypatch.setattr(Master, "step", step)
+    resumed = resume_run(tmp_path / "run", progress=False)
+    assert len(resumed.frames) == len(full.frames) == 12
+    for a, b in zip(full.frames, resumed.frames):
+        np.testing.assert_array_equal(a, b)
+    assert (tmp_path / "run/hexapod.gif").read_bytes() == (tmp_path / "full/hexapod.gif").read_bytes()
+
+
 def test_resume_without_checkpoint_is_one_line(tmp_path, uninterrupted):
     with pytest.raises(HomeoError, match="no checkpoint"):
         resume_run(uninterrupted)
