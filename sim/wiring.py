@@ -26,7 +26,8 @@ def wiring_matrices(kind, n_inputs, n_outputs, where="wiring"):
     if kind == "direct":
         if n_inputs != N_JOINTS or n_outputs not in (0, N_JOINTS):
             raise HomeoError(f"{where}: wiring 'direct' needs a unit with 12 inputs x and 12 outputs y "
-                             f"(the hexapod's sensors and motors), got {n_inputs} inputs, {n_outputs} outputs")
+                             f"(the hexapod's sensors and motors), got {n_inputs} inputs, {n_outputs} outputs"
+                             + ("; a 2 × 2 unit needs wiring = 'virtual_leg'" if n_inputs == 2 else ""))
         return np.eye(N_JOINTS), np.eye(N_JOINTS)
     if kind == "virtual_leg":
         if n_inputs != 2 or n_outputs not in (0, 2):
