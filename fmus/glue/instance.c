@@ -104,6 +104,7 @@ Status instance_set_debug_logging(Instance *in, int on, size_t n, const char *co
         in->log_events = on;
         return STATUS_OK;
     }
+    if (!categories) return instance_error(in, "setDebugLogging: %u categories announced, none given", (unsigned)n);
     for (i = 0; i < n; i++) {
         const char *c = categories[i];
         if (c && strcmp(c, CATEGORY_EVENTS) == 0) in->log_events = on;
