@@ -26,9 +26,10 @@ demo: units
 test: units
 	OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q
 
-# JupyterLab on the tutorial series (LAB_ARGS=--no-browser on a headless machine).
+# JupyterLab on the tutorial series (LAB_ARGS=--no-browser on a headless machine). Jupyter refuses
+# to run as root unless told: in a root container (CI, docker) it is told.
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $(LAB_ARGS)
+	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
 # The site, warnings as errors. The tutorials are executed through myst-nb's cache (a notebook runs
 # again only when it changed), in fast mode unless HOMEO_FAST=0. No MPLBACKEND here: the notebooks'
