@@ -206,12 +206,13 @@ def test_twenty_minutes_at_the_default_rate_do_not_degenerate():
         assert np.mean(np.std(q[start:start + 6000], axis=0)) > 0.3
 
 
-def test_controller_plus_correlation_observer_reading_x_y_r():
-    """Homeokinetic controller + CorrelationLearner observer (inputs x, y, r) in one loop: the
-    observer's learned W equals the numpy rule fed, from the rows, with (x_k, y_{k−1}, r_k)."""
+@pytest.mark.parametrize("fmi", ["fmi2", "fmi3"])
+def test_controller_plus_correlation_observer_reading_x_y_r(fmi):
+    """Homeokinetic controller + CorrelationLearner observer (inputs x, y, r; FMI 3.0: arrays) in one
+    loop: the observer's learned W equals the numpy rule fed, from the rows, with (x_k, y_{k−1}, r_k)."""
     from homeo.correlation import CorrelationLearner
 
-    cfg = config(f'units.learner.fmu="{DIST / "fmi2" / "CorrelationLearner.fmu"}"', 'units.learner.role="observer"',
+    cfg = config(f'units.learner.fmu="{DIST / fmi / "CorrelationLearner.fmu"}"', 'units.learner.role="observer"',
                  duration=6.0)
     alone = run(config(duration=6.0))
     from sim.config import physics_params, robot_params
