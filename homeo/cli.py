@@ -109,7 +109,10 @@ def _reproduce_correlation(args):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(prog="homeo", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="homeo", description="Guided self-organisation for robot learning: homeokinetic, actor-critic "
+        "and correlation learners as FMI units on a PyBullet hexapod.",
+        epilog="A user mistake (a bad file, key or value) is reported in one line on stderr, exit status 2.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("gradcheck", help="verify the homeokinetic gradient (closed form, CasADi, FD)")
