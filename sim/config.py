@@ -175,6 +175,9 @@ def validate(raw, where, base_dir):
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise HomeoError(f"{where}: control_interval: expected a whole multiple of physics.dt "
                          f"({values['physics.dt']!r}), got {values['control_interval']!r}")
+    if values["duration"] < values["control_interval"]:
+        raise HomeoError(f"{where}: duration: expected at least one control interval "
+                         f"({values['control_interval']!r} s), got {values['duration']!r}")
     config = {}
     for k, v in values.items():
         node = config

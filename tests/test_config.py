@@ -82,6 +82,7 @@ def test_controller_swap_resets_parameters(env, tmp_path):
     (GOOD.replace('[units.controller]\nfmu = "unit.fmu"', '[units.controller]\nrole = "controller"'), "units.controller.fmu: missing"),
     ('name = "t"\n', "units: expected at least one"),
     (GOOD + '[robot]\nknee = "floppy"\n', "robot.knee: expected one of 'rigid', 'spring', got 'floppy'"),
+    (GOOD.replace("duration = 2.0", "duration = 0.005"), "duration: expected at least one control interval"),
 ])
 def test_bad_files_give_one_line_errors_naming_file_and_key(env, text, expected):
     path = env(text)
