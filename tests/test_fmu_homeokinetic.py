@@ -246,3 +246,15 @@ def test_ldl_step_function_equals_numpy_rule():
         out = f(st["C"], st["c"], st["D"], st["d"], st["x_prev"], st["y_prev"], x,
                 *[ctrl.params[p] for p in STEP_PARAMS], 1.0 if k >= 1 else 0.0)
         assert rel_err(out[0].full(), ctrl.C) <= 1e-12 and rel_err(out[4].full().ravel(), y) <= 1e-12
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_log_categories_are_honoured(version):
+    quiet = Session(path(version))
+    assert quiet.messages == []  # logging off: no event messages
+    loud = Session(path(version), logging_on=True)
+    assert any(cat == "logEvents" and "initialized at t = 0" in text for _, cat, text in loud.messages)
+    loud.fmu.setDebugLogging(False, [])
+    with pytest.raises(Exception):
+        loud.fmu.setDebugLogging(True, ["logNoSuchCategory"])
+    assert "unknown log category logNoSuchCategory" in loud.messages[-1][2]

@@ -76,7 +76,7 @@ Instance *instance_new(const char *name, const char *token, LogFunction log, voi
     in->callbacks = callbacks;
     in->logger = logger;
     in->logging_on = logging_on;
-    in->log_events = 0;
+    in->log_events = logging_on; /* loggingOn enables every category until setDebugLogging says otherwise */
     if (!in->name) {
         free(in);
         return NULL;
