@@ -258,3 +258,21 @@ def test_log_categories_are_honoured(version):
     with pytest.raises(Exception):
         loud.fmu.setDebugLogging(True, ["logNoSuchCategory"])
     assert "unknown log category logNoSuchCategory" in loud.messages[-1][2]
+
+
+def test_closed_loop_on_the_lag_plant_equals_numpy():
+    """The 2 × 2 unit in the master's loop order (set x_k, doStep, read y, advance the plant) against
+    the numpy controller in the same loop, 3000 steps with sensor noise: the loops stay together."""
+    from sim.lag_plant import LagPlant
+
+    plant_fmu, plant_np = LagPlant(n=2, seed=1), LagPlant(n=2, seed=1)
+    unit, ctrl = Session(path(2, "Homeokinetic2"), h=0.02), Homeokinetic(2, 2)
+    worst = 0.0
+    for _ in range(3000):
+        y_fmu = unit.step(plant_fmu.sense())
+        y_np = ctrl.step(plant_np.sense())
+        plant_fmu.advance(y_fmu)
+        plant_np.advance(y_np)
+        worst = max(worst, rel_err(y_fmu, y_np))
+    assert worst <= 1e-12
+    assert np.mean(np.diag(ctrl.C)) > 1.1  # the loop self-organised: C grew from C0 = I
