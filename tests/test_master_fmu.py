@@ -103,8 +103,8 @@ def test_fmu_in_the_loop_equals_the_numpy_rule_on_the_recorded_sensors(homeokine
     params = dict(res.config["units"]["controller"]["parameters"])
     ctrl = Homeokinetic(12, 12, seed=component_seeds(res.config)[1]["controller"], **params)
     y = np.array([ctrl.step(x) for x in res.block("x")])
-    assert np.max(np.abs(np.clip(y, -1, 1) - res.block("y"))) < 1e-9
-    assert np.max(np.abs(ctrl.C - res.learned["controller"]["C"])) < 1e-9
+    assert np.max(np.abs(np.clip(y, -1, 1) - res.block("y"))) < 1e-12
+    assert np.max(np.abs(ctrl.C - res.learned["controller"]["C"])) < 1e-12
 
 
 def test_fmi3_build_gives_the_same_run_as_fmi2():
