@@ -162,7 +162,7 @@ def test_observer_unit_sees_what_the_controller_sees():
     assert np.array_equal(rows, alone.rows)
     ref = Homeokinetic(12, 12, seed=seeds["watch"])
     expected = np.array([ref.step(x) for x in rows[:, 1:13]])
-    assert np.max(np.abs(np.array(ys) - expected)) < 1e-9
+    assert np.max(np.abs(np.array(ys) - expected)) < 1e-12
 
 
 def test_virtual_leg_with_the_2x2_unit_runs():
@@ -236,4 +236,4 @@ def test_controller_plus_correlation_observer_reading_x_y_r(fmi):
     for x, y, r in zip(rows[:, 1:13], y_prev, rows[:, 37]):
         ref.step(x, y, r)
     assert np.max(np.abs(ref.W)) > 0.01
-    assert np.max(np.abs(W - ref.W)) < 1e-9
+    assert np.max(np.abs(W - ref.W)) < 1e-12
