@@ -120,7 +120,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     config = load_config(a.config, overrides=a.set)
     print(f"soak: {a.config}, {a.duration:g} s simulated at h = {config['control_interval']} s, "
-          f"controller {', '.join(Path(u['fmu']).name for u in config['units'].values())}", flush=True)
+          f"units {', '.join('/'.join(Path(u['fmu']).parts[-2:]) for u in config['units'].values())}", flush=True)
     r = soak(config, a.duration, a.sample, where=a.config)
     print(r.table())
     return 0 if r.finite else 1
