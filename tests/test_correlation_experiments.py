@@ -82,7 +82,7 @@ def test_every_figure_runs_in_fast_mode(name, tmp_path):
         for key in ("printed_pipeline", "variant"):
             assert 0.0 <= summary[key]["leading_angle"] <= np.pi
     if name == "fig8":
-        assert set(summary["median_speed"]) == {"designed", "homeokinetic", "learned", "printed"}
+        assert {"designed", "homeokinetic", "learned", "printed"} <= set(summary["median_speed"])
         assert summary["median_speed"]["designed"] > 0.5
     if name == "fig9":
         assert summary["frozen"]["speed_designed_phase"] > 0.3

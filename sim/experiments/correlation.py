@@ -9,7 +9,10 @@ y = tanh(Hx) → forward speed and tripod phase metrics.
 Three ways of learning, each a set of `CorrelationLearner` parameters:
 
 - `PRINTED`: Eq. 14 as the seed prints it (x_t with y_t, uncentred r⁺).
-- `VARIANT`: the same with the sensors lagged `lag` steps behind the motors (x_{t−lag} with y_t).
+- the variant (`learn_variant`): the same with the sensors lagged `lag` steps behind the motors
+  (x_{t−lag} with y_t), on a virtual-leg exploration. The lag is either fixed (`Config.lag` ≥ 0) or
+  chosen per exploration from the data alone: the candidate whose H has its leading-eigenvalue
+  angle nearest `target_angle` (no closed-loop trial, no reward beyond the learner's own).
 - `NO_REWARD`: Eq. 13 (no reward weighting), x_t with y_t.
 
 Seeds flow from one root: `streams(seed)` spawns one numpy `SeedSequence` per named component.
@@ -21,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from homeo.correlation import CorrelationLearner, describe, sign_agreement
+from homeo.correlation import CorrelationLearner, describe, leading_angle, sign_agreement
 from homeo.errors import HomeoError
 from homeo.fast import fast as fast_env
 from homeo.homeokinetic import Homeokinetic
@@ -50,7 +53,9 @@ class Config:
     vl_noise: float = 0.1              # its sensor noise (0.05 gave no cycles at 50 Hz here)
     tau_W: float = 500.0               # Eq. 13 time constant (control steps)
     eps_W: float = 1e-4                # Eq. 15 rate
-    lag: int = 10                      # the variant's sensor lag (control steps)
+    lag: int = -1                      # the variant's sensor lag (steps); −1: chosen per exploration
+    lag_candidates: tuple = (3, 4, 5, 6, 7, 8, 10, 12)  # lags tried when lag = −1
+    target_angle: float = 0.8          # the chosen lag's H has its leading angle nearest this (rad)
     P_seconds: float = 300.0           # P's own walk, learned from without reward (fig4)
     closed_loop_seconds: float = 1200.0  # fig8: each condition's closed loop
     window: float = 5.0                # speed windows for confidence intervals
@@ -81,9 +86,9 @@ PRINTED = dict(lag=0, reward_weighted=1, rectify=1, centre_reward=0)
 NO_REWARD = dict(lag=0, reward_weighted=0)
 
 
-def variant(cfg):
-    """The learner options of the variant that walks: x_{t−lag} with y_t, uncentred r⁺."""
-    return dict(lag=cfg.lag, reward_weighted=1, rectify=1, centre_reward=0)
+def variant(lag):
+    """The learner options of the variant: x_{t−lag} with y_t, uncentred r⁺."""
+    return dict(lag=int(lag), reward_weighted=1, rectify=1, centre_reward=0)
 
 
 STREAMS = ("designed", "homeokinetic", "virtual_leg", "eval_printed", "eval_variant", "eval_no_reward",
@@ -137,6 +142,24 @@ def learn(record, cfg, options):
     return learner
 
 
+def learn_variant(record, cfg):
+    """The variant's W̄ from a (virtual-leg) exploration record: returns (W̄, lag, per-lag table).
+
+    With `cfg.lag` ≥ 0 that lag is used. With −1 every lag in `cfg.lag_candidates` is learned and
+    the one whose H = g·W̄ᵀ/ρ has its leading-eigenvalue angle nearest `cfg.target_angle` is kept:
+    the lag turns the exploration's rotation of ω per step into an angle ≈ ω(lag + servo delay),
+    and 0.5–1.0 rad oscillates (docs/theory/correlation.md). The table maps each lag tried to
+    {"leading_angle", "W_bar"}.
+    """
+    lags = (cfg.lag,) if cfg.lag >= 0 else tuple(cfg.lag_candidates)
+    table = {}
+    for lag in lags:
+        W_bar = learn(record, cfg, variant(lag)).W_bar
+        table[int(lag)] = {"leading_angle": leading_angle(closed_loop_matrix(W_bar, cfg.gain)), "W_bar": W_bar}
+    lag = min(table, key=lambda k: abs(table[k]["leading_angle"] - cfg.target_angle))
+    return table[lag]["W_bar"], lag, table
+
+
 # ---------------------------------------------------------------------------------------------
 # Measurements
 # ---------------------------------------------------------------------------------------------
@@ -188,11 +211,15 @@ def matrix_report(H, cfg, P=None):
 
 
 def learned_and_evaluated(record, cfg, options, seed, P=None):
-    """Learn from `record` with `options`, close the loop, measure: (H, report dict)."""
-    learner = learn(record, cfg, options)
-    H = closed_loop_matrix(learner.W_bar, cfg.gain)
+    """Learn from `record` with `options`, close the loop, measure: (H, W̄, report dict)."""
+    return evaluated(learn(record, cfg, options).W_bar, cfg, options, seed, P)
+
+
+def evaluated(W_bar, cfg, options, seed, P=None):
+    """H = g·W̄ᵀ/ρ(W̄) in closed loop for `eval_seconds`: (H, W̄, report dict)."""
+    H = closed_loop_matrix(W_bar, cfg.gain)
     ev = run_matrix(cfg, H, seed, cfg.eval_seconds)
-    return H, learner.W_bar, {"learner": options, **matrix_report(H, cfg, P), **measure(ev, cfg)}
+    return H, W_bar, {"learner": options, **matrix_report(H, cfg, P), **measure(ev, cfg)}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -5,7 +5,8 @@ Four matrices, all shown in the learner's orientation (rows sensors, columns mot
 1. the designed CPG matrix P (shown as Pᵀ, scaled to spectral radius g);
 2. W̄ learned without reward (Eq. 13) from P's own closed-loop walk;
 3. W̄ learned reward-weighted (Eqs. 14–15) during 12-DoF homeokinetic exploration, as printed;
-4. W̄ learned by the variant: virtual-leg exploration, sensors lagged `lag` steps, uncentred r⁺;
+4. W̄ learned by the variant: virtual-leg exploration, sensors lagged `lag` steps (chosen from the
+   data, `learn_variant`), uncentred r⁺;
    beside it, the same data without reward (Eq. 13 with the lag) to show what the reward adds.
 
 Each learned W̄ becomes H = g·W̄ᵀ/ρ(W̄); the summary gives H's leading-eigenvalue angle, its tripod
@@ -17,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from sim.experiments.correlation import (
-    NO_REWARD, PRINTED, designed, learned_and_evaluated, matrix_report, measure, run_designed,
-    run_homeokinetic, run_virtual_leg, streams, variant,
+    NO_REWARD, PRINTED, designed, evaluated, learn_variant, learned_and_evaluated, matrix_report,
+    measure, run_designed, run_homeokinetic, run_virtual_leg, streams, variant,
 )
 
 
@@ -31,8 +32,10 @@ def run(cfg):
     rec_vl = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
     H_P, W_P, from_P = learned_and_evaluated(rec_P, cfg, NO_REWARD, st["eval_from_P"], P)
     H_pr, W_pr, printed = learned_and_evaluated(rec_hk, cfg, PRINTED, st["eval_printed"])
-    H_va, W_va, var = learned_and_evaluated(rec_vl, cfg, variant(cfg), st["eval_variant"])
-    no_reward_lag = {**variant(cfg), "reward_weighted": 0}
+    W_va, lag, table = learn_variant(rec_vl, cfg)
+    H_va, W_va, var = evaluated(W_va, cfg, variant(lag), st["eval_variant"])
+    var["lag_angles"] = {k: v["leading_angle"] for k, v in table.items()}
+    no_reward_lag = {**variant(lag), "reward_weighted": 0}
     _, W_nr, var_nr = learned_and_evaluated(rec_vl, cfg, no_reward_lag, st["eval_no_reward"])
     summary = {
         "designed": {**matrix_report(P, cfg), **measure(rec_P, cfg)},
@@ -45,7 +48,7 @@ def run(cfg):
     }
     matrices = {"P (designed, as Pᵀ)": P.T, "W̄ from P, Eq. 13": W_P,
                 "W̄ 12-DoF homeokinesis, Eq. 14 as printed": W_pr,
-                f"W̄ virtual leg, Eq. 14, lag {cfg.lag}": W_va}
+                f"W̄ virtual leg, Eq. 14, lag {lag}": W_va}
     return {"matrices": matrices, "summary": summary}
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
-    designed, learn, measure, run_homeokinetic, run_matrix, run_virtual_leg, streams, variant,
+    designed, learn_variant, measure, run_homeokinetic, run_matrix, run_virtual_leg, streams,
 )
 from sim.rollout import FEET
 
@@ -29,7 +29,7 @@ def run(cfg):
     """The three runs; returns {"traces": {name: arrays}, "summary": {name: metrics}}."""
     st = streams(cfg.seed)
     explore = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
-    H = closed_loop_matrix(learn(explore, cfg, variant(cfg)).W_bar, cfg.gain)
+    H = closed_loop_matrix(learn_variant(explore, cfg)[0], cfg.gain)
     runs = {"designed": run_matrix(cfg, designed(cfg), st["closed_designed"], cfg.eval_seconds),
             "homeokinetic": run_homeokinetic(cfg, st["homeokinetic"], cfg.eval_seconds),
             "learned": run_matrix(cfg, H, st["closed_learned"], cfg.eval_seconds)}

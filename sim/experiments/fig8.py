@@ -4,7 +4,8 @@ Per seed, four conditions of `closed_loop_seconds` each:
 
 - designed: y = tanh(g·P/ρ(P)·x);
 - homeokinetic: the 12-DoF homeokinetic controller (the exploration, expected ≈ 0);
-- learned: H from the variant (virtual-leg exploration of `explore_seconds`, lag, uncentred r⁺);
+- learned: H from the variant (virtual-leg exploration of `explore_seconds`, lag chosen from the
+  data, uncentred r⁺; the prototype's fixed lag 10 is also evaluated, for `eval_seconds`);
 - printed: H from Eq. 14 as printed, learned on the homeokinetic condition's own record.
 
 The summary gives per condition and seed the mean forward speed with a 95 % interval, the tripod
@@ -20,8 +21,8 @@ import numpy as np
 
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
-    PRINTED, designed, learn, matrix_report, measure, run_homeokinetic, run_matrix, run_virtual_leg,
-    streams, variant,
+    PRINTED, designed, evaluated, learn, learn_variant, matrix_report, measure, run_homeokinetic,
+    run_matrix, run_virtual_leg, streams, variant,
 )
 
 CONDITIONS = ("designed", "homeokinetic", "learned", "printed")
@@ -39,7 +40,8 @@ def one_seed(cfg):
     st = streams(cfg.seed)
     T = cfg.closed_loop_seconds
     explore = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
-    H_learned = closed_loop_matrix(learn(explore, cfg, variant(cfg)).W_bar, cfg.gain)
+    W_learned, lag, table = learn_variant(explore, cfg)
+    H_learned = closed_loop_matrix(W_learned, cfg.gain)
     hk = run_homeokinetic(cfg, st["homeokinetic"], T)
     H_printed = closed_loop_matrix(learn(hk, cfg, PRINTED).W_bar, cfg.gain)
     recs = {"designed": run_matrix(cfg, designed(cfg), st["closed_designed"], T), "homeokinetic": hk,
@@ -49,6 +51,9 @@ def one_seed(cfg):
     summary["homeokinetic"] = measure(hk, cfg, skip=0.0)
     for name, H in (("designed", designed(cfg)), ("learned", H_learned), ("printed", H_printed)):
         summary[name].update(matrix_report(H, cfg))
+    summary["learned"].update(lag=lag, lag_angles={k: v["leading_angle"] for k, v in table.items()})
+    if 10 in table:  # the prototype's fixed lag, for comparison (a shorter closed loop)
+        summary["fixed_lag_10"] = evaluated(table[10]["W_bar"], cfg, variant(10), st["eval_variant"])[2]
     summary["virtual_leg_exploration"] = measure(explore, cfg, skip=0.0)
     return {"curves": {name: _per_second(rec) for name, rec in recs.items()}, "summary": summary}
 
@@ -63,11 +68,14 @@ def run(cfg):
         per_seed = [one_seed(c) for c in cfgs]
     seeds = [c.seed for c in cfgs]
     speeds = {name: [r["summary"][name]["mean_speed"] for r in per_seed] for name in CONDITIONS}
+    if all("fixed_lag_10" in r["summary"] for r in per_seed):
+        speeds["fixed_lag_10"] = [r["summary"]["fixed_lag_10"]["mean_speed"] for r in per_seed]
     median = {name: float(np.median(v)) for name, v in speeds.items()}
     ratio = median["learned"] / median["designed"] if median["designed"] != 0 else float("nan")
     summary = {
         "seeds": seeds,
         "per_seed": {str(s): r["summary"] for s, r in zip(seeds, per_seed)},
+        "speeds": speeds,
         "median_speed": median,
         "learned_over_designed_median": ratio,
         "learned_walks_forward": int(sum(v > 0.1 for v in speeds["learned"])),
