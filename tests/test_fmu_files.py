@@ -309,3 +309,22 @@ def test_archive_command_checks_without_loading(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert "FMI 2.0 co-simulation unit Unit, 3 inputs x, 2 outputs y, reward r" in out
     assert err.strip() == f"{bad}: not a zip archive (starts with b'no'); an FMU must be a zip file"
+
+
+def test_encrypted_entry_is_refused(tmp_path):
+    """An entry flagged as encrypted (general-purpose bit 0 in its local and central headers)."""
+    import struct
+
+    p = make_fmu(tmp_path / "enc.fmu", good_entries())
+    data = bytearray(p.read_bytes())
+    with zipfile.ZipFile(p) as z:
+        info = z.getinfo("binaries/linux64/Unit.so")
+    data[info.header_offset + 6] |= 1
+    at = data.find(b"PK\x01\x02")
+    while at != -1:
+        n = struct.unpack("<H", data[at + 28:at + 30])[0]
+        if data[at + 46:at + 46 + n] == info.filename.encode():
+            data[at + 8] |= 1
+        at = data.find(b"PK\x01\x02", at + 4)
+    p.write_bytes(bytes(data))
+    refused(p, "zip entry 'binaries/linux64/Unit.so' is encrypted")

@@ -111,6 +111,8 @@ def _check_entries(path, zf):
         problem = _entry_problem(info.filename)
         if problem:
             _fail(path, f"zip entry {info.filename!r} {problem}; refused (entries must stay inside the FMU folder)")
+        if info.flag_bits & 0x1:
+            _fail(path, f"zip entry {info.filename!r} is encrypted; expected an unencrypted FMU")
         if _is_symlink(info):
             _fail(path, f"zip entry {info.filename!r} is a symbolic link; refused (an FMU holds plain files only)")
         key = info.filename.rstrip("/")
@@ -129,7 +131,7 @@ def _read_member(path, zf, name, limit):
         _fail(path, f"{name} is {info.file_size} bytes; expected at most {limit}")
     try:
         return zf.read(name)
-    except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError) as e:
+    except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError) as e:
         _fail(path, f"cannot read {name} from the zip ({e}); the archive is damaged or truncated")
 
 
@@ -331,7 +333,7 @@ def _first_bad_member(zf):
             with zf.open(info) as f:
                 while f.read(1 << 20):
                     pass
-        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, zipfile.LargeZipFile):
+        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError, zipfile.LargeZipFile):
             return info.filename
     return None
 
