@@ -276,3 +276,13 @@ def test_closed_loop_on_the_lag_plant_equals_numpy():
         worst = max(worst, rel_err(y_fmu, y_np))
     assert worst <= 1e-12
     assert np.mean(np.diag(ctrl.C)) > 1.1  # the loop self-organised: C grew from C0 = I
+
+
+def test_bench_command_prints_the_ratio():
+    """The benchmark runs and reports unit and numpy side by side (its figures are not asserted)."""
+    from homeo.fmu.bench import bench_fmu, format_bench
+
+    r = bench_fmu(steps=50, repeats=1)
+    text = format_bench(r)
+    assert set(r.fmu_us) == {2, 3} and r.numpy_us > 0
+    assert "numpy/unit" in text and "targets: unit ≤ 15 µs" in text
