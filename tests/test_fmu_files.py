@@ -328,3 +328,45 @@ def test_encrypted_entry_is_refused(tmp_path):
         at = data.find(b"PK\x01\x02", at + 4)
     p.write_bytes(bytes(data))
     refused(p, "zip entry 'binaries/linux64/Unit.so' is encrypted")
+
+
+def test_randomly_damaged_fmus_give_one_line_or_pass(tmp_path):
+    """1500 random damages of a project FMU (bytes overwritten, truncated, modelDescription.xml
+    mutated): every outcome is a one-line HomeoError naming the file, or a clean pass — never
+    another exception (this found zlib errors and unknown XML encodings escaping as tracebacks)."""
+    import io
+    import random
+    from pathlib import Path
+
+    src = (Path(__file__).parent.parent / "fmus/dist/fmi3/TripodPattern.fmu").read_bytes()
+    with zipfile.ZipFile(io.BytesIO(src)) as z:
+        entries = [(i, z.read(i)) for i in z.infolist()]
+    md = dict((i.filename, d) for i, d in entries)["modelDescription.xml"]
+    rng = random.Random(8)
+    p = tmp_path / "damaged.fmu"
+    outcomes = {"refused": 0, "passed": 0}
+    for n in range(1500):
+        if n % 3 == 0:
+            data = bytearray(src)
+            for _ in range(rng.randint(1, 8)):
+                data[rng.randrange(len(data))] = rng.randrange(256)
+        elif n % 3 == 1:
+            data = src[:rng.randrange(len(src))]
+        else:
+            m = bytearray(md)
+            for _ in range(rng.randint(1, 20)):
+                j = rng.randrange(len(m))
+                m[j:j + rng.randint(0, 5)] = bytes(rng.randrange(32, 127) for _ in range(rng.randint(0, 5)))
+            buf = io.BytesIO()
+            with zipfile.ZipFile(buf, "w") as z:
+                for info, d in entries:
+                    z.writestr(info, bytes(m) if info.filename == "modelDescription.xml" else d)
+            data = buf.getvalue()
+        p.write_bytes(bytes(data))
+        try:
+            inspect_fmu(p)
+            outcomes["passed"] += 1
+        except HomeoError as e:
+            assert "\n" not in str(e) and str(p) in str(e)
+            outcomes["refused"] += 1
+    assert outcomes["refused"] > 1000 and sum(outcomes.values()) == 1500

@@ -19,6 +19,7 @@ import re
 import stat
 import xml.etree.ElementTree as ET
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
@@ -131,7 +132,7 @@ def _read_member(path, zf, name, limit):
         _fail(path, f"{name} is {info.file_size} bytes; expected at most {limit}")
     try:
         return zf.read(name)
-    except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError) as e:
+    except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError, zlib.error) as e:
         _fail(path, f"cannot read {name} from the zip ({e}); the archive is damaged or truncated")
 
 
@@ -145,6 +146,8 @@ def _parse_description(path, raw):
         line, col = e.position
         reason = str(e).split(":")[0]
         _fail(path, f"modelDescription.xml is not well-formed XML at line {line}, column {col}: {reason}")
+    except (LookupError, ValueError) as e:  # e.g. an unknown encoding in the XML declaration
+        _fail(path, f"modelDescription.xml cannot be decoded ({e}); expected UTF-8 XML")
     if root.tag != "fmiModelDescription":
         _fail(path, f"modelDescription.xml root element is <{root.tag}>; expected <fmiModelDescription>")
     return root
@@ -333,7 +336,8 @@ def _first_bad_member(zf):
             with zf.open(info) as f:
                 while f.read(1 << 20):
                     pass
-        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError, zipfile.LargeZipFile):
+        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError, zipfile.LargeZipFile,
+                zlib.error):
             return info.filename
     return None
 
