@@ -94,14 +94,23 @@ class ApiDirective(SphinxDirective):
 # Plain-text docstrings to reStructuredText
 # ---------------------------------------------------------------------------------------------
 
-_BULLET = re.compile(r"^(\s*)([-*+]|\d+\.)\s+\S")
+_BULLET = re.compile(r"^([-*+]|\d+\.)(\s+)(\S.*)$")
+# Line starts that reStructuredText would read as markup (option or field lists, enumerators,
+# explicit markup): a backslash in front keeps them prose.
+_MARKUP_START = re.compile(r"^(-\S|\+\S|:\w[^:]*:(\s|$)|\(?[a-zA-Z#]\)\s|\(\w+\)\s|[a-zA-Z#]\.\s|[ivxlcdmIVXLCDM]+[.)]\s|\.\.(\s|$)|__\s|_\w)")
 _RULE = re.compile(r"^\s*([=\-~^#*])\1{2,}\s*$")
 _CODE = re.compile(r"(?<![`:\w])`([^`\n]+)`(?![`\w])")
-_TRAILING_UNDERSCORE = re.compile(r"(\w)_(?=[\s\-.,:;!?/'\")\]}>]|$)")
+_TRAILING_UNDERSCORE = re.compile(r"(\S)_(?=[\s\-.,:;!?/'\")\]}>]|$)")
 
 
 def escape_text(line):
-    """Escape a line of prose: backslashes, *, |, a trailing _ and stray backticks; `x` → ``x``."""
+    """Escape a line of prose: backslashes, *, |, a trailing _ and stray backticks; `x` → ``x``;
+    a line start that would be list or explicit markup."""
+    prefix = "\\" if _MARKUP_START.match(line) else ""
+    return prefix + _escape_inline(line)
+
+
+def _escape_inline(line):
     parts = []
     pos = 0
     for m in _CODE.finditer(line):
@@ -128,6 +137,7 @@ def plain_to_rst(lines):
     out = []
     in_literal = False
     in_list = False
+    marker, item_indent = "", 0
     for line in lines:
         stripped = line.strip()
         indent = len(line) - len(line.lstrip())
@@ -146,19 +156,22 @@ def plain_to_rst(lines):
             in_literal = False
             if out[-1].strip():
                 out.append("")
-        if _BULLET.match(line) and indent == 0:
-            if out and out[-1].strip() and not in_list:
-                out.append("")
+        bullet = _BULLET.match(line) if indent == 0 else None
+        if bullet:
+            if out and out[-1].strip() and (not in_list or bullet.group(1) != marker.strip()):
+                out.append("")  # a list starts (or another kind of list: a new marker)
             in_list = True
-            out.append(escape_text(line))
+            marker = bullet.group(1) + " "
+            item_indent = len(marker)
+            out.append(marker + escape_text(bullet.group(3)))
             continue
-        if in_list and indent > 0:
-            out.append(" " * indent + escape_text(line.lstrip()))
+        if in_list and indent > 0:  # a continuation line, aligned with the item's text
+            out.append(" " * item_indent + escape_text(line.lstrip()))
             continue
         if indent > 0:
             if out and out[-1].strip():
                 out.append("")
-            out += ["::", ""]
+            out += [".. code-block:: text", ""]
             out.append("    " + line)
             in_literal = True
             continue
