@@ -121,10 +121,9 @@ class Master:
         if self.controller is not None:
             out = self.controller.outputs
             if self._M is None:
-                y[:] = out
+                np.maximum(np.minimum(out, 1.0, out=y), -1.0, out=y)  # y = clip(out, −1, 1)
             else:
-                np.matmul(self._M, out, out=y)
-            unit_clip(y)
+                unit_clip(np.matmul(self._M, out, out=y))
         else:
             y[:] = 0.0
         hx.set_motors(y)
