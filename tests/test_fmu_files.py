@@ -342,7 +342,7 @@ def test_randomly_damaged_fmus_give_one_line_or_pass(tmp_path):
     with zipfile.ZipFile(io.BytesIO(src)) as z:
         entries = [(i, z.read(i)) for i in z.infolist()]
     md = dict((i.filename, d) for i, d in entries)["modelDescription.xml"]
-    rng = random.Random(8)
+    rng = random.Random(8)  # the seed is fixed: the same 1500 files every run
     p = tmp_path / "damaged.fmu"
     outcomes = {"refused": 0, "passed": 0}
     for n in range(1500):

@@ -96,6 +96,8 @@ def _open_zip(path):
         if head.startswith(b"PK"):
             _fail(path, f"truncated or damaged zip archive ({size} bytes; {e}); expected a complete FMU zip")
         _fail(path, f"not a zip archive (starts with {head!r}); an FMU must be a zip file")
+    except NotImplementedError as e:  # e.g. a zip feature version Python does not read
+        _fail(path, f"unsupported zip archive ({e}); expected a plain zip FMU")
     except OSError as e:
         _fail(path, f"cannot read the FMU file: {e.strerror or e}")
     return zf
