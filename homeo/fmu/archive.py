@@ -363,9 +363,13 @@ def safe_extract(path, dest, require_ports=True):
                 target.mkdir(parents=True, exist_ok=True)
                 continue
             target.parent.mkdir(parents=True, exist_ok=True)
-            with zf.open(entry) as src, open(target, "wb") as out:
-                while block := src.read(1 << 20):
-                    out.write(block)
+            try:
+                with zf.open(entry) as src, open(target, "wb") as out:
+                    while block := src.read(1 << 20):
+                        out.write(block)
+            except (zipfile.BadZipFile, EOFError, NotImplementedError, RuntimeError, zlib.error) as e:
+                # the file changed since it was checked
+                _fail(path, f"zip entry {entry.filename!r} could not be unpacked ({e}); the file changed while in use?")
             if entry.filename.endswith(_SHARED_SUFFIX):
                 os.chmod(target, 0o755)
     return info
