@@ -14,6 +14,7 @@ tunable parameters, checked against its modelDescription when the master loads i
 
 import copy
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -263,6 +264,11 @@ def _toml_value(v):
     return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+def _toml_key(k):
+    """A bare TOML key when it is one ([A-Za-z0-9_-]+), else a quoted one."""
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_value(str(k))
+
+
 def to_toml(config):
     """The resolved config as TOML text (scalars first, then tables, in order)."""
     lines = []
@@ -273,9 +279,9 @@ def to_toml(config):
         if prefix and (scalars or not tables):
             lines.append(f"\n[{prefix}]")
         for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
         for k, v in tables.items():
-            table(f"{prefix}.{k}" if prefix else k, v)
+            table(f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k), v)
 
     table("", config)
     return "\n".join(lines).lstrip("\n") + "\n"

@@ -53,6 +53,8 @@ def test_defaults_filled_and_paths_resolved(env):
 def test_resolved_config_round_trips_through_toml(env):
     c = load_config(env(GOOD))
     assert tomllib.loads(to_toml(c)) == c
+    c = load_config(env(GOOD + '"gain[1]" = 0.5\n'), overrides=['name="a \\"quoted\\" name"'])
+    assert tomllib.loads(to_toml(c)) == c and c["units"]["controller"]["parameters"]["gain[1]"] == 0.5
 
 
 def test_set_overrides_any_key_with_toml_values(env):
