@@ -1,68 +1,18 @@
-"""The documentation site builds with warnings as errors, and its generated pages cover the code.
+"""The docs' own extension: plain-text docstrings become reStructuredText that builds without
+warnings. (The whole site is built in tests/test_notebooks.py, from the executed notebooks.)"""
 
-The notebooks are rendered without executing them here (HOMEO_DOCS_EXECUTE=off): every notebook is
-executed by tests/test_notebooks.py already, and executing them twice would double the suite's
-longest part. `make docs` executes them through myst-nb's cache.
-"""
-
-import os
 import re
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
-
-from homeo.cli import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "_ext"))
 import homeo_docs  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    out = tmp_path_factory.mktemp("html")
-    env = {**os.environ, "HOMEO_DOCS_EXECUTE": "off", "HOMEO_FAST": "1", "MPLBACKEND": "Agg"}
-    r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-E", "-b", "html",
-                        str(ROOT / "docs"), str(out), "-d", str(out / ".doctrees")],
-                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=600)
-    assert r.returncode == 0, r.stderr[-4000:]
-    return out
-
-
 def text_of(path):
     return re.sub(r"<[^>]+>", " ", path.read_text(encoding="utf-8"))
-
-
-def test_every_notebook_is_a_tutorial_page(site):
-    notebooks = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
-    assert notebooks, "no notebooks found"
-    index = (site / "index.html").read_text(encoding="utf-8")
-    for nb in notebooks:
-        assert (site / "tutorials" / (nb.stem + ".html")).exists(), nb.name
-        assert f"tutorials/{nb.stem}.html" in index, nb.name
-
-
-def test_every_theory_page_is_in_the_site(site):
-    for page in (ROOT / "docs" / "theory").glob("*.md"):
-        assert (site / "theory" / (page.stem + ".html")).exists(), page.name
-
-
-def test_cli_reference_lists_every_command_and_option(site):
-    text = text_of(site / "cli.html")
-    for words, parser in homeo_docs.iter_commands(build_parser()):
-        assert " ".join(("homeo", *words)) in text
-        for action in parser._actions:
-            for option in action.option_strings:
-                assert option in text, (words, option)
-
-
-@pytest.mark.parametrize("package", ["homeo", "sim"])
-def test_api_reference_has_every_module(site, package):
-    html = (site / "api" / f"{package}.html").read_text(encoding="utf-8")
-    for name in homeo_docs.iter_modules(package):
-        assert f'id="module-{name}"' in html, name
 
 
 def test_plain_docstrings_become_safe_rst():
