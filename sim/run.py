@@ -271,7 +271,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             with StopSignals() as stop:
                 master.run(steps - k0, rows[k0:], on_block=write_block if csv else None,
                            block=max(1, int(round(1.0 / h))), on_step=on_step, should_stop=stop.requested)
-            if stop.signum is not None:
+            if stop.signum is not None and master.k < steps:  # a signal after the last step changes nothing
                 if csv is not None:
                     csv.flush()
                     write_checkpoint(folder, master, units)
