@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install units lab docs bench lock clean
+.PHONY: demo test install units lab docs bench fuzz soak lock clean
 
 # One virtual environment, installed from the exact versions in constraints.txt.
 $(STAMP): pyproject.toml constraints.txt
@@ -40,6 +40,14 @@ docs: units
 
 bench: units
 	$(VENV)/bin/homeo bench all
+
+# The long forms of the reliability checks (docs/reliability.md): every unit under random FMI call
+# sequences with ASan/UBSan and valgrind, and 30 simulated minutes of the full loop.
+fuzz: units
+	$(PY) -m homeo.fmu.fuzz fmus/dist/fmi2/*.fmu fmus/dist/fmi3/*.fmu --seeds 20 --ops 20000 --cycles 10000 --valgrind-ops 5000
+
+soak: units
+	OMP_NUM_THREADS=1 $(PY) -m sim.soak --duration 1800 --sample 60
 
 lock: $(STAMP)
 	{ echo "# Exact versions for reproducible installs (make installs with -c constraints.txt)."; echo "# Regenerate: make lock"; $(PY) -m pip freeze --exclude-editable | grep -v -i '^homeo'; } > constraints.txt
