@@ -370,3 +370,19 @@ def test_randomly_damaged_fmus_give_one_line_or_pass(tmp_path):
             assert "\n" not in str(e) and str(p) in str(e)
             outcomes["refused"] += 1
     assert outcomes["refused"] > 1000 and sum(outcomes.values()) == 1500
+
+
+@pytest.mark.parametrize("importer", ["ecos", "libcosim"])
+def test_third_party_importers_get_only_checked_files(tmp_path, importer):
+    """libcosim, given a zip entry `../../x`, writes x outside its extraction folder and runs the unit
+    (measured); ecospy segfaults on broken zips. The subprocess runner checks the file first."""
+    import numpy as np
+
+    from homeo.fmu.importers import run_in_subprocess
+
+    box = tmp_path / "a" / "b"
+    box.mkdir(parents=True)
+    evil = make_fmu(box / "evil.fmu", {**good_entries(), "../../escaped.txt": "outside"})
+    with pytest.raises(HomeoError, match=r"contains '\.\.'"):
+        run_in_subprocess(importer, evil, np.zeros((2, 3)))
+    assert [p.name for p in tmp_path.rglob("escaped.txt")] == []

@@ -74,6 +74,9 @@ def run_in_subprocess(importer, fmu, xs, timeout=300):
     """Run `importer` ("ecos" or "libcosim") on the FMI 2.0 unit `fmu` in a child process."""
     if importer not in IMPORTERS:
         raise HomeoError(f"importer {importer!r}: expected one of {sorted(IMPORTERS)}")
+    from homeo.fmu.archive import inspect_fmu
+
+    inspect_fmu(fmu)  # before the importer sees it: libcosim writes `..` entries outside its folder
     with tempfile.TemporaryDirectory(prefix="homeo-importer-") as tmp:
         inputs, outputs = Path(tmp) / "x.npy", Path(tmp) / "y.npy"
         np.save(inputs, xs)
