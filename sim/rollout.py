@@ -34,6 +34,7 @@ class Record:
     trunk: np.ndarray
     up: np.ndarray
     feet: np.ndarray
+    rows: np.ndarray = None  # the master's rows (columns sim.master.COLUMNS), for replays and GIFs
 
     def mean_speed(self, start=0.0):
         """Net forward speed (m/s) from time `start` to the end: trunk displacement / time."""
@@ -44,14 +45,15 @@ class Record:
 
 
 def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers=(), hooks=(),
-            wiring="direct", robot=RobotParams(), physics=PhysicsParams()):
+            wiring="direct", keep_rows=False, robot=RobotParams(), physics=PhysicsParams()):
     """Run `controller` for `seconds` of simulated time; return a `Record`.
 
     `controller` is a unit (FMU or Python, anything the master steps) or any object with
     `step(x) -> y` and `n`, `m`, which is wrapped in a `PythonUnit`; `wiring` is how its ports meet
     the robot's 12 signals (`sim.wiring`: 'direct', or 'virtual_leg' for a 2 × 2 controller). The
     record always holds the robot's 12 sensors and 12 motor commands. `seed` (an int or a numpy
-    `SeedSequence`) seeds the sensor noise of std `noise` on each joint.
+    `SeedSequence`) seeds the sensor noise of std `noise` on each joint. `keep_rows` keeps the
+    master's rows in the record (for `sim.animation`).
     """
     unit = controller if hasattr(controller, "do_step") else PythonUnit.from_controller(controller)
     h = control_every * physics.dt
@@ -82,7 +84,7 @@ def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers
     r = np.append(rows[1:steps, _R], (last[0] - rows[steps - 1, _POSE][0]) / h) if steps else np.zeros(0)
     trunk = np.vstack([rows[1:steps, _POSE][:, :3], last]) if steps else np.zeros((0, 3))
     rec = Record(h, np.arange(steps) * h, rows[:steps, _X].copy(), rows[:steps, _Y].copy(), r, trunk,
-                 rows[:steps, _UP].copy(), feet)
+                 rows[:steps, _UP].copy(), feet, rows[:steps] if keep_rows else None)
     for obs in observers:
         if steps:
             obs(steps - 1, rec.x[-1], rec.y[-1], rec.r[-1])

@@ -86,3 +86,13 @@ def test_every_figure_runs_in_fast_mode(name, tmp_path):
         assert summary["median_speed"]["designed"] > 0.5
     if name == "fig9":
         assert summary["frozen"]["speed_designed_phase"] > 0.3
+
+
+def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
+    from sim.experiments.story import describe_story, story
+
+    summary = story(tmp_path, fast=True, walk_seconds=8.0)
+    for name in ("story.png", "hexapod.gif", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 500
+    assert json.loads((tmp_path / "summary.json").read_text())["lag"] == summary["lag"]
+    assert "closed loop" in describe_story(summary, tmp_path)
