@@ -21,7 +21,7 @@ units: $(STAMP)
 	@if $(PY) -c 'import homeo.fmu.build' 2>/dev/null; then $(VENV)/bin/homeo fmu build --quiet; fi
 
 demo: units
-	$(VENV)/bin/homeo demo
+	$(VENV)/bin/homeo demo --story
 
 test: units
 	OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q

@@ -21,7 +21,14 @@ def _demo(args):
     from sim.demo import demo, describe
 
     print("demo: the homeokinetic unit drives the hexapod from rest, sensor noise on", flush=True)
-    print(describe(demo(out=args.out, duration=args.duration)))
+    result = demo(out=args.out, duration=args.duration)
+    print(describe(result))
+    if args.story:
+        from sim.experiments.story import story_beside
+
+        print("demo: virtual-leg exploration → reward-weighted gait matrix → closed-loop walk "
+              "(20 simulated minutes, about a minute)", flush=True)
+        print(story_beside(result.folder))
     return 0
 
 
@@ -122,6 +129,8 @@ def build_parser():
     p = sub.add_parser("demo", help="build the units if needed and run the default environment")
     p.add_argument("--out", default=None, help="folder for run folders (default: output.dir, runs/)")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds (default 60)")
+    p.add_argument("--story", action="store_true",
+                   help="then the whole story: exploration → learned gait matrix → walking (make demo)")
     p.set_defaults(func=_demo)
 
     p = sub.add_parser("run", help="run a co-simulation environment and write a run folder")

@@ -96,3 +96,13 @@ def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
         assert (tmp_path / name).stat().st_size > 500
     assert json.loads((tmp_path / "summary.json").read_text())["lag"] == summary["lag"]
     assert "closed loop" in describe_story(summary, tmp_path)
+
+
+def test_demo_with_story_prints_both_folders(tmp_path, monkeypatch, capsys):
+    from homeo.cli import main
+
+    monkeypatch.setenv("HOMEO_FAST", "1")
+    assert main(["demo", "--duration", "2", "--story", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "run folder:" in out and "story:" in out and "closed loop" in out
+    assert len(list(tmp_path.glob("story/*/hexapod.gif"))) == 1

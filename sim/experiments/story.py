@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from homeo.fast import fast as fast_env
 from homeo.linear_controller import LinearController, closed_loop_matrix
 from sim.experiments.correlation import (
     _jsonable, learn_variant, make_config, matrix_report, measure, run_virtual_leg, streams,
@@ -23,10 +24,12 @@ from sim.rollout import rollout
 
 
 def story(out, seed=0, fast=False, walk_seconds=30.0):
-    """Run the three steps for `seed`; write the folder `out`; return the summary dict."""
+    """Run the three steps for `seed`; write the folder `out`; return the summary dict.
+
+    `fast` (or HOMEO_FAST=1) runs the short version of the same code (seconds, for the tests)."""
     from sim.animation import frames_from_rows, gif_bytes
 
-    cfg = make_config(fast, seed=seed)
+    cfg = make_config(fast or fast_env(), seed=seed)
     st = streams(seed)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
@@ -78,3 +81,10 @@ def describe_story(summary, folder):
         f"→ closed loop {w['mean_speed']:+.2f} m/s [{w['ci95'][0]:+.2f}, {w['ci95'][1]:+.2f}], "
         f"FR–FL foot correlation {w['corr_FR_FL']:+.2f}",
         f"  folder {Path(folder).resolve()}: story.png, hexapod.gif, summary.json"])
+
+
+def story_beside(run_folder, seed=0):
+    """Run the story into `<runs>/story/<stamp>` next to the run folder `<runs>/<name>/<stamp>`
+    (what `make demo` does after the homeokinetic run); return the lines to print."""
+    folder = Path(run_folder).parent.parent / "story" / Path(run_folder).name
+    return describe_story(story(folder, seed=seed), folder)
