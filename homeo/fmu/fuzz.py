@@ -158,12 +158,13 @@ def writable_globals(fmu, work):
     """Objects of the unit's C code in writable sections (.data, .bss): mutable global state.
 
     The shipped binary is stripped, so the unit is rebuilt from its sources (unstripped) and its
-    symbol table read with objdump; read-only tables (.rodata, .data.rel.ro) are fine.
+    symbol table read with objdump (at -O0, so no unused static is optimised away); read-only
+    tables (.rodata, .data.rel.ro) are fine.
     """
     h = Harness(fmu, work)
     lib = h.work / f"{h.info.model_identifier}_symbols.so"
     srcs = [str(p) for p in _sources(h.unpacked, h.info.fmi_version)]
-    _compile(["gcc", "-std=c99", "-O2", "-shared", "-fPIC", f"-I{_fmi_headers()}", f"-I{h.unpacked / 'sources'}",
+    _compile(["gcc", "-std=c99", "-O0", "-shared", "-fPIC", f"-I{_fmi_headers()}", f"-I{h.unpacked / 'sources'}",
               *srcs, "-lm", "-o", str(lib)])
     table = _run(["objdump", "-t", str(lib)]).stdout
     found = []
