@@ -39,6 +39,13 @@ def _run(args):
     if args.resume:
         from sim.run import resume_run
 
+        given = [f for f, v in (("--controller", args.controller), ("--duration", args.duration),
+                                ("--seed", args.seed), ("--set", args.set), ("--out", args.out),
+                                ("an environment file", args.config != "environment.toml")) if v]
+        if given:
+            raise HomeoError(f"--resume {args.resume}: continues the run with the config.toml of its folder; "
+                             f"{', '.join(given)} cannot be combined with it")
+
         print(describe(resume_run(args.resume)))
         return 0
     config = load_config(args.config, overrides=args.set, controller=args.controller,

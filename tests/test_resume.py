@@ -190,3 +190,11 @@ def test_cli_sigint_then_resume(tmp_path):
     full.communicate(timeout=120)
     (full_csv,) = (tmp_path / "b").glob("*/*/timeseries.csv")
     assert csv.read_bytes() == full_csv.read_bytes()
+
+
+def test_resume_refuses_other_options():
+    r = subprocess.run([sys.executable, "-m", "homeo.cli", "run", "--resume", "somewhere", "--duration", "5",
+                        "--set", "seed=3"], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == ("homeo run: --resume somewhere: continues the run with the config.toml of its "
+                                "folder; --duration, --set cannot be combined with it")
