@@ -54,7 +54,7 @@ class Config:
     tau_W: float = 500.0               # Eq. 13 time constant (control steps)
     eps_W: float = 1e-4                # Eq. 15 rate
     lag: int = -1                      # the variant's sensor lag (steps); −1: chosen per exploration
-    lag_candidates: tuple = (3, 4, 5, 6, 7, 8, 10, 12)  # lags tried when lag = −1
+    lag_candidates: tuple = (3, 4, 5, 6, 8, 10)  # lags tried when lag = −1
     target_angle: float = 0.8          # the chosen lag's H has its leading angle nearest this (rad)
     P_seconds: float = 300.0           # P's own walk, learned from without reward (fig4)
     closed_loop_seconds: float = 1200.0  # fig8: each condition's closed loop
