@@ -258,7 +258,7 @@ FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
 def _figure_module(name):
     from sim.experiments import fig4, fig5_7, fig8, fig9
 
-    return {"fig4": (fig4.run, fig4.plot), "fig5": (fig5_7.run, fig5_7.plot_fig5),
+    return {"fig4": (fig4.run, fig4.plot), "fig5": (fig5_7.run, fig5_7.plot),
             "fig6": (fig5_7.run, fig5_7.plot_fig6), "fig7": (fig5_7.run, fig5_7.plot_fig7),
             "fig8": (fig8.run, fig8.plot), "fig9": (fig9.run, fig9.plot)}[name]
 

@@ -9,6 +9,7 @@ The three controllers, each run for `eval_seconds` on the same robot:
 Fig. 5: one leg's (front right) lift and swing sensors over time. Fig. 6: the same as a trajectory in
 the leg's configuration space (swing, lift). Fig. 7: front-right vs middle-left foot horizontal
 position (same tripod: in phase in a tripod gait), with front-left (other tripod: anti-phase).
+The three figures share one run: `homeo reproduce fig5` writes all three, fig6 and fig7 their own.
 """
 
 from pathlib import Path
@@ -92,3 +93,11 @@ def plot_fig7(result, out_dir):
         ax.set(title=name, xlabel="front-right foot x (m, trunk frame)", ylabel="foot x (m, trunk frame)")
         ax.legend(fontsize=8)
     return _save(plt, fig, out_dir, "fig7_tripod_phase.png")
+
+
+def plot(result, out_dir):
+    """All three figures of the shared run (fig5, fig6, fig7); returns the path of fig5's."""
+    path = plot_fig5(result, out_dir)
+    plot_fig6(result, out_dir)
+    plot_fig7(result, out_dir)
+    return path
