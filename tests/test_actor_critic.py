@@ -185,3 +185,24 @@ def test_bad_input_is_a_clear_error():
         ActorCritic(2, 2).step([0.0], 0.0)
     with pytest.raises(HomeoError, match="grid"):
         ActorCritic(2, 2).set_param("grid", 5)
+
+
+def test_actor_climbs_the_reward_on_a_lag_plant():
+    """The actor's sign and pairing: a first-order lag x ← x + (Δt/0.07)(u − x) with r = x (reward
+    earned by the command just applied). The actor must learn u → +1; without actor learning
+    (η_A = 0) x stays near the random actor's small output."""
+    def run(eta_A, seed):
+        ac = ActorCritic(1, 1, grid=7, width=1.0, seed=seed, eta_A=eta_A)
+        x, r, xs = 0.0, 0.0, []
+        for _ in range(4000):
+            u = ac.step([x], r)[0]
+            x = x + (0.01 / 0.07) * (u - x)
+            r = x
+            xs.append(x)
+        return float(np.mean(xs[-1000:])), ac
+
+    for seed in (1, 2):
+        learned, ac = run(5.0, seed)
+        frozen, _ = run(0.0, seed)
+        assert learned > 0.8 and learned - frozen > 0.5
+        assert ac.actor(np.array([[0.9]]))[0, 0] > 1.0  # where it ended up, the actor pushes up
