@@ -36,6 +36,7 @@ nb_execution_timeout = 900
 nb_execution_raise_on_error = True
 nb_execution_in_temp = True
 nb_merge_streams = True
+nb_render_markdown_format = "myst"  # Markdown outputs (the unit tables) are tables, as in JupyterLab
 
 # API reference
 autodoc_default_options = {"member-order": "bysource"}

@@ -130,6 +130,8 @@ def test_site_has_every_notebook_as_a_tutorial_with_its_figures(site):
         assert f"tutorials/{nb.stem}.html" in index, nb.name
     html = (site / "tutorials" / "02_hexapod.html").read_text(encoding="utf-8")
     assert html.count("<img") >= 5  # the robot, the feet, the servo, P, the legs, the animation
+    html = (site / "tutorials" / "01_fmu.html").read_text(encoding="utf-8")
+    assert "<table" in html  # the unit's variables, a Markdown output, render as a table
 
 
 def test_site_has_every_theory_page(site):
