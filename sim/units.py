@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
@@ -198,18 +199,28 @@ class FmuUnit:
         for p in (self.x, self.y, self.y_in, self.r):
             if p is not None:
                 self._port_args(p)
+        # The C functions FMPy loaded (ctypes, argument types set by FMPy), called directly on the
+        # hot path; every status is checked as FMPy's wrappers do (worse than warning → raise).
+        raw = self.fmu._functions
         if self.fmi3:
             self._event, self._terminate, self._early, self._last = (
                 fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
-            self._set_f, self._get_f = self.fmu.fmi3SetFloat64, self.fmu.fmi3GetFloat64
-            step_f, no_set_state = self.fmu.fmi3DoStep, fmi3Boolean(True)
-            flags = (no_set_state, ctypes.byref(self._event), ctypes.byref(self._terminate),
-                     ctypes.byref(self._early), ctypes.byref(self._last))
-            self._step = lambda t, h: step_f(c, t, h, *flags)
+            self._names = ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep")
+            self._step_tail = (fmi3Boolean(True), ctypes.byref(self._event), ctypes.byref(self._terminate),
+                               ctypes.byref(self._early), ctypes.byref(self._last))
         else:
-            self._set_f, self._get_f = self.fmu.fmi2SetReal, self.fmu.fmi2GetReal
-            step_f = self.fmu.fmi2DoStep
-            self._step = lambda t, h: step_f(c, t, h, 1)
+            self._names = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+            self._step_tail = (1,)  # noSetFMUStatePriorToCurrentPoint = fmi2True
+        self._set_f, self._get_f, self._step_f = (raw[n] for n in self._names)
+        self._c = c
+
+    def _failed(self, which, status):
+        raise FMICallException(function=self._names[which], status=status)
+
+    def _step(self, t, h):
+        status = self._step_f(self._c, t, h, *self._step_tail)
+        if status > 1:
+            self._failed(2, status)
 
     def _port_args(self, p):
         """The argument tuple of fmi2Set/GetReal or fmi3Set/GetFloat64 for port `p`, built once."""
@@ -221,11 +232,15 @@ class FmuUnit:
 
     def _set(self, p):
         """Write the buffer of port `p` into the unit."""
-        self._set_f(*self._port_args(p))
+        status = self._set_f(*self._port_args(p))
+        if status > 1:
+            self._failed(0, status)
 
     def _get(self, p):
         """Read the unit's values of port `p` into its buffer."""
-        self._get_f(*self._port_args(p))
+        status = self._get_f(*self._port_args(p))
+        if status > 1:
+            self._failed(1, status)
 
     # -- the loop -----------------------------------------------------------------------------
 
@@ -240,19 +255,25 @@ class FmuUnit:
     def set_inputs(self, x, y=None, r=0.0):
         """Write x (and, for an observer with y inputs, the motor commands y) and r into the unit."""
         self.x.values[:] = x
-        self._set_f(*self.x.args)
+        status = self._set_f(*self.x.args)
+        if status > 1:
+            self._failed(0, status)
         if self.y_in is not None and y is not None:
             self.y_in.values[:] = y
-            self._set_f(*self.y_in.args)
+            self._set(self.y_in)
         if self.r is not None:
             self.r.values[0] = r
-            self._set_f(*self.r.args)
+            self._set(self.r)
 
     def do_step(self, t, h):
         """doStep(t, h), then read the outputs into `self.outputs` (they belong to t + h)."""
-        self._step(t, h)
+        status = self._step_f(self._c, t, h, *self._step_tail)
+        if status > 1:
+            self._failed(2, status)
         if self.y is not None:
-            self._get_f(*self.y.args)
+            status = self._get_f(*self.y.args)
+            if status > 1:
+                self._failed(1, status)
 
     def read_local(self, name):
         """A learned matrix or vector exposed as locals (e.g. 'C'), as an array, or None."""
