@@ -3,7 +3,7 @@
 Full loop: the master stepping the hexapod and the environment's units (FMPy low-level calls with
 preallocated buffers, sensor noise, rows kept in memory). Bare loop: the same physics and control
 rate, reading the sensors and the trunk pose and replaying the commands the full loop sent — the same
-trajectory, without units, noise or recording. The two alternate every 5 simulated seconds inside
+trajectory, without units, noise or recording. The two alternate every simulated second inside
 one process, `repeats` times; medians and their ratio are printed (target: full ≥ 90 % of bare), by
 wall clock and by the loop thread's CPU time. `homeo run`'s loop, which also streams
 timeseries.csv, is timed beside them.
@@ -23,17 +23,21 @@ from sim.master import COLUMNS, Master, bare_loop
 from sim.run import component_seeds, load_units, run_environment
 
 
-def _interleaved(config, chunk_steps=250):
+CHUNK = 50  # control steps (1 simulated second) per turn of each loop
+
+
+def _interleaved(config, chunk_steps=CHUNK):
     """One full loop and one bare loop over `duration`, alternating every `chunk_steps` control
     steps (the bare loop replays the chunk the full loop just computed), so both see the same
-    machine load. Returns ({'full', 'bare'} → wall seconds, the same → CPU seconds, rows, bare pose)."""
+    machine load. Returns (wall, cpu, rows, same): wall and cpu map 'full' and 'bare' to the list
+    of seconds spent in each chunk; `same` tells whether both loops ended at the same pose."""
     h = config["control_interval"]
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
     units = load_units(config, unit_seeds, "bench")
     full_hx = Hexapod(robot_params(config), physics_params(config))
     bare_hx = Hexapod(robot_params(config), physics_params(config))
-    wall, cpu = {"full": 0.0, "bare": 0.0}, {"full": 0.0, "bare": 0.0}
+    wall, cpu = {"full": [], "bare": []}, {"full": [], "bare": []}
     rows = np.zeros((steps, len(COLUMNS)))
     try:
         master = Master(full_hx, units, h, noise_std=config["robot"]["sensor_noise"],
@@ -43,13 +47,13 @@ def _interleaved(config, chunk_steps=250):
             w, c = time.perf_counter(), time.thread_time()
             for i in range(a, b):
                 master.step(rows[i])
-            wall["full"] += time.perf_counter() - w
-            cpu["full"] += time.thread_time() - c
+            wall["full"].append(time.perf_counter() - w)
+            cpu["full"].append(time.thread_time() - c)
             motors = rows[a:b, COLUMNS.index("y1"):COLUMNS.index("y12") + 1]
             w, c = time.perf_counter(), time.thread_time()
             bare_loop(bare_hx, motors, h)
-            wall["bare"] += time.perf_counter() - w
-            cpu["bare"] += time.thread_time() - c
+            wall["bare"].append(time.perf_counter() - w)
+            cpu["bare"].append(time.thread_time() - c)
         same = np.array_equal(np.asarray(full_hx.trunk_position()), np.asarray(bare_hx.trunk_position()))
     finally:
         full_hx.close()
@@ -66,21 +70,26 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
     full: the master stepping the hexapod and the environment's units (sensor noise, rows kept in
     memory); bare: the same physics at the same control rate that reads the sensors and pose and
     replays the full loop's commands — the same trajectory, without units, noise or recording. The
-    two alternate every 5 simulated seconds so both see the same machine load. Factors are given by
-    wall clock and by the loop thread's CPU time. Also timed: `homeo run`'s loop streaming
-    timeseries.csv into a run folder (wall clock and CPU, from its summary).
+    two alternate every simulated second so both see the same machine load. Factors are given by
+    wall clock and by the loop thread's CPU time; the headline ratio is the median, over all pairs
+    of adjacent one-second chunks, of bare time / full time (robust to load that changes over
+    seconds), beside the ratio of the median real-time factors. Also timed: `homeo run`'s loop
+    streaming timeseries.csv into a run folder (wall clock and CPU, from its summary).
     """
     config = copy.deepcopy(load_config(config_path, overrides=overrides, duration=duration))
     config["output"].update(plots=False, gif=False)
     keys = ("full", "bare", "full_csv")
     wall, cpu = {k: [] for k in keys}, {k: [] for k in keys}
+    pairs = {"wall": [], "cpu": []}
     same = True
     for _ in range(repeats):
         w, c, rows, same_pose = _interleaved(config)
         sim_time = rows.shape[0] * config["control_interval"]
         for k in ("full", "bare"):
-            wall[k].append(sim_time / w[k])
-            cpu[k].append(sim_time / c[k])
+            wall[k].append(sim_time / sum(w[k]))
+            cpu[k].append(sim_time / sum(c[k]))
+        for clock, d in (("wall", w), ("cpu", c)):
+            pairs[clock] += [b / f for f, b in zip(d["full"], d["bare"]) if f > 0]
         with tempfile.TemporaryDirectory(prefix="homeo_bench_") as tmp:
             with_csv = run_environment(config, folder=tmp, progress=False)
         wall["full_csv"].append(sim_time / with_csv.summary["wall_time"])
@@ -93,6 +102,8 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
             "units": {name: u["fmu"] for name, u in config["units"].items()},
             "wall": wall, "cpu": cpu, "median": med,
             "ratio": {c: med[c]["full"] / med[c]["bare"] for c in med},
+            "paired": {c: (float(np.median(p)), float(np.percentile(p, 25)), float(np.percentile(p, 75)), len(p))
+                       for c, p in pairs.items()},
             "ratio_csv": {c: med[c]["full_csv"] / med[c]["bare"] for c in med},
             "load_average": os.getloadavg()[0], "cores": os.cpu_count(), "same_trajectory": same}
 
@@ -101,7 +112,7 @@ def format_cosim(r):
     """The benchmark's figures as a few printed lines."""
     units = ", ".join(f"{k} = {v}" for k, v in r["units"].items())
     lines = [f"co-simulation loop, {r['duration']:g} s simulated, dt {r['dt']:g} s, {r['solver_iterations']} "
-             f"solver iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, alternating every 5 s; "
+             f"solver iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, alternating every 1 s; "
              f"load average {r['load_average']:.1f} on {r['cores']} cores",
              f"units: {units}"]
     for clock, label in (("cpu", "by CPU time"), ("wall", "by wall clock")):
@@ -113,6 +124,10 @@ def format_cosim(r):
         lines.append(f"  ratio full / bare = {r['ratio'][clock]:.3f} "
                      f"({'meets' if r['ratio'][clock] >= 0.9 else 'misses'} the 0.90 target); "
                      f"with the CSV {r['ratio_csv'][clock]:.3f}")
+    for clock, label in (("cpu", "CPU time"), ("wall", "wall clock")):
+        med, q1, q3, n = r["paired"][clock]
+        lines.append(f"paired 1-s chunks, {label}: ratio full / bare median {med:.3f} (quartiles {q1:.3f}–{q3:.3f}, "
+                     f"{n} pairs; {'meets' if med >= 0.9 else 'misses'} the 0.90 target)")
     h = 1.0 / r["control_rate"]
     bare_us = 1e6 * h / r["median"]["cpu"]["bare"]
     extra_us = 1e6 * h / r["median"]["cpu"]["full"] - bare_us

@@ -95,7 +95,12 @@ class Master:
         q, x, y = row[_Q], row[_X], row[_Y]
         np.divide(angles, self._limits, out=q)
         if self.noise_std > 0:
-            np.add(q, self._next_noise(), out=x)
+            i = self._noise_i
+            if i == NOISE_BLOCK:
+                self._refill_noise()
+                i = 0
+            self._noise_i = i + 1
+            np.add(q, self._noise_block[i], out=x)
         else:
             x[:] = q
         unit_clip(row[_XQ])  # x = clip(θ/limit + n), q = clip(θ/limit), in one pass
@@ -131,19 +136,13 @@ class Master:
             hx.step()
         self._motors = y
         row[0] = t
-        row[_R] = r
-        row[_POSE] = pose
-        row[_UP] = up
+        row[_R:] = (r, *pose, up)  # r, px, py, pz, roll, pitch, yaw, up
         self.k += 1
 
-    def _next_noise(self):
-        """The next 12 noise values, N(0, noise_std²), drawn from the generator in blocks."""
-        if self._noise_i == len(self._noise_block):
-            self.noise_rng.standard_normal(out=self._noise_block)
-            self._noise_block *= self.noise_std
-            self._noise_i = 0
-        self._noise_i += 1
-        return self._noise_block[self._noise_i - 1]
+    def _refill_noise(self):
+        """Draw the next NOISE_BLOCK × 12 sensor-noise values, N(0, noise_std²), in one call."""
+        self.noise_rng.standard_normal(out=self._noise_block)
+        self._noise_block *= self.noise_std
 
     def run(self, steps, rows=None, on_block=None, block=50, on_step=None, should_stop=None):
         """Run `steps` control steps into `rows` (allocated if None); return rows.
