@@ -130,7 +130,8 @@ def format_cosim(r):
                      f"{n} pairs; {'meets' if med >= 0.9 else 'misses'} the 0.90 target)")
     h = 1.0 / r["control_rate"]
     bare_us = 1e6 * h / r["median"]["cpu"]["bare"]
-    extra_us = 1e6 * h / r["median"]["cpu"]["full"] - bare_us
-    lines.append(f"per control step (CPU): bare loop {bare_us:.0f} µs, the units and the master add {extra_us:.0f} µs")
+    extra_us = bare_us * (1.0 / r["paired"]["cpu"][0] - 1.0)
+    lines.append(f"per control step (CPU): bare loop {bare_us:.0f} µs, the units and the master add {extra_us:.0f} µs "
+                 f"(from the paired median)")
     lines.append(f"same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}")
     return "\n".join(lines)
