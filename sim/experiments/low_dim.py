@@ -33,9 +33,15 @@ from sim.master import COLUMNS, Master
 from sim.units import FmuUnit, _find_port
 
 HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
-# The prototype's working settings (width 1: ρ = one grid spacing, its "width = grid spacing").
-ACTOR_CRITIC = {"grid": 7, "width": 1.0, "tau": 1.0, "eta_V": 1.0, "eta_A": 5.0, "sigma0": 0.5,
-                "tau_n": 0.1, "actor_init": 0.1, "eps_H": 0.02, "schedule": 0, "output": 0}
+# The prototype's working settings (width 1: ρ = one grid spacing, its "width = grid spacing"),
+# except the probe amplitude: σ₀ = 0.5 of a low-pass filter of unit white noise discretised by an
+# Euler step, n ← n + (Δt/τ_n)(ξ − n), has the standard deviation 0.5·√((Δt/τ_n)/(2 − Δt/τ_n)) =
+# 0.115 at Δt 0.01, τ_n 0.1; homeo's probe is a unit-variance OU process, so the same effective
+# amplitude is σ₀ = 0.115. (σ₀ = 0.5 on the unit-variance probe: see docs/results.md.)
+SIGMA_EULER_EQUIVALENT = 0.5 * (0.1 / (2.0 - 0.1)) ** 0.5
+ACTOR_CRITIC = {"grid": 7, "width": 1.0, "tau": 1.0, "eta_V": 1.0, "eta_A": 5.0,
+                "sigma0": round(SIGMA_EULER_EQUIVALENT, 3), "tau_n": 0.1, "actor_init": 0.1, "eps_H": 0.02,
+                "schedule": 0, "output": 0}
 REWARDS = ("speed", "lift")
 HOMEOKINETIC2_FMU = DIST / "fmi2" / "Homeokinetic2.fmu"
 ACTOR_CRITIC2_FMU = DIST / "fmi2" / "ActorCritic2.fmu"
