@@ -106,3 +106,12 @@ def test_demo_with_story_prints_both_folders(tmp_path, monkeypatch, capsys):
     out = capsys.readouterr().out
     assert "run folder:" in out and "story:" in out and "closed loop" in out
     assert len(list(tmp_path.glob("story/*/hexapod.gif"))) == 1
+
+
+def test_same_config_same_figure_result():
+    from sim.experiments import fig9
+
+    cfg = make_config(fast=True, blend_end_steps=400, blend_after_steps=100)
+    a, b = fig9.run(cfg), fig9.run(cfg)
+    assert json.dumps(a["summary"], sort_keys=True) == json.dumps(b["summary"], sort_keys=True)
+    assert np.array_equal(a["curves"]["continued"]["x"], b["curves"]["continued"]["x"])
