@@ -38,6 +38,16 @@ def test_condition_H_switches_on_the_same_time_axis_and_is_deterministic():
     assert r.switch_time == 0.0 and r.flipped == -1
 
 
+def test_a_tipped_robot_is_put_back_and_the_run_continues():
+    """reset_up 1.01 counts every window as tipped: the robot is restored to rest after each one,
+    the learners keep their weights, the times are recorded, and it is deterministic."""
+    cfg = LowDimConfig(duration=15.0, pretrain=5.0, reset_up=1.01)
+    a, b = run_condition(cfg, 1, "H"), run_condition(cfg, 1, "H")
+    assert a.resets == (5.0, 10.0, 15.0) and _same(a, b)
+    never = run_condition(LowDimConfig(duration=15.0, pretrain=5.0, reset_up=-1.0), 1, "H")
+    assert never.resets == () and np.array_equal(never.v5[:1], a.v5[:1]) and not np.array_equal(never.v5, a.v5)
+
+
 def test_numpy_and_fmu_drivers_both_run():
     cfg = LowDimConfig(duration=10.0, pretrain=5.0, driver="numpy")
     a = run_condition(cfg, 0, "H")

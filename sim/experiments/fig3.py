@@ -115,7 +115,8 @@ def summarise(result):
                          "time_to_threshold_after_switch": None if ts is None else ts - run.switch_time,
                          "flipped_centres": run.flipped if c == "H" else None,
                          "fit_error_at_switch": None if c == "R" else run.fit_error,
-                         "tipped_over": bool(np.min(run.up_min) < 0)})
+                         "tipped_over": bool(np.min(run.up_min) < 0),
+                         "resets": list(getattr(run, "resets", ()))})
         per_seed[c] = rows
     u = stats.mannwhitneyu(fin["H"], fin["R"], alternative="two-sided")
     nH, nR = len(fin["H"]), len(fin["R"])
@@ -142,6 +143,7 @@ def summarise(result):
         "reached_threshold": {c: sum(r["time_to_threshold"] is not None for r in rows) for c, rows in per_seed.items()},
         "speed_by_period": bands,
         "propagation_flipped_centres": [r["flipped_centres"] for r in per_seed["H"]],
+        "resets_after_tipping": {c: [len(r["resets"]) for r in rows] for c, rows in per_seed.items()},
         "per_seed": per_seed,
     }
 
@@ -236,7 +238,9 @@ def describe(summary):
              f"Cliff's δ = {summary['cliffs_delta']:.2f}",
              f"threshold {summary['threshold']:.3f} m/s reached by R {summary['reached_threshold']['R']}/{len(ps['R'])}, "
              f"H {summary['reached_threshold']['H']}/{len(ps['H'])}",
-             f"propagation flipped centres per H seed: {summary['propagation_flipped_centres']}"]
+             f"propagation flipped centres per H seed: {summary['propagation_flipped_centres']}",
+             f"robot put back after tipping (per seed): R {summary['resets_after_tipping']['R']}, "
+             f"H {summary['resets_after_tipping']['H']}"]
     for c in ("R", "H"):
         for r in ps[c]:
             t0, ts = r["time_to_threshold"], r["time_to_threshold_after_switch"]

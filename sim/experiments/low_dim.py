@@ -61,7 +61,12 @@ class LowDimConfig:
 
     `driver` is how the homeokinetic controller runs in condition H: 'fmu' (the Homeokinetic2 unit,
     FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a NumpyUnit); `learner` likewise for
-    the actor-critic: 'numpy' (homeo.actor_critic) or 'fmu' (the ActorCritic2 unit)."""
+    the actor-critic: 'numpy' (homeo.actor_critic) or 'fmu' (the ActorCritic2 unit).
+
+    `reset_up`: when the trunk's up axis has a world z component below this at the end of a window
+    (0.5: tilted more than 60°, on its side or back), the robot is put back to its settled rest
+    posture at the origin (a PyBullet snapshot taken after settling) and the run continues — the
+    learners keep what they learned. −1 switches resets off. The reset times are recorded."""
 
     duration: float = 2400.0
     pretrain: float = 600.0
@@ -74,6 +79,7 @@ class LowDimConfig:
     actor_critic: dict = field(default_factory=dict)
     driver: str = "fmu"
     learner: str = "numpy"
+    reset_up: float = 0.5
     root_seed: int = 0
 
     def check(self):
@@ -246,20 +252,27 @@ class RunOutcome:
     w_V_switch: np.ndarray
     w_V_final: np.ndarray
     C_switch: np.ndarray     # homeokinetic C at the switch (zeros for R)
+    resets: tuple = ()       # times (s) at which the tipped robot was put back to rest
 
 
-def _run_windows(master, n_windows, window_steps, rows, hexapod, out, stop=None):
-    """Run whole windows; append (t_end, v5, mean r, min up) to `out`; stop early when stop() is true."""
+def _run_windows(make_master, t0, n_windows, window_steps, rows, hexapod, out, reset, stop=None):
+    """Run whole windows from time t0 with masters from `make_master(t)`; append (t_end, v5, mean r,
+    min up) to `out`; `reset(t)` is asked after every window whether the robot had to be put back
+    (then a fresh master continues at t); stop early when stop() is true. Returns the end time."""
+    master = make_master(t0)
+    t = t0
     for _ in range(n_windows):
         x0 = hexapod.trunk_position()[0]
         master.run(window_steps, rows=rows)
         x1 = hexapod.trunk_position()[0]
-        h = master.h
-        out.append((master.t0 + master.k * h, (x1 - x0) / (window_steps * h),
+        t = master.t0 + master.k * master.h
+        out.append((t, (x1 - x0) / (window_steps * master.h),
                     float(np.mean(rows[:, COLUMNS.index("r")])), float(np.min(rows[:, COLUMNS.index("up")]))))
+        if reset(t):
+            master = make_master(t)
         if stop is not None and stop():
-            return True
-    return False
+            break
+    return t
 
 
 def run_condition(config, seed, condition):
@@ -277,13 +290,24 @@ def run_condition(config, seed, condition):
     physics = PhysicsParams()
     out = []
     noise = config.virtual_noise * math.sqrt(6.0)
+    resets = []
     with Hexapod(RobotParams(sensor_noise=noise), physics) as hexapod:
+        snapshot = hexapod.client.saveState()
+
+        def reset(t):
+            if hexapod.up_z() >= config.reset_up:
+                return False
+            hexapod.client.restoreState(snapshot)
+            resets.append(t)
+            return True
+
         if condition == "R":
             ac = learner(config, ac_seed, 1, reward, "controller")
             W_init = ac.W_A.copy()
             unit = ac if config.learner == "fmu" else NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
-            master = Master(hexapod, [(unit, "virtual_leg")], h, noise, rng)
-            _run_windows(master, n_windows, window_steps, rows, hexapod, out)
+            units = [(unit, "virtual_leg")]
+            _run_windows(lambda t: Master(hexapod, units, h, noise, rng, t0=t), 0.0, n_windows, window_steps,
+                         rows, hexapod, out, reset)
             W_switch, w_V_switch, C_switch, t_switch, fit = W_init, ac.w_V * 0, np.zeros((2, 2)), 0.0, math.nan
         else:
             ac = learner(config, ac_seed, 0, reward, "observer")
@@ -291,12 +315,11 @@ def run_condition(config, seed, condition):
             driver = homeokinetic_driver(config, homeo_seed)
             observer = ac if config.learner == "fmu" else NumpyUnit(ac, "actor_critic", "actor_critic",
                                                                    role="observer", reward=reward)
-            master = Master(hexapod, [(driver, "virtual_leg"), (observer, "virtual_leg")], h,
-                            noise, rng)
+            units = [(driver, "virtual_leg"), (observer, "virtual_leg")]
             pre_windows = int(round(config.pretrain / config.window))
             stop = ac.switch_ready if config.switch == "rule" else None
-            _run_windows(master, pre_windows, window_steps, rows, hexapod, out, stop)
-            t_switch = master.t0 + master.k * h
+            t_switch = _run_windows(lambda t: Master(hexapod, units, h, noise, rng, t0=t), 0.0, pre_windows,
+                                    window_steps, rows, hexapod, out, reset, stop)
             W_switch, w_V_switch, C_switch, fit = ac.W_A.copy(), ac.w_V.copy(), driver.read_local("C"), ac.fit_error
             driver.close()
             if config.learner == "fmu":
@@ -306,15 +329,17 @@ def run_condition(config, seed, condition):
             else:
                 ac.switch_to_rl()
                 unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
-            master = Master(hexapod, [(unit, "virtual_leg")], h, noise, rng, t0=t_switch)
-            _run_windows(master, n_windows - len(out), window_steps, rows, hexapod, out)
+            units = [(unit, "virtual_leg")]
+            _run_windows(lambda t: Master(hexapod, units, h, noise, rng, t0=t), t_switch, n_windows - len(out),
+                         window_steps, rows, hexapod, out, reset)
         W_final, w_V_final = ac.W_A.copy(), ac.w_V.copy()
         flipped = ac.flipped if condition == "H" else -1
         if config.learner == "fmu":
             ac.close()
+        hexapod.client.removeState(snapshot)
     t, v5, r, up = (np.array(c) for c in zip(*out))
     return RunOutcome(condition, int(seed), t, v5, r, up, float(t_switch), int(flipped), float(fit),
-                      W_init, W_switch, W_final, w_V_switch, w_V_final, C_switch)
+                      W_init, W_switch, W_final, w_V_switch, w_V_final, C_switch, tuple(resets))
 
 
 def run_task(task):
