@@ -117,7 +117,7 @@ def _reproduce_correlation(args):
     from sim.experiments.correlation import describe_summary, reproduce
 
     folder, summary, path = reproduce(args.figure, out=args.out, fast=args.fast, seeds=args.seeds,
-                                      workers=args.workers)
+                                      workers=args.workers, settings=args.set)
     print(f"{describe_summary(args.figure, summary)}\nfigure {path}; summary {folder / 'summary.json'}")
     return 0
 
@@ -178,6 +178,8 @@ def build_parser():
     p.add_argument("--seeds", type=int, metavar="N", help="fig3: seeds per condition (default 10); fig8: seeds (default 6)")
     p.add_argument("--workers", type=int, default=2, metavar="W", help="fig3, fig8: local worker processes")
     p.add_argument("--scheduler", metavar="ADDRESS", help="fig3: run on a Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="fig4–fig9: override an experiment setting, e.g. eps_W=1e-5 (repeatable)")
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
     p.set_defaults(func=_reproduce)
     return parser

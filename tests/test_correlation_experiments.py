@@ -115,3 +115,15 @@ def test_same_config_same_figure_result():
     a, b = fig9.run(cfg), fig9.run(cfg)
     assert json.dumps(a["summary"], sort_keys=True) == json.dumps(b["summary"], sort_keys=True)
     assert np.array_equal(a["curves"]["continued"]["x"], b["curves"]["continued"]["x"])
+
+
+def test_settings_are_typed_and_bad_ones_named(capsys):
+    from homeo.cli import main
+    from sim.experiments.correlation import parse_settings
+
+    assert parse_settings(["eps_W=1e-5", "lag=4", "lag_candidates=2,3"]) == {
+        "eps_W": 1e-5, "lag": 4, "lag_candidates": (2, 3)}
+    assert main(["reproduce", "fig4", "--fast", "--set", "eps_w=1"]) == 2
+    assert "eps_w" in capsys.readouterr().err
+    assert main(["reproduce", "fig4", "--fast", "--set", "lag=1.5"]) == 2
+    assert "expected a int for lag" in capsys.readouterr().err

@@ -263,16 +263,34 @@ def _figure_module(name):
             "fig8": (fig8.run, fig8.plot), "fig9": (fig9.run, fig9.plot)}[name]
 
 
-def reproduce(name, out="runs", fast=False, seed=0, seeds=None, workers=1):
+def parse_settings(settings):
+    """`["eps_W=1e-5", "lag=4"]` → {"eps_W": 1e-05, "lag": 4}, typed like the `Config` fields."""
+    types = {f.name: type(getattr(Config(), f.name)) for f in fields(Config)}
+    out = {}
+    for item in settings or ():
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or key not in types:
+            raise HomeoError(f"--set {item!r}: expected KEY=VALUE with KEY one of {sorted(types)}")
+        kind = types[key]
+        try:
+            out[key] = tuple(int(v) for v in value.split(",")) if kind is tuple else kind(value)
+        except ValueError:
+            raise HomeoError(f"--set {item!r}: expected a {kind.__name__} for {key}") from None
+    return out
+
+
+def reproduce(name, out="runs", fast=False, seed=0, seeds=None, workers=1, settings=()):
     """Run figure `name` (fig4 … fig9), write `<out>/<name>/<stamp>/` with the figure and
-    summary.json; return (folder, summary dict, figure path)."""
+    summary.json; return (folder, summary dict, figure path). `settings` ("key=value" strings)
+    override `Config` fields."""
     import datetime
 
     if name not in FIGURES:
         raise HomeoError(f"figure {name!r}: expected one of {', '.join(FIGURES)}")
     if seeds is not None and seeds < 1:
         raise HomeoError(f"--seeds: expected at least 1, got {seeds}")
-    changes = {"seed": seed, "workers": workers}
+    changes = {"seed": seed, "workers": workers, **parse_settings(settings)}
     if seeds is not None:
         changes["seeds"] = seeds
     elif name == "fig8" and not fast:
