@@ -244,7 +244,12 @@ class Hexapod:
                                     numSubSteps=0, deterministicOverlappingPairs=1)
         c.setGravity(0, 0, ph.gravity)
         c.setAdditionalSearchPath(pybullet_data.getDataPath())
-        self.plane = c.loadURDF("plane.urdf")
+        # The floor: an infinite GEOM_PLANE collides (pybullet_data's plane.urdf collides as a
+        # 200 × 200 m box, and a 1.2 m/s gait walks off its edge after ~80 s); plane.urdf stays as the
+        # chequered picture only, with its collisions switched off.
+        self.floor_picture = c.loadURDF("plane.urdf")
+        c.setCollisionFilterGroupMask(self.floor_picture, -1, 0, 0)
+        self.plane = c.createMultiBody(0, c.createCollisionShape(pybullet.GEOM_PLANE))
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="hexapod_")
         try:
             with os.fdopen(fd, "w") as f:

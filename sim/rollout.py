@@ -60,7 +60,6 @@ def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers
     steps = int(round(seconds / h))
     feet = np.zeros((steps, len(FEET)))
     with Hexapod(robot, physics) as bot:
-        infinite_floor(bot)
         master = Master(bot, [(unit, wiring)], h, noise_std=noise,
                         noise_rng=np.random.default_rng(seed))
         rows = np.zeros((steps + 1, len(COLUMNS)))
@@ -90,20 +89,6 @@ def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers
         if steps:
             obs(steps - 1, rec.x[-1], rec.y[-1], rec.r[-1])
     return rec
-
-
-def infinite_floor(bot):
-    """Replace the world's floor by an infinite plane with the same surface (z = 0, friction 1).
-
-    `pybullet_data`'s plane.urdf collides as a 200 × 200 m box: a gait at 1.2 m/s walks off its
-    edge after ~80 s and falls forever. A `GEOM_PLANE` has no edge; long closed-loop runs need it.
-    """
-    import pybullet
-
-    c = bot.client
-    c.removeBody(bot.plane)
-    bot.plane = c.createMultiBody(0, c.createCollisionShape(pybullet.GEOM_PLANE))
-    c.changeDynamics(bot.plane, -1, lateralFriction=1.0)
 
 
 def _run(master, rows, steps, after):

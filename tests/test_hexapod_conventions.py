@@ -146,3 +146,19 @@ def test_passive_knee_spring_returns_a_displaced_tibia():
     finally:
         h.close()
     assert Hexapod(RobotParams(knee="rigid")).knees == []
+
+
+def test_floor_has_no_edge():
+    """A long walk must not fall off the world: 150 m out (beyond plane.urdf's 100 m half-width)
+    the robot still stands at its rest height."""
+    h = Hexapod()
+    try:
+        x0, y0, z0 = h.trunk_position()
+        _, orn = h.client.getBasePositionAndOrientation(h.body)
+        h.client.resetBasePositionAndOrientation(h.body, [150.0, -150.0, z0], orn)
+        for _ in range(100):
+            h.step()
+        x, y, z = h.trunk_position()
+        assert abs(x - 150.0) < 0.01 and abs(z - z0) < 0.01
+    finally:
+        h.close()
