@@ -165,3 +165,23 @@ def test_numpy_parameters_are_the_unit_parameters():
 def test_bad_declarations_are_refused_naming_the_variable(variable, message):
     with pytest.raises(HomeoError, match=re.escape(message)):
         Unit("Bad", "bad", "a bad unit", (variable,))
+
+
+def test_a_unit_without_outputs_gets_a_valid_fmi2_description(tmp_path):
+    """An observer-only unit (no outputs) must still validate: no empty ModelStructure lists."""
+    import dataclasses
+
+    from fmpy import read_model_description
+
+    from homeo.fmu.generate import model_description
+    from homeo.units import correlation
+
+    unit = correlation.declare()
+    variables = tuple(dataclasses.replace(v, causality="local") if v.causality == "output" else v
+                      for v in unit.variables)
+    silent = dataclasses.replace(unit, variables=variables)
+    path = tmp_path / "modelDescription.xml"
+    path.write_text(model_description(silent, 2, ["model.c"]))
+    assert "<Outputs>" not in path.read_text()
+    md = read_model_description(str(path), validate=True)
+    assert not md.outputs

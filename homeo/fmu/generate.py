@@ -113,12 +113,11 @@ def _model_description_2(unit, source_files, token):
             out.append("    </ScalarVariable>")
     out.append("  </ModelVariables>")
     out.append("  <ModelStructure>")
-    out.append("    <Outputs>")
-    out += [f'      <Unknown index="{i}" dependencies=""/>' for i in outputs]
-    out.append("    </Outputs>")
-    out.append("    <InitialUnknowns>")
-    out += [f'      <Unknown index="{i}" dependencies=""/>' for i in outputs]
-    out.append("    </InitialUnknowns>")
+    if outputs:  # the schema wants at least one Unknown in each list that is present
+        for section in ("Outputs", "InitialUnknowns"):
+            out.append(f"    <{section}>")
+            out += [f'      <Unknown index="{i}" dependencies=""/>' for i in outputs]
+            out.append(f"    </{section}>")
     out.append("  </ModelStructure>")
     out.append("</fmiModelDescription>")
     return "\n".join(out) + "\n"
