@@ -2,6 +2,7 @@
 are printed as one line on stderr with exit status 2."""
 
 import argparse
+import os
 import sys
 
 from homeo.errors import HomeoError
@@ -186,6 +187,7 @@ def build_parser():
 
 
 def main(argv=None):
+    os.environ.setdefault("MPLBACKEND", "Agg")  # the commands write figures to files only
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

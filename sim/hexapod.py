@@ -15,6 +15,7 @@ Conventions (documented in docs/hexapod.md and tested in tests/test_hexapod_conv
 """
 
 import contextlib
+import ctypes
 import functools
 import math
 import os
@@ -23,6 +24,14 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
+
+
+def _flush_c_stdio():
+    """fflush(NULL): write out what C code has buffered on every stdio stream."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
 
 
 @contextlib.contextmanager
@@ -41,6 +50,7 @@ def _quiet(stream):
             os.dup2(null.fileno(), fd)
             yield
     finally:
+        _flush_c_stdio()  # C's buffered lines would otherwise appear after the redirect ends
         os.dup2(saved, fd)
         os.close(saved)
 

@@ -2,14 +2,11 @@
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from homeo.homeokinetic import Homeokinetic  # noqa: E402
-from sim.lag_plant import LagPlant, close_loop  # noqa: E402
+from homeo.homeokinetic import Homeokinetic
+from sim.lag_plant import LagPlant, close_loop
 
 
 def run_lag_demo(out_dir, n=4, seconds=120.0, seed=0):

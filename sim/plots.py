@@ -2,13 +2,10 @@
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from sim.hexapod import LEG_NAMES, N_LEGS, lift_index, swing_index  # noqa: E402
+from sim.hexapod import LEG_NAMES, N_LEGS, lift_index, swing_index
 
 
 def plot_reward(result, ax):

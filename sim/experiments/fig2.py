@@ -96,8 +96,6 @@ def summarise(result):
 
 def plot_fig2(result, path):
     """2 rows (toy, walking reward) × 4 maps over the (swing, lift) plane."""
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     net, g = result.net, result.config.grid

@@ -158,8 +158,6 @@ LABELS = {"R": "RL from a random actor (R)", "H": "homeokinetic pre-training, th
 
 def plot_fig3(result, path, summary=None):
     """Learning curves (mean and 95 % band, thin lines per seed), final speeds, times to threshold."""
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     summary = summary or summarise(result)

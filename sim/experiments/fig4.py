@@ -54,9 +54,6 @@ def run(cfg):
 
 def plot(result, out_dir):
     """Heatmaps of the four matrices (each scaled to its largest entry); returns the figure's path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     s = result["summary"]

@@ -45,9 +45,6 @@ def run(cfg):
 
 
 def _figure(ncols=3):
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt, *plt.subplots(1, ncols, figsize=(14, 3.8))

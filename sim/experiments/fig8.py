@@ -88,9 +88,6 @@ def run(cfg):
 
 def plot(result, out_dir):
     """Forward reward (1-s means, smoothed over 10 s) against time, per condition; seeds overlaid."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(10, 4.2))

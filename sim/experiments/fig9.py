@@ -82,9 +82,6 @@ def run(cfg):
 
 def plot(result, out_dir):
     """Trunk position against time for both branches, with γ on a second axis."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(10, 4.2))

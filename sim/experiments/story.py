@@ -50,9 +50,6 @@ def story(out, seed=0, fast=False, walk_seconds=30.0):
 
 
 def _plot(explore, walk, W_bar, s, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 3, figsize=(15, 4), gridspec_kw={"width_ratios": [2, 1, 1.2]})
