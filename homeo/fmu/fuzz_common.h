@@ -5,6 +5,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #define MAX_VR 4096
@@ -47,6 +48,17 @@ static double random_step(void) {
     case 4: return 1e9;
     default: return 0.01;
     }
+}
+
+/* Damage a serialized FMU state in place, one way in four each: leave it, flip one bit, truncate
+ * it, or overwrite it with noise. Returns the length to hand back to the unit. */
+static size_t corrupt(unsigned char *buf, size_t size) {
+    size_t used = size;
+    unsigned how = below(4);
+    if (how == 1) buf[below((unsigned)size)] ^= (unsigned char)(1u << below(8));
+    if (how == 2) used = below((unsigned)size);
+    if (how == 3) for (size_t i = 0; i < size; i++) buf[i] = (unsigned char)next_u64();
+    return used;
 }
 
 #endif

@@ -216,11 +216,7 @@ static void fuzz(const Api *a, long n_ops) {
             if (a->ser_size(c, st, &size) <= fmi2Warning && size > 0 && size < (1u << 26)) {
                 unsigned char *buf = malloc(size);
                 if (buf && a->serialize(c, st, (fmi2Byte *)buf, size) <= fmi2Warning) {
-                    size_t used = size;
-                    unsigned how = below(4);
-                    if (how == 1) buf[below((unsigned)size)] ^= (unsigned char)(1u << below(8));
-                    if (how == 2) used = below((unsigned)size);
-                    if (how == 3) for (size_t i = 0; i < size; i++) buf[i] = (unsigned char)next_u64();
+                    size_t used = corrupt(buf, size);
                     fmi2FMUstate back = NULL;
                     fmi2Status s = a->deserialize(c, (const fmi2Byte *)buf, used, &back);
                     note(s);
