@@ -40,10 +40,10 @@ from homeo.errors import HomeoError, check_array
 from homeo.params import Param, resolve_params
 from homeo.rng import SplitMix64
 
-
 # ---------------------------------------------------------------------------------------------
 # Normalised Gaussian network (Eq. 2)
 # ---------------------------------------------------------------------------------------------
+
 
 class NGnet:
     """Normalised Gaussian basis functions on a regular grid over [low, high]ⁿ.
@@ -54,8 +54,10 @@ class NGnet:
 
     def __init__(self, n, grid=7, low=-1.0, high=1.0, width=1.0 / math.sqrt(2.0)):
         if int(n) < 1 or int(grid) < 2 or not high > low or not width > 0:
-            raise HomeoError(f"NGnet: expected n ≥ 1, grid ≥ 2, high > low, width > 0; "
-                             f"got n={n}, grid={grid}, low={low}, high={high}, width={width}")
+            raise HomeoError(
+                f"NGnet: expected n ≥ 1, grid ≥ 2, high > low, width > 0; "
+                f"got n={n}, grid={grid}, low={low}, high={high}, width={width}"
+            )
         self.n, self.grid = int(n), int(grid)
         axis = np.linspace(low, high, self.grid)
         mesh = np.meshgrid(*([axis] * self.n), indexing="ij")
@@ -131,40 +133,77 @@ def propagate(W_A, w_V, net, mode=0):
 PARAMS = (
     Param("dt", 0.01, 1e-6, 10.0, "control step Δt in seconds; every continuous rate is multiplied by it"),
     Param("tau", 1.0, 1e-3, 1e4, "discount time constant τ of the value V = ∫ e^{−s/τ} r ds (Doya: 1)"),
-    Param("kappa", 0.0, 0.0, 1e4,
-          "eligibility-trace time constant κ (Doya: 0.1); 0 selects TD(0); else Δt ≤ κ ≤ τ"),
+    Param(
+        "kappa",
+        0.0,
+        0.0,
+        1e4,
+        "eligibility-trace time constant κ (Doya: 0.1); 0 selects TD(0); else Δt ≤ κ ≤ τ",
+    ),
     Param("eta_V", 1.0, 0.0, 1e3, "critic learning rate η_V (Doya: 1), per second"),
     Param("eta_A", 5.0, 0.0, 1e3, "actor learning rate η_A (Doya: 5), per second"),
     Param("sigma0", 0.5, 0.0, 10.0, "probe-noise amplitude σ₀ (Doya and predecessor: 0.5)"),
-    Param("tau_n", 0.1, 1e-6, 1e3,
-          "probe-noise time constant τ_n (Doya: 1 s; predecessor: correlation length 0.1)"),
+    Param(
+        "tau_n",
+        0.1,
+        1e-6,
+        1e3,
+        "probe-noise time constant τ_n (Doya: 1 s; predecessor: correlation length 0.1)",
+    ),
     Param("schedule", 0, 0, 1, "1: Doya's σ schedule from V, V₀, V₁; 0: constant σ = σ₀", integer=True),
     Param("V0", -1.0, -1e6, 1e6, "schedule: value at and below which σ = σ₀ (Doya 0, predecessor −1)"),
     Param("V1", 1.0, -1e6, 1e6, "schedule: value at and above which σ = 0 (Doya and predecessor: 1)"),
     Param("output", 0, 0, 1, "output function s: 0 tanh, 1 Doya's (2/π)·arctan(πv/2)", integer=True),
     Param("u_max", 1.0, 0.0, 1e3, "command scale: u = u_max·s(·) (Doya's pendulum: 5)"),
-    Param("grid", 7, 2, 31, "basis centres per sensor axis (K = gridⁿ; Doya and predecessor: 15)",
-          integer=True),
+    Param(
+        "grid", 7, 2, 31, "basis centres per sensor axis (K = gridⁿ; Doya and predecessor: 15)", integer=True
+    ),
     Param("x_low", -1.0, -1e6, 1e6, "lower end of the grid on every sensor axis"),
     Param("x_high", 1.0, -1e6, 1e6, "upper end of the grid on every sensor axis"),
-    Param("width", 1.0 / math.sqrt(2.0), 1e-3, 100.0,
-          "basis width ρ_i in units of the grid spacing, a = exp(−Σ(x−c)²/(2ρ²)); 1/√2 = Doya's"),
+    Param(
+        "width",
+        1.0 / math.sqrt(2.0),
+        1e-3,
+        100.0,
+        "basis width ρ_i in units of the grid spacing, a = exp(−Σ(x−c)²/(2ρ²)); 1/√2 = Doya's",
+    ),
     Param("actor_init", 0.1, 0.0, 10.0, "standard deviation of the initial actor weights (SplitMix64)"),
     Param("phase", 1, 0, 1, "0: pre-training (teacher drives, actor fitted); 1: RL", integer=True),
     Param("eps_H", 0.02, 0.0, 1.0, "pre-training: actor fit rate ε_H per step on ½‖z − A(x)‖²"),
-    Param("fit_target", 0, 0, 1,
-          "pre-training: fit A to 0 the driver's pre-activation s⁻¹(y/u_max), 1 the command y", integer=True),
+    Param(
+        "fit_target",
+        0,
+        0,
+        1,
+        "pre-training: fit A to 0 the driver's pre-activation s⁻¹(y/u_max), 1 the command y",
+        integer=True,
+    ),
     Param("fit_tau", 1.0, 1e-6, 1e4, "pre-training: time constant (s) of the low-passed fit error"),
-    Param("switch_threshold", 0.05, 0.0, 1e6,
-          "pre-training: the fit error counts as small below this (per motor, ½‖z − A‖²/m)"),
+    Param(
+        "switch_threshold",
+        0.05,
+        0.0,
+        1e6,
+        "pre-training: the fit error counts as small below this (per motor, ½‖z − A‖²/m)",
+    ),
     Param("switch_hold", 30.0, 0.0, 1e6, "pre-training: seconds the fit error must stay small to switch"),
-    Param("auto_switch", 0, 0, 1,
-          "1: when the switch rule fires, propagate and start RL by itself; 0: leave it to the caller",
-          integer=True),
-    Param("propagate_mode", 0, 0, 1, "propagation reference: 0 V = 0 (the seed), 1 mean of V",
-          integer=True),
-    Param("seed", 0, 0, 2**31 - 1, "seed of the initial actor weights and the probe noise (SplitMix64)",
-          integer=True),
+    Param(
+        "auto_switch",
+        0,
+        0,
+        1,
+        "1: when the switch rule fires, propagate and start RL by itself; 0: leave it to the caller",
+        integer=True,
+    ),
+    Param("propagate_mode", 0, 0, 1, "propagation reference: 0 V = 0 (the seed), 1 mean of V", integer=True),
+    Param(
+        "seed",
+        0,
+        0,
+        2**31 - 1,
+        "seed of the initial actor weights and the probe noise (SplitMix64)",
+        integer=True,
+    ),
 )
 
 _CONSTRUCTION_ONLY = ("grid", "x_low", "x_high", "width", "actor_init", "seed")
@@ -187,7 +226,9 @@ class ActorCritic:
         self.net = NGnet(self.n, p["grid"], p["x_low"], p["x_high"], p["width"])
         self.rng = SplitMix64(p["seed"])
         K = self.net.K
-        self.W_A = np.array([p["actor_init"] * self.rng.normal() for _ in range(self.m * K)]).reshape(self.m, K)
+        self.W_A = np.array([p["actor_init"] * self.rng.normal() for _ in range(self.m * K)]).reshape(
+            self.m, K
+        )
         self.w_V = np.zeros(K)
         self.e = np.zeros(K)
         self.noise = np.zeros(self.m)
@@ -206,11 +247,15 @@ class ActorCritic:
     def _resolve(self, given):
         p = resolve_params(PARAMS, given, "ActorCritic")
         if not p["x_high"] > p["x_low"]:
-            raise HomeoError(f"ActorCritic parameters x_low, x_high: expected x_high > x_low, "
-                             f"got {p['x_low']}, {p['x_high']}")
+            raise HomeoError(
+                f"ActorCritic parameters x_low, x_high: expected x_high > x_low, "
+                f"got {p['x_low']}, {p['x_high']}"
+            )
         if p["kappa"] > 0 and not (p["dt"] <= p["kappa"] <= p["tau"]):
-            raise HomeoError(f"ActorCritic parameter kappa: expected 0 or Δt ≤ κ ≤ τ "
-                             f"({p['dt']} … {p['tau']}), got {p['kappa']}")
+            raise HomeoError(
+                f"ActorCritic parameter kappa: expected 0 or Δt ≤ κ ≤ τ "
+                f"({p['dt']} … {p['tau']}), got {p['kappa']}"
+            )
         if p["schedule"] and not p["V1"] > p["V0"]:
             raise HomeoError(f"ActorCritic parameters V0, V1: expected V1 > V0, got {p['V0']}, {p['V1']}")
         return p
@@ -245,7 +290,9 @@ class ActorCritic:
         r = float(check_array("r", r, ()))
         if p["phase"] == 0:
             if y_prev is None:
-                raise HomeoError("ActorCritic.step: phase 0 (pre-training) needs y_prev, the driver's last command")
+                raise HomeoError(
+                    "ActorCritic.step: phase 0 (pre-training) needs y_prev, the driver's last command"
+                )
             y_prev = check_array("y_prev", y_prev, (self.m,))
         if p["phase"] == 1 and self.last_phase == 0:  # the phase parameter was set to 1: switch now
             self._switch()
@@ -254,9 +301,11 @@ class ActorCritic:
         if self.k >= 1:
             self._learn_critic(r, V)
             if p["phase"] == 1:
-                self.W_A = self.W_A + p["eta_A"] * p["dt"] * self.delta * np.outer(self.noise_prev, self.b_prev)
+                self.W_A = self.W_A + p["eta_A"] * p["dt"] * self.delta * np.outer(
+                    self.noise_prev, self.b_prev
+                )
         self._advance_noise()
-        self.sigma = (noise_amplitude(V, p["sigma0"], p["V0"], p["V1"]) if p["schedule"] else p["sigma0"])
+        self.sigma = noise_amplitude(V, p["sigma0"], p["V0"], p["V1"]) if p["schedule"] else p["sigma0"]
         if p["phase"] == 0:
             if self.k >= 1:
                 self._fit_actor(self.b_prev, self.teacher(y_prev))
@@ -329,9 +378,16 @@ class ActorCritic:
 
     def inspect(self):
         """Learned weights and the last step's signals by name (the unit's local variables)."""
-        return {"w_V": self.w_V.copy(), "W_A": self.W_A.copy(), "e": self.e.copy(),
-                "n": self.noise.copy(), "V": np.array(self.V_prev), "delta": np.array(self.delta),
-                "sigma": np.array(self.sigma), "fit_error": np.array(self.fit_error)}
+        return {
+            "w_V": self.w_V.copy(),
+            "W_A": self.W_A.copy(),
+            "e": self.e.copy(),
+            "n": self.noise.copy(),
+            "V": np.array(self.V_prev),
+            "delta": np.array(self.delta),
+            "sigma": np.array(self.sigma),
+            "fit_error": np.array(self.fit_error),
+        }
 
     _ARRAYS = ("W_A", "w_V", "e", "noise", "b_prev", "noise_prev")
     _SCALARS = ("V_prev", "delta", "sigma", "fit_error", "below_time")
@@ -353,8 +409,10 @@ class ActorCritic:
         params = resolve_params(PARAMS, state["params"], "ActorCritic")
         for name in _CONSTRUCTION_ONLY[:4]:
             if params[name] != self.params[name]:
-                raise HomeoError(f"ActorCritic.set_state: state has {name}={params[name]}, "
-                                 f"this controller {self.params[name]}")
+                raise HomeoError(
+                    f"ActorCritic.set_state: state has {name}={params[name]}, "
+                    f"this controller {self.params[name]}"
+                )
         for name in self._ARRAYS:
             setattr(self, name, check_array(f"state[{name!r}]", state[name], shapes[name]).copy())
         for name in self._SCALARS:

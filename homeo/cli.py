@@ -27,8 +27,11 @@ def _demo(args):
     if args.story:
         from sim.experiments.story import story_beside
 
-        print("demo: virtual-leg exploration → reward-weighted gait matrix → closed-loop walk "
-              "(20 simulated minutes, about a minute)", flush=True)
+        print(
+            "demo: virtual-leg exploration → reward-weighted gait matrix → closed-loop walk "
+            "(20 simulated minutes, about a minute)",
+            flush=True,
+        )
         print(story_beside(result.folder))
     return 0
 
@@ -40,21 +43,41 @@ def _run(args):
     if args.resume:
         from sim.run import resume_run
 
-        given = [f for f, v in (("--controller", args.controller), ("--duration", args.duration),
-                                ("--seed", args.seed), ("--set", args.set), ("--out", args.out),
-                                ("an environment file", args.config != "environment.toml")) if v]
+        given = [
+            f
+            for f, v in (
+                ("--controller", args.controller),
+                ("--duration", args.duration),
+                ("--seed", args.seed),
+                ("--set", args.set),
+                ("--out", args.out),
+                ("an environment file", args.config != "environment.toml"),
+            )
+            if v
+        ]
         if given:
-            raise HomeoError(f"--resume {args.resume}: continues the run with the config.toml of its folder; "
-                             f"{', '.join(given)} cannot be combined with it")
+            raise HomeoError(
+                f"--resume {args.resume}: continues the run with the config.toml of its folder; "
+                f"{', '.join(given)} cannot be combined with it"
+            )
 
         print(describe(resume_run(args.resume)))
         return 0
-    config = load_config(args.config, overrides=args.set, controller=args.controller,
-                         duration=args.duration, seed=args.seed)
+    config = load_config(
+        args.config, overrides=args.set, controller=args.controller, duration=args.duration, seed=args.seed
+    )
     from sim.run import run
 
-    print(describe(run(config, out=args.out, where=args.config,
-                       on_start=lambda folder: print(f"writing {folder}", flush=True))))
+    print(
+        describe(
+            run(
+                config,
+                out=args.out,
+                where=args.config,
+                on_start=lambda folder: print(f"writing {folder}", flush=True),
+            )
+        )
+    )
     return 0
 
 
@@ -117,17 +140,20 @@ CORRELATION_FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
 def _reproduce_correlation(args):
     from sim.experiments.correlation import describe_summary, reproduce
 
-    folder, summary, path = reproduce(args.figure, out=args.out, fast=args.fast, seeds=args.seeds,
-                                      workers=args.workers, settings=args.set)
+    folder, summary, path = reproduce(
+        args.figure, out=args.out, fast=args.fast, seeds=args.seeds, workers=args.workers, settings=args.set
+    )
     print(f"{describe_summary(args.figure, summary)}\nfigure {path}; summary {folder / 'summary.json'}")
     return 0
 
 
 def build_parser():
     parser = argparse.ArgumentParser(
-        prog="homeo", description="Guided self-organisation for robot learning: homeokinetic, actor-critic "
+        prog="homeo",
+        description="Guided self-organisation for robot learning: homeokinetic, actor-critic "
         "and correlation learners as FMI units on a PyBullet hexapod.",
-        epilog="A user mistake (a bad file, key or value) is reported in one line on stderr, exit status 2.")
+        epilog="A user mistake (a bad file, key or value) is reported in one line on stderr, exit status 2.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("gradcheck", help="verify the homeokinetic gradient (closed form, CasADi, FD)")
@@ -137,8 +163,11 @@ def build_parser():
     p = sub.add_parser("demo", help="build the units if needed and run the default environment")
     p.add_argument("--out", default=None, help="folder for run folders (default: output.dir, runs/)")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds (default 60)")
-    p.add_argument("--story", action="store_true",
-                   help="then the whole story: exploration → learned gait matrix → walking (make demo)")
+    p.add_argument(
+        "--story",
+        action="store_true",
+        help="then the whole story: exploration → learned gait matrix → walking (make demo)",
+    )
     p.set_defaults(func=_demo)
 
     p = sub.add_parser("run", help="run a co-simulation environment and write a run folder")
@@ -146,10 +175,17 @@ def build_parser():
     p.add_argument("--controller", metavar="PATH", help="swap the controller FMU (its own defaults)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated seconds")
     p.add_argument("--seed", type=int, metavar="N", help="root seed")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override any key, e.g. physics.dt=0.005 (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override any key, e.g. physics.dt=0.005 (repeatable)",
+    )
     p.add_argument("--out", metavar="DIR", help="folder for run folders (default: output.dir)")
-    p.add_argument("--resume", metavar="DIR", help="continue the run interrupted (SIGINT/SIGTERM) in run folder DIR")
+    p.add_argument(
+        "--resume", metavar="DIR", help="continue the run interrupted (SIGINT/SIGTERM) in run folder DIR"
+    )
     p.set_defaults(func=_run)
 
     p = sub.add_parser("fmu", help="build, check and document the FMI co-simulation units")
@@ -165,9 +201,12 @@ def build_parser():
     q.set_defaults(func=_fmu_docs)
 
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
-    p.add_argument("what", choices=["fmu", "cosim", "sweep", "all"],
-                   help="fmu: the 12×12 unit vs the numpy step; cosim: full loop vs bare physics loop; "
-                        "sweep: 2 worker processes vs 1")
+    p.add_argument(
+        "what",
+        choices=["fmu", "cosim", "sweep", "all"],
+        help="fmu: the 12×12 unit vs the numpy step; cosim: full loop vs bare physics loop; "
+        "sweep: 2 worker processes vs 1",
+    )
     p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
@@ -176,11 +215,23 @@ def build_parser():
     p = sub.add_parser("reproduce", help="reproduce a figure of the seed paper (fig2 … fig9)")
     p.add_argument("figure", choices=["fig2", "fig3", *CORRELATION_FIGURES])
     p.add_argument("--fast", action="store_true", help="the short version (seconds, not minutes)")
-    p.add_argument("--seeds", type=int, metavar="N", help="fig3: seeds per condition (default 10); fig8: seeds (default 6)")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        metavar="N",
+        help="fig3: seeds per condition (default 10); fig8: seeds (default 6)",
+    )
     p.add_argument("--workers", type=int, default=2, metavar="W", help="fig3, fig8: local worker processes")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="fig3: run on a Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="fig4–fig9: override an experiment setting, e.g. eps_W=1e-5 (repeatable)")
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="fig3: run on a Dask scheduler, e.g. tcp://host:8786"
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="fig4–fig9: override an experiment setting, e.g. eps_W=1e-5 (repeatable)",
+    )
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
     p.set_defaults(func=_reproduce)
     return parser

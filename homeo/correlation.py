@@ -120,8 +120,12 @@ class _Moments:
 
     def W(self):
         """⟨ρ x̃ ỹᵀ⟩ / √(⟨x̃²⟩⟨ỹ²⟩ᵀ), 0 where a variance vanishes (Eqs. 13–14)."""
-        cov = (self.mrxy - np.outer(self.mrx, self.my) - np.outer(self.mx, self.mry)
-               + self.mr * np.outer(self.mx, self.my))
+        cov = (
+            self.mrxy
+            - np.outer(self.mrx, self.my)
+            - np.outer(self.mx, self.mry)
+            + self.mr * np.outer(self.mx, self.my)
+        )
         var_x = np.maximum(self.mxx - self.mx * self.mx, 0.0)
         var_y = np.maximum(self.myy - self.my * self.my, 0.0)
         den = np.sqrt(np.outer(var_x, var_y))
@@ -143,8 +147,14 @@ class _Moments:
 PARAMS = (
     Param("tau_W", 500.0, 1.0, 1e7, "time constant τ_W (control steps) of the sliding averages (Eq. 13)"),
     Param("eps_W", 1e-4, 0.0, 1.0, "rate ε_W of the smoothed control weights W̄ (Eq. 15)"),
-    Param("lag", 0, 0, MAX_LAG, "pair x_{t−lag} with y_t; 0 is the seed's formula (see module doc)",
-          integer=True),
+    Param(
+        "lag",
+        0,
+        0,
+        MAX_LAG,
+        "pair x_{t−lag} with y_t; 0 is the seed's formula (see module doc)",
+        integer=True,
+    ),
     Param("reward_weighted", 1, 0, 1, "1: Eq. 14 (weight ρ from r); 0: Eq. 13 (no reward)", integer=True),
     Param("rectify", 1, 0, 1, "1: ρ = r⁺ = max(r, 0) as printed; 0: the signed reward r", integer=True),
     Param("centre_reward", 0, 0, 1, "1: use ρ − ⟨ρ⟩ (sliding mean, τ_W) instead of ρ", integer=True),
@@ -163,7 +173,9 @@ class CorrelationLearner:
 
     def __init__(self, n_sensors, n_motors, **params):
         if int(n_sensors) < 1 or int(n_motors) < 1:
-            raise HomeoError(f"CorrelationLearner: expected n_sensors, n_motors ≥ 1, got {n_sensors}, {n_motors}")
+            raise HomeoError(
+                f"CorrelationLearner: expected n_sensors, n_motors ≥ 1, got {n_sensors}, {n_motors}"
+            )
         self.n, self.m = int(n_sensors), int(n_motors)
         self.params = resolve_params(PARAMS, params, "CorrelationLearner")
         n, m = self.n, self.m
@@ -217,9 +229,17 @@ class CorrelationLearner:
 
     def get_state(self):
         """Everything that determines future results, as a dict of copies (the FMU state)."""
-        return {"moments": self.moments.state(), "W": self.W.copy(), "W_bar": self.W_bar.copy(),
-                "x_hist": self.x_hist.copy(), "r_mean": self.r_mean, "rho": self.rho, "k": self.k,
-                "samples": self.samples, "params": dict(self.params)}
+        return {
+            "moments": self.moments.state(),
+            "W": self.W.copy(),
+            "W_bar": self.W_bar.copy(),
+            "x_hist": self.x_hist.copy(),
+            "r_mean": self.r_mean,
+            "rho": self.rho,
+            "k": self.k,
+            "samples": self.samples,
+            "params": dict(self.params),
+        }
 
     def set_state(self, state):
         """Restore a state from `get_state` exactly; shapes are checked."""
@@ -229,8 +249,16 @@ class CorrelationLearner:
         self.W = check_array("state['W']", state["W"], (n, m)).copy()
         self.W_bar = check_array("state['W_bar']", state["W_bar"], (n, m)).copy()
         mom = state["moments"]
-        for k, shape in (("mx", (n,)), ("my", (m,)), ("mxx", (n,)), ("myy", (m,)), ("mr", ()),
-                         ("mrx", (n,)), ("mry", (m,)), ("mrxy", (n, m))):
+        for k, shape in (
+            ("mx", (n,)),
+            ("my", (m,)),
+            ("mxx", (n,)),
+            ("myy", (m,)),
+            ("mr", ()),
+            ("mrx", (n,)),
+            ("mry", (m,)),
+            ("mrxy", (n, m)),
+        ):
             check_array(f"state['moments'][{k!r}]", mom[k], shape)
         self.moments.load(mom)
         self.r_mean, self.rho = float(state["r_mean"]), float(state["rho"])
@@ -289,8 +317,12 @@ def tripod_structure(H):
     off = ~np.eye(6, dtype=bool)
     expected = np.where(same_mask, 1.0, -1.0)
     agree = np.sign(s[off]) == expected[off]
-    return {"same": float(np.mean(s[same_mask & off])), "cross": float(np.mean(s[~same_mask])),
-            "agreement": float(np.mean(agree)), "is_tripod": bool(np.all(agree))}
+    return {
+        "same": float(np.mean(s[same_mask & off])),
+        "cross": float(np.mean(s[~same_mask])),
+        "agreement": float(np.mean(agree)),
+        "is_tripod": bool(np.all(agree)),
+    }
 
 
 def sign_agreement(A, B, tol=1e-9):
@@ -303,5 +335,9 @@ def sign_agreement(A, B, tol=1e-9):
 def describe(H):
     """The diagnostics reported for every learned H: ρ, λ₁, its angle, the tripod structure."""
     lam = leading_eigenvalue(H)
-    return {"spectral_radius": spectral_radius(H), "leading_eigenvalue": [lam.real, lam.imag],
-            "leading_angle": leading_angle(H), **{f"tripod_{k}": v for k, v in tripod_structure(H).items()}}
+    return {
+        "spectral_radius": spectral_radius(H),
+        "leading_eigenvalue": [lam.real, lam.imag],
+        "leading_angle": leading_angle(H),
+        **{f"tripod_{k}": v for k, v in tripod_structure(H).items()},
+    }

@@ -23,7 +23,9 @@ def check_array(name, value, shape, finite=True):
         raise HomeoError(f"{name}: expected shape {tuple(shape)}, got {a.shape}")
     if finite and not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0]
-        raise HomeoError(f"{name}: expected finite values, got {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
+        raise HomeoError(
+            f"{name}: expected finite values, got {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}"
+        )
     return a
 
 

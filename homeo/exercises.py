@@ -52,6 +52,7 @@ class Check:
 # Comparing one array with its reference
 # ---------------------------------------------------------------------------------------------
 
+
 def _close(a, b, scale):
     return np.max(np.abs(a - b)) <= RTOL * scale
 
@@ -67,7 +68,10 @@ def _as_array(name, value, shape):
     if a.shape == shape[::-1] and len(shape) == 2:
         return None, f"{name}: shape {a.shape}, expected {shape} — transposed?"
     if a.size == int(np.prod(shape)):
-        return None, f"{name}: shape {a.shape}, expected {shape} (same entries, wrong shape: ravel or reshape it)"
+        return (
+            None,
+            f"{name}: shape {a.shape}, expected {shape} (same entries, wrong shape: ravel or reshape it)",
+        )
     return None, f"{name}: shape {a.shape}, expected {shape}"
 
 
@@ -78,11 +82,13 @@ def _fit_factor(got, ref):
     return alpha, np.max(np.abs(g - alpha * r)) <= 1e-6 * np.max(np.abs(r))
 
 
-_FACTOR_WORDS = {-1.0: "the sign is flipped (that is ascent, not descent)",
-                 2.0: "twice the reference (the update is −½ ∂E/∂θ: the ½ is part of it)",
-                 -2.0: "this is the gradient ∂E/∂θ itself; the update is −½ of it",
-                 0.5: "half the reference (a factor ½ too many)",
-                 -0.5: "half the reference with the sign flipped"}
+_FACTOR_WORDS = {
+    -1.0: "the sign is flipped (that is ascent, not descent)",
+    2.0: "twice the reference (the update is −½ ∂E/∂θ: the ½ is part of it)",
+    -2.0: "this is the gradient ∂E/∂θ itself; the update is −½ of it",
+    0.5: "half the reference (a factor ½ too many)",
+    -0.5: "half the reference with the sign flipped",
+}
 
 
 def _factor_message(name, alpha, update=True):
@@ -118,13 +124,17 @@ def _call(fn, args):
 
 
 def _not_attempted(msg):
-    return Check(False, "your function returned nothing yet — fill in the missing lines", attempted=False) \
-        if msg == "not attempted" else Check(False, msg)
+    return (
+        Check(False, "your function returned nothing yet — fill in the missing lines", attempted=False)
+        if msg == "not attempted"
+        else Check(False, msg)
+    )
 
 
 # ---------------------------------------------------------------------------------------------
 # The homeokinetic update (Eq. 11/12)
 # ---------------------------------------------------------------------------------------------
+
 
 def _draws(count, seed):
     rng = np.random.default_rng(seed)
@@ -153,21 +163,32 @@ def _eq11_variants(C, c, D, x, eta):
     nu = np.linalg.solve(R, zeta)
     chi = np.linalg.solve(R, nu)
     rho = chi * g * zeta
-    out.append(("χ must be R⁻ᵀν (transpose of R), not R⁻¹ν",
-                np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho))
+    out.append(
+        ("χ must be R⁻ᵀν (transpose of R), not R⁻¹ν", np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho)
+    )
     # ζ = η ∘ g′ instead of η ⊘ g′
     zeta = eta * gp
     nu = np.linalg.solve(R, zeta)
     chi = np.linalg.solve(R.T, nu)
     rho = chi * g * zeta
-    out.append(("ζ is η divided by g′ element-wise (η ⊘ g′), not multiplied",
-                np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho))
+    out.append(
+        (
+            "ζ is η divided by g′ element-wise (η ⊘ g′), not multiplied",
+            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
+            -2 * rho,
+        )
+    )
     # ζ = η (g′ forgotten)
     nu = np.linalg.solve(R, eta)
     chi = np.linalg.solve(R.T, nu)
     rho = chi * g * eta
-    out.append(("ζ = η ⊘ g′ is missing: ν must be R⁻¹ζ, not R⁻¹η",
-                np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho))
+    out.append(
+        (
+            "ζ = η ⊘ g′ is missing: ν must be R⁻¹ζ, not R⁻¹η",
+            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
+            -2 * rho,
+        )
+    )
     # R = DC instead of CD is caught by shape when m < n; for m = n this catches it by value
     if C.shape[0] == C.shape[1]:
         R2 = D @ C
@@ -175,8 +196,13 @@ def _eq11_variants(C, c, D, x, eta):
         nu = np.linalg.solve(R2, zeta)
         chi = np.linalg.solve(R2.T, nu)
         rho = chi * g * zeta
-        out.append(("R is C D (motors → sensors → motors), not D C",
-                    np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho))
+        out.append(
+            (
+                "R is C D (motors → sensors → motors), not D C",
+                np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
+                -2 * rho,
+            )
+        )
     return out
 
 
@@ -193,8 +219,11 @@ def check_closed_form_update(fn, trials=6, seed=0):
         if msg:
             return _not_attempted(msg)
         if not isinstance(out, (tuple, list)) or len(out) != 2:
-            return Check(False, f"expected a pair (dC, dc), got {type(out).__name__}"
-                                + (f" of length {len(out)}" if isinstance(out, (tuple, list)) else ""))
+            return Check(
+                False,
+                f"expected a pair (dC, dc), got {type(out).__name__}"
+                + (f" of length {len(out)}" if isinstance(out, (tuple, list)) else ""),
+            )
         m, n = C.shape
         dC, msg = _as_array("dC", out[0], (m, n))
         if msg:
@@ -214,18 +243,24 @@ def check_closed_form_update(fn, trials=6, seed=0):
     ok_C = all(_close(g, r, np.max(np.abs(r))) for g, r in zip(got_C, ref_C))
     ok_c = all(_close(g, r, np.max(np.abs(r))) for g, r in zip(got_c, ref_c))
     if ok_C and ok_c:
-        return Check(True, f"dC and dc agree with Eq. 11/12 to {RTOL:g} on {trials} random draws "
-                           f"of shapes {sorted(set(SHAPES))}")
+        return Check(
+            True,
+            f"dC and dc agree with Eq. 11/12 to {RTOL:g} on {trials} random draws "
+            f"of shapes {sorted(set(SHAPES))}",
+        )
 
     findings = []
     for k in range(len(variants[0])):
         words = variants[0][k][0]
-        if all(_close(gC, v[k][1], np.max(np.abs(v[k][1]))) and _close(gc, v[k][2], np.max(np.abs(v[k][2])))
-               for gC, gc, v in zip(got_C, got_c, variants)):
+        if all(
+            _close(gC, v[k][1], np.max(np.abs(v[k][1]))) and _close(gc, v[k][2], np.max(np.abs(v[k][2])))
+            for gC, gc, v in zip(got_C, got_c, variants)
+        ):
             return Check(False, words)
     if not ok_C:
-        transposed = all(g.shape == r.T.shape and _close(g, r.T, np.max(np.abs(r)))
-                         for g, r in zip(got_C, ref_C))
+        transposed = all(
+            g.shape == r.T.shape and _close(g, r.T, np.max(np.abs(r))) for g, r in zip(got_C, ref_C)
+        )
         alpha, exact = _fit_factor(got_C, ref_C)
         w, by_terms = _fit_terms(got_C, ([t[0] for t in terms], [t[1] for t in terms]))
         if transposed:
@@ -238,8 +273,11 @@ def check_closed_form_update(fn, trials=6, seed=0):
             findings.append("dC: does not match χ(Dν)ᵀ − 2(χ∘g∘ζ)xᵀ, nor a weighted sum of its two terms")
     if not ok_c:
         alpha, exact = _fit_factor(got_c, ref_c)
-        findings.append(_factor_message("dc", alpha) if exact
-                        else "dc: does not match −2 χ∘g∘ζ (the c-part of the indirect term)")
+        findings.append(
+            _factor_message("dc", alpha)
+            if exact
+            else "dc: does not match −2 χ∘g∘ζ (the c-part of the indirect term)"
+        )
     return Check(False, "\n".join(findings))
 
 
@@ -267,6 +305,7 @@ def _terms_message(w):
 # ---------------------------------------------------------------------------------------------
 # The time-loop error (Eq. 10)
 # ---------------------------------------------------------------------------------------------
+
 
 def check_time_loop_error(fn, trials=6, seed=1):
     """Check `fn(C, c, D, x, eta) -> E` against E = νᵀν, ν = (CD)⁻¹(η ⊘ g′(Cx + c)) (Eq. 10)."""
@@ -303,6 +342,7 @@ def check_time_loop_error(fn, trials=6, seed=1):
 # The TD error of the continuous-time actor-critic (Eq. 4)
 # ---------------------------------------------------------------------------------------------
 
+
 def check_td_error(fn, trials=200, seed=2):
     """Check `fn(r, V, V_prev, dt, tau) -> δ` against δ = r − V/τ + V̇ by backward Euler,
     δ = r + [(1 − Δt/τ) V − V_prev]/Δt (`homeo.actor_critic.td_error`), on random scalars."""
@@ -311,19 +351,30 @@ def check_td_error(fn, trials=200, seed=2):
     rng = np.random.default_rng(seed)
     got, ref, variants = [], [], {}
     slips = {
-        "the time derivative V̇ is (V − V_prev)/Δt, not (V_prev − V)/Δt":
-            lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * Vp - V) / dt,
-        "the discount term −V/τ is missing (δ = r + V̇ would not discount the future)":
-            lambda r, V, Vp, dt, tau: r + (V - Vp) / dt,
-        "the discount term has the wrong sign: δ = r − V/τ + V̇":
-            lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * V - Vp) / dt,
-        "this is the discrete TD error r + γV − V_prev without the 1/Δt: divide the value terms by Δt":
-            lambda r, V, Vp, dt, tau: r + (1 - dt / tau) * V - Vp,
-        "the discount uses V_prev; by backward Euler it is −V/τ at the new state":
-            lambda r, V, Vp, dt, tau: r - Vp / tau + (V - Vp) / dt,
+        "the time derivative V̇ is (V − V_prev)/Δt, not (V_prev − V)/Δt": lambda r, V, Vp, dt, tau: (
+            r + ((1 + dt / tau) * Vp - V) / dt
+        ),
+        "the discount term −V/τ is missing (δ = r + V̇ would not discount the future)": lambda r, V, Vp, dt, tau: (
+            r + (V - Vp) / dt
+        ),
+        "the discount term has the wrong sign: δ = r − V/τ + V̇": lambda r, V, Vp, dt, tau: (
+            r + ((1 + dt / tau) * V - Vp) / dt
+        ),
+        "this is the discrete TD error r + γV − V_prev without the 1/Δt: divide the value terms by Δt": lambda r, V, Vp, dt, tau: (
+            r + (1 - dt / tau) * V - Vp
+        ),
+        "the discount uses V_prev; by backward Euler it is −V/τ at the new state": lambda r, V, Vp, dt, tau: (
+            r - Vp / tau + (V - Vp) / dt
+        ),
     }
     for _ in range(trials):
-        args = (rng.normal(), rng.normal(), rng.normal(), rng.choice([0.01, 0.02, 0.05]), rng.choice([0.5, 1.0, 2.0]))
+        args = (
+            rng.normal(),
+            rng.normal(),
+            rng.normal(),
+            rng.choice([0.01, 0.02, 0.05]),
+            rng.choice([0.5, 1.0, 2.0]),
+        )
         out, msg = _call(fn, args)
         if msg:
             return _not_attempted(msg)
@@ -349,6 +400,7 @@ def check_td_error(fn, trials=200, seed=2):
 # ---------------------------------------------------------------------------------------------
 # The reward-weighted correlation (Eq. 14)
 # ---------------------------------------------------------------------------------------------
+
 
 def check_reward_weighted_correlation(fn, trials=4, seed=3):
     """Check `fn(x, y, r) -> W` against Eq. 14 over a whole record with plain means:
@@ -377,14 +429,21 @@ def check_reward_weighted_correlation(fn, trials=4, seed=3):
         got_all.append(W)
         ref_all.append(ref)
         xt, yt = x - x.mean(0), y - y.mean(0)
-        den = np.sqrt(np.outer((xt ** 2).mean(0), (yt ** 2).mean(0)))
+        den = np.sqrt(np.outer((xt**2).mean(0), (yt**2).mean(0)))
         candidates = {
             "use r⁺ = max(r, 0) as the weight, not the signed reward r": (r[:, None] * xt).T @ yt / N / den,
             "the reward weight is missing: this is Eq. 13, the plain correlation": xt.T @ yt / N / den,
-            "subtract the means first: x̃ = x − ⟨x⟩, ỹ = y − ⟨y⟩":
-                (rho[:, None] * x).T @ y / N / np.sqrt(np.outer((x ** 2).mean(0), (y ** 2).mean(0))),
-            "only the numerator is weighted; the denominator is the unweighted √(⟨x̃²⟩⟨ỹ²⟩)":
-                (rho[:, None] * xt).T @ yt / N / den * (1.0 / max(rho.mean(), 1e-300)),
+            "subtract the means first: x̃ = x − ⟨x⟩, ỹ = y − ⟨y⟩": (rho[:, None] * x).T
+            @ y
+            / N
+            / np.sqrt(np.outer((x**2).mean(0), (y**2).mean(0))),
+            "only the numerator is weighted; the denominator is the unweighted √(⟨x̃²⟩⟨ỹ²⟩)": (
+                rho[:, None] * xt
+            ).T
+            @ yt
+            / N
+            / den
+            * (1.0 / max(rho.mean(), 1e-300)),
         }
         for words, value in candidates.items():
             alt.setdefault(words, []).append(value)
@@ -395,8 +454,10 @@ def check_reward_weighted_correlation(fn, trials=4, seed=3):
             return Check(False, "W: " + words)
     alpha, exact = _fit_factor(got_all, ref_all)
     if exact:
-        findings.append(_factor_message("W", alpha, update=False) +
-                        (" (mixing N and N − 1 in the averages?)" if abs(alpha - 1) < 0.02 else ""))
+        findings.append(
+            _factor_message("W", alpha, update=False)
+            + (" (mixing N and N − 1 in the averages?)" if abs(alpha - 1) < 0.02 else "")
+        )
     else:
         findings.append("W: does not match ⟨r⁺ x̃ ỹᵀ⟩ / √(⟨x̃²⟩⟨ỹ²⟩)")
     return Check(False, "\n".join(findings))

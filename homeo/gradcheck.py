@@ -41,16 +41,19 @@ def relative_error(a, b):
 
 def finite_difference_update(C, c, D, x, eta, lam=0.0, h=1e-3):
     """−½ ∂E/∂C and −½ ∂E/∂c by the central stencil (−f₂ + 8f₁ − 8f₋₁ + f₋₂)/(12h)."""
+
     def E(Cv, cv):
         return hk.time_loop_error(Cv, cv, D, x, eta, lam)
 
     def derivative(f, v):
         grad = np.zeros_like(v)
         for i in np.ndindex(v.shape):
-            def at(t):
+
+            def at(t, i=i):
                 w = v.copy()
                 w[i] += t
                 return f(w)
+
             grad[i] = (-at(2 * h) + 8 * at(h) - 8 * at(-h) + at(-2 * h)) / (12 * h)
         return grad
 
@@ -82,8 +85,16 @@ def gradcheck(shapes=DEFAULT_SHAPES, seed=0, lam=1e-3):
         reg = hk.regularised_update(C, c, D, x, eta, lam)
         reg_auto = tuple(v.full() for v in sym.exact_update(n, m, regularised=True)(C, c, D, x, eta, lam))
         reg_auto = (reg_auto[0], reg_auto[1].ravel())
-        rows.append(GradcheckRow(n, m, relative_error(closed, auto), relative_error(closed, fd),
-                                 relative_error(auto, fd), relative_error(reg, reg_auto)))
+        rows.append(
+            GradcheckRow(
+                n,
+                m,
+                relative_error(closed, auto),
+                relative_error(closed, fd),
+                relative_error(auto, fd),
+                relative_error(reg, reg_auto),
+            )
+        )
     return rows
 
 
@@ -92,7 +103,12 @@ def format_table(rows):
     head = ("(n, m)", "closed vs CasADi", "closed vs FD", "CasADi vs FD", "regularised vs CasADi")
     lines = ["  ".join(f"{h:>22}" for h in head)]
     for r in rows:
-        cells = (f"({r.n}, {r.m})", *(f"{v:.2e}" for v in (r.closed_vs_casadi, r.closed_vs_fd,
-                                                              r.casadi_vs_fd, r.regularised_vs_casadi)))
+        cells = (
+            f"({r.n}, {r.m})",
+            *(
+                f"{v:.2e}"
+                for v in (r.closed_vs_casadi, r.closed_vs_fd, r.casadi_vs_fd, r.regularised_vs_casadi)
+            ),
+        )
         lines.append("  ".join(f"{c:>22}" for c in cells))
     return "\n".join(lines)

@@ -23,18 +23,23 @@ from homeo.errors import HomeoError, check_array
 from homeo.params import Param, resolve_params
 from homeo.rng import uniform_pm1
 
-
 # ---------------------------------------------------------------------------------------------
 # The rule as functions of its quantities
 # ---------------------------------------------------------------------------------------------
+
 
 def _check_update_args(C, c, D, x, eta):
     C = np.asarray(C, dtype=float)
     if C.ndim != 2:
         raise HomeoError(f"C: expected a 2-D array of shape (m, n), got shape {C.shape}")
     m, n = C.shape
-    return (check_array("C", C, (m, n)), check_array("c", c, (m,)), check_array("D", D, (n, m)),
-            check_array("x", x, (n,)), check_array("eta", eta, (m,)))
+    return (
+        check_array("C", C, (m, n)),
+        check_array("c", c, (m,)),
+        check_array("D", D, (n, m)),
+        check_array("x", x, (n,)),
+        check_array("eta", eta, (m,)),
+    )
 
 
 def time_loop_error(C, c, D, x, eta, lam=0.0):
@@ -115,14 +120,23 @@ def motor_error(D, xi, lam):
 # ---------------------------------------------------------------------------------------------
 
 PARAMS = (
-    Param("eps_C", 0.1, 0.0, 10.0,
-          "learning rate ε_C of the controller C, c (Eq. 11/12); keep ε_C × control rate ≤ 5 s⁻¹"),
+    Param(
+        "eps_C",
+        0.1,
+        0.0,
+        10.0,
+        "learning rate ε_C of the controller C, c (Eq. 11/12); keep ε_C × control rate ≤ 5 s⁻¹",
+    ),
     Param("eps_A", 0.1, 0.0, 10.0, "learning rate ε_A of the model D, d (LMS on ξ)"),
-    Param("lam", 1e-3, 0.0, 1.0,
-          "regularisation λ of the inverses (DᵀD + λI)⁻¹ and (RRᵀ + λI)⁻¹"),
+    Param("lam", 1e-3, 0.0, 1.0, "regularisation λ of the inverses (DᵀD + λI)⁻¹ and (RRᵀ + λI)⁻¹"),
     Param("C_init", 1.0, -10.0, 10.0, "initial feedback strength: C₀ = C_init·I (diagonal of C at start)"),
-    Param("C_init_noise", 0.0, 0.0, 1.0,
-          "amplitude of a uniform perturbation of every entry of C₀, drawn from `seed`"),
+    Param(
+        "C_init_noise",
+        0.0,
+        0.0,
+        1.0,
+        "amplitude of a uniform perturbation of every entry of C₀, drawn from `seed`",
+    ),
     Param("eta_clip", 0.5, 0.0, 1e3, "η is clipped to ±eta_clip (bounds a single surprising step)"),
     Param("z_clip", 3.0, 0.0, 1e3, "g and g′ are evaluated at clip(z, ±z_clip), bounding ζ = η/g′"),
     Param("dC_clip", 0.01, 0.0, 1e3, "each element of ΔC (after ε_C) is clipped to ±dC_clip"),
@@ -201,15 +215,28 @@ class Homeokinetic:
 
     def get_state(self):
         """Everything that determines future outputs, as a dict of copies (the FMU state)."""
-        return {"C": self.C.copy(), "c": self.c.copy(), "D": self.D.copy(), "d": self.d.copy(),
-                "x_prev": self.x_prev.copy(), "y_prev": self.y_prev.copy(), "k": self.k,
-                "params": dict(self.params)}
+        return {
+            "C": self.C.copy(),
+            "c": self.c.copy(),
+            "D": self.D.copy(),
+            "d": self.d.copy(),
+            "x_prev": self.x_prev.copy(),
+            "y_prev": self.y_prev.copy(),
+            "k": self.k,
+            "params": dict(self.params),
+        }
 
     def set_state(self, state):
         """Restore a state from `get_state` exactly; shapes are checked."""
         n, m = self.n, self.m
-        for name, shape in (("C", (m, n)), ("c", (m,)), ("D", (n, m)), ("d", (n,)),
-                            ("x_prev", (n,)), ("y_prev", (m,))):
+        for name, shape in (
+            ("C", (m, n)),
+            ("c", (m,)),
+            ("D", (n, m)),
+            ("d", (n,)),
+            ("x_prev", (n,)),
+            ("y_prev", (m,)),
+        ):
             setattr(self, name, check_array(f"state[{name!r}]", state[name], shape).copy())
         self.k = int(state["k"])
         self.params = resolve_params(PARAMS, state["params"], "Homeokinetic")

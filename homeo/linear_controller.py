@@ -78,7 +78,9 @@ class LinearController:
 
     def __init__(self, n_sensors, n_motors, P=None, H=None, **params):
         if int(n_sensors) < 1 or int(n_motors) < 1:
-            raise HomeoError(f"LinearController: expected n_sensors, n_motors ≥ 1, got {n_sensors}, {n_motors}")
+            raise HomeoError(
+                f"LinearController: expected n_sensors, n_motors ≥ 1, got {n_sensors}, {n_motors}"
+            )
         self.n, self.m = int(n_sensors), int(n_motors)
         self.params = resolve_params(PARAMS, params, "LinearController")
         zero = np.zeros((self.m, self.n))

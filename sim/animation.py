@@ -35,8 +35,9 @@ def frames_from_rows(rows, robot=RobotParams(), count=60, width=320):
     """
     rows = np.asarray(rows, dtype=float)
     if rows.ndim != 2 or rows.shape[1] != len(COLUMNS):
-        raise HomeoError(f"animation: expected rows of {len(COLUMNS)} columns (sim.master.COLUMNS), "
-                         f"got shape {rows.shape}")
+        raise HomeoError(
+            f"animation: expected rows of {len(COLUMNS)} columns (sim.master.COLUMNS), got shape {rows.shape}"
+        )
     index = frame_rows(len(rows), count)
     limits = np.array([robot.lift_limit, robot.swing_limit] * (N_JOINTS // 2))
     frames = []
@@ -44,7 +45,9 @@ def frames_from_rows(rows, robot=RobotParams(), count=60, width=320):
         c = bot.client
         for k in index:
             x, y, z, roll, pitch, yaw = rows[k, _POSE]
-            c.resetBasePositionAndOrientation(bot.body, [x, y, z], c.getQuaternionFromEuler([roll, pitch, yaw]))
+            c.resetBasePositionAndOrientation(
+                bot.body, [x, y, z], c.getQuaternionFromEuler([roll, pitch, yaw])
+            )
             for joint, angle in zip(bot.joints, rows[k, _Q] * limits):
                 c.resetJointState(bot.body, joint, float(angle))
             frames.append(bot.render(width, width * 3 // 4))
@@ -66,8 +69,14 @@ def gif_bytes(frames, frame_seconds):
         raise HomeoError("animation: no frames to write")
     images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     buf = io.BytesIO()
-    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
-                   duration=max(20, int(round(1000 * frame_seconds))), loop=0)
+    images[0].save(
+        buf,
+        format="GIF",
+        save_all=True,
+        append_images=images[1:],
+        duration=max(20, int(round(1000 * frame_seconds))),
+        loop=0,
+    )
     return buf.getvalue()
 
 
@@ -86,8 +95,13 @@ def walking_rows(seconds=8.0, seed=0, gain=2.0, h=0.02):
 
     ctrl = LinearController(N_JOINTS, N_JOINTS, P=normalise(designed_matrix(), gain), gamma=0.0)
     with Hexapod() as bot:
-        master = Master(bot, [(PythonUnit.from_controller(ctrl), "direct")], h, noise_std=0.05,
-                        noise_rng=np.random.default_rng(seed))
+        master = Master(
+            bot,
+            [(PythonUnit.from_controller(ctrl), "direct")],
+            h,
+            noise_std=0.05,
+            noise_rng=np.random.default_rng(seed),
+        )
         return master.run(int(round(seconds / h)))
 
 
@@ -99,7 +113,7 @@ def walking_gif(path, seconds=8.0, show=3.0, frames=30, width=280, seed=0):
 
     h = 0.02
     rows = walking_rows(seconds, seed, h=h)
-    rows = rows[-int(round(show / h)):]
+    rows = rows[-int(round(show / h)) :]
     images, index = frames_from_rows(rows, count=frames, width=width)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

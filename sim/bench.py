@@ -22,7 +22,6 @@ from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master, bare_loop
 from sim.run import component_seeds, load_units, run_environment
 
-
 CHUNK = 50  # control steps (1 simulated second) per turn of each loop
 
 
@@ -40,8 +39,13 @@ def _interleaved(config, chunk_steps=CHUNK):
     wall, cpu = {"full": [], "bare": []}, {"full": [], "bare": []}
     rows = np.zeros((steps, len(COLUMNS)))
     try:
-        master = Master(full_hx, units, h, noise_std=config["robot"]["sensor_noise"],
-                        noise_rng=np.random.default_rng(noise_ss))
+        master = Master(
+            full_hx,
+            units,
+            h,
+            noise_std=config["robot"]["sensor_noise"],
+            noise_rng=np.random.default_rng(noise_ss),
+        )
         for a in range(0, steps, chunk_steps):
             b = min(steps, a + chunk_steps)
             w, c = time.perf_counter(), time.thread_time()
@@ -49,7 +53,7 @@ def _interleaved(config, chunk_steps=CHUNK):
                 master.step(rows[i])
             wall["full"].append(time.perf_counter() - w)
             cpu["full"].append(time.thread_time() - c)
-            motors = rows[a:b, COLUMNS.index("y1"):COLUMNS.index("y12") + 1]
+            motors = rows[a:b, COLUMNS.index("y1") : COLUMNS.index("y12") + 1]
             w, c = time.perf_counter(), time.thread_time()
             bare_loop(bare_hx, motors, h)
             wall["bare"].append(time.perf_counter() - w)
@@ -95,43 +99,65 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
         wall["full_csv"].append(sim_time / with_csv.summary["wall_time"])
         cpu["full_csv"].append(sim_time / with_csv.summary["cpu_time"])
         same = same and same_pose and np.array_equal(rows, with_csv.rows)
-    med = {clock: {k: statistics.median(v) for k, v in d.items()} for clock, d in (("wall", wall), ("cpu", cpu))}
-    return {"duration": duration, "repeats": repeats, "dt": config["physics"]["dt"],
-            "solver_iterations": config["physics"]["solver_iterations"],
-            "control_rate": 1.0 / config["control_interval"],
-            "units": {name: u["fmu"] for name, u in config["units"].items()},
-            "wall": wall, "cpu": cpu, "median": med,
-            "ratio": {c: med[c]["full"] / med[c]["bare"] for c in med},
-            "paired": {c: (float(np.median(p)), float(np.percentile(p, 25)), float(np.percentile(p, 75)), len(p))
-                       for c, p in pairs.items()},
-            "ratio_csv": {c: med[c]["full_csv"] / med[c]["bare"] for c in med},
-            "load_average": os.getloadavg()[0], "cores": os.cpu_count(), "same_trajectory": same}
+    med = {
+        clock: {k: statistics.median(v) for k, v in d.items()} for clock, d in (("wall", wall), ("cpu", cpu))
+    }
+    return {
+        "duration": duration,
+        "repeats": repeats,
+        "dt": config["physics"]["dt"],
+        "solver_iterations": config["physics"]["solver_iterations"],
+        "control_rate": 1.0 / config["control_interval"],
+        "units": {name: u["fmu"] for name, u in config["units"].items()},
+        "wall": wall,
+        "cpu": cpu,
+        "median": med,
+        "ratio": {c: med[c]["full"] / med[c]["bare"] for c in med},
+        "paired": {
+            c: (float(np.median(p)), float(np.percentile(p, 25)), float(np.percentile(p, 75)), len(p))
+            for c, p in pairs.items()
+        },
+        "ratio_csv": {c: med[c]["full_csv"] / med[c]["bare"] for c in med},
+        "load_average": os.getloadavg()[0],
+        "cores": os.cpu_count(),
+        "same_trajectory": same,
+    }
 
 
 def format_cosim(r):
     """The benchmark's figures as a few printed lines."""
     units = ", ".join(f"{k} = {v}" for k, v in r["units"].items())
-    lines = [f"co-simulation loop, {r['duration']:g} s simulated, dt {r['dt']:g} s, {r['solver_iterations']} "
-             f"solver iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, alternating every 1 s; "
-             f"load average {r['load_average']:.1f} on {r['cores']} cores",
-             f"units: {units}"]
+    lines = [
+        f"co-simulation loop, {r['duration']:g} s simulated, dt {r['dt']:g} s, {r['solver_iterations']} "
+        f"solver iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, alternating every 1 s; "
+        f"load average {r['load_average']:.1f} on {r['cores']} cores",
+        f"units: {units}",
+    ]
     for clock, label in (("cpu", "by CPU time"), ("wall", "by wall clock")):
         m, runs = r["median"][clock], r[clock]
-        lines.append(f"real-time factor {label}: bare physics loop {m['bare']:.1f}x, full loop {m['full']:.1f}x, "
-                     f"homeo run's loop streaming timeseries.csv {m['full_csv']:.1f}x "
-                     f"(runs: bare {', '.join(f'{v:.0f}' for v in runs['bare'])}; "
-                     f"full {', '.join(f'{v:.0f}' for v in runs['full'])})")
-        lines.append(f"  ratio full / bare = {r['ratio'][clock]:.3f} "
-                     f"({'meets' if r['ratio'][clock] >= 0.9 else 'misses'} the 0.90 target); "
-                     f"with the CSV {r['ratio_csv'][clock]:.3f}")
+        lines.append(
+            f"real-time factor {label}: bare physics loop {m['bare']:.1f}x, full loop {m['full']:.1f}x, "
+            f"homeo run's loop streaming timeseries.csv {m['full_csv']:.1f}x "
+            f"(runs: bare {', '.join(f'{v:.0f}' for v in runs['bare'])}; "
+            f"full {', '.join(f'{v:.0f}' for v in runs['full'])})"
+        )
+        lines.append(
+            f"  ratio full / bare = {r['ratio'][clock]:.3f} "
+            f"({'meets' if r['ratio'][clock] >= 0.9 else 'misses'} the 0.90 target); "
+            f"with the CSV {r['ratio_csv'][clock]:.3f}"
+        )
     for clock, label in (("cpu", "CPU time"), ("wall", "wall clock")):
         med, q1, q3, n = r["paired"][clock]
-        lines.append(f"paired 1-s chunks, {label}: ratio full / bare median {med:.3f} (quartiles {q1:.3f}–{q3:.3f}, "
-                     f"{n} pairs; {'meets' if med >= 0.9 else 'misses'} the 0.90 target)")
+        lines.append(
+            f"paired 1-s chunks, {label}: ratio full / bare median {med:.3f} (quartiles {q1:.3f}–{q3:.3f}, "
+            f"{n} pairs; {'meets' if med >= 0.9 else 'misses'} the 0.90 target)"
+        )
     h = 1.0 / r["control_rate"]
     bare_us = 1e6 * h / r["median"]["cpu"]["bare"]
     extra_us = bare_us * (1.0 / r["paired"]["cpu"][0] - 1.0)
-    lines.append(f"per control step (CPU): bare loop {bare_us:.0f} µs, the units and the master add {extra_us:.0f} µs "
-                 f"(from the paired median)")
+    lines.append(
+        f"per control step (CPU): bare loop {bare_us:.0f} µs, the units and the master add {extra_us:.0f} µs "
+        f"(from the paired median)"
+    )
     lines.append(f"same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}")
     return "\n".join(lines)

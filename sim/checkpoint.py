@@ -44,8 +44,11 @@ class RunInterrupted(HomeoError):
         self.signum, self.step, self.folder = signum, step, folder
         self.exit_status = 128 + signum
         name = signal.Signals(signum).name
-        where = (f"time series flushed and checkpoint written; continue with `homeo run --resume {folder}`"
-                 if folder is not None else "no run folder, nothing to resume")
+        where = (
+            f"time series flushed and checkpoint written; continue with `homeo run --resume {folder}`"
+            if folder is not None
+            else "no run folder, nothing to resume"
+        )
         super().__init__(f"interrupted by {name} after step {step} (t = {t:.6g} s); {where}")
 
 
@@ -85,8 +88,12 @@ def master_state(master):
     """The master's loop state after step k: k, the last command y_{k−1}, the trunk x at step k−1
     (for the reward), the sensor-noise generator and the noise it has drawn ahead (if it draws in
     blocks). JSON floats are written with repr, so every value round-trips exactly."""
-    d = {"k": master.k, "motors": master._motors.tolist(), "prev_x": float(master._prev_x),
-         "noise_rng": master.noise_rng.bit_generator.state if master.noise_rng is not None else None}
+    d = {
+        "k": master.k,
+        "motors": master._motors.tolist(),
+        "prev_x": float(master._prev_x),
+        "noise_rng": master.noise_rng.bit_generator.state if master.noise_rng is not None else None,
+    }
     if hasattr(master, "_noise_block"):
         d["noise_block"] = master._noise_block.tolist()
         d["noise_i"] = int(master._noise_i)
@@ -147,16 +154,25 @@ def write_checkpoint(folder, master, units):
         if getattr(unit, "fmu", None) is None:
             raise HomeoError(f"units.{unit.name}: only FMU units can be checkpointed")
         if not (unit.info.can_serialize_state and unit.info.can_get_set_state):
-            raise HomeoError(f"{unit.path}: unit {unit.name!r} cannot serialize its FMU state "
-                             f"(canSerializeFMUstate); the run cannot be checkpointed")
+            raise HomeoError(
+                f"{unit.path}: unit {unit.name!r} cannot serialize its FMU state "
+                f"(canSerializeFMUstate); the run cannot be checkpointed"
+            )
         data = _serialize_unit(unit)
         name = f"units/{unit.name}.state"
         (tmp / name).write_bytes(data)
-        unit_entries[unit.name] = {"state": name, "sha256": unit.info.sha256,
-                                   "state_sha256": hashlib.sha256(data).hexdigest()}
+        unit_entries[unit.name] = {
+            "state": name,
+            "sha256": unit.info.sha256,
+            "state_sha256": hashlib.sha256(data).hexdigest(),
+        }
     master.hexapod.client.saveBullet(str(tmp / "physics.bullet"))
-    state = {"t": master.t0 + master.k * master.h, "units": unit_entries, "physics": "physics.bullet",
-             **master_state(master)}
+    state = {
+        "t": master.t0 + master.k * master.h,
+        "units": unit_entries,
+        "physics": "physics.bullet",
+        **master_state(master),
+    }
     (tmp / "state.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
     shutil.rmtree(cp, ignore_errors=True)
     tmp.rename(cp)  # the checkpoint appears whole or not at all
@@ -166,10 +182,14 @@ def write_checkpoint(folder, master, units):
 def read_rows(folder, k):
     """The first `k` rows of `<folder>/timeseries.csv` (exact: written with 17 significant digits)."""
     path = Path(folder) / "timeseries.csv"
-    rows = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, max_rows=k) if k else np.zeros((0, len(COLUMNS)))
+    rows = (
+        np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, max_rows=k) if k else np.zeros((0, len(COLUMNS)))
+    )
     if rows.shape != (k, len(COLUMNS)):
-        raise HomeoError(f"{path}: expected at least {k} rows of {len(COLUMNS)} columns for the checkpoint, "
-                         f"got {rows.shape[0]}")
+        raise HomeoError(
+            f"{path}: expected at least {k} rows of {len(COLUMNS)} columns for the checkpoint, "
+            f"got {rows.shape[0]}"
+        )
     return rows
 
 
@@ -177,8 +197,10 @@ def load_checkpoint(folder):
     """state.json of `<folder>/checkpoint/`, or a HomeoError saying what is missing."""
     path = Path(folder) / CHECKPOINT / "state.json"
     if not path.is_file():
-        raise HomeoError(f"{Path(folder)}: no checkpoint ({CHECKPOINT}/state.json) to resume from; "
-                         f"expected the folder of an interrupted `homeo run`")
+        raise HomeoError(
+            f"{Path(folder)}: no checkpoint ({CHECKPOINT}/state.json) to resume from; "
+            f"expected the folder of an interrupted `homeo run`"
+        )
     return json.loads(path.read_text(encoding="utf-8"))
 
 
@@ -197,8 +219,10 @@ def restore(folder, state, master, units, physics="replay", on_replay=None):
         if entry is None:
             raise HomeoError(f"{folder / CHECKPOINT}: no state for unit {unit.name!r}")
         if entry["sha256"] != unit.info.sha256:
-            raise HomeoError(f"{unit.path}: not the FMU the run started with (sha256 differs); "
-                             f"expected the file recorded in {folder / 'meta.json'}")
+            raise HomeoError(
+                f"{unit.path}: not the FMU the run started with (sha256 differs); "
+                f"expected the file recorded in {folder / 'meta.json'}"
+            )
         _restore_unit(unit, (folder / CHECKPOINT / entry["state"]).read_bytes())
     hx = master.hexapod
     if physics == "replay":

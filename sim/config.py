@@ -39,27 +39,48 @@ SCHEMA = {
     "name": Key(str, "hexapod", description="experiment name: runs go to <output.dir>/<name>/"),
     "duration": Key(float, 60.0, 0.0, 1e6, open_low=True, description="simulated time (s)"),
     "seed": Key(int, 0, 0, 2**32 - 1, description="root seed; one SeedSequence spawned per component"),
-    "control_interval": Key(float, 0.02, 0.0, 1.0, open_low=True,
-                            description="h (s) between control steps; a whole multiple of physics.dt"),
+    "control_interval": Key(
+        float,
+        0.02,
+        0.0,
+        1.0,
+        open_low=True,
+        description="h (s) between control steps; a whole multiple of physics.dt",
+    ),
     "physics.dt": Key(float, 0.01, 0.0, 0.05, open_low=True, description="physics step (s)"),
     "physics.solver_iterations": Key(int, 50, 1, 1000, description="Bullet solver iterations per step"),
     "physics.gravity": Key(float, -9.81, -50.0, 0.0, description="gravity along z (m/s²)"),
     "physics.friction": Key(float, 1.0, 0.0, 10.0, description="lateral friction of the robot's links"),
-    "physics.settle_time": Key(float, 1.0, 0.0, 10.0,
-                               description="time (s) the robot settles with zero commands before t0"),
-    "robot.lift_limit": Key(float, math.pi / 8, 0.0, math.pi / 2, open_low=True,
-                            description="lift range ±limit (rad); y = ±1 sets θ* = ±limit"),
-    "robot.swing_limit": Key(float, math.pi / 4, 0.0, math.pi / 2, open_low=True,
-                             description="swing range ±limit (rad)"),
-    "robot.servo_rate": Key(float, 15.0, 0.0, 200.0, open_low=True,
-                            description="servo rate (1/s): joint velocity = rate·(θ* − θ), kp = rate·dt"),
+    "physics.settle_time": Key(
+        float, 1.0, 0.0, 10.0, description="time (s) the robot settles with zero commands before t0"
+    ),
+    "robot.lift_limit": Key(
+        float,
+        math.pi / 8,
+        0.0,
+        math.pi / 2,
+        open_low=True,
+        description="lift range ±limit (rad); y = ±1 sets θ* = ±limit",
+    ),
+    "robot.swing_limit": Key(
+        float, math.pi / 4, 0.0, math.pi / 2, open_low=True, description="swing range ±limit (rad)"
+    ),
+    "robot.servo_rate": Key(
+        float,
+        15.0,
+        0.0,
+        200.0,
+        open_low=True,
+        description="servo rate (1/s): joint velocity = rate·(θ* − θ), kp = rate·dt",
+    ),
     "robot.max_torque": Key(float, 3.0, 0.0, 100.0, open_low=True, description="servo torque cap (N·m)"),
     "robot.knee": Key(str, "rigid", choices=("rigid", "spring"), description="knee: rigid or passive spring"),
     "robot.knee_stiffness": Key(float, 1.2, 0.0, 100.0, description="passive knee spring (N·m/rad)"),
     "robot.knee_damping": Key(float, 0.01, 0.0, 10.0, description="passive knee damping (N·m·s/rad)"),
     "robot.back_box": Key(bool, True, description="collision-only box on the back (keeps it off its back)"),
-    "robot.sensor_noise": Key(float, 0.05, 0.0, 1.0,
-                              description="std of Gaussian noise added to each normalised sensor"),
+    "robot.sensor_noise": Key(
+        float, 0.05, 0.0, 1.0, description="std of Gaussian noise added to each normalised sensor"
+    ),
     "output.dir": Key(str, "runs", description="folder for run folders (relative to the working directory)"),
     "output.plots": Key(bool, True, description="write figures into the run folder"),
     "output.gif": Key(bool, True, description="write hexapod.gif from the headless renderer"),
@@ -69,16 +90,25 @@ SCHEMA = {
 
 UNIT_KEYS = {
     "fmu": Key(str, None, description="path of the FMU (relative to the environment file's folder)"),
-    "role": Key(str, "controller", choices=("controller", "observer"),
-                description="controller: y drives the motors; observer: reads x, y, r only"),
-    "wiring": Key(str, "direct", choices=("direct", "virtual_leg"),
-                  description="direct: x[i] ← sensor i, y[j] → motor j; virtual_leg: 2 × 2 unit"),
+    "role": Key(
+        str,
+        "controller",
+        choices=("controller", "observer"),
+        description="controller: y drives the motors; observer: reads x, y, r only",
+    ),
+    "wiring": Key(
+        str,
+        "direct",
+        choices=("direct", "virtual_leg"),
+        description="direct: x[i] ← sensor i, y[j] → motor j; virtual_leg: 2 × 2 unit",
+    ),
 }
 
 
 # ---------------------------------------------------------------------------------------------
 # Checking values
 # ---------------------------------------------------------------------------------------------
+
 
 def _type_name(t):
     return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}[t]
@@ -87,10 +117,15 @@ def _type_name(t):
 def check_value(where, key, spec, value):
     """Return `value` converted to `spec.type`, or raise a one-line HomeoError naming `where: key`."""
     t = spec.type
-    ok = (isinstance(value, bool) if t is bool else
-          isinstance(value, str) if t is str else
-          isinstance(value, int) and not isinstance(value, bool) if t is int else
-          isinstance(value, (int, float)) and not isinstance(value, bool))
+    ok = (
+        isinstance(value, bool)
+        if t is bool
+        else isinstance(value, str)
+        if t is str
+        else isinstance(value, int) and not isinstance(value, bool)
+        if t is int
+        else isinstance(value, (int, float)) and not isinstance(value, bool)
+    )
     if not ok:
         raise HomeoError(f"{where}: {key}: expected {_type_name(t)}, got {value!r}")
     if t is float:
@@ -101,9 +136,13 @@ def check_value(where, key, spec, value):
         low_ok = value > spec.low if spec.open_low else value >= spec.low
         if not (low_ok and value <= spec.high):
             lb = "(" if spec.open_low else "["
-            raise HomeoError(f"{where}: {key}: expected a value in {lb}{spec.low:g}, {spec.high:g}], got {value!r}")
+            raise HomeoError(
+                f"{where}: {key}: expected a value in {lb}{spec.low:g}, {spec.high:g}], got {value!r}"
+            )
     if spec.choices and value not in spec.choices:
-        raise HomeoError(f"{where}: {key}: expected one of {', '.join(map(repr, spec.choices))}, got {value!r}")
+        raise HomeoError(
+            f"{where}: {key}: expected one of {', '.join(map(repr, spec.choices))}, got {value!r}"
+        )
     return value
 
 
@@ -139,17 +178,21 @@ def _check_units(where, units, base_dir):
             elif k in UNIT_KEYS:
                 u[k] = check_value(where, key, UNIT_KEYS[k], v)
             else:
-                raise HomeoError(f"{where}: unknown key {key!r}; expected one of "
-                                 f"{', '.join(sorted([*UNIT_KEYS, 'parameters']))}")
+                raise HomeoError(
+                    f"{where}: unknown key {key!r}; expected one of "
+                    f"{', '.join(sorted([*UNIT_KEYS, 'parameters']))}"
+                )
         if "fmu" not in u:
             raise HomeoError(f"{where}: units.{name}.fmu: missing; expected the path of an FMU")
         path = Path(u["fmu"]).expanduser()
         if not path.is_absolute():
-            path = (base_dir / path)
+            path = base_dir / path
         path = path.resolve()
         if not path.is_file():
-            raise HomeoError(f"{where}: units.{name}.fmu: file not found: {path}"
-                             + (" (build the units with `homeo fmu build`)" if "fmus/dist" in str(path) else ""))
+            raise HomeoError(
+                f"{where}: units.{name}.fmu: file not found: {path}"
+                + (" (build the units with `homeo fmu build`)" if "fmus/dist" in str(path) else "")
+            )
         u["fmu"] = str(path)
         u.setdefault("role", "controller")
         u.setdefault("wiring", "direct")
@@ -157,8 +200,10 @@ def _check_units(where, units, base_dir):
         resolved[name] = u
     controllers = [n for n, u in resolved.items() if u["role"] == "controller"]
     if len(controllers) > 1:
-        raise HomeoError(f"{where}: units: expected one unit with role 'controller', got {len(controllers)} "
-                         f"({', '.join(controllers)})")
+        raise HomeoError(
+            f"{where}: units: expected one unit with role 'controller', got {len(controllers)} "
+            f"({', '.join(controllers)})"
+        )
     return resolved
 
 
@@ -174,11 +219,15 @@ def validate(raw, where, base_dir):
     values = {k: check_value(where, k, spec, flat.get(k, spec.default)) for k, spec in SCHEMA.items()}
     ratio = values["control_interval"] / values["physics.dt"]
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise HomeoError(f"{where}: control_interval: expected a whole multiple of physics.dt "
-                         f"({values['physics.dt']!r}), got {values['control_interval']!r}")
+        raise HomeoError(
+            f"{where}: control_interval: expected a whole multiple of physics.dt "
+            f"({values['physics.dt']!r}), got {values['control_interval']!r}"
+        )
     if values["duration"] < values["control_interval"]:
-        raise HomeoError(f"{where}: duration: expected at least one control interval "
-                         f"({values['control_interval']!r} s), got {values['duration']!r}")
+        raise HomeoError(
+            f"{where}: duration: expected at least one control interval "
+            f"({values['control_interval']!r} s), got {values['duration']!r}"
+        )
     config = {}
     for k, v in values.items():
         node = config
@@ -193,6 +242,7 @@ def validate(raw, where, base_dir):
 # ---------------------------------------------------------------------------------------------
 # Loading, overriding, writing
 # ---------------------------------------------------------------------------------------------
+
 
 def parse_override(text):
     """'physics.dt=0.005' → ('physics.dt', 0.005); the value is read as TOML, else as a string."""
@@ -243,10 +293,15 @@ def load_config(path="environment.toml", overrides=(), controller=None, duration
     raw = copy.deepcopy(raw)
     if controller is not None:
         units = raw.setdefault("units", {})
-        names = [n for n, u in units.items() if isinstance(u, dict) and u.get("role", "controller") == "controller"]
+        names = [
+            n for n, u in units.items() if isinstance(u, dict) and u.get("role", "controller") == "controller"
+        ]
         name = names[0] if names else "controller"
-        units[name] = {"fmu": str(Path(controller).expanduser().resolve()), "role": "controller",
-                       "wiring": units.get(name, {}).get("wiring", "direct") if names else "direct"}
+        units[name] = {
+            "fmu": str(Path(controller).expanduser().resolve()),
+            "role": "controller",
+            "wiring": units.get(name, {}).get("wiring", "direct") if names else "direct",
+        }
     for text_kv in overrides:
         apply_override(raw, *parse_override(text_kv))
     if duration is not None:

@@ -47,27 +47,36 @@ def demo(out=None, environment=DEFAULT_ENVIRONMENT, overrides=(), duration=None,
     config = load_config(environment, overrides=overrides, duration=duration)
     from sim.run import run
 
-    return run(config, out=out, progress=progress, where=str(environment),
-               on_start=lambda folder: print(f"writing {folder}", flush=True))
+    return run(
+        config,
+        out=out,
+        progress=progress,
+        where=str(environment),
+        on_start=lambda folder: print(f"writing {folder}", flush=True),
+    )
 
 
 def describe(result):
     """A few lines a user reads after a run: where the results are and what emerged."""
     s = result.summary
-    lines = [f"run folder: {Path(result.folder).resolve()}",
-             f"  {s['steps']} control steps, {s['sim_time']:g} s simulated in {s['wall_time']:.1f} s "
-             f"(real-time factor {s['real_time_factor']:.0f}×){'' if s['complete'] else ' — INCOMPLETE'}",
-             f"  forward distance {s['distance']:+.3f} m, mean speed {s['mean_speed']:+.3f} m/s, "
-             f"joint std over the last 20 s {s['joint_std_last_20s']:.3f} (first second {s['joint_std_first_1s']:.3f})",
-             f"  coordination over {s['coordination_window'][0]:g}-{s['coordination_window'][1]:g} s: "
-             f"PC1 share {s.get('pc1_share', 0):.3f} (independent joints 0.083, one shared mode 1), "
-             f"tripod index {s.get('tripod_index', 0):+.2f} (clean tripod +2), "
-             f"dominant frequency {s.get('dominant_frequency', 0):.2f} Hz",
-             f"  upright at the end: {'no' if s['upside_down_at_end'] else 'yes'}; all values finite: "
-             f"{'yes' if s['finite'] else 'NO'}"]
+    lines = [
+        f"run folder: {Path(result.folder).resolve()}",
+        f"  {s['steps']} control steps, {s['sim_time']:g} s simulated in {s['wall_time']:.1f} s "
+        f"(real-time factor {s['real_time_factor']:.0f}×){'' if s['complete'] else ' — INCOMPLETE'}",
+        f"  forward distance {s['distance']:+.3f} m, mean speed {s['mean_speed']:+.3f} m/s, "
+        f"joint std over the last 20 s {s['joint_std_last_20s']:.3f} (first second {s['joint_std_first_1s']:.3f})",
+        f"  coordination over {s['coordination_window'][0]:g}-{s['coordination_window'][1]:g} s: "
+        f"PC1 share {s.get('pc1_share', 0):.3f} (independent joints 0.083, one shared mode 1), "
+        f"tripod index {s.get('tripod_index', 0):+.2f} (clean tripod +2), "
+        f"dominant frequency {s.get('dominant_frequency', 0):.2f} Hz",
+        f"  upright at the end: {'no' if s['upside_down_at_end'] else 'yes'}; all values finite: "
+        f"{'yes' if s['finite'] else 'NO'}",
+    ]
     for name, d in s.get("learned", {}).items():
-        lines.append(f"  unit {name}: mean diagonal of C {d['C_diag_mean']:.3f}, mean |off-diagonal| "
-                     f"{d['C_offdiag_abs_mean']:.3f}")
+        lines.append(
+            f"  unit {name}: mean diagonal of C {d['C_diag_mean']:.3f}, mean |off-diagonal| "
+            f"{d['C_offdiag_abs_mean']:.3f}"
+        )
     lines.append(f"  files: {', '.join(sorted(p.name for p in Path(result.folder).iterdir()))}")
     lines.append("  what the files are: docs/environment.md (run folder), docs/hexapod.md (what emerges)")
     return "\n".join(lines)

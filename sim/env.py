@@ -43,14 +43,22 @@ class HexapodEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, robot=RobotParams(), physics=PhysicsParams(), control_interval=0.02,
-                 max_steps=3000, render_mode=None):
+    def __init__(
+        self,
+        robot=RobotParams(),
+        physics=PhysicsParams(),
+        control_interval=0.02,
+        max_steps=3000,
+        render_mode=None,
+    ):
         if render_mode not in (None, "rgb_array"):
             raise HomeoError(f"HexapodEnv: render_mode {render_mode!r}; expected None or 'rgb_array'")
         self.substeps = int(round(control_interval / physics.dt))
         if self.substeps < 1 or abs(self.substeps * physics.dt - control_interval) > 1e-9:
-            raise HomeoError(f"HexapodEnv: control_interval {control_interval!r}: expected a whole "
-                             f"multiple of physics.dt {physics.dt!r}")
+            raise HomeoError(
+                f"HexapodEnv: control_interval {control_interval!r}: expected a whole "
+                f"multiple of physics.dt {physics.dt!r}"
+            )
         self.h, self.max_steps, self.render_mode = control_interval, int(max_steps), render_mode
         self.action_space = gym.spaces.Box(-1.0, 1.0, (N_JOINTS,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (N_JOINTS,), dtype=np.float32)
@@ -81,7 +89,13 @@ class HexapodEnv(gym.Env):
         reward = (self.hexapod.trunk_position()[0] - x0) / self.h
         terminated = self.hexapod.upside_down()
         truncated = self._k >= self.max_steps
-        return self._observe(), float(reward), bool(terminated), bool(truncated), {"trunk": self.hexapod.pose()}
+        return (
+            self._observe(),
+            float(reward),
+            bool(terminated),
+            bool(truncated),
+            {"trunk": self.hexapod.pose()},
+        )
 
     def render(self):
         if self.render_mode == "rgb_array":

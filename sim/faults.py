@@ -23,8 +23,9 @@ class UnitFault(HomeoError):
 
     def __init__(self, unit, step, t, variable, what):
         self.unit, self.step, self.t, self.variable, self.what = unit, step, t, variable, what
-        super().__init__(f"units.{unit}: {variable} {what} at step {step} (t = {t:.6g} s); "
-                         f"the run stopped there")
+        super().__init__(
+            f"units.{unit}: {variable} {what} at step {step} (t = {t:.6g} s); the run stopped there"
+        )
 
 
 class UnitLog:
@@ -48,9 +49,14 @@ class UnitLog:
         self.messages.append((int(status), text(category), text(message)))
 
     def fmi2_callbacks(self):
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy.fmi2 import calloc, free
+        from fmpy.fmi2 import (
+            calloc,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            free,
+        )
 
         def logger(env, name, status, category, message):
             self._record(status, category, message)
@@ -143,7 +149,9 @@ def check_learning(unit, step, t, names, values, shapes=None, bound=DIVERGENCE_B
                 variable = _element_name(name, shape, i - offset)
                 break
             offset += size
-    what = f"is {float(values[i])!r}" if not np.isfinite(values[i]) else f"is {values[i]:.3g}, beyond ±{bound:g}"
+    what = (
+        f"is {float(values[i])!r}" if not np.isfinite(values[i]) else f"is {values[i]:.3g}, beyond ±{bound:g}"
+    )
     raise UnitFault(unit, step, t, f"learned {variable}", f"{what}: learning diverged")
 
 

@@ -141,14 +141,15 @@ def _capsule_inertia(m, r, length):
 
 def _inertial(m, inertia, xyz="0 0 0", rpy="0 0 0"):
     ixx, iyy, izz = inertia
-    return (f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{m!r}"/>'
-            f'<inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>')
+    return (
+        f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{m!r}"/>'
+        f'<inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>'
+    )
 
 
 def _shape(kind, geometry, xyz="0 0 0", rpy="0 0 0", rgba=None):
     material = f'<material name="c{rgba}"><color rgba="{rgba}"/></material>' if rgba else ""
-    return (f'<{kind}><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{geometry}</geometry>'
-            f'{material}</{kind}>')
+    return f'<{kind}><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{geometry}</geometry>{material}</{kind}>'
 
 
 def leg_frames(p):
@@ -173,10 +174,14 @@ def hexapod_urdf(p):
     collision-only shape of the trunk (2.0 × 1.0 × 1.0 m, centre 0.65 m above the trunk centre).
     """
     L, W, H = p.trunk_length, p.trunk_width, p.trunk_height
-    parts = ['<?xml version="1.0"?>', '<robot name="hexapod">', '<link name="trunk">',
-             _inertial(p.trunk_mass, _box_inertia(p.trunk_mass, L, W, H)),
-             _shape("visual", f'<box size="{L} {W} {H}"/>', rgba="0.85 0.55 0.2 1"),
-             _shape("collision", f'<box size="{L} {W} {H}"/>')]
+    parts = [
+        '<?xml version="1.0"?>',
+        '<robot name="hexapod">',
+        '<link name="trunk">',
+        _inertial(p.trunk_mass, _box_inertia(p.trunk_mass, L, W, H)),
+        _shape("visual", f'<box size="{L} {W} {H}"/>', rgba="0.85 0.55 0.2 1"),
+        _shape("collision", f'<box size="{L} {W} {H}"/>'),
+    ]
     if p.back_box:
         parts.append(_shape("collision", '<box size="2.0 1.0 1.0"/>', xyz="0 0 0.65"))
     parts.append("</link>")
@@ -191,35 +196,60 @@ def hexapod_urdf(p):
             f'<limit lower="{-p.swing_limit!r}" upper="{p.swing_limit!r}" effort="{p.max_torque!r}" velocity="100"/>'
             "</joint>",
             f'<link name="{n}_coxa">'
-            + _inertial(coxa_m, _capsule_inertia(coxa_m, p.coxa_radius, p.coxa_length),
-                        xyz=f"{p.coxa_length / 2!r} 0 0", rpy=f"0 {math.pi / 2!r} 0")
-            + _shape("visual", f'<capsule radius="{p.coxa_radius!r}" length="{p.coxa_length!r}"/>',
-                     xyz=f"{p.coxa_length / 2!r} 0 0", rpy=f"0 {math.pi / 2!r} 0", rgba="0.3 0.3 0.35 1")
-            + _shape("collision", f'<capsule radius="{p.coxa_radius!r}" length="{p.coxa_length!r}"/>',
-                     xyz=f"{p.coxa_length / 2!r} 0 0", rpy=f"0 {math.pi / 2!r} 0")
+            + _inertial(
+                coxa_m,
+                _capsule_inertia(coxa_m, p.coxa_radius, p.coxa_length),
+                xyz=f"{p.coxa_length / 2!r} 0 0",
+                rpy=f"0 {math.pi / 2!r} 0",
+            )
+            + _shape(
+                "visual",
+                f'<capsule radius="{p.coxa_radius!r}" length="{p.coxa_length!r}"/>',
+                xyz=f"{p.coxa_length / 2!r} 0 0",
+                rpy=f"0 {math.pi / 2!r} 0",
+                rgba="0.3 0.3 0.35 1",
+            )
+            + _shape(
+                "collision",
+                f'<capsule radius="{p.coxa_radius!r}" length="{p.coxa_length!r}"/>',
+                xyz=f"{p.coxa_length / 2!r} 0 0",
+                rpy=f"0 {math.pi / 2!r} 0",
+            )
             + "</link>",
             f'<joint name="{n}_lift" type="revolute"><parent link="{n}_hip"/><child link="{n}_coxa"/>'
             '<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 -1 0"/>'
             f'<limit lower="{-p.lift_limit!r}" upper="{p.lift_limit!r}" effort="{p.max_torque!r}" velocity="100"/>'
             "</joint>",
             f'<link name="{n}_tibia">'
-            + _inertial(p.tibia_mass, _capsule_inertia(p.tibia_mass, p.tibia_radius, p.tibia_length),
-                        xyz=f"0 0 {-p.tibia_length / 2!r}")
-            + _shape("visual", f'<capsule radius="{p.tibia_radius!r}" length="{p.tibia_length!r}"/>',
-                     xyz=f"0 0 {-p.tibia_length / 2!r}", rgba="0.2 0.2 0.25 1")
-            + _shape("collision", f'<capsule radius="{p.tibia_radius!r}" length="{p.tibia_length!r}"/>',
-                     xyz=f"0 0 {-p.tibia_length / 2!r}")
+            + _inertial(
+                p.tibia_mass,
+                _capsule_inertia(p.tibia_mass, p.tibia_radius, p.tibia_length),
+                xyz=f"0 0 {-p.tibia_length / 2!r}",
+            )
+            + _shape(
+                "visual",
+                f'<capsule radius="{p.tibia_radius!r}" length="{p.tibia_length!r}"/>',
+                xyz=f"0 0 {-p.tibia_length / 2!r}",
+                rgba="0.2 0.2 0.25 1",
+            )
+            + _shape(
+                "collision",
+                f'<capsule radius="{p.tibia_radius!r}" length="{p.tibia_length!r}"/>',
+                xyz=f"0 0 {-p.tibia_length / 2!r}",
+            )
             + "</link>",
         ]
         if p.knee == "spring":
             parts.append(
                 f'<joint name="{n}_knee" type="revolute"><parent link="{n}_coxa"/><child link="{n}_tibia"/>'
                 f'<origin xyz="{p.coxa_length!r} 0 0"/><axis xyz="0 -1 0"/>'
-                f'<limit lower="{-p.knee_limit!r}" upper="{p.knee_limit!r}" effort="100" velocity="100"/></joint>')
+                f'<limit lower="{-p.knee_limit!r}" upper="{p.knee_limit!r}" effort="100" velocity="100"/></joint>'
+            )
         else:
             parts.append(
                 f'<joint name="{n}_knee" type="fixed"><parent link="{n}_coxa"/><child link="{n}_tibia"/>'
-                f'<origin xyz="{p.coxa_length!r} 0 0"/></joint>')
+                f'<origin xyz="{p.coxa_length!r} 0 0"/></joint>'
+            )
     parts.append("</robot>")
     return "\n".join(parts)
 
@@ -227,6 +257,7 @@ def hexapod_urdf(p):
 # ---------------------------------------------------------------------------------------------
 # The world
 # ---------------------------------------------------------------------------------------------
+
 
 class Hexapod:
     """The hexapod standing on a plane in its own headless PyBullet client.
@@ -250,8 +281,12 @@ class Hexapod:
     def _build(self, fixed_base):
         c, ph, rb = self.client, self.physics, self.robot
         c.resetSimulation()
-        c.setPhysicsEngineParameter(fixedTimeStep=ph.dt, numSolverIterations=ph.solver_iterations,
-                                    numSubSteps=0, deterministicOverlappingPairs=1)
+        c.setPhysicsEngineParameter(
+            fixedTimeStep=ph.dt,
+            numSolverIterations=ph.solver_iterations,
+            numSubSteps=0,
+            deterministicOverlappingPairs=1,
+        )
         c.setGravity(0, 0, ph.gravity)
         c.setAdditionalSearchPath(pybullet_data.getDataPath())
         # The floor: an infinite GEOM_PLANE collides (pybullet_data's plane.urdf collides as a
@@ -265,8 +300,12 @@ class Hexapod:
             with os.fdopen(fd, "w") as f:
                 f.write(hexapod_urdf(rb))
             foot = -rb.hip_z + rb.tibia_length + rb.tibia_radius
-            self.body = c.loadURDF(path, [0, 0, foot + (0.3 if fixed_base else 0.005)],
-                                   useFixedBase=fixed_base, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+            self.body = c.loadURDF(
+                path,
+                [0, 0, foot + (0.3 if fixed_base else 0.005)],
+                useFixedBase=fixed_base,
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+            )
         finally:
             os.remove(path)
         names = {c.getJointInfo(self.body, j)[1].decode(): j for j in range(c.getNumJoints(self.body))}
@@ -277,8 +316,9 @@ class Hexapod:
         for link in range(-1, c.getNumJoints(self.body)):
             c.changeDynamics(self.body, link, lateralFriction=ph.friction)
         if self.knees:  # passive springs: switch the default velocity motor off, torques each step
-            c.setJointMotorControlArray(self.body, self.knees, pybullet.VELOCITY_CONTROL,
-                                        forces=[0.0] * N_LEGS)
+            c.setJointMotorControlArray(
+                self.body, self.knees, pybullet.VELOCITY_CONTROL, forces=[0.0] * N_LEGS
+            )
         self._kp = [rb.servo_rate * ph.dt] * N_JOINTS
         self._kd = [1.0] * N_JOINTS
         self._force = [rb.max_torque] * N_JOINTS
@@ -287,13 +327,20 @@ class Hexapod:
     def _bind_fast_calls(self):
         """The calls made every step, bound once to this client (skips BulletClient's lookup)."""
         cid = self.client._client
-        self._get_joint_states = functools.partial(pybullet.getJointStates, self.body, self.joints,
-                                                   physicsClientId=cid)
-        self._get_base = functools.partial(pybullet.getBasePositionAndOrientation, self.body,
-                                           physicsClientId=cid)
+        self._get_joint_states = functools.partial(
+            pybullet.getJointStates, self.body, self.joints, physicsClientId=cid
+        )
+        self._get_base = functools.partial(
+            pybullet.getBasePositionAndOrientation, self.body, physicsClientId=cid
+        )
         self._euler = functools.partial(pybullet.getEulerFromQuaternion, physicsClientId=cid)
-        self._motor = functools.partial(pybullet.setJointMotorControlArray, self.body, self.joints,
-                                        pybullet.POSITION_CONTROL, physicsClientId=cid)
+        self._motor = functools.partial(
+            pybullet.setJointMotorControlArray,
+            self.body,
+            self.joints,
+            pybullet.POSITION_CONTROL,
+            physicsClientId=cid,
+        )
         self._step_simulation = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
 
     def joint_angles(self):
@@ -319,8 +366,12 @@ class Hexapod:
         np.minimum(y, 1.0, out=t)
         np.maximum(t, -1.0, out=t)
         np.multiply(t, self._limits, out=t)
-        self._motor(targetPositions=self._targets.tolist(), positionGains=self._kp,
-                    velocityGains=self._kd, forces=self._force)
+        self._motor(
+            targetPositions=self._targets.tolist(),
+            positionGains=self._kp,
+            velocityGains=self._kd,
+            forces=self._force,
+        )
 
     def step(self):
         """Advance physics by one dt (applying the passive knee springs first if there are any)."""
@@ -328,8 +379,7 @@ class Hexapod:
             rb = self.robot
             states = self.client.getJointStates(self.body, self.knees)
             tau = [-rb.knee_stiffness * q - rb.knee_damping * qd for q, qd, *_ in states]
-            self.client.setJointMotorControlArray(self.body, self.knees, pybullet.TORQUE_CONTROL,
-                                                  forces=tau)
+            self.client.setJointMotorControlArray(self.body, self.knees, pybullet.TORQUE_CONTROL, forces=tau)
         self._step_simulation()
 
     def trunk_position(self):
@@ -364,12 +414,23 @@ class Hexapod:
         """An RGB frame (height × width × 3, uint8) from the headless renderer, following the trunk."""
         c = self.client
         target = self.trunk_position()
-        view = c.computeViewMatrixFromYawPitchRoll(cameraTargetPosition=[target[0], target[1], 0.3],
-                                                   distance=2.6, yaw=35.0, pitch=-25.0, roll=0.0,
-                                                   upAxisIndex=2)
+        view = c.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=[target[0], target[1], 0.3],
+            distance=2.6,
+            yaw=35.0,
+            pitch=-25.0,
+            roll=0.0,
+            upAxisIndex=2,
+        )
         proj = c.computeProjectionMatrixFOV(fov=50.0, aspect=width / height, nearVal=0.05, farVal=20.0)
-        img = c.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER,
-                               flags=pybullet.ER_NO_SEGMENTATION_MASK)
+        img = c.getCameraImage(
+            width,
+            height,
+            view,
+            proj,
+            renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+        )
         return np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
 
     def close(self):

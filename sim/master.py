@@ -16,7 +16,6 @@ Before t0 the robot has settled at rest with y = 0.
 import math
 
 import numpy as np
-
 from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
@@ -25,9 +24,15 @@ from sim.hexapod import N_JOINTS
 from sim.wiring import wiring_matrices
 
 POSE = ("px", "py", "pz", "roll", "pitch", "yaw")
-COLUMNS = (("t",) + tuple(f"x{i}" for i in range(1, N_JOINTS + 1))
-           + tuple(f"q{i}" for i in range(1, N_JOINTS + 1))
-           + tuple(f"y{i}" for i in range(1, N_JOINTS + 1)) + ("r",) + POSE + ("up",))
+COLUMNS = (
+    ("t",)
+    + tuple(f"x{i}" for i in range(1, N_JOINTS + 1))
+    + tuple(f"q{i}" for i in range(1, N_JOINTS + 1))
+    + tuple(f"y{i}" for i in range(1, N_JOINTS + 1))
+    + ("r",)
+    + POSE
+    + ("up",)
+)
 _X = slice(1, 13)
 _Q = slice(13, 25)
 _XQ = slice(1, 25)
@@ -63,8 +68,7 @@ class Master:
             raise HomeoError(f"control interval {h!r}: expected a whole multiple of physics.dt {dt!r}")
         self.units, self.controller = [], None
         for unit, wiring in units:
-            S, M = wiring_matrices(wiring, unit.n_inputs, unit.n_outputs,
-                                   where=f"units.{unit.name}")
+            S, M = wiring_matrices(wiring, unit.n_inputs, unit.n_outputs, where=f"units.{unit.name}")
             identity = wiring == "direct"
             self.units.append((unit, None if identity else S))
             if unit.role == "controller":
@@ -166,11 +170,11 @@ class Master:
                 if on_step is not None:
                     on_step(i)
                 if on_block is not None and self.completed - start >= block:
-                    on_block(rows[start:self.completed])
+                    on_block(rows[start : self.completed])
                     start = self.completed
         finally:
             if on_block is not None and start < self.completed:
-                on_block(rows[start:self.completed])
+                on_block(rows[start : self.completed])
         return rows
 
 

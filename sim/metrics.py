@@ -40,7 +40,7 @@ def tripod_index(q):
     q = np.asarray(q, dtype=float)
     swing = q[:, [swing_index(leg) for leg in range(N_LEGS)]]
     swing = swing - swing.mean(axis=0)
-    norm = np.sqrt((swing ** 2).sum(axis=0))
+    norm = np.sqrt((swing**2).sum(axis=0))
     corr = np.zeros((N_LEGS, N_LEGS))
     ok = norm > 0
     corr[np.ix_(ok, ok)] = (swing[:, ok].T @ swing[:, ok]) / np.outer(norm[ok], norm[ok])
@@ -61,5 +61,8 @@ def dominant_frequency(q, dt):
 
 def coordination(q, dt):
     """All three numbers in a dict (keys pc1_share, tripod_index, dominant_frequency)."""
-    return {"pc1_share": pc1_share(q), "tripod_index": tripod_index(q),
-            "dominant_frequency": dominant_frequency(q, dt)}
+    return {
+        "pc1_share": pc1_share(q),
+        "tripod_index": tripod_index(q),
+        "dominant_frequency": dominant_frequency(q, dt),
+    }

@@ -15,9 +15,14 @@ def plot_reward(result, ax):
     w = max(1, int(round(1.0 / h)))
     ax.plot(t, r, lw=0.3, color="0.7", label="r per control step")
     if len(r) >= w:
-        ax.plot(t[w - 1:], np.convolve(r, np.ones(w) / w, mode="valid"), lw=1.2, label="1 s mean")
-    ax.axhline(result.summary["mean_speed"], color="k", ls="--", lw=0.8,
-               label=f"mean speed {result.summary['mean_speed']:.3f} m/s")
+        ax.plot(t[w - 1 :], np.convolve(r, np.ones(w) / w, mode="valid"), lw=1.2, label="1 s mean")
+    ax.axhline(
+        result.summary["mean_speed"],
+        color="k",
+        ls="--",
+        lw=0.8,
+        label=f"mean speed {result.summary['mean_speed']:.3f} m/s",
+    )
     ax.set(xlabel="time (s)", ylabel="forward speed (m/s)", title="reward")
     ax.legend(loc="upper right", fontsize=8)
 
@@ -40,9 +45,11 @@ def plot_legs(result, fig, seconds=10.0):
     axes[1, 0].set_ylabel("lift")
     axes[0, 0].legend(fontsize=7, loc="lower left")
     s = result.summary
-    fig.suptitle(f"joint angles, last {seconds:g} s — PC1 share {s.get('pc1_share', 0):.2f}, "
-                 f"tripod index {s.get('tripod_index', 0):.2f}, dominant {s.get('dominant_frequency', 0):.2f} Hz",
-                 fontsize=10)
+    fig.suptitle(
+        f"joint angles, last {seconds:g} s — PC1 share {s.get('pc1_share', 0):.2f}, "
+        f"tripod index {s.get('tripod_index', 0):.2f}, dominant {s.get('dominant_frequency', 0):.2f} Hz",
+        fontsize=10,
+    )
 
 
 def plot_matrix(C, ax, title):

@@ -44,8 +44,20 @@ class Record:
         return float((self.trunk[-1, 0] - self.trunk[k, 0]) / (self.t[-1] - self.t[k]))
 
 
-def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers=(), hooks=(),
-            wiring="direct", keep_rows=False, robot=RobotParams(), physics=PhysicsParams()):
+def rollout(
+    controller,
+    seconds,
+    seed,
+    *,
+    control_every=2,
+    noise=0.05,
+    observers=(),
+    hooks=(),
+    wiring="direct",
+    keep_rows=False,
+    robot=RobotParams(),
+    physics=PhysicsParams(),
+):
     """Run `controller` for `seconds` of simulated time; return a `Record`.
 
     `controller` is a unit (FMU or Python, anything the master steps) or any object with
@@ -60,8 +72,7 @@ def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers
     steps = int(round(seconds / h))
     feet = np.zeros((steps, len(FEET)))
     with Hexapod(robot, physics) as bot:
-        master = Master(bot, [(unit, wiring)], h, noise_std=noise,
-                        noise_rng=np.random.default_rng(seed))
+        master = Master(bot, [(unit, wiring)], h, noise_std=noise, noise_rng=np.random.default_rng(seed))
         rows = np.zeros((steps + 1, len(COLUMNS)))
 
         def before(k):
@@ -83,8 +94,17 @@ def rollout(controller, seconds, seed, *, control_every=2, noise=0.05, observers
         last = np.array(bot.trunk_position())
     r = np.append(rows[1:steps, _R], (last[0] - rows[steps - 1, _POSE][0]) / h) if steps else np.zeros(0)
     trunk = np.vstack([rows[1:steps, _POSE][:, :3], last]) if steps else np.zeros((0, 3))
-    rec = Record(h, np.arange(steps) * h, rows[:steps, _X].copy(), rows[:steps, _Y].copy(), r, trunk,
-                 rows[:steps, _UP].copy(), feet, rows[:steps] if keep_rows else None)
+    rec = Record(
+        h,
+        np.arange(steps) * h,
+        rows[:steps, _X].copy(),
+        rows[:steps, _Y].copy(),
+        r,
+        trunk,
+        rows[:steps, _UP].copy(),
+        feet,
+        rows[:steps] if keep_rows else None,
+    )
     for obs in observers:
         if steps:
             obs(steps - 1, rec.x[-1], rec.y[-1], rec.r[-1])

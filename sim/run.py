@@ -69,16 +69,18 @@ def component_seeds(config):
     """The root SeedSequence spawned per component: (noise SeedSequence, {unit name: 32-bit seed})."""
     root = np.random.SeedSequence(config["seed"])
     children = root.spawn(1 + len(config["units"]))
-    unit_seeds = {name: int(child.generate_state(1, dtype=np.uint32)[0] & 0x7FFFFFFF)
-                  for name, child in zip(config["units"], children[1:])}
+    unit_seeds = {
+        name: int(child.generate_state(1, dtype=np.uint32)[0] & 0x7FFFFFFF)
+        for name, child in zip(config["units"], children[1:])
+    }
     return children[0], unit_seeds
 
 
 def _versions():
+    from importlib.metadata import PackageNotFoundError, version
+
     import fmpy
     import pybullet  # noqa: F401
-
-    from importlib.metadata import PackageNotFoundError, version
 
     def v(name):
         try:
@@ -86,8 +88,14 @@ def _versions():
         except PackageNotFoundError:
             return None
 
-    return {"homeo": v("homeo"), "python": platform.python_version(), "numpy": np.__version__,
-            "pybullet": v("pybullet"), "fmpy": fmpy.__version__, "platform": platform.platform()}
+    return {
+        "homeo": v("homeo"),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pybullet": v("pybullet"),
+        "fmpy": fmpy.__version__,
+        "platform": platform.platform(),
+    }
 
 
 def new_run_folder(config, root=None):
@@ -108,8 +116,20 @@ def load_units(config, unit_seeds, where):
     units = []
     try:
         for name, u in config["units"].items():
-            units.append((FmuUnit(name, u["fmu"], u["parameters"], role=u["role"], seed=unit_seeds[name],
-                                  where=where, h=config["control_interval"]), u["wiring"]))
+            units.append(
+                (
+                    FmuUnit(
+                        name,
+                        u["fmu"],
+                        u["parameters"],
+                        role=u["role"],
+                        seed=unit_seeds[name],
+                        where=where,
+                        h=config["control_interval"],
+                    ),
+                    u["wiring"],
+                )
+            )
     except Exception:
         for unit, _ in units:
             unit.close()
@@ -122,12 +142,12 @@ def summarise(config, rows, final_pose, wall_time, steps_planned):
     h = config["control_interval"]
     steps = rows.shape[0]
     sim_time = steps * h
-    q = rows[:, COLUMNS.index("q1"):COLUMNS.index("q12") + 1]
+    q = rows[:, COLUMNS.index("q1") : COLUMNS.index("q12") + 1]
     px0 = rows[0, COLUMNS.index("px")] if steps else 0.0
     distance = (final_pose[0] - px0) if steps else 0.0
-    half = rows[steps // 2:]
-    last = rows[max(0, steps - int(round(20.0 / h))):]
-    q_last = last[:, COLUMNS.index("q1"):COLUMNS.index("q12") + 1]
+    half = rows[steps // 2 :]
+    last = rows[max(0, steps - int(round(20.0 / h))) :]
+    q_last = last[:, COLUMNS.index("q1") : COLUMNS.index("q12") + 1]
     up = rows[:, COLUMNS.index("up")]
     summary = {
         "mean_speed": distance / sim_time if sim_time > 0 else 0.0,
@@ -141,7 +161,7 @@ def summarise(config, rows, final_pose, wall_time, steps_planned):
         "control_rate": 1.0 / h,
         "lateral_drift": (final_pose[1] - rows[0, COLUMNS.index("py")]) if steps else 0.0,
         "joint_std_last_20s": float(np.mean(np.std(q_last, axis=0))) if steps else 0.0,
-        "joint_std_first_1s": float(np.mean(np.std(q[:int(round(1.0 / h))], axis=0))) if steps else 0.0,
+        "joint_std_first_1s": float(np.mean(np.std(q[: int(round(1.0 / h))], axis=0))) if steps else 0.0,
         "finite": bool(np.all(np.isfinite(rows))),
         "upside_down_at_end": bool(final_pose[-1] < 0.0),
         "min_up": float(np.min(up)) if steps else 1.0,
@@ -149,7 +169,7 @@ def summarise(config, rows, final_pose, wall_time, steps_planned):
         "coordination_window": [float(half[0, 0]), float(rows[-1, 0] + h)] if steps else [0.0, 0.0],
     }
     if steps >= 4:
-        summary.update(coordination(half[:, COLUMNS.index("q1"):COLUMNS.index("q12") + 1], h))
+        summary.update(coordination(half[:, COLUMNS.index("q1") : COLUMNS.index("q12") + 1], h))
     return summary
 
 
@@ -169,8 +189,10 @@ def _describe_learned(learned):
         if "C" in mats and mats["C"].ndim == 2:
             C = mats["C"]
             off = C[~np.eye(*C.shape, dtype=bool)] if C.shape[0] == C.shape[1] else C.ravel()
-            out[name] = {"C_diag_mean": float(np.mean(np.diag(C))),
-                         "C_offdiag_abs_mean": float(np.mean(np.abs(off))) if off.size else 0.0}
+            out[name] = {
+                "C_diag_mean": float(np.mean(np.diag(C))),
+                "C_offdiag_abs_mean": float(np.mean(np.abs(off))) if off.size else 0.0,
+            }
     return out
 
 
@@ -206,8 +228,13 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
     csv = None
     try:
         hexapod = Hexapod(robot_params(config), physics_params(config))
-        master = Master(hexapod, units, h, noise_std=config["robot"]["sensor_noise"],
-                        noise_rng=np.random.default_rng(noise_ss))
+        master = Master(
+            hexapod,
+            units,
+            h,
+            noise_std=config["robot"]["sensor_noise"],
+            noise_rng=np.random.default_rng(noise_ss),
+        )
         k0 = 0
         frames = []
         if resume is not None:
@@ -217,25 +244,40 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 if frame_every and i % frame_every == 0:
                     frames.append(hexapod.render(*gif_size))
 
-            before = restore(folder, load_checkpoint(folder), master, units, physics=resume,
-                             on_replay=render_replayed)
+            before = restore(
+                folder, load_checkpoint(folder), master, units, physics=resume, on_replay=render_replayed
+            )
             k0 = before.shape[0]
             csv = _reopen_csv(Path(folder) / "timeseries.csv", k0)
         elif folder is not None:
             folder = Path(folder)
             folder.mkdir(parents=True, exist_ok=True)
             (folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
-            meta = {"versions": _versions(), "seed": config["seed"],
-                    "seeds": {"sensor_noise": {"entropy": config["seed"], "spawn_key": list(noise_ss.spawn_key)},
-                              **{f"units.{n}.seed": unit.parameters.get("seed", s)
-                                 for (unit, _), (n, s) in zip(units, unit_seeds.items())}},
-                    "units": {u.name: {"fmu": str(u.path), "sha256": u.info.sha256,
-                                       "fmi_version": u.info.fmi_version,
-                                       "model_identifier": u.info.model_identifier,
-                                       "role": u.role, "wiring": w, "parameters": u.parameters}
-                              for u, w in units},
-                    "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                    "command": sys.argv}
+            meta = {
+                "versions": _versions(),
+                "seed": config["seed"],
+                "seeds": {
+                    "sensor_noise": {"entropy": config["seed"], "spawn_key": list(noise_ss.spawn_key)},
+                    **{
+                        f"units.{n}.seed": unit.parameters.get("seed", s)
+                        for (unit, _), (n, s) in zip(units, unit_seeds.items())
+                    },
+                },
+                "units": {
+                    u.name: {
+                        "fmu": str(u.path),
+                        "sha256": u.info.sha256,
+                        "fmi_version": u.info.fmi_version,
+                        "model_identifier": u.info.model_identifier,
+                        "role": u.role,
+                        "wiring": w,
+                        "parameters": u.parameters,
+                    }
+                    for u, w in units
+                },
+                "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                "command": sys.argv,
+            }
             (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
             csv = open(folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
             csv.write(",".join(COLUMNS) + "\n")
@@ -269,8 +311,14 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         error = None
         try:
             with StopSignals() as stop:
-                master.run(steps - k0, rows[k0:], on_block=write_block if csv else None,
-                           block=max(1, int(round(1.0 / h))), on_step=on_step, should_stop=stop.requested)
+                master.run(
+                    steps - k0,
+                    rows[k0:],
+                    on_block=write_block if csv else None,
+                    block=max(1, int(round(1.0 / h))),
+                    on_step=on_step,
+                    should_stop=stop.requested,
+                )
             if stop.signum is not None and master.k < steps:  # a signal after the last step changes nothing
                 if csv is not None:
                     csv.flush()
@@ -284,7 +332,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             cpu = time.thread_time() - cpu_start - render_time[1]
             if bar is not None:
                 bar.close()
-            done = rows[:k0 + master.completed]
+            done = rows[: k0 + master.completed]
             final = (*hexapod.pose(), hexapod.up_z())
             summary = summarise(config, done, final, wall, steps)
             summary["render_time"] = render_time[0]
@@ -305,15 +353,21 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 if error is not None:
                     (folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
                     if learned:  # the learned matrices as they were when the run stopped
-                        np.savez(folder / "learned.npz",
-                                 **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()})
-        result = RunResult(config=config, rows=done, summary=summary, learned=learned, frames=frames,
-                           folder=folder)
+                        np.savez(
+                            folder / "learned.npz",
+                            **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()},
+                        )
+        result = RunResult(
+            config=config, rows=done, summary=summary, learned=learned, frames=frames, folder=folder
+        )
         if resume is not None:
             shutil.rmtree(Path(folder) / CHECKPOINT, ignore_errors=True)  # used up: the run is complete
         if folder is not None:
             if learned:
-                np.savez(folder / "learned.npz", **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()})
+                np.savez(
+                    folder / "learned.npz",
+                    **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()},
+                )
             if out["plots"]:
                 from sim.plots import plot_run
 
@@ -338,7 +392,7 @@ def _reopen_csv(path, k):
         raise HomeoError(f"{path}: {len(lines) - 1} rows, expected at least {k} (the checkpointed step)")
     if len(lines) > k + 1:
         with open(path, "w", encoding="utf-8", newline="\n") as f:
-            f.writelines(lines[:k + 1])
+            f.writelines(lines[: k + 1])
     return open(path, "a", encoding="utf-8", newline="\n")
 
 
@@ -351,8 +405,9 @@ def resume_run(folder, progress=None, physics="replay"):
         raise HomeoError(f"{folder}: no config.toml; expected the run folder of an interrupted `homeo run`")
     load_checkpoint(folder)
     where = str(folder / "config.toml")
-    return run_environment(load_config(folder / "config.toml"), folder, progress=progress, where=where,
-                           resume=physics)
+    return run_environment(
+        load_config(folder / "config.toml"), folder, progress=progress, where=where, resume=physics
+    )
 
 
 def write_gif(frames, path, frame_seconds):
@@ -360,8 +415,14 @@ def write_gif(frames, path, frame_seconds):
     from PIL import Image
 
     images = [Image.fromarray(f) for f in frames]
-    images[0].save(path, save_all=True, append_images=images[1:],
-                   duration=max(20, int(round(1000 * frame_seconds))), loop=0, optimize=False)
+    images[0].save(
+        path,
+        save_all=True,
+        append_images=images[1:],
+        duration=max(20, int(round(1000 * frame_seconds))),
+        loop=0,
+        optimize=False,
+    )
     return path
 
 
@@ -388,5 +449,14 @@ def check_config_units(config, where="environment.toml"):
         unit.close()
 
 
-__all__ = ["RunResult", "run", "run_environment", "resume_run", "component_seeds", "summarise", "write_gif",
-           "new_run_folder", "HomeoError"]
+__all__ = [
+    "RunResult",
+    "run",
+    "run_environment",
+    "resume_run",
+    "component_seeds",
+    "summarise",
+    "write_gif",
+    "new_run_folder",
+    "HomeoError",
+]

@@ -58,15 +58,21 @@ class SoakResult:
 
     def table(self):
         lines = ["  sim time (s)   RSS (MiB)   CPU (s)   wall (s)   real-time factor CPU / wall"]
-        for t, m, c, w, fc, fw in zip(self.sim_time, self.rss, self.cpu, self.wall, self.rtf(), self.rtf("wall")):
+        for t, m, c, w, fc, fw in zip(
+            self.sim_time, self.rss, self.cpu, self.wall, self.rtf(), self.rtf("wall")
+        ):
             lines.append(f"  {t:12.0f}   {m:9.1f}   {c:7.2f}   {w:8.2f}   {fc:10.1f} / {fw:.1f}")
         r, rw = self.rtf(), self.rtf("wall")
-        lines.append(f"RSS growth after the first block: {self.growth_mb():+.2f} MiB over "
-                     f"{self.sim_time[-1] - self.sim_time[0]:.0f} simulated s; all values finite: "
-                     f"{'yes' if self.finite else 'NO'}")
-        lines.append(f"real-time factor (CPU): min {r.min():.1f}, median {np.median(r):.1f}, max {r.max():.1f}, "
-                     f"last/first {r[-1] / r[0]:.2f}; (wall clock, depends on machine load): median "
-                     f"{np.median(rw):.1f}, min {rw.min():.1f}")
+        lines.append(
+            f"RSS growth after the first block: {self.growth_mb():+.2f} MiB over "
+            f"{self.sim_time[-1] - self.sim_time[0]:.0f} simulated s; all values finite: "
+            f"{'yes' if self.finite else 'NO'}"
+        )
+        lines.append(
+            f"real-time factor (CPU): min {r.min():.1f}, median {np.median(r):.1f}, max {r.max():.1f}, "
+            f"last/first {r[-1] / r[0]:.2f}; (wall clock, depends on machine load): median "
+            f"{np.median(rw):.1f}, min {rw.min():.1f}"
+        )
         return "\n".join(lines)
 
 
@@ -85,8 +91,13 @@ def soak(config, duration, sample=60.0, csv_path=None, where="environment.toml")
     result = SoakResult(h=h)
     try:
         hexapod = Hexapod(robot_params(config), physics_params(config))
-        master = Master(hexapod, units, h, noise_std=config["robot"]["sensor_noise"],
-                        noise_rng=np.random.default_rng(noise_ss))
+        master = Master(
+            hexapod,
+            units,
+            h,
+            noise_std=config["robot"]["sensor_noise"],
+            noise_rng=np.random.default_rng(noise_ss),
+        )
         rows = np.zeros((block, len(COLUMNS)))
         with open(csv_path, "w", encoding="utf-8") as csv:
             csv.write(",".join(COLUMNS) + "\n")
@@ -119,8 +130,11 @@ def main(argv=None):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = p.parse_args(argv)
     config = load_config(a.config, overrides=a.set)
-    print(f"soak: {a.config}, {a.duration:g} s simulated at h = {config['control_interval']} s, "
-          f"units {', '.join('/'.join(Path(u['fmu']).parts[-2:]) for u in config['units'].values())}", flush=True)
+    print(
+        f"soak: {a.config}, {a.duration:g} s simulated at h = {config['control_interval']} s, "
+        f"units {', '.join('/'.join(Path(u['fmu']).parts[-2:]) for u in config['units'].values())}",
+        flush=True,
+    )
     r = soak(config, a.duration, a.sample, where=a.config)
     print(r.table())
     return 0 if r.finite else 1

@@ -34,11 +34,15 @@ def open_executor(workers=1, scheduler=None):
         try:
             from distributed import Client
         except ImportError:
-            raise HomeoError("--scheduler needs the 'distributed' package (pip install distributed)") from None
+            raise HomeoError(
+                "--scheduler needs the 'distributed' package (pip install distributed)"
+            ) from None
         try:
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as e:
-            raise HomeoError(f"--scheduler {scheduler}: could not connect to a Dask scheduler ({e})") from None
+            raise HomeoError(
+                f"--scheduler {scheduler}: could not connect to a Dask scheduler ({e})"
+            ) from None
         try:
             yield client.get_executor(pure=False)
         finally:
@@ -50,8 +54,9 @@ def open_executor(workers=1, scheduler=None):
     saved = os.environ.get("OMP_NUM_THREADS")
     os.environ["OMP_NUM_THREADS"] = "1"  # inherited by the spawned workers before numpy loads
     try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_init_worker) as pool:
+        with ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
+        ) as pool:
             yield pool
     finally:
         if saved is None:
@@ -141,19 +146,33 @@ def bench_sweep(tasks=8, seconds=40.0, repeats=2):
             results = [r for _, r in timed]
             if reference is None:
                 reference = results
-            same = same and all(np.array_equal(a.v5, b.v5) and np.array_equal(a.W_A_final, b.W_A_final)
-                                for a, b in zip(reference, results))
+            same = same and all(
+                np.array_equal(a.v5, b.v5) and np.array_equal(a.W_A_final, b.W_A_final)
+                for a, b in zip(reference, results)
+            )
     r1, r2 = statistics.median(rates[1]), statistics.median(rates[2])
-    return {"tasks": len(work), "sim_seconds_per_task": seconds, "repeats": int(repeats),
-            "rate_1": r1, "rate_2": r2, "speedup": r2 / r1, "identical_results": same,
-            "cpu_per_run_1": statistics.median(cpu[1]), "cpu_per_run_2": statistics.median(cpu[2]),
-            "cpus": os.cpu_count(), "load_before": load_before, "load_after": os.getloadavg()}
+    return {
+        "tasks": len(work),
+        "sim_seconds_per_task": seconds,
+        "repeats": int(repeats),
+        "rate_1": r1,
+        "rate_2": r2,
+        "speedup": r2 / r1,
+        "identical_results": same,
+        "cpu_per_run_1": statistics.median(cpu[1]),
+        "cpu_per_run_2": statistics.median(cpu[2]),
+        "cpus": os.cpu_count(),
+        "load_before": load_before,
+        "load_after": os.getloadavg(),
+    }
 
 
 def format_bench_sweep(b):
-    return (f"sweep: {b['tasks']} runs of {b['sim_seconds_per_task']:g} s simulated (condition H), "
-            f"1 and 2 workers alternately, median of {b['repeats']}\n"
-            f"  1 worker  {b['rate_1']:.3f} runs/s ({b['cpu_per_run_1']:.2f} CPU s per run)\n"
-            f"  2 workers {b['rate_2']:.3f} runs/s ({b['cpu_per_run_2']:.2f} CPU s per run)\n"
-            f"  speed-up {b['speedup']:.2f}× (target ≥ 1.7×); results identical: {b['identical_results']}\n"
-            f"  {b['cpus']} CPUs; load average before {b['load_before'][0]:.2f}, after {b['load_after'][0]:.2f}")
+    return (
+        f"sweep: {b['tasks']} runs of {b['sim_seconds_per_task']:g} s simulated (condition H), "
+        f"1 and 2 workers alternately, median of {b['repeats']}\n"
+        f"  1 worker  {b['rate_1']:.3f} runs/s ({b['cpu_per_run_1']:.2f} CPU s per run)\n"
+        f"  2 workers {b['rate_2']:.3f} runs/s ({b['cpu_per_run_2']:.2f} CPU s per run)\n"
+        f"  speed-up {b['speedup']:.2f}× (target ≥ 1.7×); results identical: {b['identical_results']}\n"
+        f"  {b['cpus']} CPUs; load average before {b['load_before'][0]:.2f}, after {b['load_after'][0]:.2f}"
+    )

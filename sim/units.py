@@ -26,8 +26,18 @@ from sim.faults import UnitLog
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _UINT_P = ctypes.POINTER(ctypes.c_uint32)
 _FLOAT_TYPES = ("Real", "Float64")
-_INT_TYPES = ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64",
-              "Enumeration")
+_INT_TYPES = (
+    "Integer",
+    "Int8",
+    "UInt8",
+    "Int16",
+    "UInt16",
+    "Int32",
+    "UInt32",
+    "Int64",
+    "UInt64",
+    "Enumeration",
+)
 
 
 class Port:
@@ -49,7 +59,9 @@ def _find_port(md, sym, causality):
         size = int(np.prod(v.shape)) if v.shape else 1
         return Port([v.valueReference], size)
     refs, k = [], 1
-    while (v := by_name.get(f"{sym}[{k}]")) is not None and v.causality == causality and v.type in _FLOAT_TYPES:
+    while (
+        (v := by_name.get(f"{sym}[{k}]")) is not None and v.causality == causality and v.type in _FLOAT_TYPES
+    ):
         refs.append(v.valueReference)
         k += 1
     return Port(refs, len(refs)) if refs else None
@@ -92,8 +104,7 @@ class FmuUnit:
     units that count their own time, like TripodPattern, then keep the master's clock).
     """
 
-    def __init__(self, name, path, parameters=None, role="controller", seed=None, t0=0.0, where=None,
-                 h=None):
+    def __init__(self, name, path, parameters=None, role="controller", seed=None, t0=0.0, where=None, h=None):
         self.name, self.path, self.role = name, Path(path), role
         self.where = where or str(path)
         self._dir = Path(tempfile.mkdtemp(prefix=f"homeo_{name}_"))
@@ -104,8 +115,10 @@ class FmuUnit:
                 self.md = read_model_description(str(self._dir))
             except Exception as e:  # FMPy's validation of the modelDescription
                 first = str(e).strip().splitlines()
-                raise HomeoError(f"{self.path}: modelDescription.xml refused by FMPy: "
-                                 f"{' '.join(s.strip('- ') for s in first[1:3] or first)}") from None
+                raise HomeoError(
+                    f"{self.path}: modelDescription.xml refused by FMPy: "
+                    f"{' '.join(s.strip('- ') for s in first[1:3] or first)}"
+                ) from None
             self.fmi3 = self.info.fmi_version == "3.0"
             self.x = _find_port(self.md, "x", "input")
             self.y = _find_port(self.md, "y", "output")
@@ -126,8 +139,11 @@ class FmuUnit:
 
     def tunable_parameters(self):
         """name → ModelVariable of the unit's parameters that may be set before initialisation."""
-        return {v.name: v for v in self.md.modelVariables
-                if v.causality == "parameter" and v.variability in ("fixed", "tunable")}
+        return {
+            v.name: v
+            for v in self.md.modelVariables
+            if v.causality == "parameter" and v.variability in ("fixed", "tunable")
+        }
 
     def _check_parameters(self, given, seed, h=None):
         params = self.tunable_parameters()
@@ -136,8 +152,10 @@ class FmuUnit:
             full = f"units.{self.name}.parameters.{key}"
             v = params.get(key)
             if v is None:
-                raise HomeoError(f"{self.where}: {full}: {self.path.name} has no such tunable parameter; "
-                                 f"expected one of {', '.join(sorted(params)) or '(none)'}")
+                raise HomeoError(
+                    f"{self.where}: {full}: {self.path.name} has no such tunable parameter; "
+                    f"expected one of {', '.join(sorted(params)) or '(none)'}"
+                )
             if v.type == "Boolean":
                 if not isinstance(value, (bool, int)) or value not in (0, 1):
                     raise HomeoError(f"{self.where}: {full}: expected true or false, got {value!r}")
@@ -150,8 +168,10 @@ class FmuUnit:
             lo = float(v.min) if v.min is not None else -np.inf
             hi = float(v.max) if v.max is not None else np.inf
             if not (np.isfinite(value) and lo <= value <= hi):
-                raise HomeoError(f"{self.where}: {full}: expected a value in [{lo:g}, {hi:g}] "
-                                 f"({self.path.name}), got {value!r}")
+                raise HomeoError(
+                    f"{self.where}: {full}: expected a value in [{lo:g}, {hi:g}] "
+                    f"({self.path.name}), got {value!r}"
+                )
             out[key] = int(value) if v.type in _INT_TYPES else float(value)
         if h is not None and "dt" in params and "dt" not in out and params["dt"].type in _FLOAT_TYPES:
             out["dt"] = float(h)  # a unit that counts its own time gets the control interval
@@ -177,8 +197,9 @@ class FmuUnit:
 
     def _instantiate(self, t0):
         ident = self.md.coSimulation.modelIdentifier
-        kw = dict(guid=self.md.guid, unzipDirectory=str(self._dir), modelIdentifier=ident,
-                  instanceName=self.name)
+        kw = dict(
+            guid=self.md.guid, unzipDirectory=str(self._dir), modelIdentifier=ident, instanceName=self.name
+        )
         self.log = UnitLog()  # the unit's last log messages, quoted when it fails
         if self.fmi3:
             self.fmu = FMU3Slave(**kw)
@@ -204,10 +225,19 @@ class FmuUnit:
         raw = self.fmu._functions
         if self.fmi3:
             self._event, self._terminate, self._early, self._last = (
-                fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+                fmi3Boolean(),
+                fmi3Boolean(),
+                fmi3Boolean(),
+                fmi3Float64(),
+            )
             self._names = ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep")
-            self._step_tail = (fmi3Boolean(True), ctypes.byref(self._event), ctypes.byref(self._terminate),
-                               ctypes.byref(self._early), ctypes.byref(self._last))
+            self._step_tail = (
+                fmi3Boolean(True),
+                ctypes.byref(self._event),
+                ctypes.byref(self._terminate),
+                ctypes.byref(self._early),
+                ctypes.byref(self._last),
+            )
         else:
             self._names = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
             self._step_tail = (1,)  # noSetFMUStatePriorToCurrentPoint = fmi2True
@@ -226,8 +256,11 @@ class FmuUnit:
         """The argument tuple of fmi2Set/GetReal or fmi3Set/GetFloat64 for port `p`, built once."""
         if getattr(p, "args", None) is None:
             c = self.fmu.component
-            p.args = ((c, p.refs_p, len(p.refs), p.values_p, p.size) if self.fmi3 else
-                      (c, p.refs_p, p.size, p.values_p))
+            p.args = (
+                (c, p.refs_p, len(p.refs), p.values_p, p.size)
+                if self.fmi3
+                else (c, p.refs_p, p.size, p.values_p)
+            )
         return p.args
 
     def _set(self, p):

@@ -25,14 +25,18 @@ def wiring_matrices(kind, n_inputs, n_outputs, where="wiring"):
     """(S, M) for wiring `kind` and a unit of `n_inputs` inputs and `n_outputs` outputs (0: none)."""
     if kind == "direct":
         if n_inputs != N_JOINTS or n_outputs not in (0, N_JOINTS):
-            raise HomeoError(f"{where}: wiring 'direct' needs a unit with 12 inputs x and 12 outputs y "
-                             f"(the hexapod's sensors and motors), got {n_inputs} inputs, {n_outputs} outputs"
-                             + ("; a 2 × 2 unit needs wiring = 'virtual_leg'" if n_inputs == 2 else ""))
+            raise HomeoError(
+                f"{where}: wiring 'direct' needs a unit with 12 inputs x and 12 outputs y "
+                f"(the hexapod's sensors and motors), got {n_inputs} inputs, {n_outputs} outputs"
+                + ("; a 2 × 2 unit needs wiring = 'virtual_leg'" if n_inputs == 2 else "")
+            )
         return np.eye(N_JOINTS), np.eye(N_JOINTS)
     if kind == "virtual_leg":
         if n_inputs != 2 or n_outputs not in (0, 2):
-            raise HomeoError(f"{where}: wiring 'virtual_leg' needs a 2 × 2 unit, got {n_inputs} inputs, "
-                             f"{n_outputs} outputs")
+            raise HomeoError(
+                f"{where}: wiring 'virtual_leg' needs a 2 × 2 unit, got {n_inputs} inputs, "
+                f"{n_outputs} outputs"
+            )
         M = np.zeros((N_JOINTS, 2))
         for leg in range(N_LEGS):
             M[lift_index(leg), 0] = M[swing_index(leg), 1] = tripod_sign(leg)

@@ -54,7 +54,10 @@ def test_td_error_is_zero_on_the_exact_value_of_a_constant_reward():
 def test_critic_learns_V_equal_r_tau_for_a_constant_reward(kappa):
     r, tau, dt = 0.4, 0.2, 0.01
     ac = ActorCritic(2, 2, tau=tau, dt=dt, kappa=kappa, eta_V=2.0 if kappa == 0 else 20.0, seed=3)
-    path = lambda t: np.stack([1.1 * np.sin(1.3 * t), 1.1 * np.sin(2.9 * t + 0.4)], axis=-1)
+
+    def path(t):
+        return np.stack([1.1 * np.sin(1.3 * t), 1.1 * np.sin(2.9 * t + 0.4)], axis=-1)
+
     for k in range(12000):  # 120 s of a Lissajous path over the plane: V must become rτ along it
         ac.step(path(k * dt), r)
     V = ac.value(path(np.arange(9000, 12000) * dt))  # the last 30 s of the path
@@ -72,9 +75,20 @@ def test_critic_converges_to_the_exact_value_of_a_markov_chain(kappa):
     reward = rng.uniform(-1, 1, S)  # r earned on leaving state s
     gamma = 1.0 - dt / tau
     V_exact = np.linalg.solve(np.eye(S) - gamma * P, dt * reward)
-    ac = ActorCritic(1, 1, grid=S, x_low=0.0, x_high=S - 1.0, width=0.15, dt=dt, tau=tau, kappa=kappa,
-                     eta_V=0.3 if kappa == 0 else 1.0, seed=1)
-    s, trace = 0, []
+    ac = ActorCritic(
+        1,
+        1,
+        grid=S,
+        x_low=0.0,
+        x_high=S - 1.0,
+        width=0.15,
+        dt=dt,
+        tau=tau,
+        kappa=kappa,
+        eta_V=0.3 if kappa == 0 else 1.0,
+        seed=1,
+    )
+    s, s_prev, trace = 0, 0, []
     for k in range(60000):
         r = reward[s_prev] if k else 0.0
         ac.step([float(s)], r)
@@ -191,6 +205,7 @@ def test_actor_climbs_the_reward_on_a_lag_plant():
     """The actor's sign and pairing: a first-order lag x ← x + (Δt/0.07)(u − x) with r = x (reward
     earned by the command just applied). The actor must learn u → +1; without actor learning
     (η_A = 0) x stays near the random actor's small output."""
+
     def run(eta_A, seed):
         ac = ActorCritic(1, 1, grid=7, width=1.0, seed=seed, eta_A=eta_A)
         x, r, xs = 0.0, 0.0, []

@@ -19,12 +19,18 @@ def walk(steps, live_at):
     ctrl = LinearController(12, 12, P=2.0 * designed_matrix() / 1.5, gamma=0.0)
     live = {}
     with Hexapod() as bot:
-        master = Master(bot, [(PythonUnit.from_controller(ctrl), "direct")], 0.02, noise_std=0.05,
-                        noise_rng=np.random.default_rng(0))
+        master = Master(
+            bot,
+            [(PythonUnit.from_controller(ctrl), "direct")],
+            0.02,
+            noise_std=0.05,
+            noise_rng=np.random.default_rng(0),
+        )
 
         def on_step(i):
             if i == live_at:
                 live["frame"] = bot.render(160, 120)
+
         rows = master.run(steps, on_step=on_step)
     return rows, live["frame"]
 
@@ -64,6 +70,7 @@ def test_the_readme_picture_is_made_by_its_command_and_stays_small(tmp_path):
     committed = animation.__file__.replace("sim/animation.py", "docs/images/hexapod_walking.gif")
     assert Image.open(committed).n_frames == 30
     import os
+
     assert os.path.getsize(committed) < 300_000
 
 

@@ -41,8 +41,13 @@ def homeo_run(tmp_path, text, *extra):
     tmp = tmp_path / "tmp"  # the units' extraction folders go here
     tmp.mkdir(exist_ok=True)
     env = {**os.environ, "TMPDIR": str(tmp), "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
-    r = subprocess.run([sys.executable, "-m", "homeo.cli", "run", str(env_file), "--out", str(tmp_path / "runs"),
-                        *extra], capture_output=True, text=True, env=env, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "homeo.cli", "run", str(env_file), "--out", str(tmp_path / "runs"), *extra],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
     return r
 
 
@@ -83,8 +88,12 @@ def test_value_out_of_range(tmp_path, fmu):
 
 
 def test_missing_fmu_file(tmp_path, fmu):
-    one_line_error(homeo_run(tmp_path, GOOD.format(fmu=tmp_path / "nothere.fmu")), "units.controller.fmu",
-                   "file not found", "nothere.fmu")
+    one_line_error(
+        homeo_run(tmp_path, GOOD.format(fmu=tmp_path / "nothere.fmu")),
+        "units.controller.fmu",
+        "file not found",
+        "nothere.fmu",
+    )
 
 
 def test_fmu_not_a_zip_is_refused_before_any_importer(tmp_path):
@@ -112,7 +121,9 @@ def test_model_exchange_only_fmu(tmp_path, fmu):
         for item in src.infolist():
             data = src.read(item)
             if item.filename == "modelDescription.xml":
-                data = data.replace(b"<CoSimulation", b"<ModelExchange").replace(b"</CoSimulation>", b"</ModelExchange>")
+                data = data.replace(b"<CoSimulation", b"<ModelExchange").replace(
+                    b"</CoSimulation>", b"</ModelExchange>"
+                )
             dst.writestr(item, data)
     one_line_error(homeo_run(tmp_path, GOOD.format(fmu=me)), "Model Exchange only")
 

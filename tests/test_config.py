@@ -58,9 +58,18 @@ def test_resolved_config_round_trips_through_toml(env):
 
 
 def test_set_overrides_any_key_with_toml_values(env):
-    c = load_config(env(GOOD), overrides=["physics.dt=0.005", "robot.back_box=false", 'name="x y"',
-                                          "units.controller.parameters.eps_C=0.05", "robot.knee=spring"],
-                    duration=7, seed=3)
+    c = load_config(
+        env(GOOD),
+        overrides=[
+            "physics.dt=0.005",
+            "robot.back_box=false",
+            'name="x y"',
+            "units.controller.parameters.eps_C=0.05",
+            "robot.knee=spring",
+        ],
+        duration=7,
+        seed=3,
+    )
     assert c["physics"]["dt"] == 0.005 and c["robot"]["back_box"] is False and c["name"] == "x y"
     assert c["units"]["controller"]["parameters"]["eps_C"] == 0.05 and c["robot"]["knee"] == "spring"
     assert c["duration"] == 7.0 and c["seed"] == 3
@@ -73,19 +82,37 @@ def test_controller_swap_resets_parameters(env, tmp_path):
     assert c["units"]["controller"]["fmu"] == str(other) and c["units"]["controller"]["parameters"] == {}
 
 
-@pytest.mark.parametrize("text, expected", [
-    (GOOD + "\n[robot]\nlift_limt = 0.3\n", "unknown key 'robot.lift_limt'"),
-    (GOOD.replace("dt = 0.01", "dt = 'fast'"), "physics.dt: expected a number, got 'fast'"),
-    (GOOD.replace("dt = 0.01", "dt = -0.01"), "physics.dt: expected a value in (0, 0.05], got -0.01"),
-    (GOOD + "seed = 1.5\n".replace("seed", "[robot]\nback_box"), "robot.back_box: expected true or false, got 1.5"),
-    (GOOD.replace('fmu = "unit.fmu"', 'fmu = "missing.fmu"'), "units.controller.fmu: file not found"),
-    (GOOD.replace('fmu = "unit.fmu"', 'fmu = "unit.fmu"\nwirring = "direct"'), "unknown key 'units.controller.wirring'"),
-    (GOOD.replace("duration = 2.0", "duration = 2.0\ncontrol_interval = 0.015"), "control_interval: expected a whole multiple"),
-    (GOOD.replace('[units.controller]\nfmu = "unit.fmu"', '[units.controller]\nrole = "controller"'), "units.controller.fmu: missing"),
-    ('name = "t"\n', "units: expected at least one"),
-    (GOOD + '[robot]\nknee = "floppy"\n', "robot.knee: expected one of 'rigid', 'spring', got 'floppy'"),
-    (GOOD.replace("duration = 2.0", "duration = 0.005"), "duration: expected at least one control interval"),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        (GOOD + "\n[robot]\nlift_limt = 0.3\n", "unknown key 'robot.lift_limt'"),
+        (GOOD.replace("dt = 0.01", "dt = 'fast'"), "physics.dt: expected a number, got 'fast'"),
+        (GOOD.replace("dt = 0.01", "dt = -0.01"), "physics.dt: expected a value in (0, 0.05], got -0.01"),
+        (
+            GOOD + "seed = 1.5\n".replace("seed", "[robot]\nback_box"),
+            "robot.back_box: expected true or false, got 1.5",
+        ),
+        (GOOD.replace('fmu = "unit.fmu"', 'fmu = "missing.fmu"'), "units.controller.fmu: file not found"),
+        (
+            GOOD.replace('fmu = "unit.fmu"', 'fmu = "unit.fmu"\nwirring = "direct"'),
+            "unknown key 'units.controller.wirring'",
+        ),
+        (
+            GOOD.replace("duration = 2.0", "duration = 2.0\ncontrol_interval = 0.015"),
+            "control_interval: expected a whole multiple",
+        ),
+        (
+            GOOD.replace('[units.controller]\nfmu = "unit.fmu"', '[units.controller]\nrole = "controller"'),
+            "units.controller.fmu: missing",
+        ),
+        ('name = "t"\n', "units: expected at least one"),
+        (GOOD + '[robot]\nknee = "floppy"\n', "robot.knee: expected one of 'rigid', 'spring', got 'floppy'"),
+        (
+            GOOD.replace("duration = 2.0", "duration = 0.005"),
+            "duration: expected at least one control interval",
+        ),
+    ],
+)
 def test_bad_files_give_one_line_errors_naming_file_and_key(env, text, expected):
     path = env(text)
     msg = error(path)

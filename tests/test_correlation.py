@@ -5,12 +5,23 @@ import numpy as np
 import pytest
 
 from homeo.correlation import (
-    PARAMS, CorrelationLearner, correlation, leading_angle, leg_couplings, sign_agreement,
-    sliding_average, spectral_radius, tripod_structure,
+    PARAMS,
+    CorrelationLearner,
+    correlation,
+    leading_angle,
+    leg_couplings,
+    sign_agreement,
+    sliding_average,
+    spectral_radius,
+    tripod_structure,
 )
 from homeo.errors import HomeoError
 from homeo.linear_controller import (
-    LinearController, closed_loop_matrix, designed_matrix, rotation, tripod_coupling,
+    LinearController,
+    closed_loop_matrix,
+    designed_matrix,
+    rotation,
+    tripod_coupling,
 )
 
 
@@ -150,6 +161,7 @@ def test_bad_input_names_the_culprit():
 
 
 # ----------------------------------------------------------------------------------- diagnostics
+
 
 def test_leading_angle_on_known_matrices():
     assert leading_angle(1.3 * rotation(0.7)) == pytest.approx(0.7, abs=1e-12)

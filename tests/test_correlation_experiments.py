@@ -46,13 +46,17 @@ def test_eq13_on_the_designed_walk_recovers_its_sign_structure_and_walks():
 
 def test_record_pairs_each_command_with_the_reward_it_earned():
     seen = []
-    rec = walk(designed_matrix(), seconds=4.0, observers=[lambda k, x, y, r: seen.append((k, x.copy(), y.copy(), r))])
+    rec = walk(
+        designed_matrix(), seconds=4.0, observers=[lambda k, x, y, r: seen.append((k, x.copy(), y.copy(), r))]
+    )
     dx = np.diff(np.concatenate([[rec.trunk[0, 0] - rec.r[0] * rec.h], rec.trunk[:, 0]]))
     np.testing.assert_allclose(rec.r, dx / rec.h, atol=1e-12)
     assert [s[0] for s in seen] == list(range(len(rec.t)))
     for k, x, y, r in seen:
         assert np.array_equal(x, rec.x[k]) and np.array_equal(y, rec.y[k]) and r == rec.r[k]
-    np.testing.assert_allclose(rec.y[1:], np.tanh(normalise(designed_matrix(), 2.0) @ rec.x[1:].T).T, atol=1e-12)
+    np.testing.assert_allclose(
+        rec.y[1:], np.tanh(normalise(designed_matrix(), 2.0) @ rec.x[1:].T).T, atol=1e-12
+    )
 
 
 def test_same_seed_same_record_and_seed_matters():
@@ -122,7 +126,10 @@ def test_settings_are_typed_and_bad_ones_named(capsys):
     from sim.experiments.correlation import parse_settings
 
     assert parse_settings(["eps_W=1e-5", "lag=4", "lag_candidates=2,3"]) == {
-        "eps_W": 1e-5, "lag": 4, "lag_candidates": (2, 3)}
+        "eps_W": 1e-5,
+        "lag": 4,
+        "lag_candidates": (2, 3),
+    }
     assert main(["reproduce", "fig4", "--fast", "--set", "eps_w=1"]) == 2
     assert "eps_w" in capsys.readouterr().err
     assert main(["reproduce", "fig4", "--fast", "--set", "lag=1.5"]) == 2

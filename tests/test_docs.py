@@ -16,11 +16,20 @@ def text_of(path):
 
 
 def test_plain_docstrings_become_safe_rst():
-    lines = ["The rule (Eq. 11):", "    ΔC = ε [χ (Dν)ᵀ − 2 (χ∘g∘ζ) xᵀ],  |v| * 2", "Back to prose with **params,",
-             "a `name`, |v| and x_ here.", "- a list item", "  continued", "Parameters", "----------", "end"]
+    lines = [
+        "The rule (Eq. 11):",
+        "    ΔC = ε [χ (Dν)ᵀ − 2 (χ∘g∘ζ) xᵀ],  |v| * 2",
+        "Back to prose with **params,",
+        "a `name`, |v| and x_ here.",
+        "- a list item",
+        "  continued",
+        "Parameters",
+        "----------",
+        "end",
+    ]
     rst = homeo_docs.plain_to_rst(lines)
     assert rst[:4] == ["The rule (Eq. 11):", "", ".. code-block:: text", ""]
-    assert rst[4] == "        ΔC = ε [χ (Dν)ᵀ − 2 (χ∘g∘ζ) xᵀ],  |v| * 2"   # literal, unescaped
+    assert rst[4] == "        ΔC = ε [χ (Dν)ᵀ − 2 (χ∘g∘ζ) xᵀ],  |v| * 2"  # literal, unescaped
     assert "\\*\\*params" in rst[6] and "``name``" in rst[7] and "\\|v\\|" in rst[7] and "x\\_ here" in rst[7]
     assert ".. rubric:: Parameters" in rst
 
@@ -65,12 +74,36 @@ def test_any_plain_docstring_builds_without_warnings(tmp_path):
     (src / "conf.py").write_text(
         "import sys\n"
         f"sys.path[:0] = [{str(tmp_path)!r}, {str(ROOT / 'docs' / '_ext')!r}]\n"
-        "extensions = ['sphinx.ext.autodoc', 'homeo_docs']\n")
+        "extensions = ['sphinx.ext.autodoc', 'homeo_docs']\n"
+    )
     (src / "index.rst").write_text("API\n===\n\n.. automodule:: nasty_module\n   :members:\n")
-    r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", str(src),
-                        str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sphinx",
+            "-W",
+            "--keep-going",
+            "-q",
+            "-b",
+            "html",
+            str(src),
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     text = text_of(tmp_path / "out" / "index.html")
-    for shown in ("--workers N spreads", "(a) an enumeration", "**params", "x_ and [1]_ here", "|v|",
-                  "__dunder__", ".. not a comment", "y = f(x) * 2 | 3"):
+    for shown in (
+        "--workers N spreads",
+        "(a) an enumeration",
+        "**params",
+        "x_ and [1]_ here",
+        "|v|",
+        "__dunder__",
+        ".. not a comment",
+        "y = f(x) * 2 | 3",
+    ):
         assert shown.replace("&", "&amp;") in text.replace("&#8217;", "'"), shown

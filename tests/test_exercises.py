@@ -48,6 +48,7 @@ def _terms(w_direct, w_indirect):
         g, zeta, R, nu, chi = _parts(C, c, D, x, eta)
         rho = chi * g * zeta
         return w_direct * np.outer(chi, D @ nu) - 2 * w_indirect * np.outer(rho, x), -2 * rho
+
     return fn
 
 
@@ -63,6 +64,7 @@ def _zeta_rule(rule):
         g, zeta, R, nu, chi = _parts(C, c, D, x, eta, rule)
         rho = chi * g * zeta
         return np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho
+
     return fn
 
 
@@ -72,7 +74,10 @@ WRONG = [
     (_scaled(-2, -2), "dC: this is the gradient"),
     (_scaled(0.5, 0.5), "dC: half the reference"),
     (_scaled(1, 3), "dc: off by a constant factor 3"),
-    (lambda *a: (written_out(*a)[0].T, written_out(*a)[1]), "dC: shape (5, 3), expected (3, 5) — transposed?"),
+    (
+        lambda *a: (written_out(*a)[0].T, written_out(*a)[1]),
+        "dC: shape (5, 3), expected (3, 5) — transposed?",
+    ),
     (lambda *a: (written_out(*a)[0], written_out(*a)[1][:, None]), "dc: shape (3, 1), expected (3,)"),
     (lambda *a: written_out(*a)[0], "expected a pair (dC, dc), got ndarray"),
     (_terms(1, 0), "the indirect term −2(χ∘g∘ζ)xᵀ is missing"),
@@ -101,15 +106,16 @@ def test_square_transposition_is_caught_by_value():
     def transposed(C, c, D, x, eta):
         dC, dc = written_out(C, c, D, x, eta)
         return (dC.T if dC.shape[0] == dC.shape[1] else dC), dc
+
     result = ex.check_closed_form_update(transposed)
     assert not result.passed and "dC" in result.message
 
 
 def test_not_attempted_is_reported_without_failing_the_notebook():
-    def stub(C, c, D, x, eta):
-        ...
+    def stub(C, c, D, x, eta): ...
     def raises(C, c, D, x, eta):
         raise NotImplementedError
+
     for fn in (stub, raises):
         result = ex.check_closed_form_update(fn)
         assert not result.passed and not result.attempted
@@ -118,11 +124,13 @@ def test_not_attempted_is_reported_without_failing_the_notebook():
 
 def test_inputs_are_copies():
     """A learner who modifies the arguments in place cannot corrupt the reference."""
+
     def mutating(C, c, D, x, eta):
         out = written_out(C, c, D, x, eta)
         C *= 0
         eta *= 0
         return out
+
     assert ex.check_closed_form_update(mutating).passed
 
 
@@ -130,6 +138,7 @@ def test_time_loop_error_check():
     def ref(C, c, D, x, eta):
         g, zeta, R, nu, chi = _parts(C, c, D, x, eta)
         return nu @ nu
+
     assert ex.check_time_loop_error(ref).passed
     assert ex.check_time_loop_error(hk.time_loop_error).passed
     cases = [
@@ -149,13 +158,17 @@ def test_td_error_check():
 
     def written_out(r, V, V_prev, dt, tau):
         return r - V / tau + (V - V_prev) / dt
+
     assert ex.check_td_error(td_error).passed
     assert ex.check_td_error(written_out).passed
     cases = [
         (lambda r, V, Vp, dt, tau: r + (V - Vp) / dt, "the discount term −V/τ is missing"),
         (lambda r, V, Vp, dt, tau: r + (1 - dt / tau) * V - Vp, "discrete TD error"),
         (lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * Vp - V) / dt, "not (V_prev − V)/Δt"),
-        (lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * V - Vp) / dt, "the discount term has the wrong sign"),
+        (
+            lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * V - Vp) / dt,
+            "the discount term has the wrong sign",
+        ),
         (lambda r, V, Vp, dt, tau: r - Vp / tau + (V - Vp) / dt, "the discount uses V_prev"),
         (lambda r, V, Vp, dt, tau: 2 * written_out(r, V, Vp, dt, tau), "off by a constant factor 2"),
         (lambda r, V, Vp, dt, tau: [written_out(r, V, Vp, dt, tau)] * 2, "expected a scalar"),
@@ -168,25 +181,34 @@ def test_td_error_check():
 def _eq14(x, y, r):
     xt, yt = x - x.mean(0), y - y.mean(0)
     rho = np.maximum(r, 0.0)
-    return (rho[:, None] * xt).T @ yt / len(x) / np.sqrt(np.outer((xt ** 2).mean(0), (yt ** 2).mean(0)))
+    return (rho[:, None] * xt).T @ yt / len(x) / np.sqrt(np.outer((xt**2).mean(0), (yt**2).mean(0)))
 
 
 def test_reward_weighted_correlation_check():
     from homeo.correlation import correlation
+
     assert ex.check_reward_weighted_correlation(_eq14).passed
     assert ex.check_reward_weighted_correlation(
-        lambda x, y, r: correlation(x, y, len(x), np.maximum(r, 0))).passed
+        lambda x, y, r: correlation(x, y, len(x), np.maximum(r, 0))
+    ).passed
 
     def _signed(x, y, r):
         xt, yt = x - x.mean(0), y - y.mean(0)
-        return (r[:, None] * xt).T @ yt / len(x) / np.sqrt(np.outer((xt ** 2).mean(0), (yt ** 2).mean(0)))
+        return (r[:, None] * xt).T @ yt / len(x) / np.sqrt(np.outer((xt**2).mean(0), (yt**2).mean(0)))
 
     cases = [
         (_signed, "use r⁺ = max(r, 0)"),
         (lambda x, y, r: _eq14(x, y, np.ones(len(x))), "the reward weight is missing"),
         (lambda x, y, r: _eq14(x, y, r).T, "transposed?"),
-        (lambda x, y, r: (np.maximum(r, 0)[:, None] * x).T @ y / len(x)
-         / np.sqrt(np.outer((x ** 2).mean(0), (y ** 2).mean(0))), "subtract the means first"),
+        (
+            lambda x, y, r: (
+                (np.maximum(r, 0)[:, None] * x).T
+                @ y
+                / len(x)
+                / np.sqrt(np.outer((x**2).mean(0), (y**2).mean(0)))
+            ),
+            "subtract the means first",
+        ),
         (lambda x, y, r: _eq14(x, y, r) * len(x) / (len(x) - 1), "mixing N and N − 1"),
         (lambda x, y, r: _eq14(x, y, r) / np.maximum(r, 0).mean(), "only the numerator is weighted"),
         (lambda x, y, r: np.zeros((x.shape[1], y.shape[1])) + 0.1, "does not match"),

@@ -6,7 +6,9 @@ from homeo import fast
 from homeo.errors import HomeoError
 
 
-@pytest.mark.parametrize("value,expected", [(None, False), ("", False), ("0", False), ("1", True), (" 1 ", True)])
+@pytest.mark.parametrize(
+    "value,expected", [(None, False), ("", False), ("0", False), ("1", True), (" 1 ", True)]
+)
 def test_fast_reads_the_environment_at_every_call(monkeypatch, value, expected):
     if value is None:
         monkeypatch.delenv("HOMEO_FAST", raising=False)

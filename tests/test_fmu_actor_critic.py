@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from homeo.actor_critic import ActorCritic
 from homeo.fmu.build import DIST, build_all
@@ -30,7 +31,9 @@ def inputs(steps, seed=0):
     """A wandering 2-D state, a reward that changes sign (the first sensor) and a rotating driver."""
     rng = np.random.default_rng(seed)
     t = np.arange(steps) * 0.01
-    x = np.stack([0.8 * np.sin(1.7 * t), 0.8 * np.cos(1.1 * t + 0.3)], axis=1) + 0.05 * rng.standard_normal((steps, 2))
+    x = np.stack([0.8 * np.sin(1.7 * t), 0.8 * np.cos(1.1 * t + 0.3)], axis=1) + 0.05 * rng.standard_normal(
+        (steps, 2)
+    )
     M = np.array([[1.2, -0.7], [0.7, 1.15]])
     y_drv = np.tanh(x @ M.T)
     y_prev = np.vstack([np.zeros(2), y_drv[:-1]])
@@ -95,7 +98,7 @@ def test_fmu_state_round_trip_continues_exactly():
 
 def test_unit_refuses_inconsistent_kappa():
     unit = Session(path(3), params={"kappa": 0.5, "tau": 0.2})
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         unit.step([0.0, 0.0])
     assert any("kappa" in text for _, _, text in unit.messages)
     assert math.isfinite(unit.get("V"))

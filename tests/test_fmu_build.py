@@ -33,7 +33,9 @@ def test_every_unit_passes_fmpy_validate_fmutool_determinism_and_state_checks():
     assert len(verdicts) == len(ALL) >= 6
     for v in verdicts:
         assert v.ok, v.line()
-        assert {"fmpy validate", "fmutool -check", "state round trip (serialized too)"} <= set(v.passed), v.line()
+        assert {"fmpy validate", "fmutool -check", "state round trip (serialized too)"} <= set(v.passed), (
+            v.line()
+        )
 
 
 def test_check_command_gives_one_line_per_unit_and_fails_a_broken_file(tmp_path):
@@ -44,8 +46,12 @@ def test_check_command_gives_one_line_per_unit_and_fails_a_broken_file(tmp_path)
             if name == "modelDescription.xml":
                 data = data.replace(b'causality="output"', b'causality="outptu"')
             z.writestr(name, data)
-    r = subprocess.run([sys.executable, "-m", "homeo.cli", "fmu", "check", str(ALL[1]), str(broken)],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "homeo.cli", "fmu", "check", str(ALL[1]), str(broken)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     lines = r.stdout.strip().splitlines()
     assert r.returncode == 1 and len(lines) == 2, r.stdout + r.stderr
     assert lines[0].startswith("ok") and lines[1].startswith("FAILED") and "Broken.fmu" in lines[1]
@@ -84,8 +90,12 @@ def test_source_only_copy_rebuilt_with_fmpy_compile_gives_the_same_outputs(versi
         for name in src.namelist():
             if not name.startswith("binaries/"):
                 dst.writestr(name, src.read(name))
-    r = subprocess.run([str(Path(sys.executable).with_name("fmpy")), "compile", str(copy)],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [str(Path(sys.executable).with_name("fmpy")), "compile", str(copy)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     with zipfile.ZipFile(copy) as z:
         assert any(n.startswith("binaries/") for n in z.namelist())
@@ -124,12 +134,18 @@ def test_no_mutable_global_or_static_data(tmp_path):
         src.mkdir()
         for name, text in files.items():
             if name.startswith("sources/"):
-                (src / name[len("sources/"):]).write_text(text)
+                (src / name[len("sources/") :]).write_text(text)
         for c in sorted(src.glob("*.c")):
             obj = c.with_suffix(".o")
-            subprocess.run(["gcc", "-std=c99", "-O2", "-c", f"-I{B.fmi_headers()}", "-I.", c.name, "-o", obj.name],
-                           cwd=src, check=True, capture_output=True)
-            table = subprocess.run(["objdump", "-t", obj.name], cwd=src, capture_output=True, text=True).stdout
+            subprocess.run(
+                ["gcc", "-std=c99", "-O2", "-c", f"-I{B.fmi_headers()}", "-I.", c.name, "-o", obj.name],
+                cwd=src,
+                check=True,
+                capture_output=True,
+            )
+            table = subprocess.run(
+                ["objdump", "-t", obj.name], cwd=src, capture_output=True, text=True
+            ).stdout
             writable = (".data", ".bss", ".data.rel", ".data.rel.local", "*COM*")
             mutable = [ln for ln in table.splitlines() if " O " in ln and ln.split()[3] in writable]
             assert not mutable, f"{unit.name}/{c.name}: {mutable}"
@@ -151,17 +167,22 @@ def test_numpy_parameters_are_the_unit_parameters():
 
     unit = homeokinetic.declare("Homeokinetic", 12, 12)
     params = [v for v in unit.variables if v.causality == "parameter"]
-    assert [(v.name, v.start, v.low, v.high) for v in params] == [(p.name, p.default, p.low, p.high) for p in PARAMS]
+    assert [(v.name, v.start, v.low, v.high) for v in params] == [
+        (p.name, p.default, p.low, p.high) for p in PARAMS
+    ]
 
 
-@pytest.mark.parametrize("variable,message", [
-    (Variable("y", "output", "continuous", "out", start=0.0), "calculated and take no start value"),
-    (Variable("k", "parameter", "tunable", "rate"), "parameters need a start value"),
-    (Variable("k", "parameter", "tunable", "rate", start=2.0, high=1.0), "start 2.0 outside"),
-    (Variable("k", "parameter", "discrete", "rate", start=0.0), "parameters are fixed or tunable"),
-    (Variable("a-b", "input", "continuous", "bad", start=0.0), "expected a unique C identifier"),
-    (Variable("k", "input", "continuous", "", start=0.0), "expected a description"),
-])
+@pytest.mark.parametrize(
+    "variable,message",
+    [
+        (Variable("y", "output", "continuous", "out", start=0.0), "calculated and take no start value"),
+        (Variable("k", "parameter", "tunable", "rate"), "parameters need a start value"),
+        (Variable("k", "parameter", "tunable", "rate", start=2.0, high=1.0), "start 2.0 outside"),
+        (Variable("k", "parameter", "discrete", "rate", start=0.0), "parameters are fixed or tunable"),
+        (Variable("a-b", "input", "continuous", "bad", start=0.0), "expected a unique C identifier"),
+        (Variable("k", "input", "continuous", "", start=0.0), "expected a description"),
+    ],
+)
 def test_bad_declarations_are_refused_naming_the_variable(variable, message):
     with pytest.raises(HomeoError, match=re.escape(message)):
         Unit("Bad", "bad", "a bad unit", (variable,))
@@ -177,8 +198,9 @@ def test_a_unit_without_outputs_gets_a_valid_fmi2_description(tmp_path):
     from homeo.units import correlation
 
     unit = correlation.declare()
-    variables = tuple(dataclasses.replace(v, causality="local") if v.causality == "output" else v
-                      for v in unit.variables)
+    variables = tuple(
+        dataclasses.replace(v, causality="local") if v.causality == "output" else v for v in unit.variables
+    )
     silent = dataclasses.replace(unit, variables=variables)
     path = tmp_path / "modelDescription.xml"
     path.write_text(model_description(silent, 2, ["model.c"]))

@@ -18,8 +18,9 @@ from sim.run import run_environment
 @pytest.fixture(scope="module")
 def container(tmp_path_factory):
     build_all()
-    path, log = make_container(DIST / "fmi2" / "Homeokinetic.fmu",
-                               tmp_path_factory.mktemp("c") / "HomeokineticContainer.fmu", 0.02)
+    path, log = make_container(
+        DIST / "fmi2" / "Homeokinetic.fmu", tmp_path_factory.mktemp("c") / "HomeokineticContainer.fmu", 0.02
+    )
     return path
 
 
@@ -33,7 +34,9 @@ def outputs(fmu, xs, h):
 def test_description_exposes_the_ports():
     text = container_description("u.fmu", 2, 3, reward=True).splitlines()
     assert text[0] == "rule;from_fmu;from_port;to_fmu;to_port" and text[1] == "FMU;u.fmu;;;"
-    assert "INPUT;;x[2];u.fmu;x[2]" in text and "INPUT;;r;u.fmu;r" in text and "OUTPUT;u.fmu;y[3];;y[3]" in text
+    assert (
+        "INPUT;;x[2];u.fmu;x[2]" in text and "INPUT;;r;u.fmu;r" in text and "OUTPUT;u.fmu;y[3];;y[3]" in text
+    )
     assert len(text) == 2 + 2 + 1 + 3
 
 

@@ -33,8 +33,12 @@ def signals(steps=1500, seed=0):
     return x, y, r
 
 
-OPTIONS = [dict(), dict(lag=10, tau_W=200.0, eps_W=1e-2), dict(lag=3, centre_reward=1, rectify=0, tau_W=50.0),
-           dict(reward_weighted=0, eps_W=0.5)]
+OPTIONS = [
+    dict(),
+    dict(lag=10, tau_W=200.0, eps_W=1e-2),
+    dict(lag=3, centre_reward=1, rectify=0, tau_W=50.0),
+    dict(reward_weighted=0, eps_W=0.5),
+]
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -51,8 +55,11 @@ def test_correlation_unit_equals_numpy(version, options):
         ours.step(x[k], y[k], r[k])
         assert unit.get("rho") == ours.rho
         if k % 100 == 0 or k == len(x) - 1:
-            worst = max(worst, np.max(np.abs(unit.get("W_bar").reshape(12, 12) - ours.W_bar)),
-                        np.max(np.abs(unit.get("W").reshape(12, 12) - ours.W)))
+            worst = max(
+                worst,
+                np.max(np.abs(unit.get("W_bar").reshape(12, 12) - ours.W_bar)),
+                np.max(np.abs(unit.get("W").reshape(12, 12) - ours.W)),
+            )
     assert worst <= 1e-13
     assert np.max(np.abs(ours.W)) > 0.05  # something was learned
     unit.close()
@@ -62,8 +69,11 @@ def test_correlation_unit_equals_numpy(version, options):
 def test_correlation_unit_state_round_trip(version):
     x, y, r = signals(600, seed=1)
     s = Session(path(version, "CorrelationLearner"), params={"lag": 5, "centre_reward": 1})
-    get, set_, free = ((s.fmu.getFMUstate, s.fmu.setFMUstate, s.fmu.freeFMUstate) if version == 2 else
-                       (s.fmu.getFMUState, s.fmu.setFMUState, s.fmu.freeFMUState))
+    get, set_, free = (
+        (s.fmu.getFMUstate, s.fmu.setFMUstate, s.fmu.freeFMUstate)
+        if version == 2
+        else (s.fmu.getFMUState, s.fmu.setFMUState, s.fmu.freeFMUState)
+    )
 
     def run(lo, hi):
         for k in range(lo, hi):

@@ -14,29 +14,41 @@ def description_fmi2(n=3, m=2, reward=True, interface="CoSimulation", version="2
     """A minimal FMI 2.0 modelDescription.xml following the port convention."""
     rows, vr = [], 0
     for i in range(1, n + 1):
-        rows.append(f'<ScalarVariable name="x[{i}]" valueReference="{vr}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>')
+        rows.append(
+            f'<ScalarVariable name="x[{i}]" valueReference="{vr}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>'
+        )
         vr += 1
     for j in range(1, m + 1):
-        rows.append(f'<ScalarVariable name="y[{j}]" valueReference="{vr}" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>')
+        rows.append(
+            f'<ScalarVariable name="y[{j}]" valueReference="{vr}" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>'
+        )
         vr += 1
     if reward:
-        rows.append(f'<ScalarVariable name="r" valueReference="{vr}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>')
-    iface = f'<{interface} modelIdentifier="{ident}" canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>'
-    return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="{version}" modelName="{ident}" '
-            f'guid="{{00000000-0000-0000-0000-000000000001}}">{iface}<ModelVariables>{"".join(rows)}</ModelVariables>'
-            f'<ModelStructure/></fmiModelDescription>')
+        rows.append(
+            f'<ScalarVariable name="r" valueReference="{vr}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>'
+        )
+    iface = (
+        f'<{interface} modelIdentifier="{ident}" canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>'
+    )
+    return (
+        f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="{version}" modelName="{ident}" '
+        f'guid="{{00000000-0000-0000-0000-000000000001}}">{iface}<ModelVariables>{"".join(rows)}</ModelVariables>'
+        f"<ModelStructure/></fmiModelDescription>"
+    )
 
 
 def description_fmi3(n=4, m=4):
     """A minimal FMI 3.0 modelDescription.xml with array ports x, y and a structural size for y."""
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="3.0" modelName="Unit" '
-            'instantiationToken="{tok}"><CoSimulation modelIdentifier="Unit" canGetAndSetFMUState="true" '
-            'canSerializeFMUState="true"/><ModelVariables>'
-            f'<UInt64 name="m" valueReference="9" causality="structuralParameter" variability="fixed" start="{m}"/>'
-            f'<Float64 name="x" valueReference="1" causality="input" start="0"><Dimension start="{n}"/></Float64>'
-            '<Float64 name="y" valueReference="2" causality="output"><Dimension valueReference="9"/></Float64>'
-            '<Float64 name="r" valueReference="3" causality="input" start="0"/>'
-            '</ModelVariables><ModelStructure/></fmiModelDescription>')
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="3.0" modelName="Unit" '
+        'instantiationToken="{tok}"><CoSimulation modelIdentifier="Unit" canGetAndSetFMUState="true" '
+        'canSerializeFMUState="true"/><ModelVariables>'
+        f'<UInt64 name="m" valueReference="9" causality="structuralParameter" variability="fixed" start="{m}"/>'
+        f'<Float64 name="x" valueReference="1" causality="input" start="0"><Dimension start="{n}"/></Float64>'
+        '<Float64 name="y" valueReference="2" causality="output"><Dimension valueReference="9"/></Float64>'
+        '<Float64 name="r" valueReference="3" causality="input" start="0"/>'
+        "</ModelVariables><ModelStructure/></fmiModelDescription>"
+    )
 
 
 def make_fmu(path, entries):
@@ -50,9 +62,15 @@ def make_fmu(path, entries):
 
 def good_entries(version="2.0"):
     if version == "2.0":
-        return {"modelDescription.xml": description_fmi2(), "binaries/linux64/Unit.so": b"\x7fELF" + bytes(64),
-                "sources/unit.c": "int x;\n"}
-    return {"modelDescription.xml": description_fmi3(), "binaries/x86_64-linux/Unit.so": b"\x7fELF" + bytes(64)}
+        return {
+            "modelDescription.xml": description_fmi2(),
+            "binaries/linux64/Unit.so": b"\x7fELF" + bytes(64),
+            "sources/unit.c": "int x;\n",
+        }
+    return {
+        "modelDescription.xml": description_fmi3(),
+        "binaries/x86_64-linux/Unit.so": b"\x7fELF" + bytes(64),
+    }
 
 
 def refused(path, *fragments):
@@ -92,8 +110,14 @@ def test_safe_extract_writes_the_fmu_inside_dest(tmp_path):
     fmu = make_fmu(tmp_path / "u.fmu", good_entries())
     dest = tmp_path / "out"
     safe_extract(fmu, dest)
-    assert files_under(dest) == ["binaries", "binaries/linux64", "binaries/linux64/Unit.so", "modelDescription.xml",
-                                 "sources", "sources/unit.c"]
+    assert files_under(dest) == [
+        "binaries",
+        "binaries/linux64",
+        "binaries/linux64/Unit.so",
+        "modelDescription.xml",
+        "sources",
+        "sources/unit.c",
+    ]
     assert (dest / "binaries/linux64/Unit.so").stat().st_mode & stat.S_IXUSR
 
 
@@ -133,7 +157,9 @@ def test_damaged_member_data(tmp_path):
     refused(p, "binaries/linux64/Unit.so", "damaged")
 
 
-@pytest.mark.parametrize("evil", ["../escaped.txt", "binaries/../../escaped.txt", "..\\escaped.txt", "ABSOLUTE"])
+@pytest.mark.parametrize(
+    "evil", ["../escaped.txt", "binaries/../../escaped.txt", "..\\escaped.txt", "ABSOLUTE"]
+)
 def test_escaping_entries_are_refused_and_nothing_is_written_outside(tmp_path, evil):
     box = tmp_path / "box"
     box.mkdir()
@@ -178,35 +204,56 @@ def test_no_model_description(tmp_path):
 
 def test_malformed_model_description_names_the_line(tmp_path):
     bad = description_fmi2().replace("</ModelVariables>", "</ModelVariable>")
-    refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": bad}), "not well-formed", "line 2")
+    refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": bad}),
+        "not well-formed",
+        "line 2",
+    )
 
 
 def test_wrong_root_element(tmp_path):
-    refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": "<model/>"}),
-            "<model>", "expected <fmiModelDescription>")
+    refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": "<model/>"}),
+        "<model>",
+        "expected <fmiModelDescription>",
+    )
 
 
 def test_entity_declarations_are_refused(tmp_path):
-    bomb = ('<?xml version="1.0"?><!DOCTYPE l [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;">]>'
-            '<fmiModelDescription fmiVersion="2.0">&b;</fmiModelDescription>')
+    bomb = (
+        '<?xml version="1.0"?><!DOCTYPE l [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;">]>'
+        '<fmiModelDescription fmiVersion="2.0">&b;</fmiModelDescription>'
+    )
     refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": bomb}), "DOCTYPE")
 
 
 def test_fmi_1_is_refused(tmp_path):
     md = description_fmi2(version="1.0")
-    refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
-            "fmiVersion is '1.0'", "expected '2.0' or '3.0'")
+    refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
+        "fmiVersion is '1.0'",
+        "expected '2.0' or '3.0'",
+    )
 
 
 def test_model_exchange_only(tmp_path):
     md = description_fmi2(interface="ModelExchange")
-    refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
-            "Model Exchange only", "CoSimulation")
+    refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
+        "Model Exchange only",
+        "CoSimulation",
+    )
 
 
 def test_no_binary_for_this_platform_with_sources_hints_fmpy_compile(tmp_path):
-    p = make_fmu(tmp_path / "u.fmu", {"modelDescription.xml": description_fmi2(), "binaries/win64/Unit.dll": b"MZ",
-                                       "sources/unit.c": "int x;\n"})
+    p = make_fmu(
+        tmp_path / "u.fmu",
+        {
+            "modelDescription.xml": description_fmi2(),
+            "binaries/win64/Unit.dll": b"MZ",
+            "sources/unit.c": "int x;\n",
+        },
+    )
     refused(p, "no binary for this platform", "binaries/linux64/Unit.so", "win64", f"fmpy compile {p}")
 
 
@@ -218,32 +265,50 @@ def test_no_binary_and_no_sources(tmp_path):
 
 def test_missing_outputs_say_which_and_list_the_ports(tmp_path):
     md = description_fmi2(n=2, m=0, reward=False)
-    msg = refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
-                  "missing port variables", "outputs y[1]..y[m]", "inputs: x[1], x[2]", "outputs: none")
+    msg = refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
+        "missing port variables",
+        "outputs y[1]..y[m]",
+        "inputs: x[1], x[2]",
+        "outputs: none",
+    )
     assert "inputs x" not in msg  # the inputs it has are not reported missing
 
 
 def test_ports_with_other_names_are_listed(tmp_path):
     md = description_fmi2(n=2, m=2).replace('name="x[', 'name="u[').replace('name="y[', 'name="v[')
-    refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
-            "inputs x[1]..x[n]", "outputs y[1]..y[m]", "inputs: u[1], u[2], r", "outputs: v[1], v[2]")
+    refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}),
+        "inputs x[1]..x[n]",
+        "outputs y[1]..y[m]",
+        "inputs: u[1], u[2], r",
+        "outputs: v[1], v[2]",
+    )
 
 
 def test_port_with_wrong_causality(tmp_path):
-    md = description_fmi2(n=2, m=1).replace('name="y[1]" valueReference="2" causality="output"',
-                                            'name="y[1]" valueReference="2" causality="local"')
-    refused(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}), "y[1] as a Real output")
+    md = description_fmi2(n=2, m=1).replace(
+        'name="y[1]" valueReference="2" causality="output"',
+        'name="y[1]" valueReference="2" causality="local"',
+    )
+    refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}), "y[1] as a Real output"
+    )
 
 
 def test_fmi3_scalar_where_array_expected(tmp_path):
     md = description_fmi3().replace('<Dimension start="4"/>', "")
-    refused(make_fmu(tmp_path / "u.fmu", {**good_entries("3.0"), "modelDescription.xml": md}),
-            "input Float64 array 'x'")
+    refused(
+        make_fmu(tmp_path / "u.fmu", {**good_entries("3.0"), "modelDescription.xml": md}),
+        "input Float64 array 'x'",
+    )
 
 
 def test_ports_not_required_for_a_plain_check(tmp_path):
     md = description_fmi2(n=0, m=0, reward=False)
-    info = inspect_fmu(make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}), require_ports=False)
+    info = inspect_fmu(
+        make_fmu(tmp_path / "u.fmu", {**good_entries(), "modelDescription.xml": md}), require_ports=False
+    )
     assert info.n_inputs == 0 and info.n_outputs == 0
 
 
@@ -322,8 +387,8 @@ def test_encrypted_entry_is_refused(tmp_path):
     data[info.header_offset + 6] |= 1
     at = data.find(b"PK\x01\x02")
     while at != -1:
-        n = struct.unpack("<H", data[at + 28:at + 30])[0]
-        if data[at + 46:at + 46 + n] == info.filename.encode():
+        n = struct.unpack("<H", data[at + 28 : at + 30])[0]
+        if data[at + 46 : at + 46 + n] == info.filename.encode():
             data[at + 8] |= 1
         at = data.find(b"PK\x01\x02", at + 4)
     p.write_bytes(bytes(data))
@@ -351,12 +416,12 @@ def test_randomly_damaged_fmus_give_one_line_or_pass(tmp_path):
             for _ in range(rng.randint(1, 8)):
                 data[rng.randrange(len(data))] = rng.randrange(256)
         elif n % 3 == 1:
-            data = src[:rng.randrange(len(src))]
+            data = src[: rng.randrange(len(src))]
         else:
             m = bytearray(md)
             for _ in range(rng.randint(1, 20)):
                 j = rng.randrange(len(m))
-                m[j:j + rng.randint(0, 5)] = bytes(rng.randrange(32, 127) for _ in range(rng.randint(0, 5)))
+                m[j : j + rng.randint(0, 5)] = bytes(rng.randrange(32, 127) for _ in range(rng.randint(0, 5)))
             buf = io.BytesIO()
             with zipfile.ZipFile(buf, "w") as z:
                 for info, d in entries:

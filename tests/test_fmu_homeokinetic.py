@@ -7,6 +7,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
 from homeo.fmu.build import DIST, build_all
@@ -88,8 +89,11 @@ def _run_with_state(version):
 @pytest.mark.parametrize("version", [2, 3])
 def test_state_saved_at_step_1000_restores_bit_identically(version):
     s, xs = _run_with_state(version)
-    get, set_, free = ((s.fmu.getFMUstate, s.fmu.setFMUstate, s.fmu.freeFMUstate) if version == 2 else
-                       (s.fmu.getFMUState, s.fmu.setFMUState, s.fmu.freeFMUState))
+    get, set_, free = (
+        (s.fmu.getFMUstate, s.fmu.setFMUstate, s.fmu.freeFMUstate)
+        if version == 2
+        else (s.fmu.getFMUState, s.fmu.setFMUState, s.fmu.freeFMUState)
+    )
     state = get()
     first = np.array([s.step(x) for x in xs[1000:]])
     C_first = s.get("C")
@@ -129,8 +133,20 @@ def test_serialized_state_continues_bit_identically_in_a_fresh_process(version, 
         raw = s.fmu.serializeFMUState(s.fmu.getFMUState())
     (tmp_path / "state.bin").write_bytes(bytes(raw))
     expected = np.array([s.step(x) for x in xs[1000:]])
-    r = subprocess.run([sys.executable, "-c", FRESH, str(version), str(path(version)), str(tmp_path / "state.bin"),
-                        str(tmp_path / "out.npy")], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            FRESH,
+            str(version),
+            str(path(version)),
+            str(tmp_path / "state.bin"),
+            str(tmp_path / "out.npy"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     np.testing.assert_array_equal(np.load(tmp_path / "out.npy"), expected)
 
@@ -139,7 +155,7 @@ def test_serialized_state_of_another_unit_is_refused():
     a = Session(path(2, "Homeokinetic2"))
     raw = bytes(a.fmu.serializeFMUstate(a.fmu.getFMUstate()))
     b = Session(path(2))
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         b.fmu.deSerializeFMUstate(raw)
     assert "not a state of this build of Homeokinetic" in b.messages[-1][2]
 
@@ -167,8 +183,9 @@ def _raw_set_real(s, name, value):
 
     refs, _ = s.refs(name)
     if s.version == 2:
-        return s.fmu.dll.fmi2SetReal(s.fmu.component, (ctypes.c_uint32 * 1)(refs[0]), 1,
-                                     (ctypes.c_double * 1)(value))
+        return s.fmu.dll.fmi2SetReal(
+            s.fmu.component, (ctypes.c_uint32 * 1)(refs[0]), 1, (ctypes.c_double * 1)(value)
+        )
     n = s.refs(name)[1]
     values = (ctypes.c_double * n)(*([value] + [0.0] * (n - 1)))
     return s.fmu.dll.fmi3SetFloat64(s.fmu.component, (ctypes.c_uint32 * 1)(refs[0]), 1, values, n)
@@ -180,8 +197,9 @@ def _raw_do_step(s, t, h):
     if s.version == 2:
         return s.fmu.dll.fmi2DoStep(s.fmu.component, t, h, 1)
     b, last = ctypes.c_bool(), ctypes.c_double()
-    return s.fmu.dll.fmi3DoStep(s.fmu.component, t, h, True, ctypes.byref(b), ctypes.byref(b),
-                                ctypes.byref(b), ctypes.byref(last))
+    return s.fmu.dll.fmi3DoStep(
+        s.fmu.component, t, h, True, ctypes.byref(b), ctypes.byref(b), ctypes.byref(b), ctypes.byref(last)
+    )
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -199,9 +217,9 @@ def test_invalid_calls_return_error_with_logged_reason_and_change_nothing(versio
                 (lambda: _raw_set_real(s, "lam", float("inf")), "lam = inf, expected a finite value"),
                 (lambda: _raw_set_real(s, "y", 0.5), "y is an output and cannot be set"),
                 (lambda: _raw_set_real(s, "C_init", 0.5), "C_init is a fixed parameter"),
-                (lambda: _raw_do_step(s, k * s.h, 0.0), "h = 0, expected h > 0"),
-                (lambda: _raw_do_step(s, k * s.h, -0.01), "h = -0.01, expected h > 0"),
-                (lambda: _raw_do_step(s, (k + 3) * s.h, s.h), "expected 0.2"),
+                (lambda k=k: _raw_do_step(s, k * s.h, 0.0), "h = 0, expected h > 0"),
+                (lambda k=k: _raw_do_step(s, k * s.h, -0.01), "h = -0.01, expected h > 0"),
+                (lambda k=k: _raw_do_step(s, (k + 3) * s.h, s.h), "expected 0.2"),
             ]
             for call, reason in cases:
                 before = len(s.messages)
@@ -243,8 +261,17 @@ def test_ldl_step_function_equals_numpy_rule():
         x = 0.5 * np.tanh(rng.standard_normal(5))
         st = ctrl.get_state()
         y = ctrl.step(x)
-        out = f(st["C"], st["c"], st["D"], st["d"], st["x_prev"], st["y_prev"], x,
-                *[ctrl.params[p] for p in STEP_PARAMS], 1.0 if k >= 1 else 0.0)
+        out = f(
+            st["C"],
+            st["c"],
+            st["D"],
+            st["d"],
+            st["x_prev"],
+            st["y_prev"],
+            x,
+            *[ctrl.params[p] for p in STEP_PARAMS],
+            1.0 if k >= 1 else 0.0,
+        )
         assert rel_err(out[0].full(), ctrl.C) <= 1e-12 and rel_err(out[4].full().ravel(), y) <= 1e-12
 
 
@@ -255,7 +282,7 @@ def test_log_categories_are_honoured(version):
     loud = Session(path(version), logging_on=True)
     assert any(cat == "logEvents" and "initialized at t = 0" in text for _, cat, text in loud.messages)
     loud.fmu.setDebugLogging(False, [])
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         loud.fmu.setDebugLogging(True, ["logNoSuchCategory"])
     assert "unknown log category logNoSuchCategory" in loud.messages[-1][2]
 

@@ -19,8 +19,20 @@ HERE = Path(__file__).parent
 def driver(tmp_path_factory):
     B.build_all()
     exe = tmp_path_factory.mktemp("cycles") / "fmu_cycles"
-    subprocess.run(["gcc", "-std=c99", "-O1", "-g", f"-I{B.fmi_headers()}", str(HERE / "fmu_cycles.c"),
-                    "-ldl", "-o", str(exe)], check=True)
+    subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-O1",
+            "-g",
+            f"-I{B.fmi_headers()}",
+            str(HERE / "fmu_cycles.c"),
+            "-ldl",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
     return exe
 
 
@@ -37,10 +49,25 @@ def valgrind(driver, tmp_path, version, name, cycles, *extra):
         md = z.read("modelDescription.xml").decode()
     token = md.split('guid="' if version == 2 else 'instantiationToken="', 1)[1].split('"', 1)[0]
     n = unit.variable("x").count
-    return subprocess.run(["valgrind", "--leak-check=full", "--show-leak-kinds=definite,indirect,possible",
-                           "--errors-for-leak-kinds=definite,indirect,possible", "--error-exitcode=3", str(driver),
-                           str(version), str(lib), token, str(n), str(cycles), *extra],
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [
+            "valgrind",
+            "--leak-check=full",
+            "--show-leak-kinds=definite,indirect,possible",
+            "--errors-for-leak-kinds=definite,indirect,possible",
+            "--error-exitcode=3",
+            str(driver),
+            str(version),
+            str(lib),
+            token,
+            str(n),
+            str(cycles),
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def test_the_check_catches_a_leaked_instance(driver, tmp_path):

@@ -3,6 +3,7 @@ swings forward, direction, and independence from the master's h."""
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from homeo.fmu.build import DIST, build_all
 from homeo.fmu.run import Session
@@ -48,9 +49,9 @@ def test_tripods_in_anti_phase_and_foot_up_while_swinging_forward():
     _, ys = run()
     lift, swing = ys[:, 0::2], ys[:, 1::2]
     for i in TRIPOD_A:
-        np.testing.assert_array_equal(ys[:, 2 * i:2 * i + 2], ys[:, 0:2])
+        np.testing.assert_array_equal(ys[:, 2 * i : 2 * i + 2], ys[:, 0:2])
     for i in TRIPOD_B:
-        np.testing.assert_array_equal(ys[:, 2 * i:2 * i + 2], -ys[:, 0:2])
+        np.testing.assert_array_equal(ys[:, 2 * i : 2 * i + 2], -ys[:, 0:2])
     forward = np.diff(swing, axis=0)[:-1] + np.diff(swing, axis=0)[1:]  # central difference at k = 1..
     up = lift[1:-1]
     clear = np.abs(up) > 0.05
@@ -75,7 +76,7 @@ def test_outputs_do_not_depend_on_the_masters_h():
 
 def test_dt_is_fixed_after_initialization():
     s = Session(DIST / "fmi2" / "TripodPattern.fmu")
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         s.set("dt", 0.02)
     assert "dt is a fixed parameter" in s.messages[-1][2]
     s.set("frequency", 2.0)  # tunable

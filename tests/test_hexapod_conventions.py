@@ -7,8 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from sim.hexapod import (LEG_NAMES, N_JOINTS, Hexapod, PhysicsParams, RobotParams, hexapod_urdf,
-                         leg_frames, lift_index, swing_index)
+from sim.hexapod import (
+    LEG_NAMES,
+    N_JOINTS,
+    Hexapod,
+    PhysicsParams,
+    RobotParams,
+    hexapod_urdf,
+    leg_frames,
+    lift_index,
+    swing_index,
+)
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +49,9 @@ def test_leg_numbering_back_to_front_even_right():
     ys = [f[0][1] for f in frames]
     assert LEG_NAMES == ("RR", "RL", "MR", "ML", "FR", "FL")
     assert xs[0] == xs[1] < xs[2] == xs[3] < xs[4] == xs[5]  # back to front
-    assert all(ys[leg] < 0 for leg in (0, 2, 4)) and all(ys[leg] > 0 for leg in (1, 3, 5))  # even = right (−y)
+    assert all(ys[leg] < 0 for leg in (0, 2, 4)) and all(
+        ys[leg] > 0 for leg in (1, 3, 5)
+    )  # even = right (−y)
 
 
 @pytest.mark.parametrize("leg", range(6))

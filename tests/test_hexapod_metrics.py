@@ -26,7 +26,9 @@ def test_clean_tripod_gives_plus_two_and_same_phase_gives_zero():
 
 
 def test_tripod_index_equals_corrcoef_computation():
-    q = np.random.default_rng(1).standard_normal((3000, 12)) @ np.random.default_rng(2).standard_normal((12, 12))
+    q = np.random.default_rng(1).standard_normal((3000, 12)) @ np.random.default_rng(2).standard_normal(
+        (12, 12)
+    )
     R = np.corrcoef(q[:, 1::2], rowvar=False)
     same = [R[a, b] for a in range(6) for b in range(a + 1, 6) if (a in TRIPODS[0]) == (b in TRIPODS[0])]
     across = [R[a, b] for a in range(6) for b in range(a + 1, 6) if (a in TRIPODS[0]) != (b in TRIPODS[0])]
@@ -38,7 +40,7 @@ def test_pc1_share_against_svd_and_limits():
     rng = np.random.default_rng(0)
     q = rng.standard_normal((5000, 12)) * np.linspace(0.5, 2.0, 12)
     s = np.linalg.svd(q - q.mean(axis=0), compute_uv=False)
-    assert pc1_share(q) == pytest.approx(s[0] ** 2 / np.sum(s ** 2), rel=1e-10)
+    assert pc1_share(q) == pytest.approx(s[0] ** 2 / np.sum(s**2), rel=1e-10)
     iid = rng.standard_normal((20000, 12))
     assert 1 / 12 < pc1_share(iid) < 0.1  # independent equal joints: ≈ 1/12
     one_mode = np.outer(np.sin(np.arange(1000) * 0.1), rng.standard_normal(12))

@@ -11,8 +11,17 @@ from sim.lag_plant import LagPlant, close_loop
 
 
 def casadi_step(f, state, params, x, gate):
-    out = f(state["C"], state["c"], state["D"], state["d"], state["x_prev"], state["y_prev"], x,
-            *[params[k] for k in sym.STEP_PARAMS], gate)
+    out = f(
+        state["C"],
+        state["c"],
+        state["D"],
+        state["d"],
+        state["x_prev"],
+        state["y_prev"],
+        x,
+        *[params[k] for k in sym.STEP_PARAMS],
+        gate,
+    )
     C, c, D, d, y = (v.full() for v in out)
     return C, c.ravel(), D, d.ravel(), y.ravel()
 
@@ -88,13 +97,22 @@ def test_long_closed_loop_stays_finite_and_bounded():
     assert np.std(ys[-10_000:]) > 0.2
 
 
-@pytest.mark.parametrize("call,message", [
-    (lambda c: c.step(np.zeros(3)), "x: expected shape (4,), got (3,)"),
-    (lambda c: c.step([0.0, np.nan, 0.0, 0.0]), "x: expected finite values"),
-    (lambda c: c.set_state({**c.get_state(), "C": np.zeros((2, 2))}), "state['C']: expected shape (4, 4)"),
-])
+@pytest.mark.parametrize(
+    "call,message",
+    [
+        (lambda c: c.step(np.zeros(3)), "x: expected shape (4,), got (3,)"),
+        (lambda c: c.step([0.0, np.nan, 0.0, 0.0]), "x: expected finite values"),
+        (
+            lambda c: c.set_state({**c.get_state(), "C": np.zeros((2, 2))}),
+            "state['C']: expected shape (4, 4)",
+        ),
+    ],
+)
 def test_bad_arguments_name_the_argument(call, message):
-    with pytest.raises(HomeoError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(
+        HomeoError,
+        match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]"),
+    ):
         call(Homeokinetic(4, 4))
 
 
@@ -109,6 +127,7 @@ def test_bad_parameters_name_the_parameter():
 
 def test_bad_update_arguments():
     from homeo.homeokinetic import closed_form_update
+
     C, c, D, x, eta = np.eye(3, 2), np.zeros(3), np.eye(2, 3), np.zeros(2), np.zeros(3)
     with pytest.raises(HomeoError, match=r"D: expected shape \(2, 3\), got \(3, 2\)"):
         closed_form_update(C, c, D.T, x, eta)

@@ -71,6 +71,7 @@ def test_z_clip_keeps_the_exact_gradient_of_the_clipped_error():
     z_clip = 1.0
     ours = hk.regularised_update(C, c, D, x, eta, 1e-3, z_clip)
     import casadi as ca
+
     Cs, cs = ca.MX.sym("C", m, n), ca.MX.sym("c", m)
     E = sym._error(Cs, cs, ca.DM(D), ca.DM(x), ca.DM(eta), 1e-3, z_clip)
     f = ca.Function("g", [Cs, cs], [-0.5 * ca.gradient(E, Cs), -0.5 * ca.gradient(E, cs)])
@@ -116,9 +117,11 @@ def test_time_loop_error_agrees_with_casadi():
     n, m = 18, 12
     C, c, D, x, eta = random_draw(n, m, np.random.default_rng(4))
     assert hk.time_loop_error(C, c, D, x, eta) == pytest.approx(
-        float(sym.time_loop_error(n, m)(C, c, D, x, eta)), rel=1e-10)
+        float(sym.time_loop_error(n, m)(C, c, D, x, eta)), rel=1e-10
+    )
     assert hk.time_loop_error(C, c, D, x, eta, 1e-2) == pytest.approx(
-        float(sym.regularised_time_loop_error(n, m)(C, c, D, x, eta, 1e-2)), rel=1e-10)
+        float(sym.regularised_time_loop_error(n, m)(C, c, D, x, eta, 1e-2)), rel=1e-10
+    )
 
 
 def test_sx_and_mx_derivations_agree():

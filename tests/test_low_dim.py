@@ -19,8 +19,12 @@ SHORT = LowDimConfig(duration=10.0, pretrain=5.0)
 
 
 def _same(a, b):
-    return (np.array_equal(a.v5, b.v5) and np.array_equal(a.W_A_final, b.W_A_final)
-            and np.array_equal(a.w_V_final, b.w_V_final) and a.switch_time == b.switch_time)
+    return (
+        np.array_equal(a.v5, b.v5)
+        and np.array_equal(a.W_A_final, b.W_A_final)
+        and np.array_equal(a.w_V_final, b.w_V_final)
+        and a.switch_time == b.switch_time
+    )
 
 
 def test_condition_H_switches_on_the_same_time_axis_and_is_deterministic():
@@ -45,7 +49,9 @@ def test_a_tipped_robot_is_put_back_and_the_run_continues():
     a, b = run_condition(cfg, 1, "H"), run_condition(cfg, 1, "H")
     assert a.resets == (5.0, 10.0, 15.0) and _same(a, b)
     never = run_condition(LowDimConfig(duration=15.0, pretrain=5.0, reset_up=-1.0), 1, "H")
-    assert never.resets == () and np.array_equal(never.v5[:1], a.v5[:1]) and not np.array_equal(never.v5, a.v5)
+    assert (
+        never.resets == () and np.array_equal(never.v5[:1], a.v5[:1]) and not np.array_equal(never.v5, a.v5)
+    )
 
 
 def test_numpy_and_fmu_drivers_both_run():
@@ -64,7 +70,9 @@ def test_actor_critic_unit_in_the_loop_matches_numpy_through_pretraining():
     b = run_condition(LowDimConfig(duration=10.0, pretrain=5.0, learner="fmu"), 2, "H")
     assert np.array_equal(a.v5[:1], b.v5[:1]) and np.array_equal(a.C_switch, b.C_switch)
     assert np.max(np.abs(a.W_A_switch - b.W_A_switch)) < 1e-12
-    assert np.max(np.abs(a.w_V_switch - b.w_V_switch)) < 1e-12 and a.fit_error == pytest.approx(b.fit_error, abs=1e-14)
+    assert np.max(np.abs(a.w_V_switch - b.w_V_switch)) < 1e-12 and a.fit_error == pytest.approx(
+        b.fit_error, abs=1e-14
+    )
     assert np.array_equal(a.W_A_init, b.W_A_init)
 
 
@@ -75,8 +83,11 @@ def test_bad_settings_are_one_line_errors():
         LowDimConfig(duration=10.0, pretrain=20.0).check()
     with pytest.raises(HomeoError, match="window"):
         LowDimConfig(window=0.015).check()
-    r = subprocess.run([sys.executable, "-m", "homeo.cli", "reproduce", "fig3", "--fast", "--seeds", "1"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "homeo.cli", "reproduce", "fig3", "--fast", "--seeds", "1"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--seeds" in r.stderr
 
 
@@ -85,8 +96,9 @@ def test_sweep_results_do_not_depend_on_workers_or_dask():
     tasks = [(task, s, c) for s in (0, 1) for c in ("R", "H")]
     one = run_sweep(run_task, tasks, workers=1)
     two = run_sweep(run_task, tasks, workers=2)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
         dask = run_sweep(run_task, tasks, scheduler=cluster.scheduler_address)
     for a, b, c in zip(one, two, dask):
         assert _same(a, b) and _same(a, c)
@@ -99,7 +111,7 @@ def test_fast_pipeline_fig2_and_fig3(tmp_path):
     assert p2.is_file() and p2.stat().st_size > 10000
     toy, walk = s2["rewards"]["lift"], s2["rewards"]["speed"]
     assert walk["flipped_centres"] == 0 and walk["V_range"][0] > 0  # |v| ≥ 0: V > 0 everywhere
-    assert 0 < toy["flipped_centres"] < toy["of_centres"]            # the toy reward changes sign
+    assert 0 < toy["flipped_centres"] < toy["of_centres"]  # the toy reward changes sign
     res3 = fig3_mod.fig3(fig3_mod.Fig3Config.fast(workers=2))
     s3, p3 = fig3_mod.write_fig3(res3, tmp_path / "fig3")
     assert p3.is_file()
@@ -123,10 +135,13 @@ def test_fig3_statistics_against_hand_computed_values():
     assert fig3_mod.time_to_threshold(ramp, 0.25, 10.0, 5.0) == 55.0
     assert fig3_mod.time_to_threshold(ramp, 0.25, 10.0, 5.0, after=70.0) == 80.0
     assert fig3_mod.time_to_threshold(ramp, 0.9, 10.0, 5.0) is None
-    cfg = fig3_mod.Fig3Config(seeds=3, task=LowDimConfig(duration=100.0, pretrain=50.0), final=25.0,
-                              smooth=10.0)
-    runs = {"R": [Run(np.full(20, v), seed=i) for i, v in enumerate((0.1, 0.2, 0.3))],
-            "H": [Run(np.full(20, v), 50.0, i) for i, v in enumerate((0.25, 0.4, 0.5))]}
+    cfg = fig3_mod.Fig3Config(
+        seeds=3, task=LowDimConfig(duration=100.0, pretrain=50.0), final=25.0, smooth=10.0
+    )
+    runs = {
+        "R": [Run(np.full(20, v), seed=i) for i, v in enumerate((0.1, 0.2, 0.3))],
+        "H": [Run(np.full(20, v), 50.0, i) for i, v in enumerate((0.25, 0.4, 0.5))],
+    }
     s = fig3_mod.summarise(fig3_mod.Fig3Result(cfg, runs))
     # U_H = pairs (h, r) with h > r: 0.25 beats 0.1, 0.2; 0.4 and 0.5 beat all three → 8 of 9
     assert s["mann_whitney_U_H_vs_R"] == 8.0

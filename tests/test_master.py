@@ -34,8 +34,14 @@ def test_loop_order_one_step_delay_and_observer_inputs():
     obs.fn = lambda t, x, r: (watched.append((x.copy(), obs.y_in.copy(), r)), obs_fn(t, x, r))[1]
     hexapod = Hexapod()
     try:
-        m = Master(hexapod, [(ctrl, "direct"), (obs, "direct")], H, noise_std=0.05,
-                   noise_rng=np.random.default_rng(1), t0=0.5)
+        m = Master(
+            hexapod,
+            [(ctrl, "direct"), (obs, "direct")],
+            H,
+            noise_std=0.05,
+            noise_rng=np.random.default_rng(1),
+            t0=0.5,
+        )
         rows = m.run(60)
     finally:
         hexapod.close()
@@ -64,8 +70,13 @@ def test_numpy_controller_in_the_loop_equals_a_replay():
     controller reproduces the recorded y (the master gives the controller exactly the rows' x)."""
     hexapod = Hexapod()
     try:
-        m = Master(hexapod, [(PythonUnit.from_controller(Homeokinetic(12, 12)), "direct")], H,
-                   noise_std=0.05, noise_rng=np.random.default_rng(2))
+        m = Master(
+            hexapod,
+            [(PythonUnit.from_controller(Homeokinetic(12, 12)), "direct")],
+            H,
+            noise_std=0.05,
+            noise_rng=np.random.default_rng(2),
+        )
         rows = m.run(300)
     finally:
         hexapod.close()

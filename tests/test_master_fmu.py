@@ -10,7 +10,7 @@ import pytest
 from homeo.errors import HomeoError
 from homeo.homeokinetic import Homeokinetic
 from sim.config import load_config
-from sim.hexapod import N_JOINTS, Hexapod
+from sim.hexapod import Hexapod
 from sim.run import component_seeds, run_environment
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -35,7 +35,7 @@ def homeokinetic_60s():
 
 def test_same_config_and_seed_give_bit_identical_timeseries(tmp_path):
     cfg = config(duration=6.0)
-    a, b = run(cfg, tmp_path / "a"), run(cfg, tmp_path / "b")
+    a, _ = run(cfg, tmp_path / "a"), run(cfg, tmp_path / "b")
     ta, tb = (tmp_path / d / "timeseries.csv" for d in ("a", "b"))
     assert ta.read_bytes() == tb.read_bytes()
     assert len(ta.read_text().splitlines()) == 1 + a.summary["steps"] == 1 + 300
@@ -50,10 +50,19 @@ def test_run_folder_contents(tmp_path):
     import tomllib
 
     cfg = load_config(ENV, overrides=["output.gif_frames=5", "output.gif_width=96"], duration=2.0)
-    res = run(cfg, tmp_path)
+    run(cfg, tmp_path)
     names = {p.name for p in tmp_path.iterdir()}
-    assert {"config.toml", "meta.json", "timeseries.csv", "summary.json", "reward.png", "legs.png",
-            "C_controller.png", "hexapod.gif", "learned.npz"} <= names
+    assert {
+        "config.toml",
+        "meta.json",
+        "timeseries.csv",
+        "summary.json",
+        "reward.png",
+        "legs.png",
+        "C_controller.png",
+        "hexapod.gif",
+        "learned.npz",
+    } <= names
     assert tomllib.loads((tmp_path / "config.toml").read_text()) == cfg
     meta = json.loads((tmp_path / "meta.json").read_text())
     import hashlib
@@ -62,8 +71,17 @@ def test_run_folder_contents(tmp_path):
     assert meta["units"]["controller"]["sha256"] == hashlib.sha256(fmu.read_bytes()).hexdigest()
     assert meta["seeds"]["units.controller.seed"] == component_seeds(cfg)[1]["controller"]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    for key in ("mean_speed", "distance", "steps", "sim_time", "wall_time", "real_time_factor",
-                "pc1_share", "tripod_index", "dominant_frequency"):
+    for key in (
+        "mean_speed",
+        "distance",
+        "steps",
+        "sim_time",
+        "wall_time",
+        "real_time_factor",
+        "pc1_share",
+        "tripod_index",
+        "dominant_frequency",
+    ):
         assert key in summary
     assert summary["steps"] == 100 and summary["sim_time"] == pytest.approx(2.0)
     assert summary["distance"] == pytest.approx(summary["mean_speed"] * 2.0)
@@ -117,10 +135,16 @@ def test_fmi3_build_gives_the_same_run_as_fmi2():
 
 
 def tripod(direction, duration=20.0):
-    return run(config("units.controller.parameters.frequency=1.0", "units.controller.parameters.amplitude_lift=0.7",
-                      "units.controller.parameters.amplitude_swing=0.7",
-                      f"units.controller.parameters.direction={direction}",
-                      controller=str(DIST / "fmi2" / "TripodPattern.fmu"), duration=duration))
+    return run(
+        config(
+            "units.controller.parameters.frequency=1.0",
+            "units.controller.parameters.amplitude_lift=0.7",
+            "units.controller.parameters.amplitude_swing=0.7",
+            f"units.controller.parameters.direction={direction}",
+            controller=str(DIST / "fmi2" / "TripodPattern.fmu"),
+            duration=duration,
+        )
+    )
 
 
 def test_open_loop_tripod_pattern_walks_forward_and_reversed_backward():
@@ -143,9 +167,9 @@ def test_observer_unit_sees_what_the_controller_sees():
     fmu = DIST / "fmi2" / "Homeokinetic.fmu"
     alone = run(config(duration=4.0))
     both_cfg = config(f'units.watch.fmu="{fmu}"', 'units.watch.role="observer"', duration=4.0)
-    from sim.run import load_units
-    from sim.master import Master
     from sim.config import physics_params, robot_params
+    from sim.master import Master
+    from sim.run import load_units
 
     noise_ss, seeds = component_seeds(both_cfg)
     units = load_units(both_cfg, seeds, "test")
@@ -166,19 +190,36 @@ def test_observer_unit_sees_what_the_controller_sees():
 
 
 def test_virtual_leg_with_the_2x2_unit_runs():
-    res = run(config('units.controller.wiring="virtual_leg"', controller=str(DIST / "fmi2" / "Homeokinetic2.fmu"),
-                     duration=10.0))
+    res = run(
+        config(
+            'units.controller.wiring="virtual_leg"',
+            controller=str(DIST / "fmi2" / "Homeokinetic2.fmu"),
+            duration=10.0,
+        )
+    )
     y = res.block("y")
     assert res.summary["finite"]
     # every leg gets ± the same (lift, swing) pair: tripod A equal, tripod B opposite
     assert np.array_equal(y[:, 0], y[:, 6]) and np.array_equal(y[:, 0], -y[:, 2])
 
 
-@pytest.mark.parametrize("setting, expected", [
-    ("units.controller.parameters.eps_Z=1", "units.controller.parameters.eps_Z: Homeokinetic.fmu has no such tunable parameter"),
-    ("units.controller.parameters.eps_C=-1", "units.controller.parameters.eps_C: expected a value in [0, 10]"),
-    ("units.controller.parameters.learning=0.5", "units.controller.parameters.learning: expected an integer"),
-])
+@pytest.mark.parametrize(
+    "setting, expected",
+    [
+        (
+            "units.controller.parameters.eps_Z=1",
+            "units.controller.parameters.eps_Z: Homeokinetic.fmu has no such tunable parameter",
+        ),
+        (
+            "units.controller.parameters.eps_C=-1",
+            "units.controller.parameters.eps_C: expected a value in [0, 10]",
+        ),
+        (
+            "units.controller.parameters.learning=0.5",
+            "units.controller.parameters.learning: expected an integer",
+        ),
+    ],
+)
 def test_bad_unit_parameters_name_the_key(setting, expected):
     with pytest.raises(HomeoError) as e:
         run(config(setting, duration=1.0))
@@ -203,7 +244,7 @@ def test_twenty_minutes_at_the_default_rate_do_not_degenerate():
     assert s["joint_std_last_20s"] > 0.3
     q = res.block("q")
     for start in range(0, 60000, 6000):  # every 2-minute window keeps moving
-        assert np.mean(np.std(q[start:start + 6000], axis=0)) > 0.3
+        assert np.mean(np.std(q[start : start + 6000], axis=0)) > 0.3
 
 
 @pytest.mark.parametrize("fmi", ["fmi2", "fmi3"])
@@ -212,8 +253,11 @@ def test_controller_plus_correlation_observer_reading_x_y_r(fmi):
     loop: the observer's learned W equals the numpy rule fed, from the rows, with (x_k, y_{k−1}, r_k)."""
     from homeo.correlation import CorrelationLearner
 
-    cfg = config(f'units.learner.fmu="{DIST / fmi / "CorrelationLearner.fmu"}"', 'units.learner.role="observer"',
-                 duration=6.0)
+    cfg = config(
+        f'units.learner.fmu="{DIST / fmi / "CorrelationLearner.fmu"}"',
+        'units.learner.role="observer"',
+        duration=6.0,
+    )
     alone = run(config(duration=6.0))
     from sim.config import physics_params, robot_params
     from sim.master import Master

@@ -46,8 +46,12 @@ class Executed:
                 mp.setenv("MPLBACKEND", "Agg")
                 mp.setenv("OMP_NUM_THREADS", "1")
                 try:
-                    NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
-                                   resources={"metadata": {"path": str(work)}}).execute()
+                    NotebookClient(
+                        nb,
+                        timeout=CELL_TIMEOUT,
+                        kernel_name="python3",
+                        resources={"metadata": {"path": str(work)}},
+                    ).execute()
                     self.errors[path.name] = None
                 except CellExecutionError as e:
                     self.errors[path.name] = str(e)[-4000:]
@@ -99,6 +103,7 @@ def test_runs_top_to_bottom_in_fast_mode(path, executed):
 # The documentation site, with the executed notebooks as its tutorials
 # ---------------------------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def site(tmp_path_factory, executed):
     for path in NOTEBOOKS:
@@ -111,9 +116,28 @@ def site(tmp_path_factory, executed):
     shutil.copy(ROOT / "README.md", base / "README.md")  # getting_started includes a part of it
     out = base / "html"
     env = {**os.environ, "HOMEO_DOCS_EXECUTE": "off", "HOMEO_FAST": "1", "MPLBACKEND": "Agg"}
-    r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-E", "-b", "html",
-                        str(src), str(out), "-d", str(base / "doctrees")],
-                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=900)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sphinx",
+            "-W",
+            "--keep-going",
+            "-q",
+            "-E",
+            "-b",
+            "html",
+            str(src),
+            str(out),
+            "-d",
+            str(base / "doctrees"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr[-4000:]
     return out
 

@@ -24,8 +24,12 @@ K = 333  # the step after which the run is interrupted
 
 
 def config(duration=16.0):
-    return load_config(ROOT / "environment.toml", overrides=["output.gif=false", "output.plots=false"],
-                       duration=duration, seed=11)
+    return load_config(
+        ROOT / "environment.toml",
+        overrides=["output.gif=false", "output.plots=false"],
+        duration=duration,
+        seed=11,
+    )
 
 
 def interrupted_run(folder, monkeypatch, signum=signal.SIGTERM):
@@ -58,7 +62,7 @@ def test_signal_flushes_rows_and_writes_checkpoint(tmp_path, monkeypatch, uninte
     assert f"interrupted by SIGTERM after step {K}" in str(e) and f"--resume {folder}" in str(e)
     lines = (folder / "timeseries.csv").read_text().splitlines()
     full = (uninterrupted / "timeseries.csv").read_text().splitlines()
-    assert lines == full[:1 + K]  # every row up to the signal, exactly as in the full run
+    assert lines == full[: 1 + K]  # every row up to the signal, exactly as in the full run
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["steps"] == K and summary["complete"] is False and "SIGTERM" in summary["error"]
     cp = folder / "checkpoint"
@@ -95,7 +99,9 @@ def test_resume_is_bit_identical_to_the_uninterrupted_run(tmp_path, monkeypatch,
     if physics == "replay":
         result = resume_run(folder, progress=False)
     else:
-        result = run_environment(load_config(folder / "config.toml"), folder, progress=False, resume="snapshot")
+        result = run_environment(
+            load_config(folder / "config.toml"), folder, progress=False, resume="snapshot"
+        )
     assert result.summary["complete"] and result.summary["resumed_at_step"] == K
     assert (folder / "timeseries.csv").read_bytes() == (uninterrupted / "timeseries.csv").read_bytes()
     a, b = np.load(uninterrupted / "learned.npz"), np.load(folder / "learned.npz")
@@ -160,13 +166,29 @@ def test_resume_refuses_a_changed_fmu(tmp_path, monkeypatch):
 
 def homeo(*args, **kw):
     env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, "-m", "homeo.cli", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "homeo.cli", *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        **kw,
+    )
 
 
 def test_cli_sigint_then_resume(tmp_path):
-    common = ["run", ROOT / "environment.toml", "--duration", "100", "--seed", "5", "--set", "output.gif=false",
-              "--set", "output.plots=false"]
+    common = [
+        "run",
+        ROOT / "environment.toml",
+        "--duration",
+        "100",
+        "--seed",
+        "5",
+        "--set",
+        "output.gif=false",
+        "--set",
+        "output.plots=false",
+    ]
     p = homeo(*common, "--out", tmp_path / "a")
     csv = None
     deadline = time.monotonic() + 60
@@ -193,8 +215,24 @@ def test_cli_sigint_then_resume(tmp_path):
 
 
 def test_resume_refuses_other_options():
-    r = subprocess.run([sys.executable, "-m", "homeo.cli", "run", "--resume", "somewhere", "--duration", "5",
-                        "--set", "seed=3"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "homeo.cli",
+            "run",
+            "--resume",
+            "somewhere",
+            "--duration",
+            "5",
+            "--set",
+            "seed=3",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert r.stderr.strip() == ("homeo run: --resume somewhere: continues the run with the config.toml of its "
-                                "folder; --duration, --set cannot be combined with it")
+    assert r.stderr.strip() == (
+        "homeo run: --resume somewhere: continues the run with the config.toml of its "
+        "folder; --duration, --set cannot be combined with it"
+    )

@@ -14,9 +14,21 @@ def homeo(*args, cwd=ROOT):
 
 
 def test_run_with_swapped_controller_seed_duration_set_and_out(tmp_path):
-    r = homeo("run", "--controller", "fmus/dist/fmi2/TripodPattern.fmu", "--duration", "3", "--seed", "7",
-              "--set", "output.gif=false", "--set", "units.controller.parameters.amplitude_lift=0.5",
-              "--out", str(tmp_path))
+    r = homeo(
+        "run",
+        "--controller",
+        "fmus/dist/fmi2/TripodPattern.fmu",
+        "--duration",
+        "3",
+        "--seed",
+        "7",
+        "--set",
+        "output.gif=false",
+        "--set",
+        "units.controller.parameters.amplitude_lift=0.5",
+        "--out",
+        str(tmp_path),
+    )
     assert r.returncode == 0, r.stderr
     (folder,) = (tmp_path / "homeokinesis").iterdir()
     assert folder.name.endswith("_s7") and str(folder) in r.stdout

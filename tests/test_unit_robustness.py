@@ -34,7 +34,9 @@ def test_valgrind_is_available():
 
 
 def test_harness_passes_a_correct_unit(tmp_path):
-    results = check_unit(build_faulty_fmu(tmp_path), seeds=range(2), ops=2000, cycles=10_000, valgrind_ops=300)
+    results = check_unit(
+        build_faulty_fmu(tmp_path), seeds=range(2), ops=2000, cycles=10_000, valgrind_ops=300
+    )
     assert_clean(results)
     fuzz = by_mode(results)["fuzz"]
     assert fuzz.counters["ok"] > 500 and fuzz.counters["error"] > 100  # both legal and refused calls happened
@@ -42,15 +44,17 @@ def test_harness_passes_a_correct_unit(tmp_path):
 
 
 def test_harness_catches_an_overrun(tmp_path):
-    results = by_mode(check_unit(build_faulty_fmu(tmp_path, bug="overrun"), seeds=[0], ops=500, cycles=0,
-                                 valgrind_ops=200))
+    results = by_mode(
+        check_unit(build_faulty_fmu(tmp_path, bug="overrun"), seeds=[0], ops=500, cycles=0, valgrind_ops=200)
+    )
     assert not results["fuzz"].clean and "heap-buffer-overflow" in results["fuzz"].report
     assert not results["fuzz valgrind"].clean and "Invalid write" in results["fuzz valgrind"].report
 
 
 def test_harness_catches_a_leak(tmp_path):
-    results = by_mode(check_unit(build_faulty_fmu(tmp_path, bug="leak"), seeds=[0], ops=500, cycles=10_000,
-                                 valgrind_ops=0))
+    results = by_mode(
+        check_unit(build_faulty_fmu(tmp_path, bug="leak"), seeds=[0], ops=500, cycles=10_000, valgrind_ops=0)
+    )
     assert not results["fuzz"].clean and "LeakSanitizer" in results["fuzz"].report
     c = results["cycles"].counters
     assert c["rss_kb_end"] - c["rss_kb_at_10pct"] > 4 * GROWTH_KB
@@ -73,8 +77,17 @@ def test_project_unit_is_robust(tmp_path, fmu):
 
     path = ROOT / fmu
     assert path.is_file(), f"{fmu} is missing: build the units with `make units`"
-    assert_clean(check_unit(path, seeds=[7], ops=1000, cycles=10_000, valgrind_ops=200, valgrind_cycles=0,
-                            work=tmp_path / "fuzz"))
+    assert_clean(
+        check_unit(
+            path,
+            seeds=[7],
+            ops=1000,
+            cycles=10_000,
+            valgrind_ops=200,
+            valgrind_cycles=0,
+            work=tmp_path / "fuzz",
+        )
+    )
     assert writable_globals(path, tmp_path / "symbols") == []
 
 
@@ -84,7 +97,7 @@ def test_fmi3_harness_catches_an_overrun(tmp_path):
 
     src = ROOT / "fmus/dist/fmi3/TripodPattern.fmu"
     bad = tmp_path / "TripodPattern.fmu"
-    anchor = b"    CHECK_INSTANCE(instance);\n    return (fmi3Status)instance_get(INSTANCE(instance), \"fmi3GetFloat64\""
+    anchor = b'    CHECK_INSTANCE(instance);\n    return (fmi3Status)instance_get(INSTANCE(instance), "fmi3GetFloat64"'
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item)
@@ -111,4 +124,6 @@ def test_global_state_is_detected(tmp_path):
     from homeo.fmu.fuzz import writable_globals
 
     found = writable_globals(bad, tmp_path / "w")
-    assert any(f.startswith("calls_so_far (.bss") for f in found) and any(f.startswith("last_phase (.data") for f in found)
+    assert any(f.startswith("calls_so_far (.bss") for f in found) and any(
+        f.startswith("last_phase (.data") for f in found
+    )

@@ -82,8 +82,15 @@ class ApiDirective(SphinxDirective):
         lines = []
         for name in iter_modules(self.arguments[0]):
             # autodoc writes reStructuredText, so it runs inside eval-rst
-            lines += [f"## `{name}`", "", "```{eval-rst}", f".. automodule:: {name}", "   :members:",
-                      "```", ""]
+            lines += [
+                f"## `{name}`",
+                "",
+                "```{eval-rst}",
+                f".. automodule:: {name}",
+                "   :members:",
+                "```",
+                "",
+            ]
         node = nodes.section()
         node.document = self.state.document
         nested_parse_with_titles(self.state, StringList(lines, source=f"api of {self.arguments[0]}"), node)
@@ -97,7 +104,9 @@ class ApiDirective(SphinxDirective):
 _BULLET = re.compile(r"^([-*+]|\d+\.)(\s+)(\S.*)$")
 # Line starts that reStructuredText would read as markup (option or field lists, enumerators,
 # explicit markup): a backslash in front keeps them prose.
-_MARKUP_START = re.compile(r"^(-\S|\+\S|:\w[^:]*:(\s|$)|\(?[a-zA-Z#]\)\s|\(\w+\)\s|[a-zA-Z#]\.\s|[ivxlcdmIVXLCDM]+[.)]\s|\.\.(\s|$)|__\s|_\w)")
+_MARKUP_START = re.compile(
+    r"^(-\S|\+\S|:\w[^:]*:(\s|$)|\(?[a-zA-Z#]\)\s|\(\w+\)\s|[a-zA-Z#]\.\s|[ivxlcdmIVXLCDM]+[.)]\s|\.\.(\s|$)|__\s|_\w)"
+)
 _RULE = re.compile(r"^\s*([=\-~^#*])\1{2,}\s*$")
 _CODE = re.compile(r"(?<![`:\w])`([^`\n]+)`(?![`\w])")
 _TRAILING_UNDERSCORE = re.compile(r"(\S)_(?=[\s\-.,:;!?/'\")\]}>]|$)")
@@ -114,7 +123,7 @@ def _escape_inline(line):
     parts = []
     pos = 0
     for m in _CODE.finditer(line):
-        parts.append(_escape_plain(line[pos:m.start()]))
+        parts.append(_escape_plain(line[pos : m.start()]))
         parts.append("``" + m.group(1).strip() + "``" if m.group(1).strip() else "")
         pos = m.end()
     parts.append(_escape_plain(line[pos:]))
@@ -229,7 +238,7 @@ def expand_globs(app, docname, source):
             matched = sorted(patfilter(remaining, base + entry))
             remaining -= set(matched)
             indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
-            lines[i] = "".join(f"{indent}{name[len(base):]}\n" for name in matched)
+            lines[i] = "".join(f"{indent}{name[len(base) :]}\n" for name in matched)
     source[0] = "".join(lines)
 
 

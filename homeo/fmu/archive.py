@@ -113,11 +113,17 @@ def _check_entries(path, zf):
     for info in infos:
         problem = _entry_problem(info.filename)
         if problem:
-            _fail(path, f"zip entry {info.filename!r} {problem}; refused (entries must stay inside the FMU folder)")
+            _fail(
+                path,
+                f"zip entry {info.filename!r} {problem}; refused (entries must stay inside the FMU folder)",
+            )
         if info.flag_bits & 0x1:
             _fail(path, f"zip entry {info.filename!r} is encrypted; expected an unencrypted FMU")
         if _is_symlink(info):
-            _fail(path, f"zip entry {info.filename!r} is a symbolic link; refused (an FMU holds plain files only)")
+            _fail(
+                path,
+                f"zip entry {info.filename!r} is a symbolic link; refused (an FMU holds plain files only)",
+            )
         key = info.filename.rstrip("/")
         if key in seen:
             _fail(path, f"zip entry {info.filename!r} appears twice; expected unique entry names")
@@ -164,8 +170,13 @@ def _variables_fmi2(path, root):
     for sv in mv.findall("ScalarVariable"):
         name, vr = sv.get("name"), sv.get("valueReference")
         if name is None or vr is None or not vr.isdigit():
-            _fail(path, f"modelDescription.xml: ScalarVariable {name!r} has valueReference {vr!r}; expected a name and an unsigned integer")
-        kind = next((c.tag for c in sv if c.tag in ("Real", "Integer", "Boolean", "String", "Enumeration")), None)
+            _fail(
+                path,
+                f"modelDescription.xml: ScalarVariable {name!r} has valueReference {vr!r}; expected a name and an unsigned integer",
+            )
+        kind = next(
+            (c.tag for c in sv if c.tag in ("Real", "Integer", "Boolean", "String", "Enumeration")), None
+        )
         out[name] = (int(vr), sv.get("causality", "local"), kind, None)
     return out
 
@@ -180,7 +191,10 @@ def _variables_fmi3(path, root):
     for v in mv:
         name, vr = v.get("name"), v.get("valueReference")
         if name is None or vr is None or not vr.isdigit():
-            _fail(path, f"modelDescription.xml: <{v.tag}> {name!r} has valueReference {vr!r}; expected a name and an unsigned integer")
+            _fail(
+                path,
+                f"modelDescription.xml: <{v.tag}> {name!r} has valueReference {vr!r}; expected a name and an unsigned integer",
+            )
         by_vr[int(vr)] = v
     for v in mv:
         dims = None
@@ -194,10 +208,16 @@ def _variables_fmi3(path, root):
                     sp = by_vr.get(int(d.get("valueReference")))
                     start = sp.get("start") if sp is not None else None
                     if start is None or not start.isdigit():
-                        _fail(path, f"modelDescription.xml: dimension of {v.get('name')!r} refers to a structural parameter without an integer start")
+                        _fail(
+                            path,
+                            f"modelDescription.xml: dimension of {v.get('name')!r} refers to a structural parameter without an integer start",
+                        )
                     dims.append(int(start))
                 else:
-                    _fail(path, f"modelDescription.xml: <Dimension> of {v.get('name')!r} has neither an integer start nor a valueReference")
+                    _fail(
+                        path,
+                        f"modelDescription.xml: <Dimension> of {v.get('name')!r} has neither an integer start nor a valueReference",
+                    )
         out[v.get("name")] = (int(v.get("valueReference")), v.get("causality", "local"), v.tag, dims)
     return out
 
@@ -289,7 +309,10 @@ def inspect_fmu(path, require_ports=True):
     cs = root.find("CoSimulation")
     if cs is None:
         iface = "Model Exchange only" if root.find("ModelExchange") is not None else "no interface element"
-        _fail(path, f"{iface}: no <CoSimulation> element; homeo runs co-simulation units (FMI {version} CoSimulation)")
+        _fail(
+            path,
+            f"{iface}: no <CoSimulation> element; homeo runs co-simulation units (FMI {version} CoSimulation)",
+        )
     ident = cs.get("modelIdentifier")
     if not ident or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", ident):
         _fail(path, f"CoSimulation modelIdentifier is {ident!r}; expected a C identifier")
@@ -299,9 +322,19 @@ def inspect_fmu(path, require_ports=True):
     binary = f"binaries/{plat}/{ident}{_SHARED_SUFFIX}"
     has_sources = any(n.startswith("sources/") and n.endswith((".c", ".cpp")) for n in names)
     if binary not in names:
-        present = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
+        present = sorted(
+            {
+                n.split("/")[1]
+                for n in names
+                if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]
+            }
+        )
         where = f"binaries for: {', '.join(present)}" if present else "no binaries"
-        hint = f"; it ships sources: build one with `fmpy compile {path}`" if has_sources else "; it ships no sources to build one from"
+        hint = (
+            f"; it ships sources: build one with `fmpy compile {path}`"
+            if has_sources
+            else "; it ships no sources to build one from"
+        )
         _fail(path, f"no binary for this platform (expected {binary}; the FMU has {where}){hint}")
 
     variables = (_variables_fmi2 if version == "2.0" else _variables_fmi3)(path, root)
@@ -338,8 +371,15 @@ def _first_bad_member(zf):
             with zf.open(info) as f:
                 while f.read(1 << 20):
                     pass
-        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError, zipfile.LargeZipFile,
-                zlib.error):
+        except (
+            zipfile.BadZipFile,
+            EOFError,
+            OSError,
+            NotImplementedError,
+            RuntimeError,
+            zipfile.LargeZipFile,
+            zlib.error,
+        ):
             return info.filename
     return None
 
@@ -369,7 +409,10 @@ def safe_extract(path, dest, require_ports=True):
                         out.write(block)
             except (zipfile.BadZipFile, EOFError, NotImplementedError, RuntimeError, zlib.error) as e:
                 # the file changed since it was checked
-                _fail(path, f"zip entry {entry.filename!r} could not be unpacked ({e}); the file changed while in use?")
+                _fail(
+                    path,
+                    f"zip entry {entry.filename!r} could not be unpacked ({e}); the file changed while in use?",
+                )
             if entry.filename.endswith(_SHARED_SUFFIX):
                 os.chmod(target, 0o755)
     return info
@@ -380,16 +423,18 @@ def main(argv=None):
     import sys
 
     status = 0
-    for path in (sys.argv[1:] if argv is None else argv):
+    for path in sys.argv[1:] if argv is None else argv:
         try:
             i = inspect_fmu(path, require_ports=False)
         except HomeoError as e:
             print(e, file=sys.stderr)
             status = 2
             continue
-        print(f"{path}: FMI {i.fmi_version} co-simulation unit {i.model_identifier}, {i.n_inputs} inputs x, "
-              f"{i.n_outputs} outputs y{', reward r' if i.r_ref is not None else ''}; binary {i.binary}; "
-              f"sha256 {i.sha256}")
+        print(
+            f"{path}: FMI {i.fmi_version} co-simulation unit {i.model_identifier}, {i.n_inputs} inputs x, "
+            f"{i.n_outputs} outputs y{', reward r' if i.r_ref is not None else ''}; binary {i.binary}; "
+            f"sha256 {i.sha256}"
+        )
     return status
 
 

@@ -101,8 +101,10 @@ def format_bench(r):
     """The bench table, with the ratio and the targets."""
     lines = [f"bench fmu: Homeokinetic {r.n}×{r.n}, {r.steps} steps, best of {r.repeats} (CPU µs per step)"]
     for v, us in sorted(r.fmu_us.items()):
-        lines.append(f"  unit, FMI {v}.0 via FMPy raw calls (set x, doStep, get y)  {us:8.2f}   "
-                     f"numpy/unit = {r.numpy_us / us:5.1f}×")
+        lines.append(
+            f"  unit, FMI {v}.0 via FMPy raw calls (set x, doStep, get y)  {us:8.2f}   "
+            f"numpy/unit = {r.numpy_us / us:5.1f}×"
+        )
     lines.append(f"  numpy Homeokinetic.step                               {r.numpy_us:8.2f}")
     ok = all(us <= 15.0 and r.numpy_us / us >= 5.0 for us in r.fmu_us.values())
     lines.append(f"  targets: unit ≤ 15 µs per step and ≥ 5× faster than numpy: {'met' if ok else 'NOT met'}")

@@ -31,8 +31,18 @@ GLUE = FMUS / "glue"
 DIST = FMUS / "dist"
 BUILD = FMUS / "build"
 TOKEN_NAMESPACE = uuid.UUID("6f1c2d3e-8a4b-5c6d-9e0f-a1b2c3d4e5f6")
-CFLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-Wall", "-Wextra", "-Wno-unused-parameter",
-          "-shared", "-fPIC", "-fvisibility=hidden", "-s")
+CFLAGS = (
+    "-std=c99",
+    "-O3",
+    "-ffp-contract=off",
+    "-Wall",
+    "-Wextra",
+    "-Wno-unused-parameter",
+    "-shared",
+    "-fPIC",
+    "-fvisibility=hidden",
+    "-s",
+)
 WINDOWS_CC = "x86_64-w64-mingw32-gcc"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 # binaries/ folder names per FMI version: (linux, windows)
@@ -91,7 +101,9 @@ def _compiler_version(cc):
 
 def _compile(cc, sources_dir, output, extra=()):
     if not shutil.which(cc):
-        raise HomeoError(f"building {output.stem}: the C compiler {cc} was not found (on Debian: apt install gcc)")
+        raise HomeoError(
+            f"building {output.stem}: the C compiler {cc} was not found (on Debian: apt install gcc)"
+        )
     c_files = sorted(p.name for p in sources_dir.glob("*.c"))
     cmd = [cc, *CFLAGS, f"-I{fmi_headers()}", "-I.", *c_files, "-lm", "-o", str(output), *extra]
     r = subprocess.run(cmd, cwd=sources_dir, capture_output=True, text=True)
@@ -135,7 +147,7 @@ def build_unit(unit, fmi_version, dist=DIST, build=BUILD, force=False):
         src.mkdir()
         for name, text in files.items():
             if name.startswith("sources/"):
-                (src / name[len("sources/"):]).write_text(text)
+                (src / name[len("sources/") :]).write_text(text)
         so = Path(tmp) / f"{unit.name}.so"
         _compile("gcc", src, so)
         entries[f"binaries/{linux_dir}/{unit.name}.so"] = so.read_bytes()
@@ -145,7 +157,9 @@ def build_unit(unit, fmi_version, dist=DIST, build=BUILD, force=False):
             entries[f"binaries/{windows_dir}/{unit.name}.dll"] = dll.read_bytes()
     data = _zip_bytes(entries)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp_out = out.with_name(f".{out.name}.{os.getpid()}.{threading.get_ident()}.tmp")  # builds may run in parallel
+    tmp_out = out.with_name(
+        f".{out.name}.{os.getpid()}.{threading.get_ident()}.tmp"
+    )  # builds may run in parallel
     tmp_out.write_bytes(data)
     os.replace(tmp_out, out)
     stamp.parent.mkdir(parents=True, exist_ok=True)

@@ -37,7 +37,11 @@ class Verdict:
         if self.label:
             head += f" ({self.label})"
         body = ", ".join(self.passed)
-        return f"{head}: {body}" if self.ok else f"{head}: {self.problem}" + (f" [passed: {body}]" if body else "")
+        return (
+            f"{head}: {body}"
+            if self.ok
+            else f"{head}: {self.problem}" + (f" [passed: {body}]" if body else "")
+        )
 
 
 def test_inputs(n, steps):
@@ -66,7 +70,10 @@ class _Driver:
 
         self.s = Session(None, unzipdir=folder, model_description=md)
         floats = ("Real", "Float64")
-        size = lambda v: int(np.prod([int(d.start) for d in v.dimensions])) if getattr(v, "dimensions", None) else 1  # noqa: E731
+
+        def size(v):
+            return int(np.prod([int(d.start) for d in v.dimensions])) if getattr(v, "dimensions", None) else 1
+
         ins = [v for v in md.modelVariables if v.causality == "input" and v.type in floats]
         outs = [v for v in md.modelVariables if v.causality == "output" and v.type in floats]
         self.in_refs, self.n_in = [v.valueReference for v in ins], sum(size(v) for v in ins)
@@ -80,7 +87,9 @@ class _Driver:
         s.k += 1
         if not self.out_refs:
             return np.zeros(0)
-        return np.array(f.getReal(self.out_refs) if s.version == 2 else f.getFloat64(self.out_refs, self.n_out))
+        return np.array(
+            f.getReal(self.out_refs) if s.version == 2 else f.getFloat64(self.out_refs, self.n_out)
+        )
 
     def get_state(self):
         f = self.s.fmu
@@ -163,7 +172,9 @@ def check_fmu(path, steps=ROLLOUT_STEPS):
             md = read_model_description(tmp)
             a, b = _rollout(tmp, md, steps), _rollout(tmp, md, steps)
             if not (np.array_equal(a, b) and np.all(np.isfinite(a))):
-                v.problem = f"determinism: two instances with the same inputs differ or give non-finite outputs"
+                v.problem = (
+                    "determinism: two instances with the same inputs differ or give non-finite outputs"
+                )
                 return v
             v.passed.append(f"determinism ({steps} steps)")
             # Capabilities as FMPy reads them (it knows both spellings, FMUstate / FMUState).

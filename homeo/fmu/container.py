@@ -43,8 +43,10 @@ def make_container(fmu, out, step_size):
     fmu, out = Path(fmu), Path(out)
     info = inspect_fmu(fmu)
     if info.fmi_version != "2.0":
-        raise HomeoError(f"{fmu}: FMI {info.fmi_version} unit; the container packs FMI 2.0 units "
-                         "(their ports are the scalars x[i], y[j])")
+        raise HomeoError(
+            f"{fmu}: FMI {info.fmi_version} unit; the container packs FMI 2.0 units "
+            "(their ports are the scalars x[i], y[j])"
+        )
     if out.suffix != ".fmu":
         raise HomeoError(f"{out}: expected a file name ending in .fmu")
     if not step_size > 0:
@@ -53,15 +55,29 @@ def make_container(fmu, out, step_size):
         tmp = Path(tmp)
         shutil.copy(fmu, tmp / "unit.fmu")
         (tmp / f"{out.stem}.csv").write_text(
-            container_description("unit.fmu", info.n_inputs, info.n_outputs, info.r_ref is not None))
-        r = subprocess.run(_fmucontainer() + ["-container", f"{out.stem}.csv:{step_size!r}", "-fmu-directory",
-                                              str(tmp), "-no-auto-input", "-no-auto-output"],
-                           capture_output=True, text=True, timeout=300)
+            container_description("unit.fmu", info.n_inputs, info.n_outputs, info.r_ref is not None)
+        )
+        r = subprocess.run(
+            _fmucontainer()
+            + [
+                "-container",
+                f"{out.stem}.csv:{step_size!r}",
+                "-fmu-directory",
+                str(tmp),
+                "-no-auto-input",
+                "-no-auto-output",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         log = r.stdout + r.stderr
         errors = [line for line in log.splitlines() if "ERROR" in line]
         built = tmp / f"{out.stem}.fmu"
         if r.returncode != 0 or errors or not built.exists():
-            raise HomeoError(f"fmucontainer on {fmu}: {errors[0].strip() if errors else f'exit status {r.returncode}'}")
+            raise HomeoError(
+                f"fmucontainer on {fmu}: {errors[0].strip() if errors else f'exit status {r.returncode}'}"
+            )
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.move(built, out)
     inspect_fmu(out)  # the container itself follows the port convention

@@ -42,18 +42,25 @@ def unit_table(unit):
     """One unit's Markdown section: its description and a row per variable."""
     refs2, refs3 = unit.value_references(2), unit.value_references(3)
     sizes = ", ".join(f"{k} = {v}" for k, v in unit.sizes.items())
-    lines = [f"### {unit.name}", "", f"{unit.description}. Sizes: {sizes}. "
-             f"Model file: `fmus/{unit.model}/`; declaration: `homeo/units/{unit.model}.py`.", "",
-             "| FMI 3.0 name | FMI 2.0 names | VR 3.0 | VR 2.0 | causality | variability | type, shape | start "
-             "| range | meaning | equation |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"### {unit.name}",
+        "",
+        f"{unit.description}. Sizes: {sizes}. "
+        f"Model file: `fmus/{unit.model}/`; declaration: `homeo/units/{unit.model}.py`.",
+        "",
+        "| FMI 3.0 name | FMI 2.0 names | VR 3.0 | VR 2.0 | causality | variability | type, shape | start "
+        "| range | meaning | equation |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for v in unit.variables:
         last2 = refs2[v.name] + v.count - 1
         vr2 = str(refs2[v.name]) if v.count == 1 else f"{refs2[v.name]}–{last2}"
         start = "" if v.start is None else _number(v.start, v.type == "Int32")
         meaning = v.description + (f" ({v.unit})" if v.unit else "")
-        lines.append(f"| `{v.name}` | {_fmi2_names(v)} | {refs3[v.name]} | {vr2} | {v.causality} | {v.variability} "
-                     f"| {v.type}, {_shape(v)} | {start} | {_range(v)} | {meaning} | {v.equation} |")
+        lines.append(
+            f"| `{v.name}` | {_fmi2_names(v)} | {refs3[v.name]} | {vr2} | {v.causality} | {v.variability} "
+            f"| {v.type}, {_shape(v)} | {start} | {_range(v)} | {meaning} | {v.equation} |"
+        )
     return "\n".join(lines)
 
 

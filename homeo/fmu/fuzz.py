@@ -89,7 +89,9 @@ class Harness:
         self.info = safe_extract(self.fmu, self.unpacked, require_ports=False)
         v = self.info.fmi_version
         self.tag = "fmi2" if v == "2.0" else "fmi3"
-        self.resources = (self.unpacked / "resources").as_uri() if v == "2.0" else str(self.unpacked / "resources") + "/"
+        self.resources = (
+            (self.unpacked / "resources").as_uri() if v == "2.0" else str(self.unpacked / "resources") + "/"
+        )
         self.shipped = self.unpacked / self.info.binary
         self.refs = self._refs()
 
@@ -101,8 +103,11 @@ class Harness:
             return not inputs_only or v.get("causality") == "input"
 
         if self.tag == "fmi2":
-            return [sv.get("valueReference") for sv in root.iter("ScalarVariable")
-                    if sv.find("Real") is not None and wanted(sv)]
+            return [
+                sv.get("valueReference")
+                for sv in root.iter("ScalarVariable")
+                if sv.find("Real") is not None and wanted(sv)
+            ]
         starts = {v.get("valueReference"): v.get("start") for v in root.find("ModelVariables")}
         out = []
         for v in root.find("ModelVariables").findall("Float64"):
@@ -125,7 +130,19 @@ class Harness:
         if sanitize:
             lib = self.work / f"{self.info.model_identifier}_asan.so"
             srcs = [str(s) for s in _sources(self.unpacked, self.info.fmi_version)]
-            _compile(["gcc", *flags, "-shared", "-fPIC", f"-I{self.unpacked / 'sources'}", *srcs, "-lm", "-o", str(lib)])
+            _compile(
+                [
+                    "gcc",
+                    *flags,
+                    "-shared",
+                    "-fPIC",
+                    f"-I{self.unpacked / 'sources'}",
+                    *srcs,
+                    "-lm",
+                    "-o",
+                    str(lib),
+                ]
+            )
         return exe, lib
 
     def _args(self, lib, mode, *numbers):
@@ -136,8 +153,15 @@ class Harness:
         cmd = [str(exe), *self._args(lib, mode, *numbers)]
         env = SAN_ENV
         if valgrind:
-            cmd = ["valgrind", "--error-exitcode=69", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",
-                   "--show-leak-kinds=definite,indirect", "-q", *cmd]
+            cmd = [
+                "valgrind",
+                "--error-exitcode=69",
+                "--leak-check=full",
+                "--errors-for-leak-kinds=definite,indirect",
+                "--show-leak-kinds=definite,indirect",
+                "-q",
+                *cmd,
+            ]
             env = {}
         r = _run(cmd, env=env)
         counters = {}
@@ -164,8 +188,21 @@ def writable_globals(fmu, work):
     h = Harness(fmu, work)
     lib = h.work / f"{h.info.model_identifier}_symbols.so"
     srcs = [str(p) for p in _sources(h.unpacked, h.info.fmi_version)]
-    _compile(["gcc", "-std=c99", "-O0", "-shared", "-fPIC", f"-I{_fmi_headers()}", f"-I{h.unpacked / 'sources'}",
-              *srcs, "-lm", "-o", str(lib)])
+    _compile(
+        [
+            "gcc",
+            "-std=c99",
+            "-O0",
+            "-shared",
+            "-fPIC",
+            f"-I{_fmi_headers()}",
+            f"-I{h.unpacked / 'sources'}",
+            *srcs,
+            "-lm",
+            "-o",
+            str(lib),
+        ]
+    )
     table = _run(["objdump", "-t", str(lib)]).stdout
     found = []
     for line in table.splitlines():
@@ -175,7 +212,9 @@ def writable_globals(fmu, work):
     return found
 
 
-def check_unit(fmu, seeds=range(3), ops=2000, cycles=10_000, valgrind_ops=500, valgrind_cycles=200, work=None):
+def check_unit(
+    fmu, seeds=range(3), ops=2000, cycles=10_000, valgrind_ops=500, valgrind_cycles=200, work=None
+):
     """Fuzz one FMU: a sanitizer run per seed, valgrind runs (a call sequence of `valgrind_ops`
     calls, `valgrind_cycles` instantiate/free cycles), and `cycles` plain cycles with RSS sampled.
     Returns [FuzzResult]."""

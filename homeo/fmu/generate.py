@@ -10,7 +10,7 @@ by a hash of the whole content (`homeo.fmu.build`).
 import math
 import tempfile
 from pathlib import Path
-from xml.sax.saxutils import escape, quoteattr
+from xml.sax.saxutils import quoteattr
 
 import homeo
 
@@ -18,10 +18,16 @@ TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 
 _C_TYPE = {"Float64": "double", "Int32": "int32_t"}
 _C_ENUM = {
-    "Float64": "TYPE_FLOAT64", "Int32": "TYPE_INT32",
-    "parameter": "CAUSALITY_PARAMETER", "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT",
-    "local": "CAUSALITY_LOCAL", "fixed": "VARIABILITY_FIXED", "tunable": "VARIABILITY_TUNABLE",
-    "discrete": "VARIABILITY_DISCRETE", "continuous": "VARIABILITY_CONTINUOUS",
+    "Float64": "TYPE_FLOAT64",
+    "Int32": "TYPE_INT32",
+    "parameter": "CAUSALITY_PARAMETER",
+    "input": "CAUSALITY_INPUT",
+    "output": "CAUSALITY_OUTPUT",
+    "local": "CAUSALITY_LOCAL",
+    "fixed": "VARIABILITY_FIXED",
+    "tunable": "VARIABILITY_TUNABLE",
+    "discrete": "VARIABILITY_DISCRETE",
+    "continuous": "VARIABILITY_CONTINUOUS",
 }
 TIME_DESCRIPTION = "the communication point: the start of the next step (FMI 3.0 only, read-only)"
 LOG_CATEGORIES = (
@@ -57,11 +63,14 @@ def _initial(v):
 def _header(unit, fmi_version, token):
     tool = f"homeo {homeo.__version__}"
     token_attr = "guid" if fmi_version == 2 else "instantiationToken"
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
-            f'<fmiModelDescription fmiVersion="{fmi_version}.0" modelName="{unit.name}" '
-            f'{token_attr}="{token}"\n  description={quoteattr(unit.description)}\n'
-            f'  generationTool="{tool}" variableNamingConvention="structured"'
-            + (' numberOfEventIndicators="0"' if fmi_version == 2 else "") + ">\n")
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        f'<fmiModelDescription fmiVersion="{fmi_version}.0" modelName="{unit.name}" '
+        f'{token_attr}="{token}"\n  description={quoteattr(unit.description)}\n'
+        f'  generationTool="{tool}" variableNamingConvention="structured"'
+        + (' numberOfEventIndicators="0"' if fmi_version == 2 else "")
+        + ">\n"
+    )
 
 
 def _log_categories():
@@ -81,9 +90,11 @@ def model_description(unit, fmi_version, source_files, token=TOKEN_PLACEHOLDER):
 
 def _model_description_2(unit, source_files, token):
     out = [_header(unit, 2, token).rstrip("\n")]
-    out.append(f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
-               'canGetAndSetFMUstate="true" canSerializeFMUstate="true" '
-               'canNotUseMemoryManagementFunctions="true">')
+    out.append(
+        f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
+        'canGetAndSetFMUstate="true" canSerializeFMUstate="true" '
+        'canNotUseMemoryManagementFunctions="true">'
+    )
     out.append("    <SourceFiles>")
     out += [f'      <File name="{f}"/>' for f in source_files]
     out.append("    </SourceFiles>")
@@ -101,11 +112,15 @@ def _model_description_2(unit, source_files, token):
             index += 1
             if v.causality == "output":
                 outputs.append(index)
-            attrs = (f'name="{name}" valueReference="{refs[v.name] + k}" causality="{v.causality}" '
-                     f'variability="{v.variability}"')
+            attrs = (
+                f'name="{name}" valueReference="{refs[v.name] + k}" causality="{v.causality}" '
+                f'variability="{v.variability}"'
+            )
             if v.causality in ("parameter", "output", "local"):
                 attrs += f' initial="{_initial(v)}"'
-            out.append(f"    <!-- {index} --><ScalarVariable {attrs}\n      description={quoteattr(v.description)}>")
+            out.append(
+                f"    <!-- {index} --><ScalarVariable {attrs}\n      description={quoteattr(v.description)}>"
+            )
             type_attrs = _range_attributes(v)
             if v.start is not None:
                 type_attrs += f' start="{_number(v.start, v.type)}"'
@@ -125,19 +140,25 @@ def _model_description_2(unit, source_files, token):
 
 def _model_description_3(unit, token):
     out = [_header(unit, 3, token).rstrip("\n")]
-    out.append(f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
-               'canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" '
-               'providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false"/>')
+    out.append(
+        f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
+        'canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" '
+        'providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false"/>'
+    )
     out += _log_categories()
     out.append(f'  <DefaultExperiment startTime="0" stepSize="{unit.step_size!r}"/>')
     out.append("  <ModelVariables>")
-    out.append(f'    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"\n'
-               f'      description={quoteattr(TIME_DESCRIPTION)}/>')
+    out.append(
+        f'    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"\n'
+        f"      description={quoteattr(TIME_DESCRIPTION)}/>"
+    )
     refs = unit.value_references(3)
     outputs = []
     for v in unit.variables:
-        attrs = (f'name="{v.name}" valueReference="{refs[v.name]}" causality="{v.causality}" '
-                 f'variability="{v.variability}"')
+        attrs = (
+            f'name="{v.name}" valueReference="{refs[v.name]}" causality="{v.causality}" '
+            f'variability="{v.variability}"'
+        )
         if v.causality in ("parameter", "output", "local"):
             attrs += f' initial="{_initial(v)}"'
         attrs += _range_attributes(v)
@@ -164,11 +185,13 @@ def _model_description_3(unit, token):
 def build_description(unit, source_files):
     """FMI 3.0 sources/buildDescription.xml: one C99 source file set."""
     files = "\n".join(f'      <SourceFile name="{f}"/>' for f in source_files)
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
-            f'  <BuildConfiguration modelIdentifier="{unit.name}">\n'
-            '    <SourceFileSet language="C99">\n'
-            f"{files}\n"
-            "    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n")
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
+        f'  <BuildConfiguration modelIdentifier="{unit.name}">\n'
+        '    <SourceFileSet language="C99">\n'
+        f"{files}\n"
+        "    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n"
+    )
 
 
 def config_header(unit, function_sizes, token=TOKEN_PLACEHOLDER):
@@ -177,10 +200,18 @@ def config_header(unit, function_sizes, token=TOKEN_PLACEHOLDER):
     `function_sizes`: {function name: (sz_arg, sz_res, sz_iw, sz_w)} of the CasADi functions.
     """
     guard = f"HOMEO_CONFIG_{unit.name.upper()}_H"
-    out = [f"/* Generated by homeo.fmu.generate from the declaration of unit {unit.name}: do not edit. */",
-           f"#ifndef {guard}", f"#define {guard}", "", "#include <stdint.h>", "",
-           f"#define UNIT_IDENTIFIER {unit.name}", f'#define UNIT_IDENTIFIER_STRING "{unit.name}"',
-           f'#define UNIT_TOKEN "{token}"', f"#define UNIT_N_VARIABLES {len(unit.variables)}"]
+    out = [
+        f"/* Generated by homeo.fmu.generate from the declaration of unit {unit.name}: do not edit. */",
+        f"#ifndef {guard}",
+        f"#define {guard}",
+        "",
+        "#include <stdint.h>",
+        "",
+        f"#define UNIT_IDENTIFIER {unit.name}",
+        f'#define UNIT_IDENTIFIER_STRING "{unit.name}"',
+        f'#define UNIT_TOKEN "{token}"',
+        f"#define UNIT_N_VARIABLES {len(unit.variables)}",
+    ]
     out += [f"#define UNIT_{k.upper()} {int(v)}" for k, v in sorted(unit.sizes.items())]
     for name, sizes in sorted(function_sizes.items()):
         for what, size in zip(("SZ_ARG", "SZ_RES", "SZ_IW", "SZ_W"), sizes):
@@ -206,13 +237,21 @@ def _c_comment(text):
 def variables_source(unit):
     """variables.c: the variable table the glue uses for get/set, and the start values."""
     refs3, refs2 = unit.value_references(3), unit.value_references(2)
-    out = [f"/* Generated by homeo.fmu.generate from the declaration of unit {unit.name}: do not edit. */",
-           "#include <math.h>", "#include <stddef.h>", "", '#include "unit.h"', "",
-           "const VariableInfo UNIT_VARIABLES[UNIT_N_VARIABLES] = {"]
+    out = [
+        f"/* Generated by homeo.fmu.generate from the declaration of unit {unit.name}: do not edit. */",
+        "#include <math.h>",
+        "#include <stddef.h>",
+        "",
+        '#include "unit.h"',
+        "",
+        "const VariableInfo UNIT_VARIABLES[UNIT_N_VARIABLES] = {",
+    ]
     for v in unit.variables:
-        out.append(f'    {{"{v.name}", {refs3[v.name]}, {refs2[v.name]}, {v.count}, offsetof(Variables, {v.name}), '
-                   f"{_C_ENUM[v.type]}, {_C_ENUM[v.causality]}, {_C_ENUM[v.variability]}, "
-                   f"{_c_number(v.low, v.type)}, {_c_number(v.high, v.type)}}},")
+        out.append(
+            f'    {{"{v.name}", {refs3[v.name]}, {refs2[v.name]}, {v.count}, offsetof(Variables, {v.name}), '
+            f"{_C_ENUM[v.type]}, {_C_ENUM[v.causality]}, {_C_ENUM[v.variability]}, "
+            f"{_c_number(v.low, v.type)}, {_c_number(v.high, v.type)}}},"
+        )
     out += ["};", "", "void unit_start_values(Variables *v) {", "    size_t i;"]
     for v in unit.variables:
         value = 0 if v.start is None else v.start

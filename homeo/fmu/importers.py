@@ -53,8 +53,10 @@ def run_libcosim(fmu, xs):
     execution.add_manipulator(manipulator)
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
-    refs = {(v.name.decode() if isinstance(v.name, bytes) else v.name): v.reference
-            for v in execution.slave_variables(index)}
+    refs = {
+        (v.name.decode() if isinstance(v.name, bytes) else v.name): v.reference
+        for v in execution.slave_variables(index)
+    }
     n = xs.shape[1]
     x_refs = [refs[f"x[{i + 1}]"] for i in range(n)]
     y_refs = [refs[f"y[{j + 1}]"] for j in range(n)]
@@ -80,8 +82,12 @@ def run_in_subprocess(importer, fmu, xs, timeout=300):
     with tempfile.TemporaryDirectory(prefix="homeo-importer-") as tmp:
         inputs, outputs = Path(tmp) / "x.npy", Path(tmp) / "y.npy"
         np.save(inputs, xs)
-        r = subprocess.run([sys.executable, "-m", "homeo.fmu.importers", importer, str(fmu), str(inputs),
-                            str(outputs)], capture_output=True, text=True, timeout=timeout)
+        r = subprocess.run(
+            [sys.executable, "-m", "homeo.fmu.importers", importer, str(fmu), str(inputs), str(outputs)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         if r.returncode != 0 or not outputs.exists():
             last = (r.stderr.strip().splitlines() or [f"exit status {r.returncode}"])[-1]
             raise HomeoError(f"{importer} on {fmu}: failed ({last})")

@@ -24,13 +24,18 @@ def _fmi2_callbacks(log):
     from ctypes import byref
 
     from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
     from fmpy.logging import addLoggerProxy
 
     cb = fmi2CallbackFunctions()
     cb.logger = fmi2CallbackLoggerTYPE(
-        lambda env, name, status, category, message: log(status, category.decode(), message.decode()))
+        lambda env, name, status, category, message: log(status, category.decode(), message.decode())
+    )
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     addLoggerProxy(byref(cb))
@@ -48,16 +53,30 @@ class Session:
     overrides the token passed to instantiate (to test refusals).
     """
 
-    def __init__(self, path, params=None, h=0.01, t0=0.0, instance_name="unit", unzipdir=None,
-                 model_description=None, guid=None, logging_on=False):
+    def __init__(
+        self,
+        path,
+        params=None,
+        h=0.01,
+        t0=0.0,
+        instance_name="unit",
+        unzipdir=None,
+        model_description=None,
+        guid=None,
+        logging_on=False,
+    ):
         self.md = model_description or read_model_description(str(path))
         self.version = int(self.md.fmiVersion[0])
         self._own_dir = unzipdir is None
         self.unzipdir = unzipdir or extract(str(path))
         cls = FMU2Slave if self.version == 2 else FMU3Slave
         token = guid or (self.md.guid if self.version == 2 else self.md.instantiationToken)
-        self.fmu = cls(guid=token, unzipDirectory=self.unzipdir,
-                       modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self.fmu = cls(
+            guid=token,
+            unzipDirectory=self.unzipdir,
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
         self.vars = _variables_by_name(self.md)
         self.messages = []
         log = lambda status, category, text: self.messages.append((status, category, text))  # noqa: E731

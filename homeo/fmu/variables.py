@@ -107,7 +107,9 @@ def check_unit(unit):
         if v.type not in TYPES:
             raise HomeoError(f"{where}: type {v.type!r}, expected one of {TYPES}")
         if (v.causality == "parameter") != (v.variability in ("fixed", "tunable")):
-            raise HomeoError(f"{where}: parameters are fixed or tunable, other variables discrete or continuous")
+            raise HomeoError(
+                f"{where}: parameters are fixed or tunable, other variables discrete or continuous"
+            )
         needs_start = v.causality in ("parameter", "input")
         if needs_start and v.start is None:
             raise HomeoError(f"{where}: {v.causality}s need a start value")

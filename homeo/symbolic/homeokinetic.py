@@ -53,16 +53,20 @@ def _error(C, c, D, x, eta, lam=None, z_clip=None, linsol=None):
 def time_loop_error(n, m, kind="MX"):
     """`E(C, c, D, x, eta) -> E`: the time-loop error νᵀν with exact inverses (Eq. 10)."""
     C, c, D, x, eta = _symbols(n, m, kind)
-    return ca.Function("E", [C, c, D, x, eta], [_error(C, c, D, x, eta)],
-                       ["C", "c", "D", "x", "eta"], ["E"])
+    return ca.Function("E", [C, c, D, x, eta], [_error(C, c, D, x, eta)], ["C", "c", "D", "x", "eta"], ["E"])
 
 
 def regularised_time_loop_error(n, m, kind="MX"):
     """`E_lambda(C, c, D, x, eta, lam) -> E`: ‖Rᵀ(RRᵀ + λI)⁻¹ζ‖², the error the controller descends."""
     C, c, D, x, eta = _symbols(n, m, kind)
     lam = _sym(kind)("lam")
-    return ca.Function("E_lambda", [C, c, D, x, eta, lam], [_error(C, c, D, x, eta, lam)],
-                       ["C", "c", "D", "x", "eta", "lam"], ["E"])
+    return ca.Function(
+        "E_lambda",
+        [C, c, D, x, eta, lam],
+        [_error(C, c, D, x, eta, lam)],
+        ["C", "c", "D", "x", "eta", "lam"],
+        ["E"],
+    )
 
 
 def exact_update(n, m, kind="MX", regularised=False):
@@ -74,8 +78,13 @@ def exact_update(n, m, kind="MX", regularised=False):
         lam = _sym(kind)("lam")
         ins, names = ins + [lam], names + ["lam"]
     E = _error(C, c, D, x, eta, lam)
-    return ca.Function("dE_lambda" if regularised else "dE", ins,
-                       [-0.5 * ca.gradient(E, C), -0.5 * ca.gradient(E, c)], names, ["dC", "dc"])
+    return ca.Function(
+        "dE_lambda" if regularised else "dE",
+        ins,
+        [-0.5 * ca.gradient(E, C), -0.5 * ca.gradient(E, c)],
+        names,
+        ["dC", "dc"],
+    )
 
 
 def seed_closed_form(n, m, kind="MX"):
@@ -89,8 +98,9 @@ def seed_closed_form(n, m, kind="MX"):
     chi = ca.solve(R.T, nu)
     rho = chi * g * zeta
     dC = chi @ (D @ nu).T - 2 * rho @ x.T
-    return ca.Function("closed_form", [C, c, D, x, eta], [dC, -2 * rho],
-                       ["C", "c", "D", "x", "eta"], ["dC", "dc"])
+    return ca.Function(
+        "closed_form", [C, c, D, x, eta], [dC, -2 * rho], ["C", "c", "D", "x", "eta"], ["dC", "dc"]
+    )
 
 
 # The controller step's parameter inputs, in order; names match homeo.homeokinetic.PARAMS.
@@ -122,25 +132,33 @@ def controller_step(n, m, kind="MX", linsol=None):
     def clip(a, b):
         return ca.fmin(ca.fmax(a, -b), b)
 
-    xi = x - (D @ y_prev + d)                                              # Eq. 8, actual − predicted
-    eta = _solve(D.T @ D + p["lam"] * ca.DM.eye(m), D.T @ xi, linsol)      # Eq. 9, regularised D⁺
+    xi = x - (D @ y_prev + d)  # Eq. 8, actual − predicted
+    eta = _solve(D.T @ D + p["lam"] * ca.DM.eye(m), D.T @ xi, linsol)  # Eq. 9, regularised D⁺
     eta = clip(eta, p["eta_clip"])
 
     # The error as a function of fresh symbols, so that its gradient holds η, D, x_prev fixed.
     Cs, cs, Ds, xs, etas = _symbols(n, m, kind)
     lams, zcs = s("lam_"), s("z_clip_")
     E = _error(Cs, cs, Ds, xs, etas, lams, zcs, linsol)
-    grad = ca.Function("dE_lambda_clipped", [Cs, cs, Ds, xs, etas, lams, zcs],
-                       [-0.5 * ca.gradient(E, Cs), -0.5 * ca.gradient(E, cs)])
+    grad = ca.Function(
+        "dE_lambda_clipped",
+        [Cs, cs, Ds, xs, etas, lams, zcs],
+        [-0.5 * ca.gradient(E, Cs), -0.5 * ca.gradient(E, cs)],
+    )
     dC, dc = grad(C, c, D, x_prev, eta, p["lam"], p["z_clip"])
 
     C_new = C + clip(gate * p["eps_C"] * dC, p["dC_clip"])
     c_new = c + clip(gate * p["eps_C"] * dc, p["dc_clip"])
     D_new = D + clip(gate * p["eps_A"] * (xi @ y_prev.T), p["dD_clip"])
     d_new = d + clip(gate * p["eps_A"] * xi, p["dD_clip"])
-    y = ca.tanh(C_new @ x + c_new)                                         # Eq. 6
+    y = ca.tanh(C_new @ x + c_new)  # Eq. 6
 
     ins = [C, c, D, d, x_prev, y_prev, x] + [p[k] for k in STEP_PARAMS] + [gate]
     in_names = ["C", "c", "D", "d", "x_prev", "y_prev", "x", *STEP_PARAMS, "gate"]
-    return ca.Function("homeokinetic_step", ins, [C_new, c_new, D_new, d_new, y], in_names,
-                       ["C_next", "c_next", "D_next", "d_next", "y"])
+    return ca.Function(
+        "homeokinetic_step",
+        ins,
+        [C_new, c_new, D_new, d_new, y],
+        in_names,
+        ["C_next", "c_next", "D_next", "d_next", "y"],
+    )

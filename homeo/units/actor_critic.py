@@ -46,42 +46,81 @@ FIXED = ("x_low", "x_high", "width", "actor_init", "seed")
 
 def _parameter(p):
     high = p.high
-    return Variable(p.name, "parameter", "fixed" if p.name in FIXED else "tunable", p.description,
-                    start=p.default, equation=EQUATIONS[p.name], type="Int32" if p.integer else "Float64",
-                    low=p.low, high=high)
+    return Variable(
+        p.name,
+        "parameter",
+        "fixed" if p.name in FIXED else "tunable",
+        p.description,
+        start=p.default,
+        equation=EQUATIONS[p.name],
+        type="Int32" if p.integer else "Float64",
+        low=p.low,
+        high=high,
+    )
 
 
 def declare(name, n, m, grid):
     """The ActorCritic unit with n sensors, m motors and grid**n basis functions (sizes fixed at build)."""
-    K = grid ** n
+    K = grid**n
     variables = (
-        Variable("x", "input", "continuous", "sensor values x_t", shape=(n,), start=0.0,
-                 equation="Eq. 2: b(x_t)"),
-        Variable("r", "input", "continuous", "reward r_t earned over (t − 1, t]", start=0.0,
-                 equation="Eq. 4"),
-        Variable("y_teacher", "input", "continuous",
-                 "pre-training: the driving controller's command y_{t−1} (ignored in RL)", shape=(m,),
-                 start=0.0, equation="W_A += ε_H (z − A(x_{t−1})) b(x_{t−1})ᵀ"),
-        Variable("y", "output", "continuous",
-                 "motor commands u_t (RL: with probe noise; pre-training: u_max s(A(x_t)))", shape=(m,),
-                 equation="Eq. 1"),
+        Variable(
+            "x", "input", "continuous", "sensor values x_t", shape=(n,), start=0.0, equation="Eq. 2: b(x_t)"
+        ),
+        Variable(
+            "r", "input", "continuous", "reward r_t earned over (t − 1, t]", start=0.0, equation="Eq. 4"
+        ),
+        Variable(
+            "y_teacher",
+            "input",
+            "continuous",
+            "pre-training: the driving controller's command y_{t−1} (ignored in RL)",
+            shape=(m,),
+            start=0.0,
+            equation="W_A += ε_H (z − A(x_{t−1})) b(x_{t−1})ᵀ",
+        ),
+        Variable(
+            "y",
+            "output",
+            "continuous",
+            "motor commands u_t (RL: with probe noise; pre-training: u_max s(A(x_t)))",
+            shape=(m,),
+            equation="Eq. 1",
+        ),
         *[_parameter(p) for p in PARAMS if p.name != "grid"],
-        Variable("w_V", "local", "discrete", "critic weights (one per basis centre)", shape=(K,),
-                 equation="Eq. 2, Eq. 5"),
+        Variable(
+            "w_V",
+            "local",
+            "discrete",
+            "critic weights (one per basis centre)",
+            shape=(K,),
+            equation="Eq. 2, Eq. 5",
+        ),
         Variable("W_A", "local", "discrete", "actor weights (m × K)", shape=(m, K), equation="Eq. 2, Eq. 3"),
-        Variable("e", "local", "discrete", "eligibility trace (κ > 0)", shape=(K,),
-                 equation="ė = −e/κ + b"),
-        Variable("n", "local", "discrete", "probe noise n_t (unit-variance OU process)", shape=(m,),
-                 equation="OU step"),
+        Variable("e", "local", "discrete", "eligibility trace (κ > 0)", shape=(K,), equation="ė = −e/κ + b"),
+        Variable(
+            "n",
+            "local",
+            "discrete",
+            "probe noise n_t (unit-variance OU process)",
+            shape=(m,),
+            equation="OU step",
+        ),
         Variable("V", "local", "discrete", "critic value V(x_t)", equation="Eq. 2"),
         Variable("delta", "local", "discrete", "TD error δ_t", equation="Eq. 4"),
         Variable("sigma", "local", "discrete", "probe-noise amplitude σ_t", equation="σ schedule"),
-        Variable("fit_error", "local", "discrete", "low-passed fit error ½‖z − A‖²/m", equation="switch rule"),
-        Variable("flipped", "local", "discrete", "basis centres negated by the propagation",
-                 equation="propagation"),
+        Variable(
+            "fit_error", "local", "discrete", "low-passed fit error ½‖z − A‖²/m", equation="switch rule"
+        ),
+        Variable(
+            "flipped", "local", "discrete", "basis centres negated by the propagation", equation="propagation"
+        ),
     )
-    return Unit(name=name, model="actor_critic",
-                description=f"Continuous-time actor-critic (Doya 2000), {n} sensors × {m} motors, "
-                            f"{grid}^{n} NGnet basis functions, with homeokinetic pre-training "
-                            "(homeo.actor_critic)",
-                variables=variables, sizes={"n": n, "m": m, "grid": grid, "k": K})
+    return Unit(
+        name=name,
+        model="actor_critic",
+        description=f"Continuous-time actor-critic (Doya 2000), {n} sensors × {m} motors, "
+        f"{grid}^{n} NGnet basis functions, with homeokinetic pre-training "
+        "(homeo.actor_critic)",
+        variables=variables,
+        sizes={"n": n, "m": m, "grid": grid, "k": K},
+    )

@@ -24,28 +24,71 @@ FIXED = ("lag",)
 
 
 def _parameter(p):
-    return Variable(p.name, "parameter", "fixed" if p.name in FIXED else "tunable", p.description,
-                    start=p.default, equation=EQUATIONS[p.name], type="Int32" if p.integer else "Float64",
-                    low=p.low, high=p.high)
+    return Variable(
+        p.name,
+        "parameter",
+        "fixed" if p.name in FIXED else "tunable",
+        p.description,
+        start=p.default,
+        equation=EQUATIONS[p.name],
+        type="Int32" if p.integer else "Float64",
+        low=p.low,
+        high=p.high,
+    )
 
 
 def declare(name="CorrelationLearner", n=12, m=12):
     """The correlation learner for n sensors and m motors (sizes fixed at build)."""
     variables = (
-        Variable("x", "input", "continuous", "sensor values x_t (robot order)", shape=(n,), start=0.0,
-                 equation="Eq. 13"),
-        Variable("y", "input", "continuous", "motor commands y_t (robot order)", shape=(m,), start=0.0,
-                 equation="Eq. 13"),
+        Variable(
+            "x",
+            "input",
+            "continuous",
+            "sensor values x_t (robot order)",
+            shape=(n,),
+            start=0.0,
+            equation="Eq. 13",
+        ),
+        Variable(
+            "y",
+            "input",
+            "continuous",
+            "motor commands y_t (robot order)",
+            shape=(m,),
+            start=0.0,
+            equation="Eq. 13",
+        ),
         Variable("r", "input", "continuous", "reward r_t earned by y_t", start=0.0, equation="Eq. 14"),
-        Variable("rho", "output", "discrete", "the reward weight ρ_t of the last pair learned from",
-                 equation="Eq. 14"),
+        Variable(
+            "rho",
+            "output",
+            "discrete",
+            "the reward weight ρ_t of the last pair learned from",
+            equation="Eq. 14",
+        ),
         *[_parameter(p) for p in PARAMS],
-        Variable("W", "local", "discrete", "sliding (reward-weighted) correlation W (n × m, rows sensors)",
-                 shape=(n, m), equation="Eq. 13 / Eq. 14"),
-        Variable("W_bar", "local", "discrete", "smoothed control weights W̄ (n × m, rows sensors)",
-                 shape=(n, m), equation="Eq. 15"),
+        Variable(
+            "W",
+            "local",
+            "discrete",
+            "sliding (reward-weighted) correlation W (n × m, rows sensors)",
+            shape=(n, m),
+            equation="Eq. 13 / Eq. 14",
+        ),
+        Variable(
+            "W_bar",
+            "local",
+            "discrete",
+            "smoothed control weights W̄ (n × m, rows sensors)",
+            shape=(n, m),
+            equation="Eq. 15",
+        ),
     )
-    return Unit(name=name, model="correlation",
-                description=f"Reward-weighted sensor–motor correlation, {n} sensors × {m} motors: learns W "
-                            "(Eqs. 13–14) and the control weights W̄ (Eq. 15) (homeo.correlation)",
-                variables=variables, sizes={"n": n, "m": m, "max_lag": MAX_LAG})
+    return Unit(
+        name=name,
+        model="correlation",
+        description=f"Reward-weighted sensor–motor correlation, {n} sensors × {m} motors: learns W "
+        "(Eqs. 13–14) and the control weights W̄ (Eq. 15) (homeo.correlation)",
+        variables=variables,
+        sizes={"n": n, "m": m, "max_lag": MAX_LAG},
+    )

@@ -28,9 +28,17 @@ FIXED = ("C_init", "C_init_noise", "seed")
 
 
 def _parameter(p):
-    return Variable(p.name, "parameter", "fixed" if p.name in FIXED else "tunable", p.description,
-                    start=p.default, equation=EQUATIONS[p.name], type="Int32" if p.integer else "Float64",
-                    low=p.low, high=p.high)
+    return Variable(
+        p.name,
+        "parameter",
+        "fixed" if p.name in FIXED else "tunable",
+        p.description,
+        start=p.default,
+        equation=EQUATIONS[p.name],
+        type="Int32" if p.integer else "Float64",
+        low=p.low,
+        high=p.high,
+    )
 
 
 def step_function(n, m):
@@ -43,19 +51,44 @@ def step_function(n, m):
 def declare(name, n, m):
     """The Homeokinetic unit with n sensors and m motors (sizes fixed at build)."""
     variables = (
-        Variable("x", "input", "continuous", "sensor values x_t (robot order)", shape=(n,), start=0.0,
-                 equation="input of Eq. 6 and Eq. 8"),
-        Variable("y", "output", "continuous", "motor commands y_t = tanh(C x_t + c), 0 before the first step",
-                 shape=(m,), equation="Eq. 6"),
+        Variable(
+            "x",
+            "input",
+            "continuous",
+            "sensor values x_t (robot order)",
+            shape=(n,),
+            start=0.0,
+            equation="input of Eq. 6 and Eq. 8",
+        ),
+        Variable(
+            "y",
+            "output",
+            "continuous",
+            "motor commands y_t = tanh(C x_t + c), 0 before the first step",
+            shape=(m,),
+            equation="Eq. 6",
+        ),
         *[_parameter(p) for p in PARAMS],
-        Variable("C", "local", "discrete", "controller matrix C (m × n)", shape=(m, n), equation="Eq. 6, Eq. 11"),
+        Variable(
+            "C", "local", "discrete", "controller matrix C (m × n)", shape=(m, n), equation="Eq. 6, Eq. 11"
+        ),
         Variable("c", "local", "discrete", "controller bias c", shape=(m,), equation="Eq. 6, Eq. 12"),
-        Variable("D", "local", "discrete", "model matrix D (n × m): x_t ≈ D y_{t−1} + d", shape=(n, m),
-                 equation="Eq. 8, LMS"),
+        Variable(
+            "D",
+            "local",
+            "discrete",
+            "model matrix D (n × m): x_t ≈ D y_{t−1} + d",
+            shape=(n, m),
+            equation="Eq. 8, LMS",
+        ),
         Variable("d", "local", "discrete", "model bias d", shape=(n,), equation="Eq. 8, LMS"),
     )
-    return Unit(name=name, model="homeokinetic",
-                description=f"Homeokinetic controller, {n} sensors × {m} motors: learns C, c by descending "
-                            "the time-loop error and the model D, d by LMS (homeo.homeokinetic)",
-                variables=variables, sizes={"n": n, "m": m},
-                functions=(lambda: step_function(n, m),))
+    return Unit(
+        name=name,
+        model="homeokinetic",
+        description=f"Homeokinetic controller, {n} sensors × {m} motors: learns C, c by descending "
+        "the time-loop error and the model D, d by LMS (homeo.homeokinetic)",
+        variables=variables,
+        sizes={"n": n, "m": m},
+        functions=(lambda: step_function(n, m),),
+    )

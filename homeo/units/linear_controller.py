@@ -14,18 +14,46 @@ def declare(name="LinearController", n=12, m=12):
     (gamma,) = PARAMS
     law = "y = tanh(((1 − γ)P + γH)x)"
     variables = (
-        Variable("x", "input", "continuous", "sensor values x_t (robot order)", shape=(n,), start=0.0,
-                 equation=law),
-        Variable("y", "output", "continuous", "motor commands, 0 before the first step", shape=(m,),
-                 equation=law),
-        Variable("P", "parameter", "tunable", "designed matrix P (m × n, rows motors)", shape=(m, n),
-                 start=0.0, equation=law),
-        Variable("H", "parameter", "tunable", "learned matrix H = g·W̄ᵀ/ρ(W̄) (m × n, rows motors)",
-                 shape=(m, n), start=0.0, equation=law),
-        Variable(gamma.name, "parameter", "tunable", gamma.description, start=gamma.default,
-                 low=gamma.low, high=gamma.high, equation=law),
+        Variable(
+            "x", "input", "continuous", "sensor values x_t (robot order)", shape=(n,), start=0.0, equation=law
+        ),
+        Variable(
+            "y", "output", "continuous", "motor commands, 0 before the first step", shape=(m,), equation=law
+        ),
+        Variable(
+            "P",
+            "parameter",
+            "tunable",
+            "designed matrix P (m × n, rows motors)",
+            shape=(m, n),
+            start=0.0,
+            equation=law,
+        ),
+        Variable(
+            "H",
+            "parameter",
+            "tunable",
+            "learned matrix H = g·W̄ᵀ/ρ(W̄) (m × n, rows motors)",
+            shape=(m, n),
+            start=0.0,
+            equation=law,
+        ),
+        Variable(
+            gamma.name,
+            "parameter",
+            "tunable",
+            gamma.description,
+            start=gamma.default,
+            low=gamma.low,
+            high=gamma.high,
+            equation=law,
+        ),
     )
-    return Unit(name=name, model="linear_controller",
-                description="Closed-loop linear controller y = tanh(((1 − γ)P + γH)x) blending a designed "
-                            "matrix P into a learned one H (homeo.linear_controller)",
-                variables=variables, sizes={"n": n, "m": m})
+    return Unit(
+        name=name,
+        model="linear_controller",
+        description="Closed-loop linear controller y = tanh(((1 − γ)P + γH)x) blending a designed "
+        "matrix P into a learned one H (homeo.linear_controller)",
+        variables=variables,
+        sizes={"n": n, "m": m},
+    )

@@ -36,40 +36,47 @@ from sim.rollout import FEET, rollout
 class Config:
     """Every number of the experiment (times in simulated seconds unless `_steps`)."""
 
-    seed: int = 0                      # root seed (one SeedSequence per component)
-    seeds: int = 1                     # how many seeds (seed, seed + 1, …) the multi-seed figures run
-    workers: int = 1                   # worker processes for multi-seed figures (results do not depend on it)
-    control_every: int = 2             # physics steps (dt 0.01 s) per control step: 50 Hz
-    gain: float = 2.0                  # closed-loop gain g: spectral radius of every H and of P/ρ(P)·g
-    theta: float = 0.8                 # designed P: rotation per step of each leg's (lift, swing)
-    c: float = 0.5                     # designed P: strength of the tripod couplings
-    eval_noise: float = 0.05           # sensor noise in closed loop (kicks the loop off the rest state)
-    eval_seconds: float = 60.0         # closed-loop evaluation of a learned matrix
-    eval_skip: float = 20.0            # start-up excluded from speed measurements
-    explore_seconds: float = 1200.0    # exploration recorded for learning (the seed's 20 minutes)
-    hk_eps_C: float = 0.1              # 12-DoF homeokinesis (ε_C·f_ctrl = 5 s⁻¹, the stable limit)
-    hk_noise: float = 0.05             # its sensor noise (without noise nothing is learned)
-    vl_eps_C: float = 0.2              # virtual-leg homeokinesis
-    vl_noise: float = 0.1              # its sensor noise (0.05 gave no cycles at 50 Hz here)
-    tau_W: float = 500.0               # Eq. 13 time constant (control steps)
-    eps_W: float = 1e-4                # Eq. 15 rate
-    lag: int = -1                      # the variant's sensor lag (steps); −1: chosen per exploration
+    seed: int = 0  # root seed (one SeedSequence per component)
+    seeds: int = 1  # how many seeds (seed, seed + 1, …) the multi-seed figures run
+    workers: int = 1  # worker processes for multi-seed figures (results do not depend on it)
+    control_every: int = 2  # physics steps (dt 0.01 s) per control step: 50 Hz
+    gain: float = 2.0  # closed-loop gain g: spectral radius of every H and of P/ρ(P)·g
+    theta: float = 0.8  # designed P: rotation per step of each leg's (lift, swing)
+    c: float = 0.5  # designed P: strength of the tripod couplings
+    eval_noise: float = 0.05  # sensor noise in closed loop (kicks the loop off the rest state)
+    eval_seconds: float = 60.0  # closed-loop evaluation of a learned matrix
+    eval_skip: float = 20.0  # start-up excluded from speed measurements
+    explore_seconds: float = 1200.0  # exploration recorded for learning (the seed's 20 minutes)
+    hk_eps_C: float = 0.1  # 12-DoF homeokinesis (ε_C·f_ctrl = 5 s⁻¹, the stable limit)
+    hk_noise: float = 0.05  # its sensor noise (without noise nothing is learned)
+    vl_eps_C: float = 0.2  # virtual-leg homeokinesis
+    vl_noise: float = 0.1  # its sensor noise (0.05 gave no cycles at 50 Hz here)
+    tau_W: float = 500.0  # Eq. 13 time constant (control steps)
+    eps_W: float = 1e-4  # Eq. 15 rate
+    lag: int = -1  # the variant's sensor lag (steps); −1: chosen per exploration
     lag_candidates: tuple = (3, 4, 5, 6, 8, 10)  # lags tried when lag = −1
-    target_angle: float = 0.8          # the chosen lag's H has its leading angle nearest this (rad)
-    P_seconds: float = 300.0           # P's own walk, learned from without reward (fig4)
+    target_angle: float = 0.8  # the chosen lag's H has its leading angle nearest this (rad)
+    P_seconds: float = 300.0  # P's own walk, learned from without reward (fig4)
     closed_loop_seconds: float = 1200.0  # fig8: each condition's closed loop
-    window: float = 5.0                # speed windows for confidence intervals
-    blend_learn_steps: int = 1000      # fig9: learn from P alone
-    blend_end_steps: int = 20000       # fig9: γ reaches 1 here
-    blend_after_steps: int = 20000     # fig9: closed loop after the ramp
-    gamma0: float = 0.05               # fig9: γ at the start of the ramp
+    window: float = 5.0  # speed windows for confidence intervals
+    blend_learn_steps: int = 1000  # fig9: learn from P alone
+    blend_end_steps: int = 20000  # fig9: γ reaches 1 here
+    blend_after_steps: int = 20000  # fig9: closed loop after the ramp
+    gamma0: float = 0.05  # fig9: γ at the start of the ramp
 
 
 def fast_config(**changes):
     """The same pipeline in seconds, for the test suite: short records, one seed."""
-    short = dict(explore_seconds=60.0, eval_seconds=26.0, eval_skip=6.0, P_seconds=30.0,
-                 closed_loop_seconds=26.0, blend_learn_steps=200, blend_end_steps=800,
-                 blend_after_steps=300)
+    short = dict(
+        explore_seconds=60.0,
+        eval_seconds=26.0,
+        eval_skip=6.0,
+        P_seconds=30.0,
+        closed_loop_seconds=26.0,
+        blend_learn_steps=200,
+        blend_end_steps=800,
+        blend_after_steps=300,
+    )
     return replace(Config(), **{**short, **changes})
 
 
@@ -91,8 +98,20 @@ def variant(lag):
     return dict(lag=int(lag), reward_weighted=1, rectify=1, centre_reward=0)
 
 
-STREAMS = ("designed", "homeokinetic", "virtual_leg", "eval_printed", "eval_variant", "eval_no_reward",
-           "eval_from_P", "closed_designed", "closed_learned", "closed_printed", "blend", "spare")
+STREAMS = (
+    "designed",
+    "homeokinetic",
+    "virtual_leg",
+    "eval_printed",
+    "eval_variant",
+    "eval_no_reward",
+    "eval_from_P",
+    "closed_designed",
+    "closed_learned",
+    "closed_printed",
+    "blend",
+    "spare",
+)
 
 
 def streams(seed):
@@ -111,8 +130,14 @@ def designed(cfg):
 
 
 def run_designed(cfg, seed, seconds, **kw):
-    return rollout(LinearController(12, 12, H=designed(cfg)), seconds, seed, noise=cfg.eval_noise,
-                   control_every=cfg.control_every, **kw)
+    return rollout(
+        LinearController(12, 12, H=designed(cfg)),
+        seconds,
+        seed,
+        noise=cfg.eval_noise,
+        control_every=cfg.control_every,
+        **kw,
+    )
 
 
 def run_homeokinetic(cfg, seed, seconds):
@@ -125,13 +150,15 @@ def run_virtual_leg(cfg, seed, seconds):
     swing) for all legs, tripod {0, 3, 4} in phase, {1, 2, 5} in anti-phase, sensors the
     sign-corrected mean leg); the record holds the robot's 12-D x and y."""
     ctrl = Homeokinetic(2, 2, eps_C=cfg.vl_eps_C)
-    return rollout(ctrl, seconds, seed, noise=cfg.vl_noise, control_every=cfg.control_every,
-                   wiring="virtual_leg")
+    return rollout(
+        ctrl, seconds, seed, noise=cfg.vl_noise, control_every=cfg.control_every, wiring="virtual_leg"
+    )
 
 
 def run_matrix(cfg, H, seed, seconds):
-    return rollout(LinearController(12, 12, H=H), seconds, seed, noise=cfg.eval_noise,
-                   control_every=cfg.control_every)
+    return rollout(
+        LinearController(12, 12, H=H), seconds, seed, noise=cfg.eval_noise, control_every=cfg.control_every
+    )
 
 
 def learn(record, cfg, options):
@@ -155,7 +182,10 @@ def learn_variant(record, cfg):
     table = {}
     for lag in lags:
         W_bar = learn(record, cfg, variant(lag)).W_bar
-        table[int(lag)] = {"leading_angle": leading_angle(closed_loop_matrix(W_bar, cfg.gain)), "W_bar": W_bar}
+        table[int(lag)] = {
+            "leading_angle": leading_angle(closed_loop_matrix(W_bar, cfg.gain)),
+            "W_bar": W_bar,
+        }
     lag = min(table, key=lambda k: abs(table[k]["leading_angle"] - cfg.target_angle))
     return table[lag]["W_bar"], lag, table
 
@@ -198,8 +228,11 @@ def tripod_phase(record, skip):
 def measure(record, cfg, skip=None):
     """Speed with CI, tripod phase metrics, and whether the robot stayed upright."""
     skip = cfg.eval_skip if skip is None else skip
-    return {**speed_ci(record, skip, cfg.window), **tripod_phase(record, skip),
-            "upright": bool(np.min(record.up) > 0.0)}
+    return {
+        **speed_ci(record, skip, cfg.window),
+        **tripod_phase(record, skip),
+        "upright": bool(np.min(record.up) > 0.0),
+    }
 
 
 def matrix_report(H, cfg, P=None):
@@ -244,7 +277,9 @@ def write_summary(out_dir, name, cfg, summary):
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "summary.json"
-    path.write_text(json.dumps(_jsonable({"figure": name, "config": asdict(cfg), **summary}), indent=2) + "\n")
+    path.write_text(
+        json.dumps(_jsonable({"figure": name, "config": asdict(cfg), **summary}), indent=2) + "\n"
+    )
     return path
 
 
@@ -258,9 +293,14 @@ FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
 def _figure_module(name):
     from sim.experiments import fig4, fig5_7, fig8, fig9
 
-    return {"fig4": (fig4.run, fig4.plot), "fig5": (fig5_7.run, fig5_7.plot),
-            "fig6": (fig5_7.run, fig5_7.plot_fig6), "fig7": (fig5_7.run, fig5_7.plot_fig7),
-            "fig8": (fig8.run, fig8.plot), "fig9": (fig9.run, fig9.plot)}[name]
+    return {
+        "fig4": (fig4.run, fig4.plot),
+        "fig5": (fig5_7.run, fig5_7.plot),
+        "fig6": (fig5_7.run, fig5_7.plot_fig6),
+        "fig7": (fig5_7.run, fig5_7.plot_fig7),
+        "fig8": (fig8.run, fig8.plot),
+        "fig9": (fig9.run, fig9.plot),
+    }[name]
 
 
 def parse_settings(settings):
@@ -308,6 +348,7 @@ def reproduce(name, out="runs", fast=False, seed=0, seeds=None, workers=1, setti
 
 def describe_summary(name, s):
     """A few lines a person reads after `homeo reproduce figN`."""
+
     def cond(label, d):
         lo, hi = d["ci95"]
         extra = f", ∠λ₁ {d['leading_angle']:.2f} rad" if "leading_angle" in d else ""
@@ -315,8 +356,13 @@ def describe_summary(name, s):
 
     lines = [f"{name}:"]
     if name == "fig4":
-        for key in ("designed", "learned_from_P_no_reward", "printed_pipeline", "variant",
-                    "variant_without_reward"):
+        for key in (
+            "designed",
+            "learned_from_P_no_reward",
+            "printed_pipeline",
+            "variant",
+            "variant_without_reward",
+        ):
             lines.append(cond(key, s[key]))
     elif name in ("fig5", "fig6", "fig7"):
         for key, d in s.items():
@@ -324,8 +370,10 @@ def describe_summary(name, s):
     elif name == "fig8":
         med = s["median_speed"]
         lines.append("  median speed over seeds " + ", ".join(f"{k} {v:+.3f}" for k, v in med.items()))
-        lines.append(f"  learned / designed (median) = {s['learned_over_designed_median']:.2f}; learned walks "
-                     f"forward in {s['learned_walks_forward']} of {len(s['seeds'])} seeds")
+        lines.append(
+            f"  learned / designed (median) = {s['learned_over_designed_median']:.2f}; learned walks "
+            f"forward in {s['learned_walks_forward']} of {len(s['seeds'])} seeds"
+        )
     elif name == "fig9":
         for key in ("frozen", "continued"):
             lines.append(cond(f"closed loop, learning {key}", s[key]["closed_loop"]))

@@ -20,8 +20,15 @@ import numpy as np
 
 from homeo.actor_critic import NGnet, output_function, propagate
 from homeo.fast import fast
-from sim.experiments.low_dim import (LowDimConfig, NumpyUnit, _actor_critic, component_seeds, config_dict,
-                                     homeokinetic_driver, reward_function)
+from sim.experiments.low_dim import (
+    LowDimConfig,
+    NumpyUnit,
+    _actor_critic,
+    component_seeds,
+    config_dict,
+    homeokinetic_driver,
+    reward_function,
+)
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
 from sim.wiring import wiring_matrices
@@ -47,9 +54,9 @@ class Fig2Config:
 class Fig2Result:
     config: Fig2Config
     net: NGnet
-    maps: dict         # reward → dict(W_init, W_learned, w_V, W_propagated, flipped, fit_error)
+    maps: dict  # reward → dict(W_init, W_learned, w_V, W_propagated, flipped, fit_error)
     trail: np.ndarray  # the virtual sensors (lift, swing) over the last `trail` seconds
-    C: np.ndarray      # the homeokinetic controller at the end
+    C: np.ndarray  # the homeokinetic controller at the end
 
 
 def fig2(config=None):
@@ -65,8 +72,13 @@ def fig2(config=None):
     critics = {r: _actor_critic(task, ac_seed, phase=0) for r in ("lift", "speed")}
     W_init = critics["lift"].W_A.copy()
     units = [(driver, "virtual_leg")]
-    units += [(NumpyUnit(ac, "actor_critic", f"actor_critic_{r}", role="observer",
-                         reward=reward_function(r)), "virtual_leg") for r, ac in critics.items()]
+    units += [
+        (
+            NumpyUnit(ac, "actor_critic", f"actor_critic_{r}", role="observer", reward=reward_function(r)),
+            "virtual_leg",
+        )
+        for r, ac in critics.items()
+    ]
     with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:
         master = Master(hexapod, units, h, noise, np.random.default_rng(noise_ss))
         rows = master.run(steps)
@@ -75,23 +87,36 @@ def fig2(config=None):
     maps = {}
     for r, ac in critics.items():
         W_prop, flipped = propagate(ac.W_A, ac.w_V, ac.net, ac.params["propagate_mode"])
-        maps[r] = {"W_init": W_init, "W_learned": ac.W_A.copy(), "w_V": ac.w_V.copy(),
-                   "W_propagated": W_prop, "flipped": int(flipped.sum()), "fit_error": float(ac.fit_error)}
+        maps[r] = {
+            "W_init": W_init,
+            "W_learned": ac.W_A.copy(),
+            "w_V": ac.w_V.copy(),
+            "W_propagated": W_prop,
+            "flipped": int(flipped.sum()),
+            "fit_error": float(ac.fit_error),
+        }
     S, _ = wiring_matrices("virtual_leg", 2, 2)  # the sign-corrected mean over the six legs
-    q = rows[-int(round(config.trail / h)):, COLUMNS.index("q1"):COLUMNS.index("q12") + 1]
+    q = rows[-int(round(config.trail / h)) :, COLUMNS.index("q1") : COLUMNS.index("q12") + 1]
     trail = q @ S.T  # noise-free virtual sensors (lift, swing)
     return Fig2Result(config, critics["lift"].net, maps, trail, C)
 
 
 def summarise(result):
     cfg = result.config
-    return {"figure": "seed Fig. 2: random, homeokinetically learned, value, propagated actor",
-            "config": {"seed": cfg.seed, "grid": cfg.grid, "task": config_dict(cfg.task)},
-            "homeokinetic_C": result.C.tolist(),
-            "rewards": {r: {"flipped_centres": m["flipped"], "of_centres": result.net.K,
-                            "fit_error": m["fit_error"],
-                            "V_range": [float(np.min(m["w_V"])), float(np.max(m["w_V"]))]}
-                        for r, m in result.maps.items()}}
+    return {
+        "figure": "seed Fig. 2: random, homeokinetically learned, value, propagated actor",
+        "config": {"seed": cfg.seed, "grid": cfg.grid, "task": config_dict(cfg.task)},
+        "homeokinetic_C": result.C.tolist(),
+        "rewards": {
+            r: {
+                "flipped_centres": m["flipped"],
+                "of_centres": result.net.K,
+                "fit_error": m["fit_error"],
+                "V_range": [float(np.min(m["w_V"])), float(np.max(m["w_V"]))],
+            }
+            for r, m in result.maps.items()
+        },
+    }
 
 
 def plot_fig2(result, path):
@@ -109,10 +134,14 @@ def plot_fig2(result, path):
     Bf = net.basis(np.stack([fl.ravel(), fs.ravel()], axis=1))
     fig, axes = plt.subplots(2, 4, figsize=(15, 7.6))
     for row, (r, m) in enumerate(result.maps.items()):
-        for col, (key, title) in enumerate((("W_init", "(a) random initial actor"),
-                                            ("W_learned", "(b) homeokinetically learned actor"),
-                                            ("w_V", "(c) value function V"),
-                                            ("W_propagated", "(d) propagated actor"))):
+        for col, (key, title) in enumerate(
+            (
+                ("W_init", "(a) random initial actor"),
+                ("W_learned", "(b) homeokinetically learned actor"),
+                ("w_V", "(c) value function V"),
+                ("W_propagated", "(d) propagated actor"),
+            )
+        ):
             ax = axes[row, col]
             if key == "w_V":
                 V = (Bf @ m["w_V"]).reshape(fl.shape)
@@ -122,15 +151,28 @@ def plot_fig2(result, path):
                 fig.colorbar(im, ax=ax, fraction=0.046)
             else:
                 u = output_function(B @ m[key].T, 0)
-                ax.quiver(swing, lift, u[:, 1].reshape(swing.shape), u[:, 0].reshape(swing.shape),
-                          angles="xy", scale_units="xy", scale=g / (hi - lo) * 0.9, width=0.004)
+                ax.quiver(
+                    swing,
+                    lift,
+                    u[:, 1].reshape(swing.shape),
+                    u[:, 0].reshape(swing.shape),
+                    angles="xy",
+                    scale_units="xy",
+                    scale=g / (hi - lo) * 0.9,
+                    width=0.004,
+                )
                 if key == "W_learned":
                     ax.plot(result.trail[:, 1], result.trail[:, 0], color="tab:orange", lw=0.6, alpha=0.8)
                 if key == "W_propagated":
                     V = net.basis(net.centres) @ m["w_V"]
                     neg = V < 0
-                    ax.scatter(net.centres[neg, 1], net.centres[neg, 0], s=12, color="tab:red",
-                               label=f"negated ({int(neg.sum())}/{net.K})")
+                    ax.scatter(
+                        net.centres[neg, 1],
+                        net.centres[neg, 0],
+                        s=12,
+                        color="tab:red",
+                        label=f"negated ({int(neg.sum())}/{net.K})",
+                    )
                     ax.legend(loc="lower right", fontsize=7)
             ax.set(xlim=(lo - 0.15, hi + 0.15), ylim=(lo - 0.15, hi + 0.15), aspect="equal")
             if row == 0:
@@ -139,9 +181,12 @@ def plot_fig2(result, path):
                 ax.set_ylabel(f"{REWARD_TITLES[r]}\nlift sensor")
             if row == 1:
                 ax.set_xlabel("swing sensor")
-    fig.suptitle(f"Fig. 2: the virtual leg after {result.config.task.pretrain:g} s of homeokinetic "
-                 "pre-training (arrows: the actor's command (swing, lift); orange: the last "
-                 f"{result.config.trail:g} s of the leg's path)", fontsize=10)
+    fig.suptitle(
+        f"Fig. 2: the virtual leg after {result.config.task.pretrain:g} s of homeokinetic "
+        "pre-training (arrows: the actor's command (swing, lift); orange: the last "
+        f"{result.config.trail:g} s of the leg's path)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -159,7 +204,9 @@ def write_fig2(result, folder):
 def describe(summary):
     lines = [f"homeokinetic C at the end: {np.round(summary['homeokinetic_C'], 2).tolist()}"]
     for r, s in summary["rewards"].items():
-        lines.append(f"  {REWARD_TITLES[r]}: V in [{s['V_range'][0]:.3f}, {s['V_range'][1]:.3f}], "
-                     f"propagation negated {s['flipped_centres']} of {s['of_centres']} centres, "
-                     f"fit error {s['fit_error']:.4f}")
+        lines.append(
+            f"  {REWARD_TITLES[r]}: V in [{s['V_range'][0]:.3f}, {s['V_range'][1]:.3f}], "
+            f"propagation negated {s['flipped_centres']} of {s['of_centres']} centres, "
+            f"fit error {s['fit_error']:.4f}"
+        )
     return "\n".join(lines)

@@ -70,6 +70,7 @@ def fig3(config=None, progress=None):
 # Statistics
 # ---------------------------------------------------------------------------------------------
 
+
 def final_speed(run, seconds):
     """Mean |v5| over the last `seconds` of a run."""
     return float(np.mean(np.abs(run.v5[run.t > run.t[-1] - seconds + 1e-9])))
@@ -81,7 +82,7 @@ def time_to_threshold(run, threshold, smooth, window, after=0.0):
     k = int(round(smooth / window))
     speed = np.abs(run.v5)
     mean = np.convolve(speed, np.ones(k) / k, mode="valid")  # span ending at window i + k − 1
-    ends = run.t[k - 1:]
+    ends = run.t[k - 1 :]
     ok = (mean >= threshold) & (ends - smooth >= after - 1e-9)
     return float(ends[np.argmax(ok)]) if ok.any() else None
 
@@ -100,7 +101,6 @@ def band(matrix, level=0.95):
 def summarise(result):
     """The numbers of the figure as a plain dict (summary.json)."""
     cfg = result.config
-    R, H = result.runs["R"], result.runs["H"]
     win = cfg.task.window
     fin = {c: [final_speed(r, cfg.final) for r in runs] for c, runs in result.runs.items()}
     threshold = cfg.threshold_frac * float(np.mean(fin["R"]))
@@ -110,26 +110,39 @@ def summarise(result):
         for run, f in zip(runs, fin[c]):
             t0 = time_to_threshold(run, threshold, cfg.smooth, win)
             ts = time_to_threshold(run, threshold, cfg.smooth, win, after=run.switch_time)
-            rows.append({"seed": run.seed, "final_speed": f, "direction": int(np.sign(np.sum(run.v5))),
-                         "switch_time": run.switch_time, "time_to_threshold": t0,
-                         "time_to_threshold_after_switch": None if ts is None else ts - run.switch_time,
-                         "flipped_centres": run.flipped if c == "H" else None,
-                         "fit_error_at_switch": None if c == "R" else run.fit_error,
-                         "tipped_over": bool(np.min(run.up_min) < 0),
-                         "resets": list(getattr(run, "resets", ()))})
+            rows.append(
+                {
+                    "seed": run.seed,
+                    "final_speed": f,
+                    "direction": int(np.sign(np.sum(run.v5))),
+                    "switch_time": run.switch_time,
+                    "time_to_threshold": t0,
+                    "time_to_threshold_after_switch": None if ts is None else ts - run.switch_time,
+                    "flipped_centres": run.flipped if c == "H" else None,
+                    "fit_error_at_switch": None if c == "R" else run.fit_error,
+                    "tipped_over": bool(np.min(run.up_min) < 0),
+                    "resets": list(getattr(run, "resets", ())),
+                }
+            )
         per_seed[c] = rows
     u = stats.mannwhitneyu(fin["H"], fin["R"], alternative="two-sided")
     nH, nR = len(fin["H"]), len(fin["R"])
-    pooled = math.sqrt(((nH - 1) * np.var(fin["H"], ddof=1) + (nR - 1) * np.var(fin["R"], ddof=1))
-                       / (nH + nR - 2)) if nH + nR > 2 else math.nan
+    pooled = (
+        math.sqrt(((nH - 1) * np.var(fin["H"], ddof=1) + (nR - 1) * np.var(fin["R"], ddof=1)) / (nH + nR - 2))
+        if nH + nR > 2
+        else math.nan
+    )
     bands = {}
-    edges = np.arange(0.0, cfg.task.duration + 1e-9, 600.0 if cfg.task.duration >= 1200 else cfg.task.duration / 2)
+    edges = np.arange(
+        0.0, cfg.task.duration + 1e-9, 600.0 if cfg.task.duration >= 1200 else cfg.task.duration / 2
+    )
     for c, runs in result.runs.items():
         S = np.abs(np.array([r.v5 for r in runs]))
         t = runs[0].t
-        bands[c] = [{"from": float(a), "to": float(b),
-                     "mean_speed": float(S[:, (t > a) & (t <= b + 1e-9)].mean())}
-                    for a, b in zip(edges[:-1], edges[1:])]
+        bands[c] = [
+            {"from": float(a), "to": float(b), "mean_speed": float(S[:, (t > a) & (t <= b + 1e-9)].mean())}
+            for a, b in zip(edges[:-1], edges[1:])
+        ]
     return {
         "figure": "seed Fig. 3: actor-critic RL from a random actor (R) vs after homeokinetic pre-training (H)",
         "config": {**{k: v for k, v in asdict(cfg).items() if k != "task"}, "task": config_dict(cfg.task)},
@@ -140,7 +153,9 @@ def summarise(result):
         "mann_whitney_p": float(u.pvalue),
         "cliffs_delta": float(2 * u.statistic / (nH * nR) - 1),
         "cohens_d": float((np.mean(fin["H"]) - np.mean(fin["R"])) / pooled) if pooled > 0 else None,
-        "reached_threshold": {c: sum(r["time_to_threshold"] is not None for r in rows) for c, rows in per_seed.items()},
+        "reached_threshold": {
+            c: sum(r["time_to_threshold"] is not None for r in rows) for c, rows in per_seed.items()
+        },
         "speed_by_period": bands,
         "propagation_flipped_centres": [r["flipped_centres"] for r in per_seed["H"]],
         "resets_after_tipping": {c: [len(r["resets"]) for r in rows] for c, rows in per_seed.items()},
@@ -179,8 +194,11 @@ def plot_fig3(result, path, summary=None):
     ax.text(switch, ax.get_ylim()[1] * 0.95, "  switch to RL (H)", va="top", fontsize=8)
     ax.axhline(summary["threshold"], color="grey", ls="--", lw=0.8)
     ax.set_ylim(bottom=0.0)
-    ax.set(xlabel="time (s)", ylabel=f"net speed |Δx|/{cfg.task.window:g} s (m/s), {cfg.smooth:g} s mean",
-           title=f"Fig. 3: {cfg.seeds} seeds per condition, mean and 95 % band")
+    ax.set(
+        xlabel="time (s)",
+        ylabel=f"net speed |Δx|/{cfg.task.window:g} s (m/s), {cfg.smooth:g} s mean",
+        title=f"Fig. 3: {cfg.seeds} seeds per condition, mean and 95 % band",
+    )
     ax.legend(loc="upper left", fontsize=8)
 
     ax = fig.add_subplot(2, 2, 3)
@@ -189,13 +207,16 @@ def plot_fig3(result, path, summary=None):
         ax.scatter(np.full(len(f), i) + np.linspace(-0.12, 0.12, len(f)), f, color=COLOURS[c])
         ax.plot([i - 0.25, i + 0.25], [np.mean(f)] * 2, color="k")
     ax.set_xticks([0, 1], ["R", "H"])
-    ax.set(ylabel=f"final speed, last {cfg.final:g} s (m/s)",
-           title=f"Mann–Whitney p = {summary['mann_whitney_p']:.3g}, Cliff's δ = {summary['cliffs_delta']:.2f}")
+    ax.set(
+        ylabel=f"final speed, last {cfg.final:g} s (m/s)",
+        title=f"Mann–Whitney p = {summary['mann_whitney_p']:.3g}, Cliff's δ = {summary['cliffs_delta']:.2f}",
+    )
 
     ax = fig.add_subplot(2, 2, 4)
     never = cfg.task.duration * 1.05
-    for i, (c, key) in enumerate((("R", "time_to_threshold"), ("H", "time_to_threshold"),
-                                  ("H", "time_to_threshold_after_switch"))):
+    for i, (c, key) in enumerate(
+        (("R", "time_to_threshold"), ("H", "time_to_threshold"), ("H", "time_to_threshold_after_switch"))
+    ):
         vals = [r[key] for r in summary["per_seed"][c]]
         ys = np.full(len(vals), i) + np.linspace(-0.15, 0.15, len(vals))
         got = [(v, y) for v, y in zip(vals, ys) if v is not None]
@@ -209,8 +230,10 @@ def plot_fig3(result, path, summary=None):
     ax.set_ylim(-0.5, 2.6)
     ax.text(never, -0.4, "never", ha="center", fontsize=8)
     ax.set_yticks([0, 1, 2], ["R from 0", "H from 0", "H from switch"])
-    ax.set(xlabel="time to threshold (s)", title=f"threshold {summary['threshold']:.3f} m/s "
-           f"({cfg.threshold_frac:.0%} of R's final mean)")
+    ax.set(
+        xlabel="time to threshold (s)",
+        title=f"threshold {summary['threshold']:.3f} m/s ({cfg.threshold_frac:.0%} of R's final mean)",
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -223,26 +246,33 @@ def write_fig3(result, folder):
     folder.mkdir(parents=True, exist_ok=True)
     summary = summarise(result)
     (folder / "summary.json").write_text(json.dumps(summary, indent=2))
-    np.savez_compressed(folder / "curves.npz", t=result.runs["R"][0].t,
-                        **{f"v5_{c}": np.array([r.v5 for r in runs]) for c, runs in result.runs.items()})
+    np.savez_compressed(
+        folder / "curves.npz",
+        t=result.runs["R"][0].t,
+        **{f"v5_{c}": np.array([r.v5 for r in runs]) for c, runs in result.runs.items()},
+    )
     return summary, plot_fig3(result, folder / "fig3.png", summary)
 
 
 def describe(summary):
     """A few lines for the terminal."""
     fm, ps = summary["final_speed_mean"], summary["per_seed"]
-    lines = [f"final speed (mean |v5|, m/s): R {fm['R']:.3f}, H {fm['H']:.3f}; "
-             f"Mann–Whitney U = {summary['mann_whitney_U_H_vs_R']:g}, p = {summary['mann_whitney_p']:.3g}; "
-             f"Cliff's δ = {summary['cliffs_delta']:.2f}",
-             f"threshold {summary['threshold']:.3f} m/s reached by R {summary['reached_threshold']['R']}/{len(ps['R'])}, "
-             f"H {summary['reached_threshold']['H']}/{len(ps['H'])}",
-             f"propagation flipped centres per H seed: {summary['propagation_flipped_centres']}",
-             f"robot put back after tipping (per seed): R {summary['resets_after_tipping']['R']}, "
-             f"H {summary['resets_after_tipping']['H']}"]
+    lines = [
+        f"final speed (mean |v5|, m/s): R {fm['R']:.3f}, H {fm['H']:.3f}; "
+        f"Mann–Whitney U = {summary['mann_whitney_U_H_vs_R']:g}, p = {summary['mann_whitney_p']:.3g}; "
+        f"Cliff's δ = {summary['cliffs_delta']:.2f}",
+        f"threshold {summary['threshold']:.3f} m/s reached by R {summary['reached_threshold']['R']}/{len(ps['R'])}, "
+        f"H {summary['reached_threshold']['H']}/{len(ps['H'])}",
+        f"propagation flipped centres per H seed: {summary['propagation_flipped_centres']}",
+        f"robot put back after tipping (per seed): R {summary['resets_after_tipping']['R']}, "
+        f"H {summary['resets_after_tipping']['H']}",
+    ]
     for c in ("R", "H"):
         for r in ps[c]:
             t0, ts = r["time_to_threshold"], r["time_to_threshold_after_switch"]
-            lines.append(f"  {c} seed {r['seed']}: final {r['final_speed']:.3f} m/s (dir {r['direction']:+d}), "
-                         f"threshold at {'never' if t0 is None else f'{t0:.0f} s'}"
-                         + ("" if c == "R" else f", {'never' if ts is None else f'{ts:.0f} s'} after the switch"))
+            lines.append(
+                f"  {c} seed {r['seed']}: final {r['final_speed']:.3f} m/s (dir {r['direction']:+d}), "
+                f"threshold at {'never' if t0 is None else f'{t0:.0f} s'}"
+                + ("" if c == "R" else f", {'never' if ts is None else f'{ts:.0f} s'} after the switch")
+            )
     return "\n".join(lines)

@@ -18,8 +18,19 @@ from pathlib import Path
 import numpy as np
 
 from sim.experiments.correlation import (
-    NO_REWARD, PRINTED, designed, evaluated, learn_variant, learned_and_evaluated, matrix_report,
-    measure, run_designed, run_homeokinetic, run_virtual_leg, streams, variant,
+    NO_REWARD,
+    PRINTED,
+    designed,
+    evaluated,
+    learn_variant,
+    learned_and_evaluated,
+    matrix_report,
+    measure,
+    run_designed,
+    run_homeokinetic,
+    run_virtual_leg,
+    streams,
+    variant,
 )
 
 
@@ -46,9 +57,12 @@ def run(cfg):
         "variant": var,
         "variant_without_reward": var_nr,
     }
-    matrices = {"P (designed, as Pᵀ)": P.T, "W̄ from P, Eq. 13": W_P,
-                "W̄ 12-DoF homeokinesis, Eq. 14 as printed": W_pr,
-                f"W̄ virtual leg, Eq. 14, lag {lag}": W_va}
+    matrices = {
+        "P (designed, as Pᵀ)": P.T,
+        "W̄ from P, Eq. 13": W_P,
+        "W̄ 12-DoF homeokinesis, Eq. 14 as printed": W_pr,
+        f"W̄ virtual leg, Eq. 14, lag {lag}": W_va,
+    }
     return {"matrices": matrices, "summary": summary}
 
 
@@ -63,8 +77,9 @@ def plot(result, out_dir):
     for ax, (title, M), note in zip(axes, result["matrices"].items(), notes):
         M = np.asarray(M)
         im = ax.imshow(M / np.max(np.abs(M)), cmap="RdBu_r", vmin=-1, vmax=1)
-        ax.set_title(f"{title}\nv = {note['mean_speed']:.2f} m/s, ∠λ₁ = {note['leading_angle']:.2f} rad",
-                     fontsize=9)
+        ax.set_title(
+            f"{title}\nv = {note['mean_speed']:.2f} m/s, ∠λ₁ = {note['leading_angle']:.2f} rad", fontsize=9
+        )
         ax.set_xticks(range(12), labels, rotation=90, fontsize=6)
         ax.set_yticks(range(12), labels, fontsize=6)
         ax.set_xlabel("motor")

@@ -18,7 +18,13 @@ import numpy as np
 
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
-    designed, learn_variant, measure, run_homeokinetic, run_matrix, run_virtual_leg, streams,
+    designed,
+    learn_variant,
+    measure,
+    run_homeokinetic,
+    run_matrix,
+    run_virtual_leg,
+    streams,
 )
 from sim.rollout import FEET
 
@@ -31,15 +37,22 @@ def run(cfg):
     st = streams(cfg.seed)
     explore = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
     H = closed_loop_matrix(learn_variant(explore, cfg)[0], cfg.gain)
-    runs = {"designed": run_matrix(cfg, designed(cfg), st["closed_designed"], cfg.eval_seconds),
-            "homeokinetic": run_homeokinetic(cfg, st["homeokinetic"], cfg.eval_seconds),
-            "learned": run_matrix(cfg, H, st["closed_learned"], cfg.eval_seconds)}
+    runs = {
+        "designed": run_matrix(cfg, designed(cfg), st["closed_designed"], cfg.eval_seconds),
+        "homeokinetic": run_homeokinetic(cfg, st["homeokinetic"], cfg.eval_seconds),
+        "learned": run_matrix(cfg, H, st["closed_learned"], cfg.eval_seconds),
+    }
     traces, summary = {}, {}
     for name, rec in runs.items():
         k0 = int(np.searchsorted(rec.t, rec.t[-1] - SHOW))
-        traces[name] = {"t": rec.t[k0:], "lift": rec.x[k0:, 2 * LEG], "swing": rec.x[k0:, 2 * LEG + 1],
-                        "FR": rec.feet[k0:, FEET.index(4)], "ML": rec.feet[k0:, FEET.index(3)],
-                        "FL": rec.feet[k0:, FEET.index(5)]}
+        traces[name] = {
+            "t": rec.t[k0:],
+            "lift": rec.x[k0:, 2 * LEG],
+            "swing": rec.x[k0:, 2 * LEG + 1],
+            "FR": rec.feet[k0:, FEET.index(4)],
+            "ML": rec.feet[k0:, FEET.index(3)],
+            "FL": rec.feet[k0:, FEET.index(5)],
+        }
         summary[name] = measure(rec, cfg)
     return {"traces": traces, "summary": summary}
 
@@ -64,8 +77,12 @@ def plot_fig5(result, out_dir):
     for ax, (name, tr) in zip(axes, result["traces"].items()):
         ax.plot(tr["t"], tr["lift"], label="lift")
         ax.plot(tr["t"], tr["swing"], label="swing")
-        ax.set(title=f"{name}: v = {result['summary'][name]['mean_speed']:.2f} m/s", xlabel="time (s)",
-               ylabel="front-right sensor", ylim=(-1.05, 1.05))
+        ax.set(
+            title=f"{name}: v = {result['summary'][name]['mean_speed']:.2f} m/s",
+            xlabel="time (s)",
+            ylabel="front-right sensor",
+            ylim=(-1.05, 1.05),
+        )
         ax.legend(loc="upper right", fontsize=8)
     return _save(plt, fig, out_dir, "fig5_leg_over_time.png")
 

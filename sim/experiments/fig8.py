@@ -21,8 +21,18 @@ import numpy as np
 
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
-    PRINTED, designed, evaluated, learn, learn_variant, matrix_report, measure, run_homeokinetic,
-    run_matrix, run_virtual_leg, streams, variant,
+    PRINTED,
+    designed,
+    evaluated,
+    learn,
+    learn_variant,
+    matrix_report,
+    measure,
+    run_homeokinetic,
+    run_matrix,
+    run_virtual_leg,
+    streams,
+    variant,
 )
 
 CONDITIONS = ("designed", "homeokinetic", "learned", "printed")
@@ -44,9 +54,12 @@ def one_seed(cfg):
     H_learned = closed_loop_matrix(W_learned, cfg.gain)
     hk = run_homeokinetic(cfg, st["homeokinetic"], T)
     H_printed = closed_loop_matrix(learn(hk, cfg, PRINTED).W_bar, cfg.gain)
-    recs = {"designed": run_matrix(cfg, designed(cfg), st["closed_designed"], T), "homeokinetic": hk,
-            "learned": run_matrix(cfg, H_learned, st["closed_learned"], T),
-            "printed": run_matrix(cfg, H_printed, st["closed_printed"], T)}
+    recs = {
+        "designed": run_matrix(cfg, designed(cfg), st["closed_designed"], T),
+        "homeokinetic": hk,
+        "learned": run_matrix(cfg, H_learned, st["closed_learned"], T),
+        "printed": run_matrix(cfg, H_printed, st["closed_printed"], T),
+    }
     summary = {name: measure(rec, cfg) for name, rec in recs.items()}
     summary["homeokinetic"] = measure(hk, cfg, skip=0.0)
     for name, H in (("designed", designed(cfg)), ("learned", H_learned), ("printed", H_printed)):
@@ -80,8 +93,9 @@ def run(cfg):
         "learned_over_designed_median": ratio,
         "learned_walks_forward": int(sum(v > 0.1 for v in speeds["learned"])),
         "printed_walks": int(sum(abs(v) > 0.1 for v in speeds["printed"])),
-        "seed_ordering_designed_gt_learned_gt_homeokinetic":
-            bool(median["designed"] > median["learned"] > abs(median["homeokinetic"])),
+        "seed_ordering_designed_gt_learned_gt_homeokinetic": bool(
+            median["designed"] > median["learned"] > abs(median["homeokinetic"])
+        ),
     }
     return {"curves": {str(s): r["curves"] for s, r in zip(seeds, per_seed)}, "summary": summary}
 
@@ -92,15 +106,24 @@ def plot(result, out_dir):
 
     fig, ax = plt.subplots(figsize=(10, 4.2))
     colours = {"designed": "C0", "homeokinetic": "C7", "learned": "C3", "printed": "C2"}
-    for i, (seed, curves) in enumerate(result["curves"].items()):
+    for i, (_seed, curves) in enumerate(result["curves"].items()):
         for name, r in curves.items():
             r = np.asarray(r)
             smooth = np.convolve(r, np.ones(10) / 10, mode="valid") if len(r) >= 10 else r
-            ax.plot(np.arange(len(smooth)) / 60.0, smooth, color=colours[name], lw=0.8, alpha=0.8,
-                    label=name if i == 0 else None)
+            ax.plot(
+                np.arange(len(smooth)) / 60.0,
+                smooth,
+                color=colours[name],
+                lw=0.8,
+                alpha=0.8,
+                label=name if i == 0 else None,
+            )
     ax.axhline(0.0, color="k", lw=0.5)
-    ax.set(xlabel="time (min)", ylabel="forward reward (m/s, 10-s mean)",
-           title=f"closed loop, {len(result['curves'])} seed(s)")
+    ax.set(
+        xlabel="time (min)",
+        ylabel="forward reward (m/s, 10-s mean)",
+        title=f"closed loop, {len(result['curves'])} seed(s)",
+    )
     ax.legend()
     fig.tight_layout()
     path = Path(out_dir) / "fig8_forward_reward.png"

@@ -17,7 +17,12 @@ import numpy as np
 from homeo.correlation import CorrelationLearner
 from homeo.linear_controller import LinearController, closed_loop_matrix
 from sim.experiments.correlation import (
-    PRINTED, designed, matrix_report, speed_ci, streams, tripod_phase,
+    PRINTED,
+    designed,
+    matrix_report,
+    speed_ci,
+    streams,
+    tripod_phase,
 )
 from sim.hexapod import PhysicsParams
 from sim.rollout import rollout
@@ -48,9 +53,15 @@ def blend_run(cfg, continue_learning):
         ctrl.set_param("gamma", gamma_schedule(k, cfg))
 
     seconds = (E + cfg.blend_after_steps) * cfg.control_every * PhysicsParams().dt
-    rec = rollout(ctrl, seconds, streams(cfg.seed)["blend"], noise=cfg.eval_noise,
-                  control_every=cfg.control_every, hooks=[hook],
-                  observers=[lambda k, x, y, r: learner.step(x, y, r)])
+    rec = rollout(
+        ctrl,
+        seconds,
+        streams(cfg.seed)["blend"],
+        noise=cfg.eval_noise,
+        control_every=cfg.control_every,
+        hooks=[hook],
+        observers=[lambda k, x, y, r: learner.step(x, y, r)],
+    )
     return rec, ctrl.H.copy()
 
 

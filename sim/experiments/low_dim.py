@@ -39,9 +39,19 @@ HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
 # 0.115 at Δt 0.01, τ_n 0.1; homeo's probe is a unit-variance OU process, so the same effective
 # amplitude is σ₀ = 0.115. (σ₀ = 0.5 on the unit-variance probe: see docs/results.md.)
 SIGMA_EULER_EQUIVALENT = 0.5 * (0.1 / (2.0 - 0.1)) ** 0.5
-ACTOR_CRITIC = {"grid": 7, "width": 1.0, "tau": 1.0, "eta_V": 1.0, "eta_A": 5.0,
-                "sigma0": round(SIGMA_EULER_EQUIVALENT, 3), "tau_n": 0.1, "actor_init": 0.1, "eps_H": 0.02,
-                "schedule": 0, "output": 0}
+ACTOR_CRITIC = {
+    "grid": 7,
+    "width": 1.0,
+    "tau": 1.0,
+    "eta_V": 1.0,
+    "eta_A": 5.0,
+    "sigma0": round(SIGMA_EULER_EQUIVALENT, 3),
+    "tau_n": 0.1,
+    "actor_init": 0.1,
+    "eps_H": 0.02,
+    "schedule": 0,
+    "output": 0,
+}
 REWARDS = ("speed", "lift")
 HOMEOKINETIC2_FMU = DIST / "fmi2" / "Homeokinetic2.fmu"
 ACTOR_CRITIC2_FMU = DIST / "fmi2" / "ActorCritic2.fmu"
@@ -95,17 +105,22 @@ class LowDimConfig:
         if not 0 < self.window <= self.duration:
             raise HomeoError(f"window: expected 0 < window ≤ duration ({self.duration}), got {self.window}")
         if not 0 <= self.pretrain < self.duration:
-            raise HomeoError(f"pretrain: expected 0 ≤ pretrain < duration ({self.duration}), got {self.pretrain}")
+            raise HomeoError(
+                f"pretrain: expected 0 ≤ pretrain < duration ({self.duration}), got {self.pretrain}"
+            )
         steps = self.window / self.control_interval
         if abs(steps - round(steps)) > 1e-9:
-            raise HomeoError(f"window: expected a whole number of control intervals "
-                             f"({self.control_interval}), got {self.window}")
+            raise HomeoError(
+                f"window: expected a whole number of control intervals "
+                f"({self.control_interval}), got {self.window}"
+            )
         return self
 
 
 # ---------------------------------------------------------------------------------------------
 # numpy controllers as units of the master (same interface as sim.units.FmuUnit)
 # ---------------------------------------------------------------------------------------------
+
 
 class NumpyUnit:
     """A numpy controller in the master's loop: `set_inputs(x, y, r)`, `do_step(t, h)`, `outputs`.
@@ -208,7 +223,9 @@ def homeokinetic_driver(config, seed):
         return NumpyUnit(Homeokinetic(2, 2, **params), "homeokinetic", "homeokinetic")
     path = HOMEOKINETIC2_FMU
     if not path.is_file():
-        raise HomeoError(f"{path}: the Homeokinetic2 unit is not built; run `homeo fmu build` (or use driver 'numpy')")
+        raise HomeoError(
+            f"{path}: the Homeokinetic2 unit is not built; run `homeo fmu build` (or use driver 'numpy')"
+        )
     return FmuUnit("homeokinetic", path, parameters=params, role="controller")
 
 
@@ -218,9 +235,17 @@ def learner(config, seed, phase, reward, role):
         return _actor_critic(config, seed, phase=phase)
     if not ACTOR_CRITIC2_FMU.is_file():
         raise HomeoError(f"{ACTOR_CRITIC2_FMU}: the ActorCritic2 unit is not built; run `homeo fmu build`")
-    params = {**ACTOR_CRITIC, **config.actor_critic, "dt": config.control_interval, "seed": seed, "phase": phase}
+    params = {
+        **ACTOR_CRITIC,
+        **config.actor_critic,
+        "dt": config.control_interval,
+        "seed": seed,
+        "phase": phase,
+    }
     if params.pop("grid") != 7:
-        raise HomeoError(f"actor_critic.grid: the ActorCritic2 unit is built for a 7 × 7 grid, got {config.actor_critic['grid']}")
+        raise HomeoError(
+            f"actor_critic.grid: the ActorCritic2 unit is built for a 7 × 7 grid, got {config.actor_critic['grid']}"
+        )
     return ActorCriticFmu(params, reward, role)
 
 
@@ -233,26 +258,27 @@ def _actor_critic(config, seed, **extra):
 # One run of condition R or H
 # ---------------------------------------------------------------------------------------------
 
+
 @dataclass
 class RunOutcome:
     """What one run of one condition produced (small: summaries per window, weights at key times)."""
 
     condition: str
     seed: int
-    t: np.ndarray            # window end times (s)
-    v5: np.ndarray           # signed net forward speed per window (m/s)
-    reward: np.ndarray       # mean critic reward per window
-    up_min: np.ndarray       # lowest up-axis z per window (< 0: upside down)
-    switch_time: float       # s; 0 for R
-    flipped: int             # centres the propagation negated (−1 for R)
-    fit_error: float         # low-passed fit error at the switch (nan for R)
+    t: np.ndarray  # window end times (s)
+    v5: np.ndarray  # signed net forward speed per window (m/s)
+    reward: np.ndarray  # mean critic reward per window
+    up_min: np.ndarray  # lowest up-axis z per window (< 0: upside down)
+    switch_time: float  # s; 0 for R
+    flipped: int  # centres the propagation negated (−1 for R)
+    fit_error: float  # low-passed fit error at the switch (nan for R)
     W_A_init: np.ndarray
-    W_A_switch: np.ndarray   # before propagation (H) / = init (R)
+    W_A_switch: np.ndarray  # before propagation (H) / = init (R)
     W_A_final: np.ndarray
     w_V_switch: np.ndarray
     w_V_final: np.ndarray
-    C_switch: np.ndarray     # homeokinetic C at the switch (zeros for R)
-    resets: tuple = ()       # times (s) at which the tipped robot was put back to rest
+    C_switch: np.ndarray  # homeokinetic C at the switch (zeros for R)
+    resets: tuple = ()  # times (s) at which the tipped robot was put back to rest
 
 
 def _run_windows(make_master, t0, n_windows, window_steps, rows, hexapod, out, reset, stop=None):
@@ -266,8 +292,14 @@ def _run_windows(make_master, t0, n_windows, window_steps, rows, hexapod, out, r
         master.run(window_steps, rows=rows)
         x1 = hexapod.trunk_position()[0]
         t = master.t0 + master.k * master.h
-        out.append((t, (x1 - x0) / (window_steps * master.h),
-                    float(np.mean(rows[:, COLUMNS.index("r")])), float(np.min(rows[:, COLUMNS.index("up")]))))
+        out.append(
+            (
+                t,
+                (x1 - x0) / (window_steps * master.h),
+                float(np.mean(rows[:, COLUMNS.index("r")])),
+                float(np.min(rows[:, COLUMNS.index("up")])),
+            )
+        )
         if reset(t):
             master = make_master(t)
         if stop is not None and stop():
@@ -304,23 +336,58 @@ def run_condition(config, seed, condition):
         if condition == "R":
             ac = learner(config, ac_seed, 1, reward, "controller")
             W_init = ac.W_A.copy()
-            unit = ac if config.learner == "fmu" else NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
+            unit = (
+                ac
+                if config.learner == "fmu"
+                else NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
+            )
             units = [(unit, "virtual_leg")]
-            _run_windows(lambda t: Master(hexapod, units, h, noise, rng, t0=t), 0.0, n_windows, window_steps,
-                         rows, hexapod, out, reset)
-            W_switch, w_V_switch, C_switch, t_switch, fit = W_init, ac.w_V * 0, np.zeros((2, 2)), 0.0, math.nan
+            _run_windows(
+                lambda t: Master(hexapod, units, h, noise, rng, t0=t),
+                0.0,
+                n_windows,
+                window_steps,
+                rows,
+                hexapod,
+                out,
+                reset,
+            )
+            W_switch, w_V_switch, C_switch, t_switch, fit = (
+                W_init,
+                ac.w_V * 0,
+                np.zeros((2, 2)),
+                0.0,
+                math.nan,
+            )
         else:
             ac = learner(config, ac_seed, 0, reward, "observer")
             W_init = ac.W_A.copy()
             driver = homeokinetic_driver(config, homeo_seed)
-            observer = ac if config.learner == "fmu" else NumpyUnit(ac, "actor_critic", "actor_critic",
-                                                                   role="observer", reward=reward)
+            observer = (
+                ac
+                if config.learner == "fmu"
+                else NumpyUnit(ac, "actor_critic", "actor_critic", role="observer", reward=reward)
+            )
             units = [(driver, "virtual_leg"), (observer, "virtual_leg")]
             pre_windows = int(round(config.pretrain / config.window))
             stop = ac.switch_ready if config.switch == "rule" else None
-            t_switch = _run_windows(lambda t: Master(hexapod, units, h, noise, rng, t0=t), 0.0, pre_windows,
-                                    window_steps, rows, hexapod, out, reset, stop)
-            W_switch, w_V_switch, C_switch, fit = ac.W_A.copy(), ac.w_V.copy(), driver.read_local("C"), ac.fit_error
+            t_switch = _run_windows(
+                lambda t: Master(hexapod, units, h, noise, rng, t0=t),
+                0.0,
+                pre_windows,
+                window_steps,
+                rows,
+                hexapod,
+                out,
+                reset,
+                stop,
+            )
+            W_switch, w_V_switch, C_switch, fit = (
+                ac.W_A.copy(),
+                ac.w_V.copy(),
+                driver.read_local("C"),
+                ac.fit_error,
+            )
             driver.close()
             if config.learner == "fmu":
                 ac.switch()  # propagates at the unit's next step
@@ -330,16 +397,40 @@ def run_condition(config, seed, condition):
                 ac.switch_to_rl()
                 unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
             units = [(unit, "virtual_leg")]
-            _run_windows(lambda t: Master(hexapod, units, h, noise, rng, t0=t), t_switch, n_windows - len(out),
-                         window_steps, rows, hexapod, out, reset)
+            _run_windows(
+                lambda t: Master(hexapod, units, h, noise, rng, t0=t),
+                t_switch,
+                n_windows - len(out),
+                window_steps,
+                rows,
+                hexapod,
+                out,
+                reset,
+            )
         W_final, w_V_final = ac.W_A.copy(), ac.w_V.copy()
         flipped = ac.flipped if condition == "H" else -1
         if config.learner == "fmu":
             ac.close()
         hexapod.client.removeState(snapshot)
     t, v5, r, up = (np.array(c) for c in zip(*out))
-    return RunOutcome(condition, int(seed), t, v5, r, up, float(t_switch), int(flipped), float(fit),
-                      W_init, W_switch, W_final, w_V_switch, w_V_final, C_switch, tuple(resets))
+    return RunOutcome(
+        condition,
+        int(seed),
+        t,
+        v5,
+        r,
+        up,
+        float(t_switch),
+        int(flipped),
+        float(fit),
+        W_init,
+        W_switch,
+        W_final,
+        w_V_switch,
+        w_V_final,
+        C_switch,
+        tuple(resets),
+    )
 
 
 def run_task(task):

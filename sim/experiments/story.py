@@ -18,7 +18,13 @@ import numpy as np
 from homeo.fast import fast as fast_env
 from homeo.linear_controller import LinearController, closed_loop_matrix
 from sim.experiments.correlation import (
-    _jsonable, learn_variant, make_config, matrix_report, measure, run_virtual_leg, streams,
+    _jsonable,
+    learn_variant,
+    make_config,
+    matrix_report,
+    measure,
+    run_virtual_leg,
+    streams,
 )
 from sim.rollout import rollout
 
@@ -36,12 +42,24 @@ def story(out, seed=0, fast=False, walk_seconds=30.0):
     explore = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
     W_bar, lag, table = learn_variant(explore, cfg)
     H = closed_loop_matrix(W_bar, cfg.gain)
-    walk = rollout(LinearController(12, 12, H=H), walk_seconds, st["closed_learned"], noise=cfg.eval_noise,
-                   control_every=cfg.control_every, keep_rows=True)
-    summary = {"seed": seed, "explore_seconds": cfg.explore_seconds, "walk_seconds": walk_seconds,
-               "exploration": measure(explore, cfg, skip=0.0), "lag": lag,
-               "lag_angles": {k: v["leading_angle"] for k, v in table.items()},
-               "H": matrix_report(H, cfg), "walk": measure(walk, cfg, skip=min(cfg.eval_skip, walk_seconds / 3))}
+    walk = rollout(
+        LinearController(12, 12, H=H),
+        walk_seconds,
+        st["closed_learned"],
+        noise=cfg.eval_noise,
+        control_every=cfg.control_every,
+        keep_rows=True,
+    )
+    summary = {
+        "seed": seed,
+        "explore_seconds": cfg.explore_seconds,
+        "walk_seconds": walk_seconds,
+        "exploration": measure(explore, cfg, skip=0.0),
+        "lag": lag,
+        "lag_angles": {k: v["leading_angle"] for k, v in table.items()},
+        "H": matrix_report(H, cfg),
+        "walk": measure(walk, cfg, skip=min(cfg.eval_skip, walk_seconds / 3)),
+    }
     frames, _ = frames_from_rows(walk.rows, count=60)
     (folder / "hexapod.gif").write_bytes(gif_bytes(frames, walk_seconds / len(frames)))
     _plot(explore, walk, W_bar, summary, folder / "story.png")
@@ -54,15 +72,24 @@ def _plot(explore, walk, W_bar, s, path):
 
     fig, ax = plt.subplots(1, 3, figsize=(15, 4), gridspec_kw={"width_ratios": [2, 1, 1.2]})
     ax[0].plot(explore.t / 60, explore.trunk[:, 0], lw=0.8)
-    ax[0].set(xlabel="time (min)", ylabel="trunk x (m)",
-              title=f"1. exploration (virtual leg, no reward): net {s['exploration']['mean_speed']:+.2f} m/s")
+    ax[0].set(
+        xlabel="time (min)",
+        ylabel="trunk x (m)",
+        title=f"1. exploration (virtual leg, no reward): net {s['exploration']['mean_speed']:+.2f} m/s",
+    )
     M = np.asarray(W_bar)
     ax[1].imshow(M / np.max(np.abs(M)), cmap="RdBu_r", vmin=-1, vmax=1)
-    ax[1].set(title=f"2. W̄ (Eq. 14, lag {s['lag']}), ∠λ₁ {s['H']['leading_angle']:.2f} rad",
-              xlabel="motor", ylabel="sensor")
+    ax[1].set(
+        title=f"2. W̄ (Eq. 14, lag {s['lag']}), ∠λ₁ {s['H']['leading_angle']:.2f} rad",
+        xlabel="motor",
+        ylabel="sensor",
+    )
     ax[2].plot(walk.t, walk.trunk[:, 0], lw=1.0, color="C3")
-    ax[2].set(xlabel="time (s)", ylabel="trunk x (m)",
-              title=f"3. closed loop y = tanh(Hx): {s['walk']['mean_speed']:+.2f} m/s")
+    ax[2].set(
+        xlabel="time (s)",
+        ylabel="trunk x (m)",
+        title=f"3. closed loop y = tanh(Hx): {s['walk']['mean_speed']:+.2f} m/s",
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -71,13 +98,16 @@ def _plot(explore, walk, W_bar, s, path):
 def describe_story(summary, folder):
     """The lines `make demo` prints about the story."""
     w = summary["walk"]
-    return "\n".join([
-        f"story: {summary['explore_seconds']:g} s of virtual-leg homeokinesis (net "
-        f"{summary['exploration']['mean_speed']:+.2f} m/s) → reward-weighted W̄ (lag {summary['lag']}, "
-        f"∠λ₁ {summary['H']['leading_angle']:.2f} rad, tripod signs {summary['H']['tripod_agreement']:.0%}) "
-        f"→ closed loop {w['mean_speed']:+.2f} m/s [{w['ci95'][0]:+.2f}, {w['ci95'][1]:+.2f}], "
-        f"FR–FL foot correlation {w['corr_FR_FL']:+.2f}",
-        f"  folder {Path(folder).resolve()}: story.png, hexapod.gif, summary.json"])
+    return "\n".join(
+        [
+            f"story: {summary['explore_seconds']:g} s of virtual-leg homeokinesis (net "
+            f"{summary['exploration']['mean_speed']:+.2f} m/s) → reward-weighted W̄ (lag {summary['lag']}, "
+            f"∠λ₁ {summary['H']['leading_angle']:.2f} rad, tripod signs {summary['H']['tripod_agreement']:.0%}) "
+            f"→ closed loop {w['mean_speed']:+.2f} m/s [{w['ci95'][0]:+.2f}, {w['ci95'][1]:+.2f}], "
+            f"FR–FL foot correlation {w['corr_FR_FL']:+.2f}",
+            f"  folder {Path(folder).resolve()}: story.png, hexapod.gif, summary.json",
+        ]
+    )
 
 
 def story_beside(run_folder, seed=0):

@@ -14,27 +14,46 @@ import fmpy
 
 HERE = Path(__file__).parent
 GUID = "{faulty-unit}"
-PARAMETERS = [("gain", 1.0), ("nan_step", -1), ("nan_index", 1), ("use_inf", 0), ("error_step", -1), ("growth", 1.0)]
+PARAMETERS = [
+    ("gain", 1.0),
+    ("nan_step", -1),
+    ("nan_index", 1),
+    ("use_inf", 0),
+    ("error_step", -1),
+    ("growth", 1.0),
+]
 
 
 def model_description(n):
     rows = []
     for i in range(n):
-        rows.append(f'<ScalarVariable name="x[{i + 1}]" valueReference="{i}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>')
+        rows.append(
+            f'<ScalarVariable name="x[{i + 1}]" valueReference="{i}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>'
+        )
     for j in range(n):
-        rows.append(f'<ScalarVariable name="y[{j + 1}]" valueReference="{n + j}" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>')
-    rows.append(f'<ScalarVariable name="r" valueReference="{2 * n}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>')
+        rows.append(
+            f'<ScalarVariable name="y[{j + 1}]" valueReference="{n + j}" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>'
+        )
+    rows.append(
+        f'<ScalarVariable name="r" valueReference="{2 * n}" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>'
+    )
     for k, (name, start) in enumerate(PARAMETERS):
-        rows.append(f'<ScalarVariable name="{name}" valueReference="{2 * n + 1 + k}" causality="parameter" variability="tunable"><Real start="{start}"/></ScalarVariable>')
-    rows.append(f'<ScalarVariable name="w" valueReference="{2 * n + 1 + len(PARAMETERS)}" causality="local" variability="continuous" initial="exact"><Real start="1"/></ScalarVariable>')
+        rows.append(
+            f'<ScalarVariable name="{name}" valueReference="{2 * n + 1 + k}" causality="parameter" variability="tunable"><Real start="{start}"/></ScalarVariable>'
+        )
+    rows.append(
+        f'<ScalarVariable name="w" valueReference="{2 * n + 1 + len(PARAMETERS)}" causality="local" variability="continuous" initial="exact"><Real start="1"/></ScalarVariable>'
+    )
     outputs = "".join(f'<Unknown index="{n + j + 1}" dependencies=""/>' for j in range(n))
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
-            f'<fmiModelDescription fmiVersion="2.0" modelName="Faulty" guid="{GUID}" variableNamingConvention="structured" numberOfEventIndicators="0">'
-            '<CoSimulation modelIdentifier="Faulty" canGetAndSetFMUstate="true" canSerializeFMUstate="true">'
-            '<SourceFiles><File name="faulty.c"/></SourceFiles></CoSimulation>'
-            f'<ModelVariables>{"".join(rows)}</ModelVariables>'
-            f'<ModelStructure><Outputs>{outputs}</Outputs><InitialUnknowns>{outputs}</InitialUnknowns></ModelStructure>'
-            '</fmiModelDescription>\n')
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        f'<fmiModelDescription fmiVersion="2.0" modelName="Faulty" guid="{GUID}" variableNamingConvention="structured" numberOfEventIndicators="0">'
+        '<CoSimulation modelIdentifier="Faulty" canGetAndSetFMUstate="true" canSerializeFMUstate="true">'
+        '<SourceFiles><File name="faulty.c"/></SourceFiles></CoSimulation>'
+        f"<ModelVariables>{''.join(rows)}</ModelVariables>"
+        f"<ModelStructure><Outputs>{outputs}</Outputs><InitialUnknowns>{outputs}</InitialUnknowns></ModelStructure>"
+        "</fmiModelDescription>\n"
+    )
 
 
 def build_faulty_fmu(folder, n=12, bug=None, name="Faulty.fmu"):
@@ -43,8 +62,22 @@ def build_faulty_fmu(folder, n=12, bug=None, name="Faulty.fmu"):
     folder.mkdir(parents=True, exist_ok=True)
     lib = folder / "Faulty.so"
     headers = Path(fmpy.__file__).parent / "c-code"
-    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-shared", "-fPIC", f"-I{headers}", f"-DN={n}",
-           *([f"-DBUG_{bug.upper()}"] if bug else []), str(HERE / "faulty.c"), "-lm", "-o", str(lib)]
+    cmd = [
+        "gcc",
+        "-std=c99",
+        "-O2",
+        "-Wall",
+        "-Wextra",
+        "-shared",
+        "-fPIC",
+        f"-I{headers}",
+        f"-DN={n}",
+        *([f"-DBUG_{bug.upper()}"] if bug else []),
+        str(HERE / "faulty.c"),
+        "-lm",
+        "-o",
+        str(lib),
+    ]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     source = (HERE / "faulty.c").read_text()
     if bug:

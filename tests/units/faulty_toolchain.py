@@ -15,19 +15,61 @@ def declare(n=12):
     variables = (
         Variable("x", "input", "continuous", "sensors", shape=(n,), start=0.0, equation="port convention"),
         Variable("y", "output", "continuous", "y = x", shape=(n,), equation="y = x"),
-        Variable("nan_step", "parameter", "tunable", f"step k at which y[nan_index] is NaN ({never})",
-                 start=-1.0, low=-1.0, high=1e9, equation=never),
-        Variable("nan_index", "parameter", "tunable", "1-based output index turned NaN", start=1.0,
-                 low=1.0, high=float(n), equation=never),
-        Variable("error_step", "parameter", "tunable", f"first step k at which doStep fails ({never})",
-                 start=-1.0, low=-1.0, high=1e9, equation=never),
-        Variable("growth", "parameter", "tunable", "w is multiplied by it every step", start=1.0,
-                 low=0.0, high=1e3, equation="w_k+1 = growth w_k"),
-        Variable("w", "local", "continuous", "a 'learned' value that diverges when growth > 1",
-                 equation="w_k+1 = growth w_k"),
+        Variable(
+            "nan_step",
+            "parameter",
+            "tunable",
+            f"step k at which y[nan_index] is NaN ({never})",
+            start=-1.0,
+            low=-1.0,
+            high=1e9,
+            equation=never,
+        ),
+        Variable(
+            "nan_index",
+            "parameter",
+            "tunable",
+            "1-based output index turned NaN",
+            start=1.0,
+            low=1.0,
+            high=float(n),
+            equation=never,
+        ),
+        Variable(
+            "error_step",
+            "parameter",
+            "tunable",
+            f"first step k at which doStep fails ({never})",
+            start=-1.0,
+            low=-1.0,
+            high=1e9,
+            equation=never,
+        ),
+        Variable(
+            "growth",
+            "parameter",
+            "tunable",
+            "w is multiplied by it every step",
+            start=1.0,
+            low=0.0,
+            high=1e3,
+            equation="w_k+1 = growth w_k",
+        ),
+        Variable(
+            "w",
+            "local",
+            "continuous",
+            "a 'learned' value that diverges when growth > 1",
+            equation="w_k+1 = growth w_k",
+        ),
     )
-    return Unit(name="FaultyUnit", model=str(MODEL), description="test unit with deliberate faults",
-                variables=variables, sizes={"n": n, "m": n})
+    return Unit(
+        name="FaultyUnit",
+        model=str(MODEL),
+        description="test unit with deliberate faults",
+        variables=variables,
+        sizes={"n": n, "m": n},
+    )
 
 
 def build(folder, fmi_version):
