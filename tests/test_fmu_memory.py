@@ -1,7 +1,6 @@
 """1000 instantiate/free cycles of every unit (FMI 2.0 and 3.0) leak nothing and touch no memory
 they do not own, under valgrind; a small C driver (tests/fmu_cycles.c) makes the calls."""
 
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -16,7 +15,7 @@ HERE = Path(__file__).parent
 
 
 @pytest.fixture(scope="module")
-def driver(tmp_path_factory):
+def driver(tmp_path_factory, valgrind):
     B.build_all()
     exe = tmp_path_factory.mktemp("cycles") / "fmu_cycles"
     subprocess.run(
@@ -36,11 +35,7 @@ def driver(tmp_path_factory):
     return exe
 
 
-def test_valgrind_is_installed():
-    assert shutil.which("valgrind"), "valgrind is needed (Debian package valgrind; .ci/run installs it)"
-
-
-def valgrind(driver, tmp_path, version, name, cycles, *extra):
+def memcheck(driver, tmp_path, version, name, cycles, *extra):
     unit = next(u for u in all_units() if u.name == name)
     fmu = B.DIST / f"fmi{version}" / f"{name}.fmu"
     with zipfile.ZipFile(fmu) as z:
@@ -71,14 +66,14 @@ def valgrind(driver, tmp_path, version, name, cycles, *extra):
 
 
 def test_the_check_catches_a_leaked_instance(driver, tmp_path):
-    r = valgrind(driver, tmp_path, 2, "TripodPattern", 10, "leak")
+    r = memcheck(driver, tmp_path, 2, "TripodPattern", 10, "leak")
     assert r.returncode == 3 and "definitely lost" in r.stderr
 
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("name", ["Homeokinetic", "TripodPattern"])
 def test_instantiate_free_cycles_leak_nothing_under_valgrind(driver, tmp_path, version, name):
-    r = valgrind(driver, tmp_path, version, name, CYCLES)
+    r = memcheck(driver, tmp_path, version, name, CYCLES)
     assert r.returncode == 0, r.stderr[-3000:]
     assert f"{CYCLES} cycles ok" in r.stdout
     assert "ERROR SUMMARY: 0 errors" in r.stderr

@@ -2,7 +2,6 @@
 serialized states) under AddressSanitizer/UBSan and valgrind, and 10⁴ instantiate/free cycles
 without memory growth. The harness is shown to catch a deliberate overrun and a deliberate leak."""
 
-import shutil
 import sys
 from pathlib import Path
 
@@ -29,11 +28,11 @@ def assert_clean(results):
             assert growth <= GROWTH_KB, format_result(r)
 
 
-def test_valgrind_is_available():
-    assert shutil.which("valgrind"), "valgrind is needed for the memcheck runs (.ci/run installs it)"
+def test_valgrind_is_available(valgrind):
+    pass
 
 
-def test_harness_passes_a_correct_unit(tmp_path):
+def test_harness_passes_a_correct_unit(tmp_path, valgrind):
     results = check_unit(
         build_faulty_fmu(tmp_path), seeds=range(2), ops=2000, cycles=10_000, valgrind_ops=300
     )
@@ -43,7 +42,7 @@ def test_harness_passes_a_correct_unit(tmp_path):
     assert by_mode(results)["cycles"].counters["cycles"] == 10_000
 
 
-def test_harness_catches_an_overrun(tmp_path):
+def test_harness_catches_an_overrun(tmp_path, valgrind):
     results = by_mode(
         check_unit(build_faulty_fmu(tmp_path, bug="overrun"), seeds=[0], ops=500, cycles=0, valgrind_ops=200)
     )
@@ -71,7 +70,7 @@ UNITS = project_units()
 
 
 @pytest.mark.parametrize("fmu", UNITS)
-def test_project_unit_is_robust(tmp_path, fmu):
+def test_project_unit_is_robust(tmp_path, fmu, valgrind):
     """Random call sequences (ASan/UBSan, valgrind), 10⁴ cycles, and no mutable global state."""
     from homeo.fmu.fuzz import writable_globals
 

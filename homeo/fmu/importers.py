@@ -4,8 +4,14 @@ Platform's libcosim (libcosimpy), with the loop order of docs/fmu_reference.md.
 Both importers can kill the whole process on a file they cannot handle, so run them through
 `run_in_subprocess`, which executes `python -m homeo.fmu.importers IMPORTER FMU INPUTS OUTPUTS`
 and returns the outputs, or raises HomeoError with the importer's last words.
+
+Ecos's library links against oneTBB (libtbb.so.12). No system package is needed: the `tbb` wheel (in
+the test extras, pinned in constraints.txt) ships the library, and `load_tbb` loads it from there
+before ecospy is imported, so the dynamic linker finds it already in the process.
 """
 
+import ctypes
+import importlib.metadata
 import subprocess
 import sys
 import tempfile
@@ -16,10 +22,27 @@ import numpy as np
 from homeo.errors import HomeoError
 
 H = 0.01
+TBB = "libtbb.so.12"
+
+
+def load_tbb():
+    """Load the tbb wheel's libtbb.so.12 into the process (global symbols), for Ecos's library."""
+    try:
+        files = importlib.metadata.files("tbb") or []
+    except importlib.metadata.PackageNotFoundError:
+        files = []
+    paths = [f.locate() for f in files if f.name == TBB]
+    if not paths or not Path(paths[0]).exists():
+        raise HomeoError(
+            f"ecos needs {TBB}, which the Python package tbb provides, and tbb is not installed "
+            "(make install installs it; by hand: pip install -c constraints.txt tbb)"
+        )
+    return ctypes.CDLL(str(Path(paths[0]).resolve()), mode=ctypes.RTLD_GLOBAL)
 
 
 def run_ecos(fmu, xs):
     """Outputs y after each step of the unit in Ecos; xs is (steps, n)."""
+    load_tbb()
     from ecospy import EcosSimulation, EcosSimulationStructure
 
     structure = EcosSimulationStructure()
@@ -95,8 +118,13 @@ def run_in_subprocess(importer, fmu, xs, timeout=300):
 
 
 def main(argv=None):
+    """Child-process entry point: run one importer, save its outputs; one line on stderr on failure."""
     importer, fmu, inputs, outputs = (argv or sys.argv[1:])[:4]
-    np.save(outputs, IMPORTERS[importer](fmu, np.load(inputs)))
+    try:
+        ys = IMPORTERS[importer](fmu, np.load(inputs))
+    except HomeoError as e:
+        sys.exit(f"error: {e}")
+    np.save(outputs, ys)
 
 
 if __name__ == "__main__":

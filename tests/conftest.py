@@ -1,0 +1,22 @@
+"""Shared fixtures. A tool the README's prerequisites name and the machine lacks fails the tests
+that need it with one line naming it (no traceback)."""
+
+import shutil
+
+import pytest
+
+
+def require_tool(name, purpose):
+    """Fail the calling test with one line if the program `name` is not on PATH."""
+    if shutil.which(name) is None:
+        pytest.fail(
+            f"{name} is not installed; {purpose}. The README's prerequisites name it "
+            f"(Debian: apt-get install {name})",
+            pytrace=False,
+        )
+
+
+@pytest.fixture(scope="session")
+def valgrind():
+    """valgrind memcheck on PATH: the leak and memory checks of the units' shipped binaries."""
+    require_tool("valgrind", "the memory checks of the units' shipped binaries run under it")
