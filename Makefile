@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install units lab docs bench fuzz soak lock clean
+.PHONY: demo test lint install units lab docs bench fuzz soak lock clean
 
 # One virtual environment, installed from the exact versions in constraints.txt.
 $(STAMP): pyproject.toml constraints.txt
@@ -25,6 +25,12 @@ demo: units
 
 test: units
 	OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q
+
+# The checks of .pre-commit-config.yaml over the whole tree, changing nothing (the suite runs them too).
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/nbstripout --keep-id --verify notebooks/*.ipynb
 
 # JupyterLab on the tutorial series (LAB_ARGS=--no-browser on a headless machine). Jupyter refuses
 # to run as root unless told: in a root container (CI, docker) it is told.
