@@ -175,13 +175,17 @@ class LearnedCheck:
         self.variables = learned_variables(md) if md is not None else []
         self.refs = [vr for _, vr, _, _ in self.variables]
         self.count = sum(n for _, _, n, _ in self.variables)
+        # one raw get call into a buffer prepared once (FMPy's getReal builds lists every call)
+        self._port = unit.port(self.refs, self.count) if self.variables and hasattr(unit, "port") else None
 
     def __call__(self, step, t):
         if not self.variables or getattr(self.unit, "fmu", None) is None:
             return
         f = self.unit.fmu
         try:
-            if self.unit.fmi3:
+            if self._port is not None:
+                values = self.unit.read(self._port)
+            elif self.unit.fmi3:
                 values = f.getFloat64(self.refs, nValues=self.count)
             else:
                 values = f.getReal(self.refs)

@@ -45,6 +45,25 @@ _UP = 44
 NOISE_BLOCK = 500  # sensor noise is drawn 500 control steps at a time (same stream, fewer calls)
 
 
+REWARDS = ("forward_x", "heading")
+
+
+def forward_reward(prev_pose, pose, h, kind="forward_x"):
+    """The reward r of one control interval from the trunk poses (x, y, z, roll, pitch, yaw) at its
+    start and end: the forward displacement / h.
+
+    'forward_x': along the world's +x axis (the direction the robot faces at t = 0).
+    'heading': along the trunk's own heading at the start of the interval, (Δx cos ψ + Δy sin ψ)/h.
+    A controller that sees only joint angles cannot know which way the world's +x lies; once the
+    robot has turned, 'forward_x' pays for walking backward, 'heading' still pays for walking forward.
+    """
+    dx, dy = pose[0] - prev_pose[0], pose[1] - prev_pose[1]
+    if kind == "forward_x":
+        return dx / h
+    yaw = prev_pose[5]
+    return (dx * math.cos(yaw) + dy * math.sin(yaw)) / h
+
+
 def unit_clip(a):
     """clip(a, −1, 1) in place (two ufunc calls: cheaper than np.clip for 12 values); returns a."""
     np.minimum(a, 1.0, out=a)
@@ -60,8 +79,11 @@ class Master:
     normalised angles), y (motor commands sent), r, the trunk pose and its up-axis z component.
     """
 
-    def __init__(self, hexapod, units, h, noise_std=0.0, noise_rng=None, t0=0.0):
+    def __init__(self, hexapod, units, h, noise_std=0.0, noise_rng=None, t0=0.0, reward="forward_x"):
         dt = hexapod.physics.dt
+        if reward not in REWARDS:
+            raise HomeoError(f"reward {reward!r}: expected one of {', '.join(REWARDS)}")
+        self.reward = reward
         self.hexapod, self.h, self.t0 = hexapod, float(h), float(t0)
         self.substeps = int(round(h / dt))
         if self.substeps < 1 or abs(self.substeps * dt - h) > 1e-9 * h:
@@ -80,6 +102,7 @@ class Master:
         if self.noise_std > 0 and noise_rng is None:
             raise HomeoError("sensor noise > 0 needs a random generator")
         self._noise_block = np.zeros((NOISE_BLOCK, N_JOINTS))
+        self._noise_rows = list(self._noise_block)  # row views made once; refills write in place
         self._noise_i = NOISE_BLOCK
         self._limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
         # Learned locals are checked for divergence every `check_every` steps (sim.faults).
@@ -88,6 +111,7 @@ class Master:
         self.k = 0
         self._motors = np.zeros(N_JOINTS)
         self._prev_x = hexapod.trunk_position()[0]
+        self._prev_pose = hexapod.state()[1]
 
     def step(self, row):
         """One control step k; fills `row` (length len(COLUMNS)) and advances k.
@@ -104,11 +128,15 @@ class Master:
                 self._refill_noise()
                 i = 0
             self._noise_i = i + 1
-            np.add(q, self._noise_block[i], out=x)
+            np.add(q, self._noise_rows[i], out=x)
         else:
             x[:] = q
         unit_clip(row[_XQ])  # x = clip(θ/limit + n), q = clip(θ/limit), in one pass
-        r = (pose[0] - self._prev_x) / h
+        if self.reward == "forward_x":
+            r = (pose[0] - self._prev_x) / h
+        else:
+            r = forward_reward(self._prev_pose, pose, h, self.reward)
+            self._prev_pose = pose
         self._prev_x = pose[0]
         y_prev = self._motors
         try:

@@ -243,6 +243,35 @@ class FmuUnit:
             self._step_tail = (1,)  # noSetFMUStatePriorToCurrentPoint = fmi2True
         self._set_f, self._get_f, self._step_f = (raw[n] for n in self._names)
         self._c = c
+        self._inputs = self._input_group()
+
+    def _input_group(self):
+        """x and r written by one set call (their references and values side by side, in one
+        buffer): one FMI crossing per step instead of two. The x and r buffers become views of it."""
+        ports = [self.x] + ([self.r] if self.r is not None else [])
+        group = Port(np.concatenate([p.refs for p in ports]), sum(p.size for p in ports))
+        if self.fmi3:  # FMI 3: nValueReferences counts the variables, nValues their elements
+            group.args = (self._c, group.refs_p, len(group.refs), group.values_p, group.size)
+        else:
+            group.args = (self._c, group.refs_p, group.size, group.values_p)
+        offset = 0
+        for p in ports:
+            p.values = group.values[offset : offset + p.size]
+            p.values_p, p.args = p.values.ctypes.data_as(_DOUBLE_P), None
+            self._port_args(p)
+            offset += p.size
+        return group
+
+    def port(self, refs, size):
+        """A Port over value references `refs` (`size` values), prepared for `read`."""
+        p = Port(refs, size)
+        self._port_args(p)
+        return p
+
+    def read(self, p):
+        """Read the unit's values of Port `p` (from `port`) into `p.values`; one FMI call."""
+        self._get(p)
+        return p.values
 
     def _failed(self, which, status):
         raise FMICallException(function=self._names[which], status=status)
@@ -288,15 +317,14 @@ class FmuUnit:
     def set_inputs(self, x, y=None, r=0.0):
         """Write x (and, for an observer with y inputs, the motor commands y) and r into the unit."""
         self.x.values[:] = x
-        status = self._set_f(*self.x.args)
+        if self.r is not None:
+            self.r.values[0] = r
+        status = self._set_f(*self._inputs.args)
         if status > 1:
             self._failed(0, status)
         if self.y_in is not None and y is not None:
             self.y_in.values[:] = y
             self._set(self.y_in)
-        if self.r is not None:
-            self.r.values[0] = r
-            self._set(self.r)
 
     def do_step(self, t, h):
         """doStep(t, h), then read the outputs into `self.outputs` (they belong to t + h)."""
