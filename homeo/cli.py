@@ -99,11 +99,34 @@ def _bench(args):
 
 def _fmu_build(args):
     from homeo.fmu.build import build_all
+    from homeo.units.modelica_plant import build_modelica, build_shipped
 
-    for b in build_all(force=args.force):
+    if args.modelica:
+        overrides = dict(parse_parameter(s) for s in args.set)
+        built = build_modelica(
+            args.modelica,
+            model=args.model,
+            internal_steps=args.internal_steps,
+            step_size=args.step_size,
+            overrides=overrides,
+            dist=args.out,
+            force=args.force,
+        )
+    else:
+        built = build_all(force=args.force) + build_shipped(force=args.force)
+    for b in built:
         if not args.quiet or b.rebuilt:
             print(f"{'built  ' if b.rebuilt else 'current'} {b.path}")
     return 0
+
+
+def parse_parameter(text):
+    """'N=4' → ('N', 4.0) for `homeo fmu build --modelica … --set`."""
+    key, sep, value = text.partition("=")
+    try:
+        return key.strip(), float(value)
+    except ValueError:
+        raise HomeoError(f"--set {text!r}: expected PARAM=NUMBER, e.g. N=4") from None
 
 
 def _fmu_check(args):
@@ -193,6 +216,32 @@ def build_parser():
     q = fmu.add_parser("build", help="build every unit into fmus/dist/fmi2 and fmus/dist/fmi3 (when changed)")
     q.add_argument("--quiet", action="store_true", help="print only the units that were rebuilt")
     q.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
+    q.add_argument("--modelica", metavar="FILE.mo", help="build only this Modelica plant (docs/modelica.md)")
+    q.add_argument(
+        "--model", metavar="NAME", help="--modelica: the model to build (default: the file's stem)"
+    )
+    q.add_argument(
+        "--internal-steps",
+        type=int,
+        default=10,
+        metavar="N",
+        help="--modelica: RK4 steps per communication step (the unit's internal_steps start value)",
+    )
+    q.add_argument(
+        "--step-size",
+        type=float,
+        default=0.02,
+        metavar="H",
+        help="--modelica: the default experiment's step size (s)",
+    )
+    q.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="PARAM=VALUE",
+        help="--modelica: recompile with this parameter value (e.g. N=4 for an array size)",
+    )
+    q.add_argument("--out", metavar="DIR", help="--modelica: write DIR/fmi2 and DIR/fmi3 (default fmus/dist)")
     q.set_defaults(func=_fmu_build)
     q = fmu.add_parser("check", help="validate units, test determinism and FMU state round trips")
     q.add_argument("paths", nargs="+", metavar="PATH", help=".fmu files")
