@@ -7,7 +7,8 @@ The checkpoint (`<run folder>/checkpoint/`) holds, after the last completed step
                          reward), the sensor-noise generator's state and the noise it drew
                          ahead, and per unit its FMU file's sha256 and its serialized-state file
     units/<name>.state   the unit's serialized FMU state (fmi2SerializeFMUstate / fmi3SerializeFMUState)
-    physics.bullet       the PyBullet world (saveBullet)
+    physics.bullet       the PyBullet world (saveBullet), or, for a plant FMU world (sim.plant),
+    world.state          the plant's serialized FMU state (exact, as the units')
 
 Resuming restores the units from their serialized states (exact: the state is the unit's whole
 memory) and the noise generator (exact). For the physics there are two ways:
@@ -166,11 +167,16 @@ def write_checkpoint(folder, master, units):
             "sha256": unit.info.sha256,
             "state_sha256": hashlib.sha256(data).hexdigest(),
         }
-    master.hexapod.client.saveBullet(str(tmp / "physics.bullet"))
+    if master.hexapod is None:  # a plant FMU as the world: its whole memory is its FMU state
+        (tmp / "world.state").write_bytes(_serialize_unit(master.world))
+        physics_file = "world.state"
+    else:
+        master.hexapod.client.saveBullet(str(tmp / "physics.bullet"))
+        physics_file = "physics.bullet"
     state = {
         "t": master.t0 + master.k * master.h,
         "units": unit_entries,
-        "physics": "physics.bullet",
+        "physics": physics_file,
         **master_state(master),
     }
     (tmp / "state.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
@@ -179,15 +185,15 @@ def write_checkpoint(folder, master, units):
     return cp
 
 
-def read_rows(folder, k):
+def read_rows(folder, k, columns=COLUMNS):
     """The first `k` rows of `<folder>/timeseries.csv` (exact: written with 17 significant digits)."""
     path = Path(folder) / "timeseries.csv"
     rows = (
-        np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, max_rows=k) if k else np.zeros((0, len(COLUMNS)))
+        np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, max_rows=k) if k else np.zeros((0, len(columns)))
     )
-    if rows.shape != (k, len(COLUMNS)):
+    if rows.shape != (k, len(columns)):
         raise HomeoError(
-            f"{path}: expected at least {k} rows of {len(COLUMNS)} columns for the checkpoint, "
+            f"{path}: expected at least {k} rows of {len(columns)} columns for the checkpoint, "
             f"got {rows.shape[0]}"
         )
     return rows
@@ -213,7 +219,7 @@ def restore(folder, state, master, units, physics="replay", on_replay=None):
     """
     folder = Path(folder)
     k = int(state["k"])
-    rows = read_rows(folder, k)
+    rows = read_rows(folder, k, getattr(master, "columns", COLUMNS))
     for unit, _ in units:
         entry = state["units"].get(unit.name)
         if entry is None:
@@ -225,7 +231,9 @@ def restore(folder, state, master, units, physics="replay", on_replay=None):
             )
         _restore_unit(unit, (folder / CHECKPOINT / entry["state"]).read_bytes())
     hx = master.hexapod
-    if physics == "replay":
+    if hx is None:  # a plant FMU world: exact from its serialized state, whichever `physics`
+        _restore_unit(master.world, (folder / CHECKPOINT / state["physics"]).read_bytes())
+    elif physics == "replay":
         for i, y in enumerate(rows[:, _Y]):
             hx.set_motors(y)
             for _ in range(master.substeps):

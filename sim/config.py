@@ -151,7 +151,7 @@ def _flatten(table, prefix=""):
     out = {}
     for k, v in table.items():
         key = f"{prefix}{k}"
-        if isinstance(v, dict) and key != "units":
+        if isinstance(v, dict) and key not in ("units", "world"):
             out.update(_flatten(v, key + "."))
         else:
             out[key] = v
@@ -207,10 +207,48 @@ def _check_units(where, units, base_dir):
     return resolved
 
 
+WORLD_KEYS = {
+    "fmu": Key(
+        str, None, description="a plant FMU as the world: its outputs are the sensors, its inputs the motors"
+    ),
+    "sensor_noise": Key(float, 0.05, 0.0, 1e3, description="std of Gaussian noise added to each sensor"),
+}
+
+
+def _check_world(where, world, base_dir):
+    """`[world]`: a plant FMU instead of the hexapod (sim.plant), its noise and parameters."""
+    if not isinstance(world, dict):
+        raise HomeoError(f'{where}: world: expected a table with fmu = "…", got {world!r}')
+    out = {}
+    for k, v in world.items():
+        key = f"world.{k}"
+        if k == "parameters":
+            if not isinstance(v, dict) or any(isinstance(x, (dict, list, str, bool)) for x in v.values()):
+                raise HomeoError(f"{where}: {key}: expected a table of numbers, got {v!r}")
+            out["parameters"] = dict(v)
+        elif k in WORLD_KEYS:
+            out[k] = check_value(where, key, WORLD_KEYS[k], v)
+        else:
+            raise HomeoError(
+                f"{where}: unknown key {key!r}; expected one of {', '.join(sorted([*WORLD_KEYS, 'parameters']))}"
+            )
+    if "fmu" not in out:
+        raise HomeoError(f"{where}: world.fmu: missing; expected the path of a plant FMU")
+    path = Path(out["fmu"]).expanduser()
+    path = (path if path.is_absolute() else base_dir / path).resolve()
+    if not path.is_file():
+        raise HomeoError(f"{where}: world.fmu: file not found: {path}")
+    out["fmu"] = str(path)
+    out.setdefault("sensor_noise", WORLD_KEYS["sensor_noise"].default)
+    out.setdefault("parameters", {})
+    return out
+
+
 def validate(raw, where, base_dir):
     """Check a parsed environment table; return the resolved config (nested dicts, defaults filled)."""
     flat = _flatten(raw)
     units = flat.pop("units", None)
+    world = flat.pop("world", None)
     for key in flat:
         if key not in SCHEMA:
             section = key.rsplit(".", 1)[0] + "." if "." in key else ""
@@ -236,6 +274,8 @@ def validate(raw, where, base_dir):
             node = node.setdefault(p, {})
         node[leaf] = v
     config["units"] = _check_units(where, units if units is not None else {}, base_dir)
+    if world is not None:
+        config["world"] = _check_world(where, world, base_dir)
     return config
 
 

@@ -58,6 +58,10 @@ def demo(out=None, environment=DEFAULT_ENVIRONMENT, overrides=(), duration=None,
 
 def describe(result):
     """A few lines a user reads after a run: where the results are and what emerged."""
+    if "world" in result.config:  # a plant FMU as the world
+        from sim.plant import describe_plant
+
+        return describe_plant(result)
     s = result.summary
     lines = [
         f"run folder: {Path(result.folder).resolve()}",

@@ -206,6 +206,48 @@ def _progress_bar(steps, progress):
     return tqdm(total=steps, unit="step", desc="homeo run", mininterval=0.5, leave=False)
 
 
+def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
+    """meta.json: versions, seeds, every unit's FMU (path, sha256, FMI version, parameters), and the
+    plant FMU of a `[world]` (sim.plant)."""
+    meta = {
+        "versions": _versions(),
+        "seed": config["seed"],
+        "seeds": {
+            "sensor_noise": {"entropy": config["seed"], "spawn_key": list(noise_ss.spawn_key)},
+            **{
+                f"units.{n}.seed": unit.parameters.get("seed", s)
+                for (unit, _), (n, s) in zip(units, unit_seeds.items())
+            },
+        },
+        "units": {
+            u.name: {
+                "fmu": str(u.path),
+                "sha256": u.info.sha256,
+                "fmi_version": u.info.fmi_version,
+                "model_identifier": u.info.model_identifier,
+                "role": u.role,
+                "wiring": w,
+                "parameters": u.parameters,
+            }
+            for u, w in units
+        },
+        "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "command": sys.argv,
+    }
+    if world is not None:
+        meta["world"] = {
+            "fmu": str(world.path),
+            "sha256": world.info.sha256,
+            "fmi_version": world.info.fmi_version,
+            "model_identifier": world.info.model_identifier,
+            "sensors": world.sensor_names,
+            "motors": world.motor_names,
+            "reward": world.reward_var.name if world.reward_var else None,
+            "parameters": world.parameters,
+        }
+    (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+
+
 def run_environment(config, folder=None, progress=None, where="environment.toml", resume=None):
     """Run the resolved `config`; write the run folder `folder` (a Path, or None for no files).
 
@@ -215,6 +257,10 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
     step boundary, a checkpoint is written into the folder and `RunInterrupted` is raised;
     `resume` ("replay" or "snapshot", see sim.checkpoint) continues such a run in `folder`.
     """
+    if "world" in config:  # a plant FMU as the world (sim.plant)
+        from sim.plant import run_world
+
+        return run_world(config, folder, progress=progress, where=where, resume=resume)
     h = config["control_interval"]
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
@@ -253,32 +299,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             folder = Path(folder)
             folder.mkdir(parents=True, exist_ok=True)
             (folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
-            meta = {
-                "versions": _versions(),
-                "seed": config["seed"],
-                "seeds": {
-                    "sensor_noise": {"entropy": config["seed"], "spawn_key": list(noise_ss.spawn_key)},
-                    **{
-                        f"units.{n}.seed": unit.parameters.get("seed", s)
-                        for (unit, _), (n, s) in zip(units, unit_seeds.items())
-                    },
-                },
-                "units": {
-                    u.name: {
-                        "fmu": str(u.path),
-                        "sha256": u.info.sha256,
-                        "fmi_version": u.info.fmi_version,
-                        "model_identifier": u.info.model_identifier,
-                        "role": u.role,
-                        "wiring": w,
-                        "parameters": u.parameters,
-                    }
-                    for u, w in units
-                },
-                "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                "command": sys.argv,
-            }
-            (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+            write_meta(folder, config, units, noise_ss, unit_seeds)
             csv = open(folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
             csv.write(",".join(COLUMNS) + "\n")
 
