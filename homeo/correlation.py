@@ -34,9 +34,16 @@ Options (each a parameter, default = the seed's formula):
 - `centre_reward` subtracts the sliding mean of the weight, ρ − ⟨ρ⟩. With an uncentred r⁺ that is
   nearly independent of the products, Eq. 14 ≈ ⟨r⁺⟩·(Eq. 13); centring keeps only what the reward
   distinguishes (it exists to test that hypothesis; it did not walk in the prototype).
+  `centre_reward` = 2 subtracts the mean over every sample so far (the whole episode) instead.
+- `reward_window` w weighs each pair by ρ of the mean reward over the w steps it starts (the net
+  forward displacement of that stretch / its duration) instead of its own step's r: a per-step r⁺
+  also pays the forward surge inside every gait cycle, backward gaits included.
 - `rectify` = 0 uses the signed reward r instead of r⁺.
 - `reward_weighted` = 0 gives Eq. 13 (no reward).
 - `eps_W` sets how long the control weights remember (1/ε_W steps).
+
+Besides W̄ the learner keeps `W_best`, W̄ at the step where the sliding (τ_W) mean reward was
+highest (the best-rewarded stretch instead of the last).
 
 Diagnostics for any closed-loop matrix H: `leading_angle` (≈ 0: the loop latches; 0.5–1.0 rad: it
 oscillates) and `tripod_structure` (the sign of the leg-to-leg couplings within and across the two
@@ -54,6 +61,7 @@ TRIPOD_B = (1, 2, 5)
 TRIPOD_SIGN = np.array([1.0 if leg in TRIPOD_A else -1.0 for leg in range(6)])
 
 MAX_LAG = 100
+MAX_WINDOW = 1000
 
 # ---------------------------------------------------------------------------------------------
 # The equations as functions of whole records (the reference the incremental learner must match)
@@ -157,11 +165,26 @@ PARAMS = (
     ),
     Param("reward_weighted", 1, 0, 1, "1: Eq. 14 (weight ρ from r); 0: Eq. 13 (no reward)", integer=True),
     Param("rectify", 1, 0, 1, "1: ρ = r⁺ = max(r, 0) as printed; 0: the signed reward r", integer=True),
-    Param("centre_reward", 0, 0, 1, "1: use ρ − ⟨ρ⟩ (sliding mean, τ_W) instead of ρ", integer=True),
+    Param(
+        "centre_reward",
+        0,
+        0,
+        2,
+        "use ρ − ⟨ρ⟩ instead of ρ: 0 no, 1 ⟨ρ⟩ sliding (τ_W), 2 ⟨ρ⟩ over every sample so far",
+        integer=True,
+    ),
+    Param(
+        "reward_window",
+        1,
+        1,
+        MAX_WINDOW,
+        "weigh each pair by ρ of the mean reward over the window of steps it starts (1: its own r)",
+        integer=True,
+    ),
     Param("learning", 1, 0, 1, "1: update the averages and W̄ every step; 0: frozen", integer=True),
 )
 
-_CONSTRUCTION_ONLY = ("lag",)
+_CONSTRUCTION_ONLY = ("lag", "reward_window")
 
 
 class CorrelationLearner:
@@ -182,9 +205,16 @@ class CorrelationLearner:
         self.moments = _Moments(n, m)
         self.W = np.zeros((n, m))
         self.W_bar = np.zeros((n, m))
-        self.x_hist = np.zeros((self.params["lag"] + 1, n))  # x_{t−lag} … x_t, newest last
-        self.r_mean = 0.0  # sliding ⟨ρ⟩ for the centred option
-        self.rho = 0.0  # the weight ρ_t of the last pair learned from
+        lag, w = self.params["lag"], self.params["reward_window"]
+        self.x_hist = np.zeros((lag + w, n))  # x_{t−lag−w+1} … x_t, newest last
+        self.y_hist = np.zeros((w, m))  # y_{t−w+1} … y_t
+        self.r_hist = np.zeros(w)  # r_{t−w+1} … r_t
+        self.r_sum = 0.0  # running Σ r_hist (reward_window > 1)
+        self.r_mean = 0.0  # ⟨ρ⟩ for the centred option
+        self.rho = 0.0  # the weight ρ of the last pair learned from
+        self.r_avg = 0.0  # sliding (τ_W) mean of the reward the pairs were weighed by
+        self.r_best = -np.inf  # the highest r_avg after τ_W pairs, and W̄ at that step
+        self.W_best = np.zeros((n, m))
         self.k = 0  # steps observed
         self.samples = 0  # (x_{t−lag}, y_t) pairs learned from
 
@@ -201,31 +231,51 @@ class CorrelationLearner:
             return 1.0
         rho = reward_weight(r, p["rectify"])
         if p["centre_reward"]:
-            self.r_mean += alpha * (rho - self.r_mean)
+            rate = alpha if p["centre_reward"] == 1 else 1.0 / self.samples
+            self.r_mean += rate * (rho - self.r_mean)
             rho = rho - self.r_mean
         return rho
 
     def step(self, x, y, r=0.0):
-        """Observe (x_t, y_t, r_t); learn from the pair (x_{t−lag}, y_t) weighted by ρ(r_t)."""
+        """Observe (x_t, y_t, r_t); learn from the pair (x_{t−lag}, y_t) weighted by ρ(r_t).
+
+        With `reward_window` w > 1 the pair (x_{s−lag}, y_s) is learned w − 1 steps late, at
+        t = s + w − 1, weighted by ρ(r̄_s), r̄_s = (r_s + … + r_t)/w: the mean forward speed over the
+        w steps that begin with y_s (a running sum, the same additions as the C unit).
+        """
         x = check_array("x", x, (self.n,))
         y = check_array("y", y, (self.m,))
         r = check_scalar("r", r)
-        lag = self.params["lag"]
+        lag, w = self.params["lag"], self.params["reward_window"]
         self.x_hist = np.vstack([self.x_hist[1:], x])
+        if w > 1:
+            self.r_sum = self.r_sum + r - self.r_hist[0]
+            self.y_hist = np.vstack([self.y_hist[1:], y])
+            self.r_hist = np.append(self.r_hist[1:], r)
         self.k += 1
-        if self.params["learning"] and self.k > lag:
+        if self.params["learning"] and self.k >= lag + w:
+            r_bar, y_old = (r, y) if w == 1 else (self.r_sum / w, self.y_hist[0])
             self.samples += 1
             alpha = max(1.0 / self.samples, 1.0 / self.params["tau_W"])
-            rho = self.weight(r, alpha)
+            rho = self.weight(r_bar, alpha)
             self.rho = rho
-            self.moments.update(alpha, self.x_hist[0], y, rho)
+            self.moments.update(alpha, self.x_hist[0], y_old, rho)
             self.W = self.moments.W()
             self.W_bar = self.W_bar + self.params["eps_W"] * (self.W - self.W_bar)
+            self.remember_best(r_bar, alpha)
         return self.W_bar.copy()
+
+    def remember_best(self, r_bar, alpha):
+        """Keep W̄ of the best-rewarded stretch: W_best = W̄ at the step where the sliding (τ_W) mean
+        reward was highest, counted once τ_W pairs have been seen."""
+        self.r_avg = self.r_avg + alpha * (r_bar - self.r_avg)
+        if self.samples >= self.params["tau_W"] and self.r_avg > self.r_best:
+            self.r_best = self.r_avg
+            self.W_best = self.W_bar.copy()
 
     def inspect(self):
         """The learned matrices by name (they become the unit's local variables)."""
-        return {"W": self.W.copy(), "W_bar": self.W_bar.copy()}
+        return {"W": self.W.copy(), "W_bar": self.W_bar.copy(), "W_best": self.W_best.copy()}
 
     def get_state(self):
         """Everything that determines future results, as a dict of copies (the FMU state)."""
@@ -234,6 +284,12 @@ class CorrelationLearner:
             "W": self.W.copy(),
             "W_bar": self.W_bar.copy(),
             "x_hist": self.x_hist.copy(),
+            "y_hist": self.y_hist.copy(),
+            "r_hist": self.r_hist.copy(),
+            "r_sum": self.r_sum,
+            "W_best": self.W_best.copy(),
+            "r_avg": self.r_avg,
+            "r_best": self.r_best,
             "r_mean": self.r_mean,
             "rho": self.rho,
             "k": self.k,
@@ -245,7 +301,12 @@ class CorrelationLearner:
         """Restore a state from `get_state` exactly; shapes are checked."""
         n, m = self.n, self.m
         params = resolve_params(PARAMS, state["params"], "CorrelationLearner")
-        self.x_hist = check_array("state['x_hist']", state["x_hist"], (params["lag"] + 1, n)).copy()
+        lag, w = params["lag"], params["reward_window"]
+        self.x_hist = check_array("state['x_hist']", state["x_hist"], (lag + w, n)).copy()
+        self.y_hist = check_array("state['y_hist']", state["y_hist"], (w, m)).copy()
+        self.r_hist = check_array("state['r_hist']", state["r_hist"], (w,)).copy()
+        self.W_best = check_array("state['W_best']", state["W_best"], (n, m)).copy()
+        self.r_sum, self.r_avg, self.r_best = (float(state[k]) for k in ("r_sum", "r_avg", "r_best"))
         self.W = check_array("state['W']", state["W"], (n, m)).copy()
         self.W_bar = check_array("state['W_bar']", state["W_bar"], (n, m)).copy()
         mom = state["moments"]

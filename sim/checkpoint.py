@@ -93,6 +93,7 @@ def master_state(master):
         "k": master.k,
         "motors": master._motors.tolist(),
         "prev_x": float(master._prev_x),
+        "prev_pose": [float(v) for v in master._prev_pose],
         "noise_rng": master.noise_rng.bit_generator.state if master.noise_rng is not None else None,
     }
     if hasattr(master, "_noise_block"):
@@ -106,6 +107,8 @@ def set_master_state(master, d):
     master.k = int(d["k"])
     master._motors = np.asarray(d["motors"], dtype=float)
     master._prev_x = float(d["prev_x"])
+    if "prev_pose" in d:
+        master._prev_pose = tuple(d["prev_pose"])
     if d["noise_rng"] is not None:
         master.noise_rng.bit_generator.state = d["noise_rng"]
     if "noise_block" in d:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
-from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS, Master
+from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS, Master, forward_reward
 from sim.units import PythonUnit
 
 FEET = (4, 3, 5)  # front right, middle left (same tripod), front left (other tripod); seed Fig. 7
@@ -55,6 +55,7 @@ def rollout(
     hooks=(),
     wiring="direct",
     keep_rows=False,
+    reward="forward_x",
     robot=RobotParams(),
     physics=PhysicsParams(),
 ):
@@ -65,14 +66,18 @@ def rollout(
     the robot's 12 signals (`sim.wiring`: 'direct', or 'virtual_leg' for a 2 × 2 controller). The
     record always holds the robot's 12 sensors and 12 motor commands. `seed` (an int or a numpy
     `SeedSequence`) seeds the sensor noise of std `noise` on each joint. `keep_rows` keeps the
-    master's rows in the record (for `sim.animation`).
+    master's rows in the record (for `sim.animation`). `reward` is how r is measured
+    (`sim.master.forward_reward`: 'forward_x' along the world's +x, 'heading' along the trunk's own
+    heading).
     """
     unit = controller if hasattr(controller, "do_step") else PythonUnit.from_controller(controller)
     h = control_every * physics.dt
     steps = int(round(seconds / h))
     feet = np.zeros((steps, len(FEET)))
     with Hexapod(robot, physics) as bot:
-        master = Master(bot, [(unit, wiring)], h, noise_std=noise, noise_rng=np.random.default_rng(seed))
+        master = Master(
+            bot, [(unit, wiring)], h, noise_std=noise, noise_rng=np.random.default_rng(seed), reward=reward
+        )
         rows = np.zeros((steps + 1, len(COLUMNS)))
 
         def before(k):
@@ -91,8 +96,10 @@ def rollout(
             before(0)
         _run(master, rows, steps, after)
         # The reward of the last command: one more sensor read's worth of trunk displacement.
-        last = np.array(bot.trunk_position())
-    r = np.append(rows[1:steps, _R], (last[0] - rows[steps - 1, _POSE][0]) / h) if steps else np.zeros(0)
+        last_pose = np.array(bot.state()[1])
+    last = last_pose[:3]
+    r_last = forward_reward(rows[steps - 1, _POSE], last_pose, h, reward) if steps else 0.0
+    r = np.append(rows[1:steps, _R], r_last) if steps else np.zeros(0)
     trunk = np.vstack([rows[1:steps, _POSE][:, :3], last]) if steps else np.zeros((0, 3))
     rec = Record(
         h,

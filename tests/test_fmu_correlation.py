@@ -38,6 +38,8 @@ OPTIONS = [
     dict(lag=10, tau_W=200.0, eps_W=1e-2),
     dict(lag=3, centre_reward=1, rectify=0, tau_W=50.0),
     dict(reward_weighted=0, eps_W=0.5),
+    dict(lag=4, reward_window=25, tau_W=200.0, eps_W=1e-2),
+    dict(centre_reward=2, rectify=0, reward_window=7, tau_W=300.0),
 ]
 
 
@@ -59,16 +61,21 @@ def test_correlation_unit_equals_numpy(version, options):
                 worst,
                 np.max(np.abs(unit.get("W_bar").reshape(12, 12) - ours.W_bar)),
                 np.max(np.abs(unit.get("W").reshape(12, 12) - ours.W)),
+                np.max(np.abs(unit.get("W_best").reshape(12, 12) - ours.W_best)),
             )
     assert worst <= 1e-13
     assert np.max(np.abs(ours.W)) > 0.05  # something was learned
+    assert np.max(np.abs(ours.W_best)) > 0.0 or options.get("tau_W", 500.0) > len(x)
     unit.close()
 
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_correlation_unit_state_round_trip(version):
     x, y, r = signals(600, seed=1)
-    s = Session(path(version, "CorrelationLearner"), params={"lag": 5, "centre_reward": 1})
+    s = Session(
+        path(version, "CorrelationLearner"),
+        params={"lag": 5, "centre_reward": 1, "reward_window": 9, "tau_W": 100.0},
+    )
     get, set_, free = (
         (s.fmu.getFMUstate, s.fmu.setFMUstate, s.fmu.freeFMUstate)
         if version == 2
@@ -80,7 +87,7 @@ def test_correlation_unit_state_round_trip(version):
             s.set("y", y[k])
             s.set("r", r[k])
             s.step(x[k])
-        return s.get("W_bar").copy()
+        return np.concatenate([s.get("W_bar"), s.get("W_best")])
 
     run(0, 300)
     state = get()

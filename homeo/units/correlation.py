@@ -8,7 +8,7 @@ counters are the model state (so the FMU state round trip is exact). Parameters 
 rule's operations in the same order, so both give the same numbers.
 """
 
-from homeo.correlation import MAX_LAG, PARAMS
+from homeo.correlation import MAX_LAG, MAX_WINDOW, PARAMS
 from homeo.fmu.variables import Unit, Variable
 
 EQUATIONS = {
@@ -17,10 +17,11 @@ EQUATIONS = {
     "lag": "pairs x_{t−lag} with y_t",
     "reward_weighted": "1: Eq. 14, 0: Eq. 13",
     "rectify": "Eq. 14: ρ = r⁺ = max(r, 0); 0: ρ = r",
-    "centre_reward": "ρ ← ρ − ⟨ρ⟩",
+    "centre_reward": "ρ ← ρ − ⟨ρ⟩ (1: sliding τ_W, 2: every sample so far)",
+    "reward_window": "ρ from the mean r over the w steps a pair starts",
     "learning": "learning gate",
 }
-FIXED = ("lag",)
+FIXED = ("lag", "reward_window")
 
 
 def _parameter(p):
@@ -83,6 +84,14 @@ def declare(name="CorrelationLearner", n=12, m=12):
             shape=(n, m),
             equation="Eq. 15",
         ),
+        Variable(
+            "W_best",
+            "local",
+            "discrete",
+            "W̄ at the step with the highest sliding (τ_W) mean reward (the best-rewarded stretch)",
+            shape=(n, m),
+            equation="Eq. 15",
+        ),
     )
     return Unit(
         name=name,
@@ -90,5 +99,5 @@ def declare(name="CorrelationLearner", n=12, m=12):
         description=f"Reward-weighted sensor–motor correlation, {n} sensors × {m} motors: learns W "
         "(Eqs. 13–14) and the control weights W̄ (Eq. 15) (homeo.correlation)",
         variables=variables,
-        sizes={"n": n, "m": m, "max_lag": MAX_LAG},
+        sizes={"n": n, "m": m, "max_lag": MAX_LAG, "max_window": MAX_WINDOW},
     )

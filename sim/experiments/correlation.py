@@ -29,6 +29,7 @@ from homeo.errors import HomeoError
 from homeo.fast import fast as fast_env
 from homeo.homeokinetic import Homeokinetic
 from homeo.linear_controller import LinearController, closed_loop_matrix, designed_matrix, normalise
+from sim.master import REWARDS
 from sim.rollout import FEET, rollout
 
 
@@ -53,6 +54,7 @@ class Config:
     vl_noise: float = 0.1  # its sensor noise (0.05 gave no cycles at 50 Hz here)
     tau_W: float = 500.0  # Eq. 13 time constant (control steps)
     eps_W: float = 1e-4  # Eq. 15 rate
+    reward: str = "heading"  # the learner's r: along the trunk's heading, or "forward_x" (world +x)
     lag: int = -1  # the variant's sensor lag (steps); −1: chosen per exploration
     lag_candidates: tuple = (3, 4, 5, 6, 8, 10)  # lags tried when lag = −1
     target_angle: float = 0.8  # the chosen lag's H has its leading angle nearest this (rad)
@@ -86,6 +88,10 @@ def make_config(fast=False, **changes):
     unknown = sorted(set(changes) - known)
     if unknown:
         raise HomeoError(f"experiment config: unknown key {unknown[0]!r}; expected one of {sorted(known)}")
+    if changes.get("reward", "heading") not in REWARDS:
+        raise HomeoError(
+            f"experiment config: reward {changes['reward']!r}; expected one of {', '.join(REWARDS)}"
+        )
     return fast_config(**changes) if fast else replace(Config(), **changes)
 
 
@@ -142,7 +148,9 @@ def run_designed(cfg, seed, seconds, **kw):
 
 def run_homeokinetic(cfg, seed, seconds):
     ctrl = Homeokinetic(12, 12, eps_C=cfg.hk_eps_C)
-    return rollout(ctrl, seconds, seed, noise=cfg.hk_noise, control_every=cfg.control_every)
+    return rollout(
+        ctrl, seconds, seed, noise=cfg.hk_noise, control_every=cfg.control_every, reward=cfg.reward
+    )
 
 
 def run_virtual_leg(cfg, seed, seconds):
@@ -151,7 +159,13 @@ def run_virtual_leg(cfg, seed, seconds):
     sign-corrected mean leg); the record holds the robot's 12-D x and y."""
     ctrl = Homeokinetic(2, 2, eps_C=cfg.vl_eps_C)
     return rollout(
-        ctrl, seconds, seed, noise=cfg.vl_noise, control_every=cfg.control_every, wiring="virtual_leg"
+        ctrl,
+        seconds,
+        seed,
+        noise=cfg.vl_noise,
+        control_every=cfg.control_every,
+        wiring="virtual_leg",
+        reward=cfg.reward,
     )
 
 

@@ -61,6 +61,7 @@ def blend_run(cfg, continue_learning):
         control_every=cfg.control_every,
         hooks=[hook],
         observers=[lambda k, x, y, r: learner.step(x, y, r)],
+        reward=cfg.reward,
     )
     return rec, ctrl.H.copy()
 
