@@ -129,6 +129,17 @@ def parse_parameter(text):
         raise HomeoError(f"--set {text!r}: expected PARAM=NUMBER, e.g. N=4") from None
 
 
+def _ssp_export(args):
+    from sim.config import load_config
+    from sim.ssp import export_ssp
+
+    notes = export_ssp(load_config(args.config, overrides=args.set), args.out, where=args.config)
+    print(f"wrote {args.out}")
+    for note in notes:
+        print(f"  note: {note}")
+    return 0
+
+
 def _fmu_check(args):
     from homeo.fmu.check import check_all
 
@@ -191,6 +202,7 @@ def build_parser():
         action="store_true",
         help="then the whole story: exploration → learned gait matrix → walking (make demo)",
     )
+    _progress_options(p)
     p.set_defaults(func=_demo)
 
     p = sub.add_parser("run", help="run a co-simulation environment and write a run folder")
@@ -209,6 +221,7 @@ def build_parser():
     p.add_argument(
         "--resume", metavar="DIR", help="continue the run interrupted (SIGINT/SIGTERM) in run folder DIR"
     )
+    _progress_options(p)
     p.set_defaults(func=_run)
 
     p = sub.add_parser("fmu", help="build, check and document the FMI co-simulation units")
@@ -249,6 +262,16 @@ def build_parser():
     q = fmu.add_parser("docs", help="rewrite the unit tables of docs/fmu_reference.md from the declarations")
     q.set_defaults(func=_fmu_docs)
 
+    p = sub.add_parser("ssp", help="the co-simulation system as an SSP file (a plant world and its units)")
+    ssp = p.add_subparsers(dest="ssp_command", required=True)
+    q = ssp.add_parser(
+        "export", help="write the environment's plant, units, connections and parameters as .ssp"
+    )
+    q.add_argument("config", help="environment file with [world] fmu")
+    q.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any key")
+    q.set_defaults(func=_ssp_export)
+
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
     p.add_argument(
         "what",
@@ -259,6 +282,7 @@ def build_parser():
     p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
+    _progress_options(p)
     p.set_defaults(func=_bench)
 
     p = sub.add_parser("reproduce", help="reproduce a figure of the seed paper (fig2 … fig9)")
@@ -282,15 +306,40 @@ def build_parser():
         help="fig4–fig9: override an experiment setting, e.g. eps_W=1e-5 (repeatable)",
     )
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
+    _progress_options(p)
     p.set_defaults(func=_reproduce)
     return parser
+
+
+def _progress_options(p):
+    """--quiet / --progress of the long commands (the progress line on stderr, sim.progress)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--quiet", dest="progress", action="store_false", default=None, help="no progress line on stderr"
+    )
+    g.add_argument(
+        "--progress",
+        dest="progress",
+        action="store_true",
+        help="a progress line on stderr even when it is not a terminal (default: only on a terminal)",
+    )
+
+
+def _command_label(args):
+    """'reproduce fig8', 'bench cosim', 'run', … : the first words of the progress line."""
+    what = getattr(args, "figure", None) or getattr(args, "what", None)
+    return f"{args.command} {what}" if what else args.command
 
 
 def main(argv=None):
     os.environ.setdefault("MPLBACKEND", "Agg")  # the commands write figures to files only
     args = build_parser().parse_args(argv)
+    from sim import progress
+
+    progress.configure(getattr(args, "progress", None))
     try:
-        return args.func(args)
+        with progress.command(_command_label(args)):
+            return args.func(args)
     except HomeoError as e:
         print(f"homeo {args.command}: {e}", file=sys.stderr)
         return getattr(e, "exit_status", 2)  # 2: a user mistake; 128 + signal: interrupted

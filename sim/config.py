@@ -212,6 +212,13 @@ WORLD_KEYS = {
         str, None, description="a plant FMU as the world: its outputs are the sensors, its inputs the motors"
     ),
     "sensor_noise": Key(float, 0.05, 0.0, 1e3, description="std of Gaussian noise added to each sensor"),
+    "coupling": Key(
+        str,
+        "gauss-seidel",
+        choices=("gauss-seidel", "jacobi"),
+        description="gauss-seidel: the plant steps with the commands of this step (as the hexapod); "
+        "jacobi: with those of the last communication point (as FMPy's SSP runner)",
+    ),
 }
 
 
@@ -240,6 +247,7 @@ def _check_world(where, world, base_dir):
         raise HomeoError(f"{where}: world.fmu: file not found: {path}")
     out["fmu"] = str(path)
     out.setdefault("sensor_noise", WORLD_KEYS["sensor_noise"].default)
+    out.setdefault("coupling", WORLD_KEYS["coupling"].default)
     out.setdefault("parameters", {})
     return out
 

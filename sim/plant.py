@@ -185,8 +185,10 @@ class PlantMaster(Master):
     the plant's: n inputs = the plant's sensors, m outputs = its motors.
     """
 
-    def __init__(self, world, units, h, noise_std=0.0, noise_rng=None, t0=0.0):
+    def __init__(self, world, units, h, noise_std=0.0, noise_rng=None, t0=0.0, coupling="gauss-seidel"):
         from sim.faults import LearnedCheck
+
+        self.jacobi = coupling == "jacobi"
 
         self.world, self.hexapod, self.h, self.t0 = world, None, float(h), float(t0)
         self.units, self.controller = [], None
@@ -248,12 +250,15 @@ class PlantMaster(Master):
             unit_clip(np.copyto(y, self.controller.outputs) or y)
         else:
             y[:] = 0.0
+        if self.jacobi:  # the plant steps with the commands of the last communication point
+            y_new = y.copy()
+            y[:] = self._motors
         try:
             world.set_motors(y)
             world.do_step(t, h)
         except FMICallException as e:
             raise call_failed("world", self.k, t, e, world.log) from None
-        self._motors = y.copy()
+        self._motors = y_new if self.jacobi else y.copy()
         row[0] = t
         row[-1] = r
         self.k += 1
@@ -382,7 +387,12 @@ def run_world(config, folder=None, progress=None, where="environment.toml", resu
     try:
         units = load_units(config, unit_seeds, where)
         master = PlantMaster(
-            world, units, h, noise_std=w["sensor_noise"], noise_rng=np.random.default_rng(noise_ss)
+            world,
+            units,
+            h,
+            noise_std=w["sensor_noise"],
+            noise_rng=np.random.default_rng(noise_ss),
+            coupling=w["coupling"],
         )
         columns = master.columns
         rows = np.zeros((steps, len(columns)))
