@@ -497,3 +497,18 @@ def describe_plant(result):
     if result.folder:
         lines.append(f"  files: {', '.join(sorted(p.name for p in Path(result.folder).iterdir()))}")
     return "\n".join(lines)
+
+
+def check_world(config, where="environment.toml"):
+    """Load the world and the units of `config` once and couple them (ports, sizes); raise HomeoError."""
+    from sim.run import component_seeds, load_units
+
+    world = PlantWorld(config["world"]["fmu"], config["world"]["parameters"], where=where)
+    units = []
+    try:
+        units = load_units(config, component_seeds(config)[1], where)
+        PlantMaster(world, units, config["control_interval"])
+    finally:
+        for unit, _ in units:
+            unit.close()
+        world.close()

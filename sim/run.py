@@ -452,6 +452,10 @@ def run(config, out=None, progress=None, where="environment.toml", on_start=None
 
     `on_start(folder)` is called once the folder exists (the CLI prints it, so that a user who
     stops the run knows where its rows are)."""
+    if "world" in config:  # refuse a plant world (its ports, the units' sizes) before any folder exists
+        from sim.plant import check_world
+
+        check_world(config, where)
     folder = new_run_folder(config, out)
     if on_start is not None:
         on_start(folder)
