@@ -39,10 +39,11 @@ lab: $(STAMP)
 
 # The site, warnings as errors. The tutorials are executed through myst-nb's cache (a notebook runs
 # again only when it changed), in fast mode unless HOMEO_FAST=0. No MPLBACKEND here: the notebooks'
-# kernels must keep their inline backend so that the figures appear on the pages.
+# kernels must keep their inline backend so that the figures appear on the pages; no progress
+# widgets on the pages (HOMEO_PROGRESS=0).
 HOMEO_FAST ?= 1
 docs: units
-	env -u MPLBACKEND HOMEO_FAST=$(HOMEO_FAST) $(VENV)/bin/sphinx-build -W --keep-going -b html docs docs/_build/html
+	env -u MPLBACKEND HOMEO_FAST=$(HOMEO_FAST) HOMEO_PROGRESS=0 $(VENV)/bin/sphinx-build -W --keep-going -b html docs docs/_build/html
 
 bench: units
 	$(VENV)/bin/homeo bench all

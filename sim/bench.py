@@ -4,7 +4,7 @@ Full loop: the master stepping the hexapod and the environment's units (FMPy low
 preallocated buffers, sensor noise, rows kept in memory). Bare loop: the same physics and control
 rate, reading the sensors and the trunk pose and replaying the commands the full loop sent — the same
 trajectory, without units, noise or recording. The two alternate every simulated second inside
-one process, `repeats` times; medians and their ratio are printed (target: full ≥ 90 % of bare), by
+one process, `repeats` times; medians and their ratio are printed (target: full ≥ 95 % of bare, issue 15), by
 wall clock and by the loop thread's CPU time. `homeo run`'s loop, which also streams
 timeseries.csv, is timed beside them.
 """
@@ -17,19 +17,23 @@ import time
 
 import numpy as np
 
+from sim import progress
 from sim.config import load_config, physics_params, robot_params
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master, bare_loop
 from sim.run import component_seeds, load_units, run_environment
 
 CHUNK = 50  # control steps (1 simulated second) per turn of each loop
+TARGET = 0.95  # full / bare by CPU time, paired chunks
 
 
-def _interleaved(config, chunk_steps=CHUNK):
+def _interleaved(config, chunk_steps=CHUNK, line=None):
     """One full loop and one bare loop over `duration`, alternating every `chunk_steps` control
     steps (the bare loop replays the chunk the full loop just computed), so both see the same
     machine load. Returns (wall, cpu, rows, same): wall and cpu map 'full' and 'bare' to the list
-    of seconds spent in each chunk; `same` tells whether both loops ended at the same pose."""
+    of seconds spent in each chunk; `same` tells whether both loops ended at the same pose.
+    `line` (a sim.progress bar in simulated seconds) advances after every pair of chunks, outside
+    the timed sections."""
     h = config["control_interval"]
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
@@ -58,6 +62,8 @@ def _interleaved(config, chunk_steps=CHUNK):
             bare_loop(bare_hx, motors, h)
             wall["bare"].append(time.perf_counter() - w)
             cpu["bare"].append(time.thread_time() - c)
+            if line is not None:
+                line.advance((b - a) * h)
         same = np.array_equal(np.asarray(full_hx.trunk_position()), np.asarray(bare_hx.trunk_position()))
     finally:
         full_hx.close()
@@ -65,6 +71,25 @@ def _interleaved(config, chunk_steps=CHUNK):
         for unit, _ in units:
             unit.close()
     return wall, cpu, rows, same
+
+
+def _one_repeat(config, line, wall, cpu, pairs):
+    """One repeat of bench_cosim: the interleaved loops, then `homeo run`'s loop with the CSV;
+    appends the real-time factors to `wall` and `cpu`, the paired ratios to `pairs`; returns
+    whether all loops followed the same trajectory."""
+    w, c, rows, same_pose = _interleaved(config, line=line)
+    sim_time = rows.shape[0] * config["control_interval"]
+    for k in ("full", "bare"):
+        wall[k].append(sim_time / sum(w[k]))
+        cpu[k].append(sim_time / sum(c[k]))
+    for clock, d in (("wall", w), ("cpu", c)):
+        pairs[clock] += [b / f for f, b in zip(d["full"], d["bare"]) if f > 0]
+    line.say("homeo run's loop with the CSV")
+    with tempfile.TemporaryDirectory(prefix="homeo_bench_") as tmp:
+        with_csv = run_environment(config, folder=tmp, progress=False)
+    wall["full_csv"].append(sim_time / with_csv.summary["wall_time"])
+    cpu["full_csv"].append(sim_time / with_csv.summary["cpu_time"])
+    return same_pose and np.array_equal(rows, with_csv.rows)
 
 
 def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overrides=()):
@@ -86,19 +111,9 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
     wall, cpu = {k: [] for k in keys}, {k: [] for k in keys}
     pairs = {"wall": [], "cpu": []}
     same = True
-    for _ in range(repeats):
-        w, c, rows, same_pose = _interleaved(config)
-        sim_time = rows.shape[0] * config["control_interval"]
-        for k in ("full", "bare"):
-            wall[k].append(sim_time / sum(w[k]))
-            cpu[k].append(sim_time / sum(c[k]))
-        for clock, d in (("wall", w), ("cpu", c)):
-            pairs[clock] += [b / f for f, b in zip(d["full"], d["bare"]) if f > 0]
-        with tempfile.TemporaryDirectory(prefix="homeo_bench_") as tmp:
-            with_csv = run_environment(config, folder=tmp, progress=False)
-        wall["full_csv"].append(sim_time / with_csv.summary["wall_time"])
-        cpu["full_csv"].append(sim_time / with_csv.summary["cpu_time"])
-        same = same and same_pose and np.array_equal(rows, with_csv.rows)
+    with progress.bar("full and bare loops", total=repeats * duration, simulated=True) as line:
+        for _ in range(repeats):
+            same = _one_repeat(config, line, wall, cpu, pairs) and same
     med = {
         clock: {k: statistics.median(v) for k, v in d.items()} for clock, d in (("wall", wall), ("cpu", cpu))
     }
@@ -143,14 +158,14 @@ def format_cosim(r):
         )
         lines.append(
             f"  ratio full / bare = {r['ratio'][clock]:.3f} "
-            f"({'meets' if r['ratio'][clock] >= 0.9 else 'misses'} the 0.90 target); "
+            f"({'meets' if r['ratio'][clock] >= TARGET else 'misses'} the {TARGET:.2f} target); "
             f"with the CSV {r['ratio_csv'][clock]:.3f}"
         )
     for clock, label in (("cpu", "CPU time"), ("wall", "wall clock")):
         med, q1, q3, n = r["paired"][clock]
         lines.append(
             f"paired 1-s chunks, {label}: ratio full / bare median {med:.3f} (quartiles {q1:.3f}–{q3:.3f}, "
-            f"{n} pairs; {'meets' if med >= 0.9 else 'misses'} the 0.90 target)"
+            f"{n} pairs; {'meets' if med >= TARGET else 'misses'} the {TARGET:.2f} target)"
         )
     h = 1.0 / r["control_rate"]
     bare_us = 1e6 * h / r["median"]["cpu"]["bare"]

@@ -19,6 +19,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
+from sim import progress
 from sim.faults import LearnedCheck, call_failed, check_outputs
 from sim.hexapod import N_JOINTS
 from sim.wiring import wiring_matrices
@@ -184,11 +185,14 @@ class Master:
         sim.checkpoint).
 
         `on_block(rows_slice)` is called with every `block` new rows (and the remainder at the end)
-        — the CSV writer streams through it; `on_step(k)` after every step (frames, progress).
+        — the CSV writer streams through it; `on_step(k)` after every step (frames). The simulated
+        time is reported to `sim.progress` once per simulated second when progress is shown.
         """
         if rows is None:
             rows = np.zeros((steps, len(COLUMNS)))
         start, self.completed = 0, 0
+        report = progress.loop(self.label(), self.t0 + self.k * self.h, steps * self.h)
+        every = self.check_every  # control steps per simulated second
         try:
             for i in range(steps):
                 if should_stop is not None and should_stop():
@@ -200,10 +204,22 @@ class Master:
                 if on_block is not None and self.completed - start >= block:
                     on_block(rows[start : self.completed])
                     start = self.completed
+                if report is not None and self.completed % every == 0:
+                    report.at(self.completed * self.h, self.t0 + self.k * self.h)
         finally:
             if on_block is not None and start < self.completed:
                 on_block(rows[start : self.completed])
+            if report is not None:
+                report.close()
         return rows
+
+    def label(self):
+        """The units in the loop, for progress lines: their model identifiers ('Homeokinetic')."""
+        names = []
+        for unit, _ in self.units:
+            info = getattr(unit, "info", None)
+            names.append(info.model_identifier if info is not None else unit.name)
+        return " + ".join(names) or "physics"
 
 
 def bare_loop(hexapod, motors, h):

@@ -20,6 +20,7 @@ Seeds: one root `SeedSequence(seed)` is spawned into one child per component, in
 parameter gets the first 32-bit word of its child (unless the file sets it).
 """
 
+import contextlib
 import datetime
 import json
 import math
@@ -33,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from homeo.errors import HomeoError
+from sim import progress as progress_lines
 from sim.checkpoint import CHECKPOINT, RunInterrupted, StopSignals, load_checkpoint, restore, write_checkpoint
 from sim.config import physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
@@ -196,16 +198,6 @@ def _describe_learned(learned):
     return out
 
 
-def _progress_bar(steps, progress):
-    if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=steps, unit="step", desc="homeo run", mininterval=0.5, leave=False)
-
-
 def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
     """meta.json: versions, seeds, every unit's FMU (path, sha256, FMI version, parameters), and the
     plant FMU of a `[world]` (sim.plant)."""
@@ -309,7 +301,13 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             csv.write("".join(row_format % tuple(r) for r in block.tolist()))
             csv.flush()
 
-        bar = _progress_bar(steps, progress)
+        # the progress line, in simulated seconds (the master's loop advances it); `progress`:
+        # True / False force it on / off, None leaves the choice of sim.progress.configure
+        lines = contextlib.ExitStack()
+        lines.enter_context(progress_lines.forced(progress))
+        line = lines.enter_context(
+            progress_lines.bar(folder.name if folder else "run", total=steps * h, simulated=True)
+        )
 
         render_time = [0.0, 0.0]  # wall, CPU
 
@@ -320,14 +318,11 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 frames.append(hexapod.render(*gif_size))
                 render_time[0] += time.perf_counter() - t_render
                 render_time[1] += time.thread_time() - c_render
-            if bar is not None and (i + 1) % 50 == 0:
-                bar.update(50)
 
         rows = np.zeros((steps, len(COLUMNS)))
         if k0:
             rows[:k0] = before
-            if bar is not None:
-                bar.update(k0)
+            line.advance(k0 * h)
         start, cpu_start = time.perf_counter(), time.thread_time()
         error = None
         try:
@@ -351,8 +346,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         finally:
             wall = time.perf_counter() - start - render_time[0]
             cpu = time.thread_time() - cpu_start - render_time[1]
-            if bar is not None:
-                bar.close()
+            lines.close()
             done = rows[: k0 + master.completed]
             final = (*hexapod.pose(), hexapod.up_z())
             summary = summarise(config, done, final, wall, steps)

@@ -15,16 +15,20 @@ import importlib
 import multiprocessing
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 
 from homeo.errors import HomeoError
+from sim import progress
 
 
-def _init_worker():
+def _init_worker(queue=None):
+    """One thread per worker; with `queue`, the worker's loops report their progress into it."""
     os.environ["OMP_NUM_THREADS"] = "1"
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
     os.environ["MKL_NUM_THREADS"] = "1"
+    if queue is not None:
+        progress.worker_init(queue)
 
 
 @contextmanager
@@ -53,10 +57,13 @@ def open_executor(workers=1, scheduler=None):
         raise HomeoError(f"--workers: expected an integer ≥ 1, got {workers}")
     saved = os.environ.get("OMP_NUM_THREADS")
     os.environ["OMP_NUM_THREADS"] = "1"  # inherited by the spawned workers before numpy loads
+    context = multiprocessing.get_context("spawn")
+    queue = context.Queue() if progress.shown() else None  # the workers' progress reports
     try:
         with ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
+            max_workers=workers, mp_context=context, initializer=_init_worker, initargs=(queue,)
         ) as pool:
+            pool.progress_queue = queue
             yield pool
     finally:
         if saved is None:
@@ -65,22 +72,52 @@ def open_executor(workers=1, scheduler=None):
             os.environ["OMP_NUM_THREADS"] = saved
 
 
-def run_sweep(fn, tasks, workers=1, scheduler=None, progress=None):
+def run_sweep(fn, tasks, workers=1, scheduler=None, progress=None, labels=None):
     """[fn(task) for task in tasks], computed by `open_executor(workers, scheduler)`, in task order.
 
     `fn` must be a top-level (importable) function. `progress(done, total)` is called as tasks finish.
+    `labels` name the tasks on the progress line (default 'task 1', 'task 2', …).
     """
     with open_executor(workers, scheduler) as ex:
-        return _map(ex, fn, list(tasks), progress)
+        return _map(ex, fn, list(tasks), progress, labels)
 
 
-def _map(ex, fn, tasks, progress=None):
+def map_tasks(fn, tasks, workers=1, labels=None):
+    """`run_sweep(fn, tasks, workers, labels=labels)`, or, with one worker, in this process."""
+    tasks = list(tasks)
+    if workers != 1:
+        return run_sweep(fn, tasks, workers=workers, labels=labels)
+    labels = labels or [f"task {i + 1}" for i in range(len(tasks))]
+    results = []
+    with progress.bar("tasks", total=len(tasks), unit="task") as line:
+        for label, task in zip(labels, tasks):
+            results.append(progress.run_task(fn, label, task))
+            line.advance()
+    return results
+
+
+def _map(ex, fn, tasks, callback=None, labels=None):
+    """fn over tasks on executor `ex`, results in task order; one progress line counts the tasks
+    done and shows what the workers report (their loops' simulated time)."""
     results = [None] * len(tasks)
-    futures = {ex.submit(fn, task): i for i, task in enumerate(tasks)}
-    for done, fut in enumerate(as_completed(futures), start=1):
-        results[futures[fut]] = fut.result()
-        if progress is not None:
-            progress(done, len(tasks))
+    labels = labels or [f"task {i + 1}" for i in range(len(tasks))]
+    queue = getattr(ex, "progress_queue", None)
+    with progress.bar("tasks", total=len(tasks), unit="task") as line:
+        if queue is None:
+            futures = {ex.submit(fn, task): i for i, task in enumerate(tasks)}
+        else:
+            futures = {ex.submit(progress.run_task, fn, labels[i], t): i for i, t in enumerate(tasks)}
+        pending, done = set(futures), 0
+        while pending:
+            finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            if queue is not None:
+                progress.show_report(line, queue)
+            for fut in finished:
+                results[futures[fut]] = fut.result()
+                done += 1
+                line.advance()
+                if callback is not None:
+                    callback(done, len(tasks))
     return results
 
 

@@ -45,6 +45,7 @@ class Executed:
                 mp.setenv("HOMEO_FAST", "1")
                 mp.setenv("MPLBACKEND", "Agg")
                 mp.setenv("OMP_NUM_THREADS", "1")
+                mp.setenv("HOMEO_PROGRESS", "0")  # no progress widgets in the pages built from these
                 try:
                     NotebookClient(
                         nb,

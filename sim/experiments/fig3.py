@@ -61,7 +61,10 @@ def fig3(config=None, progress=None):
     config.task.check()
     task = config_dict(config.task)
     tasks = [(task, s, c) for c in ("R", "H") for s in range(config.seeds)]
-    out = run_sweep(run_task, tasks, workers=config.workers, scheduler=config.scheduler, progress=progress)
+    labels = [f"{c} seed {s}" for _, s, c in tasks]
+    out = run_sweep(
+        run_task, tasks, workers=config.workers, scheduler=config.scheduler, progress=progress, labels=labels
+    )
     n = config.seeds
     return Fig3Result(config, {"R": out[:n], "H": out[n:]})
 

@@ -13,7 +13,6 @@ phase metrics and H's diagnostics; over seeds the medians and the ratio learned 
 goal beyond the paper: ≥ 1 over ≥ 6 exploration seeds at the same gain).
 """
 
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from sim.experiments.correlation import (
     streams,
     variant,
 )
+from sim.sweep import map_tasks
 
 CONDITIONS = ("designed", "homeokinetic", "learned", "printed")
 
@@ -74,11 +74,7 @@ def one_seed(cfg):
 def run(cfg):
     """`cfg.seeds` seeds (cfg.seed, cfg.seed + 1, …) on `cfg.workers` processes."""
     cfgs = [replace(cfg, seed=cfg.seed + i) for i in range(cfg.seeds)]
-    if cfg.workers > 1:
-        with ProcessPoolExecutor(cfg.workers) as pool:
-            per_seed = list(pool.map(one_seed, cfgs))
-    else:
-        per_seed = [one_seed(c) for c in cfgs]
+    per_seed = map_tasks(one_seed, cfgs, cfg.workers, labels=[f"seed {c.seed}" for c in cfgs])
     seeds = [c.seed for c in cfgs]
     speeds = {name: [r["summary"][name]["mean_speed"] for r in per_seed] for name in CONDITIONS}
     if all("fixed_lag_10" in r["summary"] for r in per_seed):

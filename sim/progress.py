@@ -1,0 +1,254 @@
+"""Progress of long commands: one live line on stderr (tqdm) that says what is running — the
+command, the task of a sweep (e.g. the seed), the units in the loop, the simulated time — and an
+estimate of the remaining time.
+
+Who does what:
+
+- the command line decides whether the line is shown: `configure(True)` (`--progress`),
+  `configure(False)` (`--quiet`) or `configure(None)`: shown when stderr is a terminal or the code
+  runs in a Jupyter kernel (there through `tqdm.auto`, the notebook display); the environment
+  variable HOMEO_PROGRESS=0 or 1 sets the default (e.g. for a docs build);
+- `bar(label, total, unit)` opens the line of a command, a benchmark or a sweep;
+- the co-simulation master's loop (`sim.master.Master.run`) opens `loop(...)` and reports once per
+  simulated second: inside an open bar that updates what the line says; alone, it is its own bar
+  counted in simulated seconds (so `homeo run` gets an estimate of the remaining time);
+- a sweep's worker processes draw nothing: `worker_init(queue)` makes their loops send reports to
+  the parent, which shows them (`show_report`).
+
+Nothing here changes what a run computes; when nothing is shown the master does not call it.
+"""
+
+import os
+import sys
+import time
+from contextlib import contextmanager
+
+_show = None  # configure(): True, False or None (auto)
+_open = []  # the bars open in this process, innermost last
+_queue = None  # in a sweep's worker: where the reports go
+_task = ""  # in a sweep's worker: the label of the task being computed
+REPORT_EVERY = 0.5  # wall seconds between two reports sent by a worker
+
+
+def configure(show=None):
+    """Show progress (True), never (False) or when stderr is a terminal / in Jupyter (None)."""
+    global _show
+    _show = show
+
+
+@contextmanager
+def forced(show):
+    """Inside: progress shown (True) or not (False) whatever was configured; None changes nothing."""
+    global _show
+    saved = _show
+    if show is not None:
+        _show = show
+    try:
+        yield
+    finally:
+        _show = saved
+
+
+def shown():
+    """Whether progress lines are drawn in this process."""
+    if _queue is not None:
+        return False
+    if _show is not None:
+        return _show
+    env = os.environ.get("HOMEO_PROGRESS", "")
+    if env in ("0", "1"):
+        return env == "1"
+    return _in_jupyter() or sys.stderr.isatty()
+
+
+def _in_jupyter():
+    return "ipykernel" in sys.modules
+
+
+def active():
+    """Whether the master's loop should report at all (drawn here, or sent to a sweep's parent)."""
+    return _queue is not None or shown()
+
+
+class Bar:
+    """One progress line (a tqdm bar), or nothing when progress is not shown."""
+
+    def __init__(self, label, total=None, unit="it", simulated=False):
+        self.label, self.tqdm, self.simulated = label, None, simulated
+        if not shown():
+            return
+        if _in_jupyter():
+            from tqdm.auto import tqdm
+        else:
+            from tqdm import tqdm
+        fmt = None
+        if simulated and total is not None:
+            fmt = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}<{remaining}]{postfix}"
+        elif simulated:
+            fmt = "{desc}: {n:.0f} s simulated [{elapsed}, {rate_fmt}]{postfix}"
+            unit = "s"
+        self.tqdm = tqdm(
+            total=total,
+            desc=label,
+            unit=unit,
+            file=sys.stderr,
+            mininterval=0.5,
+            leave=False,
+            dynamic_ncols=True,
+            bar_format=fmt,
+        )
+
+    def advance(self, n=1):
+        """Count `n` more units of work done."""
+        if self.tqdm is not None:
+            self.tqdm.update(n)
+
+    def say(self, text):
+        """What is running now, shown after the counts (refreshed at most twice a second)."""
+        if self.tqdm is not None:
+            self.tqdm.set_postfix_str(text, refresh=False)
+
+    def close(self):
+        if self.tqdm is not None:
+            self.tqdm.close()
+            self.tqdm = None
+
+
+def _prefix():
+    """The labels of the commands open around the caller ('reproduce fig8')."""
+    return " · ".join(b.label for b in _open if isinstance(b, _Command))
+
+
+def _with_prefix(label):
+    prefix = _prefix()
+    return f"{prefix} · {label}" if prefix else label
+
+
+class _Command:
+    """A running command: its label comes first on the lines opened inside it; its own line (in
+    simulated seconds, opened by the first loop that finds no other line) closes with it."""
+
+    tqdm = None
+
+    def __init__(self, label):
+        self.label, self.line = label, None
+
+    def bar(self):
+        if self.line is None:
+            self.line = Bar(_prefix(), simulated=True)
+        return self.line
+
+
+@contextmanager
+def bar(label, total=None, unit="it", simulated=False):
+    """A progress line for `total` units of work (None: unknown, no estimate), open while inside;
+    `simulated`: the work is counted in simulated seconds, which the loops inside add."""
+    b = Bar(_with_prefix(label), total, unit, simulated)
+    _open.append(b)
+    try:
+        yield b
+    finally:
+        _open.remove(b)
+        b.close()
+
+
+@contextmanager
+def command(label):
+    """Name the running command (e.g. 'reproduce fig8') on every line opened inside."""
+    c = _Command(label)
+    _open.append(c)
+    try:
+        yield
+    finally:
+        _open.remove(c)
+        if c.line is not None:
+            c.line.close()
+
+
+class Loop:
+    """The reports of one `Master.run`: `at(done, t)` once per simulated second, then `close()`.
+
+    They go to the innermost open line (a command's own line is opened on first use); with no
+    line open at all (a notebook calling a rollout), the loop draws its own line."""
+
+    def __init__(self, label, t0, seconds):
+        self.label, self.seconds = label, seconds
+        self.done, self._last, self._start = 0.0, 0.0, time.monotonic()
+        self.line, self.own = None, False
+        if _queue is None:
+            if not _open:
+                self.line, self.own = Bar(label, total=seconds, unit="s", simulated=True), True
+            elif isinstance(_open[-1], _Command):
+                self.line = _open[-1].bar()
+            else:
+                self.line = _open[-1]
+
+    def text(self, t):
+        """What the line says about this loop: task, units, simulated seconds done of its length,
+        and when the loop will end at its pace so far."""
+        what = f"{self.label} {self.done:.0f}/{self.seconds:.0f} s (t = {t:.0f} s"
+        if 0 < self.done < self.seconds and not self.own:
+            left = (time.monotonic() - self._start) * (self.seconds - self.done) / self.done
+            what += f", ends in {_clock(left)}"
+        what += ")"
+        return f"{_task}: {what}" if _task else what
+
+    def at(self, done, t):
+        """`done` simulated seconds of this loop are computed; the master's clock is at `t`."""
+        step, self.done = done - self.done, done
+        if self.line is not None:
+            if self.line.simulated:
+                self.line.advance(step)
+            self.line.say(self.text(t))
+        elif _queue is not None:
+            now = time.monotonic()
+            if now - self._last >= REPORT_EVERY:
+                self._last = now
+                _queue.put(self.text(t))
+
+    def close(self):
+        if self.own:
+            self.line.close()
+
+
+def _clock(seconds):
+    """12:05 (minutes:seconds), or 1:02:05 past an hour."""
+    s = int(round(seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+def loop(label, t0, seconds):
+    """The reporter of a master loop of `seconds` simulated seconds from `t0`, or None (nothing
+    shown anywhere: the loop then reports nothing)."""
+    return Loop(label, t0, seconds) if active() else None
+
+
+# -- sweeps: reports from worker processes ------------------------------------------------------
+
+
+def worker_init(queue):
+    """In a sweep's worker process: send the loops' reports to `queue` (the parent draws)."""
+    global _queue
+    _queue = queue
+
+
+def run_task(fn, label, task):
+    """fn(task) with its loops' reports labelled `label` (e.g. 'seed 3'), in a worker or here."""
+    global _task
+    saved, _task = _task, label
+    try:
+        return fn(task)
+    finally:
+        _task = saved
+
+
+def show_report(b, queue):
+    """Show on bar `b` the latest report waiting in `queue` (sent by the workers), if any."""
+    latest = None
+    while True:
+        try:
+            latest = queue.get_nowait()
+        except Exception:  # queue.Empty, or a queue closed with the pool
+            break
+    if latest is not None:
+        b.say(latest)

@@ -1,0 +1,89 @@
+"""Progress lines (sim.progress): a long command shows what is running and an estimate of the
+remaining time on stderr; --quiet silences it; without a terminal it is off unless asked; a
+sweep's workers report through the parent; showing progress changes nothing a run computes."""
+
+import copy
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sim import progress
+from sim.config import load_config
+from sim.run import run_environment
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def homeo(*args):
+    env = {k: v for k, v in os.environ.items() if k != "HOMEO_PROGRESS"}
+    env["OMP_NUM_THREADS"] = "1"
+    cmd = [sys.executable, "-m", "homeo.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
+
+
+def frames(stderr):
+    """The successive states of the progress line (tqdm redraws it after a carriage return)."""
+    return [f.strip() for f in re.split(r"[\r\n]", stderr) if f.strip()]
+
+
+def test_reproduce_shows_a_live_progress_line(tmp_path):
+    r = homeo("reproduce", "fig2", "--fast", "--progress", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    lines = frames(r.stderr)
+    live = [f for f in lines if f.startswith("reproduce fig2") and "s simulated" in f]
+    assert len(live) >= 2, r.stderr  # redrawn while it ran (tqdm: at most twice a second)
+    assert any("Homeokinetic2" in f and "ends in" in f for f in live)  # the units and an estimate
+    done = [float(m) for f in live for m in re.findall(r"^reproduce fig2: (\d+) s simulated", f)]
+    assert done == sorted(done) and done[-1] > 0  # simulated time grows
+    assert "wall" in r.stdout and "reproduce fig2" not in r.stdout  # the result on stdout, clean
+
+
+def test_quiet_and_no_terminal_mean_no_progress_line(tmp_path):
+    quiet = homeo("reproduce", "fig2", "--fast", "--quiet", "--out", str(tmp_path / "q"))
+    default = homeo("reproduce", "fig2", "--fast", "--out", str(tmp_path / "d"))  # stderr is a pipe
+    for r in (quiet, default):
+        assert r.returncode == 0, r.stderr
+        assert r.stderr == ""
+        assert "wall" in r.stdout
+
+
+def test_sweep_workers_report_through_the_parent(tmp_path):
+    r = homeo("reproduce", "fig3", "--fast", "--workers", "2", "--progress", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    lines = [f for f in frames(r.stderr) if f.startswith("reproduce fig3 · tasks")]
+    assert any(re.search(r"\b[RH] seed \d: \S+ \d+/\d+ s", f) for f in lines), r.stderr  # a worker's loop
+    assert any("/4 [" in f and "<" in f for f in lines)  # tasks done of 4, with the remaining time
+
+
+def test_a_loop_without_a_line_draws_its_own_with_an_estimate(capsys):
+    with progress.forced(True):
+        loop = progress.loop("Homeokinetic", 0.0, 10.0)
+        for s in range(1, 11):
+            loop.at(float(s), float(s))
+        loop.close()
+    err = capsys.readouterr().err
+    assert "Homeokinetic" in err and "/10 s simulated" in err
+
+
+def test_progress_is_off_when_not_asked_and_stderr_is_a_pipe(monkeypatch):
+    monkeypatch.delenv("HOMEO_PROGRESS", raising=False)
+    monkeypatch.setattr(sys, "stderr", open(os.devnull, "w"))  # not a terminal
+    progress.configure(None)
+    assert not progress.shown() and progress.loop("x", 0.0, 1.0) is None
+    monkeypatch.setenv("HOMEO_PROGRESS", "1")
+    assert progress.shown()
+    with progress.forced(False):
+        assert not progress.shown()
+
+
+def test_showing_progress_changes_nothing_computed(tmp_path):
+    cfg = copy.deepcopy(load_config(ROOT / "environment.toml", duration=3.0))
+    cfg["output"].update(plots=False, gif=False)
+    shown = run_environment(cfg, folder=tmp_path / "a", progress=True)
+    hidden = run_environment(cfg, folder=tmp_path / "b", progress=False)
+    assert np.array_equal(shown.rows, hidden.rows)
+    assert (tmp_path / "a/timeseries.csv").read_bytes() == (tmp_path / "b/timeseries.csv").read_bytes()
