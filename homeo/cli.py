@@ -168,7 +168,7 @@ def _reproduce(args):
     return 0
 
 
-CORRELATION_FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
+CORRELATION_FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "direction")
 
 
 def _reproduce_correlation(args):

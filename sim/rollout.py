@@ -35,6 +35,7 @@ class Record:
     up: np.ndarray
     feet: np.ndarray
     rows: np.ndarray = None  # the master's rows (columns sim.master.COLUMNS), for replays and GIFs
+    pose: np.ndarray = None  # trunk pose (x, y, z, roll, pitch, yaw) at t_k, and after the last step
 
     def mean_speed(self, start=0.0):
         """Net forward speed (m/s) from time `start` to the end: trunk displacement / time."""
@@ -42,6 +43,14 @@ class Record:
         if k >= len(self.t) - 1:
             return 0.0
         return float((self.trunk[-1, 0] - self.trunk[k, 0]) / (self.t[-1] - self.t[k]))
+
+
+def rewards(record, kind):
+    """The reward r_k earned by y_k measured as `kind` ('forward_x' or 'heading',
+    `sim.master.forward_reward`), recomputed from the record's poses: the same numbers the master
+    gives when it runs with that reward, so one exploration serves both."""
+    p, h = record.pose, record.h
+    return np.array([forward_reward(p[k], p[k + 1], h, kind) for k in range(len(p) - 1)])
 
 
 def rollout(
@@ -111,6 +120,7 @@ def rollout(
         rows[:steps, _UP].copy(),
         feet,
         rows[:steps] if keep_rows else None,
+        np.vstack([rows[:steps, _POSE], last_pose]) if steps else np.zeros((0, 6)),
     )
     for obs in observers:
         if steps:

@@ -90,6 +90,38 @@ def test_every_figure_runs_in_fast_mode(name, tmp_path):
         assert summary["median_speed"]["designed"] > 0.5
     if name == "fig9":
         assert summary["frozen"]["speed_designed_phase"] > 0.3
+    if name == "direction":
+        from sim.experiments.direction import CANDIDATES
+
+        assert set(summary["table"]) == {c[0] for c in CANDIDATES} | {"faster_of_H_HT"}
+        designed = summary["per_seed"]["0"]["designed"]
+        assert designed["mean_speed"] > 0.5 and designed["rotation_sense"] == pytest.approx(1.0)
+
+
+def test_rewards_recomputed_from_the_poses_are_the_masters_in_both_frames():
+    """One exploration serves both reward frames: the master's r with reward='heading' or
+    'forward_x' equals `rewards(record, kind)` bit for bit, and the run itself does not change."""
+    from sim.rollout import rewards
+
+    P = designed_matrix(0.8, 0.5)
+    head = walk(P, seconds=6.0, reward="heading")
+    world = walk(P, seconds=6.0, reward="forward_x")
+    assert np.array_equal(head.trunk, world.trunk) and np.array_equal(head.x, world.x)
+    assert np.array_equal(rewards(head, "heading"), head.r)
+    assert np.array_equal(rewards(head, "forward_x"), world.r)
+    assert not np.array_equal(head.r, world.r)  # the trunk's heading is not exactly +x
+
+
+def test_fmu_and_numpy_learners_give_the_same_matrices():
+    from sim.experiments.correlation import learn, variant
+
+    rec = walk(designed_matrix(0.8, 0.5), seconds=20.0)
+    opts = {**variant(3), "reward_window": 50}
+    fmu = learn(rec, make_config(tau_W=200.0), opts)
+    ref = learn(rec, make_config(tau_W=200.0, backend="numpy"), opts)
+    for name in ("W", "W_bar", "W_best"):
+        assert np.max(np.abs(getattr(fmu, name) - getattr(ref, name))) <= 1e-13, name
+    assert np.max(np.abs(ref.W_best)) > 0.01
 
 
 def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):

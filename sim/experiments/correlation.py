@@ -54,6 +54,7 @@ class Config:
     vl_noise: float = 0.1  # its sensor noise (0.05 gave no cycles at 50 Hz here)
     tau_W: float = 500.0  # Eq. 13 time constant (control steps)
     eps_W: float = 1e-4  # Eq. 15 rate
+    backend: str = "fmu"  # the correlation learner: "fmu" (the CorrelationLearner FMU) or "numpy"
     reward: str = "heading"  # the learner's r: along the trunk's heading, or "forward_x" (world +x)
     lag: int = -1  # the variant's sensor lag (steps); −1: chosen per exploration
     lag_candidates: tuple = (3, 4, 5, 6, 8, 10)  # lags tried when lag = −1
@@ -88,6 +89,8 @@ def make_config(fast=False, **changes):
     unknown = sorted(set(changes) - known)
     if unknown:
         raise HomeoError(f"experiment config: unknown key {unknown[0]!r}; expected one of {sorted(known)}")
+    if changes.get("backend", "fmu") not in ("fmu", "numpy"):
+        raise HomeoError(f"experiment config: backend {changes['backend']!r}; expected fmu or numpy")
     if changes.get("reward", "heading") not in REWARDS:
         raise HomeoError(
             f"experiment config: reward {changes['reward']!r}; expected one of {', '.join(REWARDS)}"
@@ -175,12 +178,49 @@ def run_matrix(cfg, H, seed, seconds):
     )
 
 
-def learn(record, cfg, options):
-    """Feed a record's (x_k, y_k, r_k) to a fresh `CorrelationLearner`; return it."""
-    learner = CorrelationLearner(12, 12, tau_W=cfg.tau_W, eps_W=cfg.eps_W, **options)
-    for x, y, r in zip(record.x, record.y, record.r):
-        learner.step(x, y, r)
-    return learner
+def learn(record, cfg, options, r=None):
+    """Feed a record's (x_k, y_k, r_k) to a fresh correlation learner; return what it learned
+    (`.W`, `.W_bar`, `.W_best`, n × m arrays). `r` replaces the record's rewards (e.g. measured
+    another way, `sim.rollout.rewards`); `options` may override τ_W and ε_W.
+
+    `cfg.backend` 'fmu' runs the CorrelationLearner FMU (FMI 2.0, built by `homeo fmu build`) as an
+    observer unit; 'numpy' the numpy rule `homeo.correlation.CorrelationLearner` (the reference;
+    both give the same numbers, tests/test_fmu_correlation.py)."""
+    params = {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **options}
+    r = record.r if r is None else r
+    if cfg.backend == "numpy":
+        learner = CorrelationLearner(12, 12, **params)
+        for x, y, rk in zip(record.x, record.y, r):
+            learner.step(x, y, rk)
+        return Learned(learner.W, learner.W_bar, learner.W_best)
+    return _learn_fmu(record, params, r)
+
+
+@dataclass(frozen=True)
+class Learned:
+    """The correlation learner's matrices after a record (n × m, rows sensors)."""
+
+    W: np.ndarray
+    W_bar: np.ndarray
+    W_best: np.ndarray
+
+
+def _learn_fmu(record, params, r):
+    from homeo.fmu.build import DIST
+    from sim.units import FmuUnit
+
+    path = DIST / "fmi2" / "CorrelationLearner.fmu"
+    if not path.exists():
+        raise HomeoError(f"{path}: not built; run `homeo fmu build` (or use backend = 'numpy')")
+    unit = FmuUnit("correlation", path, params, role="observer")
+    try:
+        h = record.h
+        for k, (x, y, rk) in enumerate(zip(record.x, record.y, r)):
+            unit.set_inputs(x, y, rk)
+            unit.do_step(k * h, h)
+        return Learned(*(unit.read_local(name) for name in ("W", "W_bar", "W_best")))
+    finally:
+        unit.close()
 
 
 def learn_variant(record, cfg):
@@ -301,11 +341,11 @@ def write_summary(out_dir, name, cfg, summary):
 # `homeo reproduce fig4 … fig9`
 # ---------------------------------------------------------------------------------------------
 
-FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
+FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "direction")
 
 
 def _figure_module(name):
-    from sim.experiments import fig4, fig5_7, fig8, fig9
+    from sim.experiments import direction, fig4, fig5_7, fig8, fig9
 
     return {
         "fig4": (fig4.run, fig4.plot),
@@ -314,6 +354,7 @@ def _figure_module(name):
         "fig7": (fig5_7.run, fig5_7.plot_fig7),
         "fig8": (fig8.run, fig8.plot),
         "fig9": (fig9.run, fig9.plot),
+        "direction": (direction.run, direction.plot),
     }[name]
 
 
@@ -349,6 +390,10 @@ def reproduce(name, out="runs", fast=False, seed=0, seeds=None, workers=1, setti
         changes["seeds"] = seeds
     elif name == "fig8" and not fast:
         changes["seeds"] = 6
+    elif name == "direction" and not fast:
+        changes["seeds"] = 10
+    if name == "direction" and not fast and "eval_seconds" not in changes:
+        changes["eval_seconds"] = 140.0  # ≥ 120 s measured after the 20-s start-up
     cfg = make_config(fast or fast_env(), **changes)
     run, plot = _figure_module(name)
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
@@ -368,6 +413,10 @@ def describe_summary(name, s):
         extra = f", ∠λ₁ {d['leading_angle']:.2f} rad" if "leading_angle" in d else ""
         return f"  {label:28s} v = {d['mean_speed']:+.3f} m/s [{lo:+.3f}, {hi:+.3f}]{extra}"
 
+    if name == "direction":
+        from sim.experiments.direction import describe
+
+        return describe(s)
     lines = [f"{name}:"]
     if name == "fig4":
         for key in (
