@@ -393,6 +393,23 @@ def sign_agreement(A, B, tol=1e-9):
     return float(np.mean(np.sign(A[mask]) == np.sign(B[mask])))
 
 
+def rotation_sense(H):
+    """The sense of rotation H carries: cos between the antisymmetric parts of H and of the designed
+    matrix P = kron(I₆ + cT, R(θ)) (θ > 0, c = 0.5), in [−1, 1].
+
+    P − Pᵀ = 2 sin θ · kron(I₆ + cT, J), J = [[0, −1], [1, 0]]: every leg's (lift, swing) turning in
+    the sense where lift leads swing (forward walking), the legs coupled as the tripods are. +: H
+    turns P's way (the loop walks forward); −: the opposite sense (H and Hᵀ differ only in this sign);
+    ≈ 0: no rotation (the loop latches). A prediction from the matrix alone, before any closed loop.
+    """
+    H = check_array("H", H, (12, 12))
+    T = (np.outer(TRIPOD_SIGN, TRIPOD_SIGN) - np.eye(6)) / 5.0
+    A_P = np.kron(np.eye(6) + 0.5 * T, np.array([[0.0, -1.0], [1.0, 0.0]]))
+    A = H - H.T
+    norm = np.linalg.norm(A) * np.linalg.norm(A_P)
+    return float(np.sum(A * A_P) / norm) if norm > 0 else 0.0
+
+
 def describe(H):
     """The diagnostics reported for every learned H: ρ, λ₁, its angle, the tripod structure."""
     lam = leading_eigenvalue(H)
@@ -400,5 +417,6 @@ def describe(H):
         "spectral_radius": spectral_radius(H),
         "leading_eigenvalue": [lam.real, lam.imag],
         "leading_angle": leading_angle(H),
+        "rotation_sense": rotation_sense(H),
         **{f"tripod_{k}": v for k, v in tripod_structure(H).items()},
     }

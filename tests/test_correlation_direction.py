@@ -14,9 +14,8 @@ the robot's own forward is.
 import numpy as np
 import pytest
 
-from homeo.correlation import CorrelationLearner, leading_angle
+from homeo.correlation import CorrelationLearner, leading_angle, rotation_sense
 from homeo.linear_controller import closed_loop_matrix
-from sim.experiments.direction import rotation_sense
 from sim.wiring import wiring_matrices
 
 OMEGA, DELAY, EPISODE = 0.19, 2, 2500  # rad per step, sensor delay (steps), steps per episode

@@ -18,8 +18,9 @@ choice, on the *same* recorded explorations for every candidate:
    last bits). Beside them: Eq. 13 without reward, and the baseline that tries H and Hᵀ in closed
    loop and keeps the faster (two rollouts, which the method itself does not get).
 
-`rotation_sense(H)` predicts the direction before any closed loop: the cosine between H's
-antisymmetric part and the designed matrix P's (+: P's sense, lift leading swing, forward).
+`homeo.correlation.rotation_sense(H)` predicts the direction before any closed loop: the cosine
+between H's antisymmetric part and the designed matrix P's (+: P's sense, lift leading swing,
+forward); it is in every matrix report.
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -29,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from homeo.correlation import leading_angle
-from homeo.linear_controller import closed_loop_matrix, designed_matrix
+from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
     designed,
     learn,
@@ -88,18 +89,6 @@ DEFAULT, PREVIOUS = "heading_rplus", "world_rplus"
 WALKS = 0.1  # m/s: a learned matrix "walks" when |net forward speed| exceeds this
 
 
-def rotation_sense(H):
-    """cos between the antisymmetric parts of H and of the designed P (+1: P's sense, forward).
-
-    The antisymmetric part carries the rotation of each leg's (lift, swing) and its couplings; P
-    turns them in the sense where lift leads swing, which walks forward."""
-    A = np.asarray(H, dtype=float) - np.asarray(H, dtype=float).T
-    P = designed_matrix()
-    AP = P - P.T
-    norm = np.linalg.norm(A) * np.linalg.norm(AP)
-    return float(np.sum(A * AP) / norm) if norm > 0 else 0.0
-
-
 def learned_matrix(explore, r, cfg, options, which):
     """(W, lag, {lag: angle}): the candidate's matrix for each lag; the lag nearest the target angle."""
     table = {}
@@ -113,7 +102,7 @@ def learned_matrix(explore, r, cfg, options, which):
 def evaluate(H, cfg, seed):
     """H in closed loop for `eval_seconds`: speed with its interval, tripod phases, H's diagnostics."""
     rec = run_matrix(cfg, H, seed, cfg.eval_seconds)
-    return {**matrix_report(H, cfg), "rotation_sense": rotation_sense(H), **measure(rec, cfg)}
+    return {**matrix_report(H, cfg), **measure(rec, cfg)}
 
 
 def one_seed(cfg):
