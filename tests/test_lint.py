@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from conftest import require_tool
+
 ROOT = Path(__file__).parent.parent
 BIN = Path(sys.prefix) / "bin"
 
@@ -47,6 +49,7 @@ def notebook_with_output():
 def test_pre_commit_hooks_run_offline_and_fix(tmp_path):
     """In a scratch repository with this project's configuration: the hooks reformat a badly
     formatted file, drop an unused import and strip a notebook's outputs, with no network."""
+    require_tool("git", "pre-commit works on a git repository")
     repo = tmp_path / "repo"
     repo.mkdir()
     for name in (".pre-commit-config.yaml", "pyproject.toml"):
