@@ -44,7 +44,6 @@ static int cycles2(void *lib, const char *token, int n, int cycles) {
             fmi2SetReal(c, vr, (size_t)n, x);
             if (fmi2DoStep(c, 0.01 * i, 0.01, fmi2True) != fmi2OK) return 1;
         }
-        if (fmi2DoStep(c, 0.0, -1.0, fmi2True) != fmi2Error) return 1;
         fmi2GetFMUstate(c, &s);
         fmi2SerializedFMUstateSize(c, s, &size);
         bytes = (fmi2Byte *)malloc(size);
@@ -55,6 +54,8 @@ static int cycles2(void *lib, const char *token, int n, int cycles) {
         fmi2FreeFMUstate(c, &s);
         fmi2FreeFMUstate(c, &t);
         fmi2Terminate(c);
+        if (fmi2DoStep(c, 0.0, -1.0, fmi2True) != fmi2Error) return 1; /* into the error state */
+        if (fmi2Terminate(c) != fmi2Error) return 1;                    /* refused there */
         fmi2Reset(c);
         if (!(leak_last && k == cycles - 1)) fmi2FreeInstance(c);
     }
@@ -86,7 +87,6 @@ static int cycles3(void *lib, const char *token, int n, int cycles) {
             fmi3SetFloat64(c, &vr, 1, x, (size_t)n);
             if (fmi3DoStep(c, 0.01 * i, 0.01, fmi3True, &b, &b, &b, &last) != fmi3OK) return 1;
         }
-        if (fmi3DoStep(c, 0.0, -1.0, fmi3True, &b, &b, &b, &last) != fmi3Error) return 1;
         fmi3GetFMUState(c, &s);
         fmi3SerializedFMUStateSize(c, s, &size);
         bytes = (fmi3Byte *)malloc(size);
@@ -97,6 +97,8 @@ static int cycles3(void *lib, const char *token, int n, int cycles) {
         fmi3FreeFMUState(c, &s);
         fmi3FreeFMUState(c, &t);
         fmi3Terminate(c);
+        if (fmi3DoStep(c, 0.0, -1.0, fmi3True, &b, &b, &b, &last) != fmi3Error) return 1; /* error state */
+        if (fmi3Terminate(c) != fmi3Error) return 1;                                     /* refused */
         fmi3Reset(c);
         if (!(leak_last && k == cycles - 1)) fmi3FreeInstance(c);
     }

@@ -203,7 +203,7 @@ def _raw_do_step(s, t, h):
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_invalid_calls_return_error_with_logged_reason_and_change_nothing(version, capfd):
+def test_invalid_calls_return_error_with_logged_reason_and_move_to_the_error_state(version, capfd):
     xs = fixed_inputs(12, 50)
     ref = Session(path(version), params=PARAMS)
     expected = np.array([ref.step(x) for x in xs])
@@ -221,11 +221,17 @@ def test_invalid_calls_return_error_with_logged_reason_and_change_nothing(versio
                 (lambda k=k: _raw_do_step(s, k * s.h, -0.01), "h = -0.01, expected h > 0"),
                 (lambda k=k: _raw_do_step(s, (k + 3) * s.h, s.h), "expected 0.2"),
             ]
+            saved = s.fmu.getFMUstate() if version == 2 else s.fmu.getFMUState()
             for call, reason in cases:
                 before = len(s.messages)
                 assert call() == 3  # fmi2Error / fmi3Error
                 assert len(s.messages) == before + 1 and s.messages[-1][0] == 3
                 assert reason in s.messages[-1][2], s.messages[-1][2]
+                # the standard's error state: every later call is refused, naming the first error
+                assert _raw_do_step(s, k * s.h, s.h) == 3
+                assert "not allowed in the error state" in s.messages[-1][2]
+                assert f"fmi{version}DoStep" in s.messages[-1][2] and reason in s.messages[-1][2]
+                s.fmu.setFMUstate(saved) if version == 2 else s.fmu.setFMUState(saved)  # the way back
         ys.append(s.step(x))
     np.testing.assert_array_equal(np.array(ys), expected)  # the refused calls changed nothing
     with pytest.raises(HomeoError, match="wrong GUID/instantiationToken"):

@@ -66,18 +66,26 @@ def test_direction_reverses_swing_only():
     np.testing.assert_array_equal(back[:, 1::2], -fwd[:, 1::2])
 
 
-def test_outputs_do_not_depend_on_the_masters_h():
-    _, a = run(h=0.01)
-    _, b = run(h=0.01 * (1 + 4e-16))  # another master's h, different in the last bits
-    _, c = run(h=0.02)  # the phase advances by dt per step, whatever h is
+def test_a_step_of_n_dt_takes_n_model_steps():
+    """The phase is a count of model steps of dt: h = 2·dt advances it by two per doStep (1 Hz
+    stays 1 Hz at any h); the last bits of h do not matter; an h that is no multiple is refused."""
+    _, a = run(h=0.01, steps=2 * STEPS)
+    _, b = run(h=0.01 * (1 + 4e-16), steps=2 * STEPS)  # another master's h, different in the last bits
+    _, c = run(h=0.02)
     np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(a, c)
+    np.testing.assert_array_equal(c, a[1::2])
+    s = Session(DIST / "fmi2" / "TripodPattern.fmu", h=0.015)
+    with pytest.raises(FMICallException):
+        s.step(np.zeros(12))
+    assert "h = 0.015, expected a whole multiple of the step parameter dt = 0.01" in s.messages[-1][2]
 
 
 def test_dt_is_fixed_after_initialization():
     s = Session(DIST / "fmi2" / "TripodPattern.fmu")
+    saved = s.fmu.getFMUstate()
     with pytest.raises(FMICallException):
         s.set("dt", 0.02)
     assert "dt is a fixed parameter" in s.messages[-1][2]
+    s.fmu.setFMUstate(saved)  # out of the error state the refusal entered
     s.set("frequency", 2.0)  # tunable
     s.close()

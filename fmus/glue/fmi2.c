@@ -28,7 +28,8 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_set_debug_logging(INSTANCE(c), loggingOn, nCategories, categories);
+    return (fmi2Status)instance_set_debug_logging(INSTANCE(c), "fmi2SetDebugLogging", loggingOn, nCategories,
+                                                  categories);
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -37,7 +38,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     Instance *in;
     (void)fmuResourceLocation;
     (void)visible;
-    in = instance_new(instanceName, fmuGUID, log_fmi2, NULL, functions, NULL, loggingOn);
+    in = instance_new("fmi2Instantiate", instanceName, fmuGUID, log_fmi2, NULL, functions, NULL, loggingOn);
     if (in && fmuType != fmi2CoSimulation) {
         instance_error(in, "fmi2Instantiate: " UNIT_IDENTIFIER_STRING " is a co-simulation unit only, "
                        "model exchange was requested");
@@ -54,26 +55,30 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     CHECK_INSTANCE(c);
     (void)toleranceDefined;
     (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
     if (instance_check_mode(INSTANCE(c), "fmi2SetupExperiment", MASK(MODE_INSTANTIATED))) return fmi2Error;
     INSTANCE(c)->now.time = startTime;
+    INSTANCE(c)->now.stop_defined = stopTimeDefined != fmi2False;
+    INSTANCE(c)->now.stop_time = stopTimeDefined ? stopTime : 0.0;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_enter_initialization(INSTANCE(c), INSTANCE(c)->now.time);
+    {
+    Instance *in = INSTANCE(c);
+    return (fmi2Status)instance_enter_initialization(in, "fmi2EnterInitializationMode", in->now.time,
+                                                     in->now.stop_defined, in->now.stop_time);
+    }
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_exit_initialization(INSTANCE(c));
+    return (fmi2Status)instance_exit_initialization(INSTANCE(c), "fmi2ExitInitializationMode");
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_terminate(INSTANCE(c));
+    return (fmi2Status)instance_terminate(INSTANCE(c), "fmi2Terminate");
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
@@ -135,12 +140,12 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_get_state(INSTANCE(c), FMUstate);
+    return (fmi2Status)instance_get_state(INSTANCE(c), "fmi2GetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_set_state(INSTANCE(c), FMUstate);
+    return (fmi2Status)instance_set_state(INSTANCE(c), "fmi2SetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
@@ -158,13 +163,15 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_serialize(INSTANCE(c), FMUstate, (unsigned char *)serializedState, size);
+    return (fmi2Status)instance_serialize(INSTANCE(c), "fmi2SerializeFMUstate", FMUstate,
+                                          (unsigned char *)serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     CHECK_INSTANCE(c);
-    return (fmi2Status)instance_deserialize(INSTANCE(c), (const unsigned char *)serializedState, size, FMUstate);
+    return (fmi2Status)instance_deserialize(INSTANCE(c), "fmi2DeSerializeFMUstate",
+                                            (const unsigned char *)serializedState, size, FMUstate);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
@@ -262,7 +269,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     CHECK_INSTANCE(c);
     (void)noSetFMUStatePriorToCurrentPoint;
-    return (fmi2Status)instance_do_step(INSTANCE(c), currentCommunicationPoint, communicationStepSize);
+    return (fmi2Status)instance_do_step(INSTANCE(c), "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

@@ -25,7 +25,8 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[]) {
     CHECK_INSTANCE(instance);
-    return (fmi3Status)instance_set_debug_logging(INSTANCE(instance), loggingOn, nCategories, categories);
+    return (fmi3Status)instance_set_debug_logging(INSTANCE(instance), "fmi3SetDebugLogging", loggingOn, nCategories,
+                                                  categories);
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
@@ -39,20 +40,18 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     Instance *in;
     (void)resourcePath; (void)visible; (void)earlyReturnAllowed; (void)requiredIntermediateVariables;
     (void)intermediateUpdate;
-    in = instance_new(instanceName, instantiationToken, log_fmi3, instanceEnvironment, NULL, (void *)logMessage,
-                      loggingOn);
+    in = instance_new("fmi3InstantiateCoSimulation", instanceName, instantiationToken, log_fmi3, instanceEnvironment,
+                      NULL, (void *)logMessage, loggingOn);
     if (in && eventModeUsed) {
         instance_error(in, "fmi3InstantiateCoSimulation: eventModeUsed requested, but " UNIT_IDENTIFIER_STRING
                        " has no event mode (hasEventMode is false)");
         instance_free(in);
         return NULL;
     }
-    if (in && nRequiredIntermediateVariables > 0) {
-        instance_error(in, "fmi3InstantiateCoSimulation: " UNIT_IDENTIFIER_STRING
-                       " provides no intermediate variables");
-        instance_free(in);
-        return NULL;
-    }
+    if (in && nRequiredIntermediateVariables > 0) /* a request, not a condition: the unit never calls back */
+        instance_log(in, STATUS_WARNING, CATEGORY_WARNING, "fmi3InstantiateCoSimulation: %u intermediate variables "
+                     "requested; ignored: " UNIT_IDENTIFIER_STRING " has providesIntermediateUpdate = false and "
+                     "never calls intermediateUpdate", (unsigned)nRequiredIntermediateVariables);
     return in;
 }
 
@@ -85,13 +84,14 @@ void fmi3FreeInstance(fmi3Instance instance) { instance_free(INSTANCE(instance))
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
     CHECK_INSTANCE(instance);
-    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    return (fmi3Status)instance_enter_initialization(INSTANCE(instance), startTime);
+    (void)toleranceDefined; (void)tolerance;
+    return (fmi3Status)instance_enter_initialization(INSTANCE(instance), "fmi3EnterInitializationMode", startTime,
+                                                     stopTimeDefined, stopTime);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     CHECK_INSTANCE(instance);
-    return (fmi3Status)instance_exit_initialization(INSTANCE(instance));
+    return (fmi3Status)instance_exit_initialization(INSTANCE(instance), "fmi3ExitInitializationMode");
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
@@ -101,7 +101,7 @@ fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
     CHECK_INSTANCE(instance);
-    return (fmi3Status)instance_terminate(INSTANCE(instance));
+    return (fmi3Status)instance_terminate(INSTANCE(instance), "fmi3Terminate");
 }
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
@@ -225,12 +225,12 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     CHECK_INSTANCE(instance);
-    return (fmi3Status)instance_get_state(INSTANCE(instance), FMUState);
+    return (fmi3Status)instance_get_state(INSTANCE(instance), "fmi3GetFMUState", FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     CHECK_INSTANCE(instance);
-    return (fmi3Status)instance_set_state(INSTANCE(instance), FMUState);
+    return (fmi3Status)instance_set_state(INSTANCE(instance), "fmi3SetFMUState", FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
@@ -249,13 +249,15 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     CHECK_INSTANCE(instance);
-    return (fmi3Status)instance_serialize(INSTANCE(instance), FMUState, (unsigned char *)serializedState, size);
+    return (fmi3Status)instance_serialize(INSTANCE(instance), "fmi3SerializeFMUState", FMUState,
+                                          (unsigned char *)serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
     CHECK_INSTANCE(instance);
-    return (fmi3Status)instance_deserialize(INSTANCE(instance), (const unsigned char *)serializedState, size, FMUState);
+    return (fmi3Status)instance_deserialize(INSTANCE(instance), "fmi3DeserializeFMUState",
+                                            (const unsigned char *)serializedState, size, FMUState);
 }
 
 /* ---- derivatives, configuration, clocks, model exchange, scheduled execution: not provided ------ */
@@ -421,7 +423,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     fmi3Status status;
     CHECK_INSTANCE(instance);
     (void)noSetFMUStatePriorToCurrentPoint;
-    status = (fmi3Status)instance_do_step(INSTANCE(instance), currentCommunicationPoint, communicationStepSize);
+    status = (fmi3Status)instance_do_step(INSTANCE(instance), "fmi3DoStep", currentCommunicationPoint,
+                                          communicationStepSize);
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;

@@ -13,7 +13,8 @@
 
 static const char STATE_MAGIC[8] = {'H', 'O', 'M', 'E', 'O', 'F', 'M', 'U'};
 
-static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated"};
+static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated",
+                                         "the error state"};
 
 /* The shortest of %.15g / %.17g that reads back as x. */
 static const char *number(char buf[32], double x) {
@@ -54,11 +55,20 @@ void instance_log(Instance *in, Status status, const char *category, const char 
     va_end(ap);
 }
 
+/* Log the reason and move the instance to the error state, as both standards prescribe after an
+ * error status: only reset, free, setFMUState and reading values are allowed from there. */
 Status instance_error(Instance *in, const char *format, ...) {
     va_list ap;
+    if (!in) return STATUS_ERROR;
     va_start(ap, format);
     vlog(in, STATUS_ERROR, CATEGORY_ERROR, format, ap);
     va_end(ap);
+    if (in->now.mode != MODE_ERROR) {
+        va_start(ap, format);
+        vsnprintf(in->failure, sizeof in->failure, format, ap);
+        va_end(ap);
+        in->now.mode = MODE_ERROR;
+    }
     return STATUS_ERROR;
 }
 
@@ -66,8 +76,8 @@ Status instance_unsupported(Instance *in, const char *function, const char *why)
     return instance_error(in, "%s: not supported by " UNIT_IDENTIFIER_STRING ": %s", function, why);
 }
 
-Instance *instance_new(const char *name, const char *token, LogFunction log, void *environment,
-                       const void *callbacks, void *logger, int logging_on) {
+Instance *instance_new(const char *function, const char *name, const char *token, LogFunction log,
+                       void *environment, const void *callbacks, void *logger, int logging_on) {
     Instance *in = (Instance *)calloc(1, sizeof(Instance));
     if (!in) return NULL;
     in->name = copy_string(name ? name : "");
@@ -82,8 +92,8 @@ Instance *instance_new(const char *name, const char *token, LogFunction log, voi
         return NULL;
     }
     if (!token || strcmp(token, UNIT_TOKEN) != 0) {
-        instance_error(in, "instantiate: wrong GUID/instantiationToken %s, expected %s (this binary belongs to "
-                       "another build of " UNIT_IDENTIFIER_STRING ")", token ? token : "(null)", UNIT_TOKEN);
+        instance_error(in, "%s: wrong GUID/instantiationToken %s, expected %s (this binary belongs to "
+                       "another build of " UNIT_IDENTIFIER_STRING ")", function, token ? token : "(null)", UNIT_TOKEN);
         instance_free(in);
         return NULL;
     }
@@ -97,30 +107,35 @@ void instance_free(Instance *in) {
     free(in);
 }
 
-Status instance_set_debug_logging(Instance *in, int on, size_t n, const char *const categories[]) {
+Status instance_set_debug_logging(Instance *in, const char *function, int on, size_t n,
+                                  const char *const categories[]) {
     size_t i;
     in->logging_on = on;
     if (n == 0) {
         in->log_events = on;
         return STATUS_OK;
     }
-    if (!categories) return instance_error(in, "setDebugLogging: %u categories announced, none given", (unsigned)n);
+    if (!categories) return instance_error(in, "%s: %u categories announced, none given", function, (unsigned)n);
     for (i = 0; i < n; i++) {
         const char *c = categories[i];
         if (c && strcmp(c, CATEGORY_EVENTS) == 0) in->log_events = on;
         else if (c && (strcmp(c, CATEGORY_ERROR) == 0 || strcmp(c, CATEGORY_WARNING) == 0)) continue;
-        else return instance_error(in, "setDebugLogging: unknown log category %s, expected " CATEGORY_EVENTS
-                                   ", " CATEGORY_WARNING " or " CATEGORY_ERROR, c ? c : "(null)");
+        else return instance_error(in, "%s: unknown log category %s, expected " CATEGORY_EVENTS ", "
+                                   CATEGORY_WARNING " or " CATEGORY_ERROR, function, c ? c : "(null)");
     }
     return STATUS_OK;
 }
 
 Status instance_check_mode(Instance *in, const char *function, unsigned allowed_modes) {
     if (allowed_modes & MASK(in->now.mode)) return STATUS_OK;
+    if (in->now.mode == MODE_ERROR)
+        return instance_error(in, "%s: not allowed in the error state, entered after: %s (reset the instance, "
+                              "restore a state saved before, or free it)", function, in->failure);
     return instance_error(in, "%s: not allowed in %s", function, MODE_NAMES[in->now.mode]);
 }
 
 Status instance_reset(Instance *in) {
+    in->failure[0] = '\0';
     memset(&in->now, 0, sizeof in->now);
     unit_start_values(&in->now.v);
     in->now.mode = MODE_INSTANTIATED;
@@ -135,16 +150,23 @@ static void calculate(Instance *in) {
     in->now.calculated = 1;
 }
 
-Status instance_enter_initialization(Instance *in, double start_time) {
-    if (instance_check_mode(in, "enterInitializationMode", MASK(MODE_INSTANTIATED))) return STATUS_ERROR;
-    if (!isfinite(start_time)) return instance_error(in, "enterInitializationMode: start time %g is not finite", start_time);
+Status instance_enter_initialization(Instance *in, const char *function, double start_time, int stop_defined,
+                                     double stop_time) {
+    char a[32], b[32];
+    if (instance_check_mode(in, function, MASK(MODE_INSTANTIATED))) return STATUS_ERROR;
+    if (!isfinite(start_time)) return instance_error(in, "%s: start time %g is not finite", function, start_time);
+    if (stop_defined && !(isfinite(stop_time) && stop_time >= start_time))
+        return instance_error(in, "%s: stop time %s, expected a finite time >= the start time %s", function,
+                              number(a, stop_time), number(b, start_time));
     in->now.time = start_time;
+    in->now.stop_defined = stop_defined != 0;
+    in->now.stop_time = stop_defined ? stop_time : 0.0;
     in->now.mode = MODE_INITIALIZATION;
     return STATUS_OK;
 }
 
-Status instance_exit_initialization(Instance *in) {
-    if (instance_check_mode(in, "exitInitializationMode", MASK(MODE_INITIALIZATION))) return STATUS_ERROR;
+Status instance_exit_initialization(Instance *in, const char *function) {
+    if (instance_check_mode(in, function, MASK(MODE_INITIALIZATION))) return STATUS_ERROR;
     calculate(in);
     in->now.steps = 0;
     in->now.mode = MODE_STEP;
@@ -152,28 +174,80 @@ Status instance_exit_initialization(Instance *in) {
     return STATUS_OK;
 }
 
-Status instance_terminate(Instance *in) {
-    if (instance_check_mode(in, "terminate", MASK(MODE_INITIALIZATION) | MASK(MODE_STEP))) return STATUS_ERROR;
+Status instance_terminate(Instance *in, const char *function) {
+    if (instance_check_mode(in, function, MASK(MODE_INITIALIZATION) | MASK(MODE_STEP))) return STATUS_ERROR;
     in->now.mode = MODE_TERMINATED;
     return STATUS_OK;
 }
 
-Status instance_do_step(Instance *in, double t, double h) {
-    double tolerance;
+#define STEP_TOLERANCE 1e-9 /* relative: masters form t and h differently in the last bits */
+#define MAX_MODEL_STEPS 10000 /* per doStep: bounds the time one call can take */
+
+/* The number of model steps n that one doStep of size h takes, h = n * the model step (the step
+ * parameter, or the h of the first doStep for a unit without one); 0 after refusing h. */
+static uint64_t model_steps_for(Instance *in, const char *function, double h) {
+#if UNIT_STEP_RULE == UNIT_STEP_SUBSTEPS
     char a[32], b[32];
-    if (instance_check_mode(in, "doStep", MASK(MODE_STEP))) return STATUS_ERROR;
-    if (!(isfinite(h) && h > 0.0))
-        return instance_error(in, "doStep: communication step size h = %s, expected h > 0", number(a, h));
-    tolerance = 1e-9 * fmax(1.0, fabs(in->now.time));
-    if (!isfinite(t) || fabs(t - in->now.time) > tolerance)
-        return instance_error(in, "doStep: communication point t = %s, expected %s (the end of the last step)",
-                              number(a, t), number(b, in->now.time));
-    if (model_step(&in->now.v, &in->now.s, &in->scratch, in->now.steps, in->message, sizeof in->message)) {
-        char why[sizeof in->message];
-        memcpy(why, in->message, sizeof why);
-        return instance_error(in, "doStep at t = %s: %s", number(a, t), why);
+    double n;
+#ifdef UNIT_STEP_PARAMETER
+    double dt = in->now.v.UNIT_STEP_PARAMETER;
+    const char *what = "the step parameter " UNIT_STEP_PARAMETER_STRING;
+#else
+    double dt = in->now.step_size;
+    const char *what = "the model step, set by the first doStep";
+    if (dt == 0.0) in->now.step_size = dt = h;
+#endif
+    n = floor(h / dt + 0.5);
+    if (n > MAX_MODEL_STEPS) {
+        instance_error(in, "%s: communication step size h = %s is %.3g model steps of %s = %s, expected at most %d",
+                       function, number(a, h), n, what, number(b, dt), MAX_MODEL_STEPS);
+        return 0;
     }
-    in->now.steps++;
+    if (n < 1.0 || fabs(n * dt - h) > STEP_TOLERANCE * h) {
+        instance_error(in, "%s: communication step size h = %s, expected a whole multiple of %s = %s ("
+                       UNIT_IDENTIFIER_STRING " takes h / model step steps per doStep, its inputs held)", function,
+                       number(a, h), what, number(b, dt));
+        return 0;
+    }
+    return (uint64_t)n;
+#else
+    (void)in; (void)function; (void)h;
+    return 1;
+#endif
+}
+
+Status instance_do_step(Instance *in, const char *function, double t, double h) {
+    double tolerance;
+    uint64_t n, i;
+    char a[32], b[32], c[32];
+    Snapshot before;
+    if (instance_check_mode(in, function, MASK(MODE_STEP))) return STATUS_ERROR;
+    if (!(isfinite(h) && h > 0.0))
+        return instance_error(in, "%s: communication step size h = %s, expected h > 0", function, number(a, h));
+    tolerance = STEP_TOLERANCE * fmax(1.0, fabs(in->now.time));
+    if (!isfinite(t) || fabs(t - in->now.time) > tolerance)
+        return instance_error(in, "%s: communication point t = %s, expected %s (the end of the last step)", function,
+                              number(a, t), number(b, in->now.time));
+    if (in->now.stop_defined && t + h > in->now.stop_time + STEP_TOLERANCE * fmax(1.0, fabs(in->now.stop_time)))
+        return instance_error(in, "%s: the step from t = %s by h = %s ends after the stop time %s given at "
+                              "initialization", function, number(a, t), number(b, h), number(c, in->now.stop_time));
+    n = model_steps_for(in, function, h);
+    if (n == 0) return STATUS_ERROR;
+    if (n > 1) before = in->now; /* a failing model step changes nothing, earlier sub-steps did */
+    for (i = 0; i < n; i++) {
+#ifdef UNIT_STEP_WITH_TIME
+        if (model_step_over(&in->now.v, &in->now.s, &in->scratch, t + (double)i * (h / (double)n), h / (double)n,
+                            in->message, sizeof in->message)) {
+#else
+        if (model_step(&in->now.v, &in->now.s, &in->scratch, in->now.steps, in->message, sizeof in->message)) {
+#endif
+            char why[sizeof in->message];
+            memcpy(why, in->message, sizeof why);
+            if (n > 1) in->now = before;
+            return instance_error(in, "%s at t = %s: %s", function, number(a, t), why);
+        }
+        in->now.steps++;
+    }
     in->now.time = t + h;
     return STATUS_OK;
 }
@@ -277,6 +351,7 @@ Status instance_set(Instance *in, const char *function, VarType type, const uint
                     const void *values, size_t n_values, int scalar_vrs) {
     size_t i, j, at = 0, size = type == TYPE_FLOAT64 ? sizeof(double) : sizeof(int32_t);
     int changes_parameters = 0;
+    if (in->now.mode == MODE_ERROR) return instance_check_mode(in, function, 0);
     if (n_vr > 0 && (!vr || !values)) return instance_error(in, "%s: null value reference or value array", function);
     /* First check everything, so that a refused call changes nothing. */
     for (i = 0; i < n_vr; i++) {
@@ -311,19 +386,23 @@ Status instance_set(Instance *in, const char *function, VarType type, const uint
 
 /* ---- FMU state --------------------------------------------------------------------------------- */
 
-Status instance_get_state(Instance *in, void **state) {
-    if (!state) return instance_error(in, "getFMUState: null state pointer");
+Status instance_get_state(Instance *in, const char *function, void **state) {
+    if (instance_check_mode(in, function, MASK(MODE_INSTANTIATED) | MASK(MODE_INITIALIZATION) | MASK(MODE_STEP) |
+                                          MASK(MODE_TERMINATED)))
+        return STATUS_ERROR;
+    if (!state) return instance_error(in, "%s: null state pointer", function);
     if (!*state) {
         *state = malloc(sizeof(Snapshot));
-        if (!*state) return instance_error(in, "getFMUState: out of memory");
+        if (!*state) return instance_error(in, "%s: out of memory", function);
     }
     memcpy(*state, &in->now, sizeof(Snapshot));
     return STATUS_OK;
 }
 
-Status instance_set_state(Instance *in, const void *state) {
-    if (!state) return instance_error(in, "setFMUState: null state");
+Status instance_set_state(Instance *in, const char *function, const void *state) {
+    if (!state) return instance_error(in, "%s: null state", function);
     memcpy(&in->now, state, sizeof(Snapshot));
+    in->failure[0] = '\0';
     return STATUS_OK;
 }
 
@@ -341,11 +420,12 @@ Status instance_free_state(Instance *in, void **state) {
 
 size_t instance_serialized_size(void) { return HEADER_SIZE + sizeof(Snapshot); }
 
-Status instance_serialize(Instance *in, const void *state, unsigned char *bytes, size_t size) {
+Status instance_serialize(Instance *in, const char *function, const void *state, unsigned char *bytes,
+                          size_t size) {
     uint64_t hash = token_hash(), payload = sizeof(Snapshot);
-    if (!state || !bytes) return instance_error(in, "serializeFMUState: null state or buffer");
+    if (!state || !bytes) return instance_error(in, "%s: null state or buffer", function);
     if (size < instance_serialized_size())
-        return instance_error(in, "serializeFMUState: buffer of %u bytes, expected %u", (unsigned)size,
+        return instance_error(in, "%s: buffer of %u bytes, expected %u", function, (unsigned)size,
                               (unsigned)instance_serialized_size());
     memcpy(bytes, STATE_MAGIC, sizeof STATE_MAGIC);
     memcpy(bytes + sizeof STATE_MAGIC, &hash, sizeof hash);
@@ -354,27 +434,28 @@ Status instance_serialize(Instance *in, const void *state, unsigned char *bytes,
     return STATUS_OK;
 }
 
-Status instance_deserialize(Instance *in, const unsigned char *bytes, size_t size, void **state) {
+Status instance_deserialize(Instance *in, const char *function, const unsigned char *bytes, size_t size,
+                            void **state) {
     uint64_t hash, payload;
     Mode mode;
     Snapshot *s;
-    if (!bytes || !state) return instance_error(in, "deserializeFMUState: null buffer or state pointer");
+    if (!bytes || !state) return instance_error(in, "%s: null buffer or state pointer", function);
     if (size < HEADER_SIZE)
-        return instance_error(in, "deserializeFMUState: %u bytes, expected %u", (unsigned)size,
+        return instance_error(in, "%s: %u bytes, expected %u", function, (unsigned)size,
                               (unsigned)instance_serialized_size());
     memcpy(&hash, bytes + sizeof STATE_MAGIC, sizeof hash);
     memcpy(&payload, bytes + sizeof STATE_MAGIC + sizeof hash, sizeof payload);
     if (memcmp(bytes, STATE_MAGIC, sizeof STATE_MAGIC) != 0 || hash != token_hash() || payload != sizeof(Snapshot))
-        return instance_error(in, "deserializeFMUState: the bytes are not a state of this build of "
-                              UNIT_IDENTIFIER_STRING);
+        return instance_error(in, "%s: the bytes are not a state of this build of " UNIT_IDENTIFIER_STRING,
+                              function);
     if (size != instance_serialized_size())
-        return instance_error(in, "deserializeFMUState: %u bytes, expected %u", (unsigned)size,
+        return instance_error(in, "%s: %u bytes, expected %u", function, (unsigned)size,
                               (unsigned)instance_serialized_size());
     memcpy(&mode, bytes + HEADER_SIZE + offsetof(Snapshot, mode), sizeof mode);
     if ((unsigned)mode > MODE_TERMINATED)
-        return instance_error(in, "deserializeFMUState: corrupt state (mode %u)", (unsigned)mode);
+        return instance_error(in, "%s: corrupt state (mode %u)", function, (unsigned)mode);
     s = (Snapshot *)(*state ? *state : malloc(sizeof(Snapshot)));
-    if (!s) return instance_error(in, "deserializeFMUState: out of memory");
+    if (!s) return instance_error(in, "%s: out of memory", function);
     memcpy(s, bytes + HEADER_SIZE, sizeof(Snapshot));
     *state = s;
     return STATUS_OK;

@@ -13,7 +13,9 @@
 /* Same numbering as fmi2Status and fmi3Status. */
 typedef enum { STATUS_OK = 0, STATUS_WARNING = 1, STATUS_DISCARD = 2, STATUS_ERROR = 3, STATUS_FATAL = 4 } Status;
 
-typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEP, MODE_TERMINATED } Mode;
+/* MODE_ERROR: a call returned an error; the standards allow only reset, free, setFMUState (back to
+ * a state saved before) and reading values (for diagnosis) from here. */
+typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEP, MODE_TERMINATED, MODE_ERROR } Mode;
 
 typedef struct Instance Instance;
 
@@ -23,8 +25,11 @@ typedef void (*LogFunction)(const Instance *in, Status status, const char *categ
 /* Everything that determines future outputs: this is the FMU state. */
 typedef struct {
     double time;     /* the next expected communication point */
-    uint64_t steps;  /* steps done since initialization */
+    uint64_t steps;  /* model steps done since initialization */
     Mode mode;
+    int stop_defined; /* the importer gave a stop time: no step may end after it */
+    double stop_time;
+    double step_size; /* UNIT_STEP_SUBSTEPS without a step parameter: the first doStep's h, else 0 */
     int calculated;  /* calculated variables are up to date with the parameters */
     Variables v;
     ModelState s;
@@ -41,6 +46,7 @@ struct Instance {
     Snapshot now;
     ModelScratch scratch;
     char message[1024];
+    char failure[512]; /* the error that moved the instance to MODE_ERROR */
 };
 
 /* Categories declared in every modelDescription.xml. */
@@ -48,8 +54,8 @@ struct Instance {
 #define CATEGORY_WARNING "logStatusWarning"
 #define CATEGORY_EVENTS "logEvents"
 
-Instance *instance_new(const char *name, const char *token, LogFunction log, void *environment,
-                       const void *callbacks, void *logger, int logging_on);
+Instance *instance_new(const char *function, const char *name, const char *token, LogFunction log,
+                       void *environment, const void *callbacks, void *logger, int logging_on);
 void instance_free(Instance *in);
 void instance_log(Instance *in, Status status, const char *category, const char *format, ...)
 #if defined(__GNUC__)
@@ -61,15 +67,17 @@ Status instance_error(Instance *in, const char *format, ...)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
-Status instance_set_debug_logging(Instance *in, int on, size_t n, const char *const categories[]);
+Status instance_set_debug_logging(Instance *in, const char *function, int on, size_t n, const char *const categories[]);
 Status instance_check_mode(Instance *in, const char *function, unsigned allowed_modes);
 #define MASK(mode) (1u << (mode))
 
+/* `function` is the FMI function being called (fmi2DoStep, fmi3DoStep, ...): messages name it. */
 Status instance_reset(Instance *in);
-Status instance_enter_initialization(Instance *in, double start_time);
-Status instance_exit_initialization(Instance *in);
-Status instance_terminate(Instance *in);
-Status instance_do_step(Instance *in, double t, double h);
+Status instance_enter_initialization(Instance *in, const char *function, double start_time, int stop_defined,
+                                     double stop_time);
+Status instance_exit_initialization(Instance *in, const char *function);
+Status instance_terminate(Instance *in, const char *function);
+Status instance_do_step(Instance *in, const char *function, double t, double h);
 
 /* Get or set values; `scalar_vrs` selects FMI 2.0 value references (one per element), otherwise
  * FMI 3.0 (one per variable, `n_values` elements in all). Values are double or int32_t by `type`. */
@@ -78,12 +86,13 @@ Status instance_get(Instance *in, const char *function, VarType type, const uint
 Status instance_set(Instance *in, const char *function, VarType type, const uint32_t vr[], size_t n_vr,
                     const void *values, size_t n_values, int scalar_vrs);
 
-Status instance_get_state(Instance *in, void **state);
-Status instance_set_state(Instance *in, const void *state);
+Status instance_get_state(Instance *in, const char *function, void **state);
+Status instance_set_state(Instance *in, const char *function, const void *state);
 Status instance_free_state(Instance *in, void **state);
 size_t instance_serialized_size(void);
-Status instance_serialize(Instance *in, const void *state, unsigned char *bytes, size_t size);
-Status instance_deserialize(Instance *in, const unsigned char *bytes, size_t size, void **state);
+Status instance_serialize(Instance *in, const char *function, const void *state, unsigned char *bytes, size_t size);
+Status instance_deserialize(Instance *in, const char *function, const unsigned char *bytes, size_t size,
+                            void **state);
 
 /* For the standards' functions this unit does not provide: log why and return an error. */
 Status instance_unsupported(Instance *in, const char *function, const char *why);

@@ -16,6 +16,14 @@
 #include "model.h"
 
 typedef enum { TYPE_FLOAT64, TYPE_INT32 } VarType;
+
+/* How a unit treats the communication step size h (UNIT_STEP_RULE in config.h, from the declaration):
+ * ANY      the outputs do not depend on h;
+ * SUBSTEPS h is a whole multiple n of the model step (the step parameter UNIT_STEP_PARAMETER when
+ *          defined, else the h of the first doStep): doStep takes n model steps with its inputs held;
+ *          any other h is refused. */
+#define UNIT_STEP_ANY 0
+#define UNIT_STEP_SUBSTEPS 2
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_LOCAL } Causality;
 typedef enum { VARIABILITY_FIXED, VARIABILITY_TUNABLE, VARIABILITY_DISCRETE, VARIABILITY_CONTINUOUS } Variability;
 
@@ -49,5 +57,11 @@ void model_initialize(Variables *v, ModelState *s);
  * locals to `v`. The step counter `k` counts the steps done before this one. Returns 0, or
  * nonzero with a reason in `why` when the step cannot be taken (nothing is changed then). */
 int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *why, size_t why_len);
+
+#ifdef UNIT_STEP_WITH_TIME
+/* Instead of model_step, for a unit whose config.h defines UNIT_STEP_WITH_TIME (a plant integrating
+ * its ODE, fmus/modelica_plant): the model step from time t over the interval h. */
+int model_step_over(Variables *v, ModelState *s, ModelScratch *w, double t, double h, char *why, size_t why_len);
+#endif
 
 #endif

@@ -38,6 +38,15 @@ def _range(v):
     return f"[{_number(v.low, integer)}, {_number(v.high, integer)}]"
 
 
+def step_rule_text(unit):
+    """One sentence: what the unit does with the communication step size h (its step rule)."""
+    if unit.step_rule == "any":
+        return "any h (the outputs do not depend on h)."
+    step = f"`{unit.step_parameter}`" if unit.step_parameter else "the h of the first doStep"
+    return (f"a whole multiple of the model step, {step}: doStep(t, h) takes h / model step model steps "
+            "with the inputs held; another h is refused.")
+
+
 def unit_table(unit):
     """One unit's Markdown section: its description and a row per variable."""
     refs2, refs3 = unit.value_references(2), unit.value_references(3)
@@ -46,7 +55,8 @@ def unit_table(unit):
         f"### {unit.name}",
         "",
         f"{unit.description}. Sizes: {sizes}. "
-        f"Model file: `fmus/{unit.model}/`; declaration: `homeo/units/{unit.model}.py`.",
+        f"Model file: `fmus/{unit.model}/`; declaration: `homeo/units/{unit.model}.py`. "
+        f"Communication step: {step_rule_text(unit)}",
         "",
         "| FMI 3.0 name | FMI 2.0 names | VR 3.0 | VR 2.0 | causality | variability | type, shape | start "
         "| range | meaning | equation |",

@@ -13,6 +13,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import homeo
+from homeo.fmu.variables import base_units
 
 TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 
@@ -79,6 +80,40 @@ def _log_categories():
     return lines + ["  </LogCategories>"]
 
 
+def _unit_definitions(unit):
+    """<UnitDefinitions> for the physical units the variables use (SI base-unit exponents)."""
+    used = sorted({v.unit for v in unit.variables if v.unit})
+    if not used:
+        return []
+    lines = ["  <UnitDefinitions>"]
+    for name in used:
+        base = " ".join(f'{k}="{e}"' for k, e in base_units(name).items())
+        lines += [f'    <Unit name="{name}">', f"      <BaseUnit {base}/>", "    </Unit>"]
+    return lines + ["  </UnitDefinitions>"]
+
+
+def _unit_attribute(v):
+    return f' unit="{v.unit}"' if v.unit and v.type == "Float64" else ""
+
+
+def port_role(unit):
+    """'controller' (Float64 input x, output y), 'observer' (input x, no output y) or None: the
+    port convention a unit claims in its model description (docs/fmu_reference.md)."""
+    by_name = {v.name: v for v in unit.variables}
+    x, y = by_name.get("x"), by_name.get("y")
+    if x is None or x.causality != "input" or x.type != "Float64" or len(x.shape) != 1:
+        return None
+    if y is not None and y.causality == "output" and y.type == "Float64" and len(y.shape) == 1:
+        return "controller"
+    return "observer"
+
+
+def _port_claim(unit):
+    """The element that claims the port convention, or None."""
+    role = port_role(unit)
+    return None if role is None else f'<PortConvention version="1" role="{role}"/>'
+
+
 def model_description(unit, fmi_version, source_files, token=TOKEN_PLACEHOLDER):
     """modelDescription.xml for FMI `fmi_version` (2 or 3), listing `source_files` (FMI 2.0)."""
     if fmi_version == 2:
@@ -91,7 +126,8 @@ def model_description(unit, fmi_version, source_files, token=TOKEN_PLACEHOLDER):
 def _model_description_2(unit, source_files, token):
     out = [_header(unit, 2, token).rstrip("\n")]
     out.append(
-        f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
+        f'  <CoSimulation modelIdentifier="{unit.name}" '
+        'canHandleVariableCommunicationStepSize="true" '
         'canGetAndSetFMUstate="true" canSerializeFMUstate="true" '
         'canNotUseMemoryManagementFunctions="true">'
     )
@@ -99,12 +135,17 @@ def _model_description_2(unit, source_files, token):
     out += [f'      <File name="{f}"/>' for f in source_files]
     out.append("    </SourceFiles>")
     out.append("  </CoSimulation>")
+    out += _unit_definitions(unit)
     out += _log_categories()
     out.append(f'  <DefaultExperiment startTime="0" stepSize="{unit.step_size!r}"/>')
+    claim = _port_claim(unit)
+    if claim:
+        out += ["  <VendorAnnotations>", '    <Tool name="homeo">', f"      {claim}", "    </Tool>",
+                "  </VendorAnnotations>"]
     # No `time` variable: it is optional in FMI 2.0, and the FMI Library (libcosim) refuses an
     # independent variable without a start value, which FMI 2.0 forbids it to have.
     out.append("  <ModelVariables>")
-    index, outputs = 0, []
+    index, outputs, initial = 0, [], []
     refs = unit.value_references(2)
     for v in unit.variables:
         tag = "Real" if v.type == "Float64" else "Integer"
@@ -112,6 +153,8 @@ def _model_description_2(unit, source_files, token):
             index += 1
             if v.causality == "output":
                 outputs.append(index)
+                if v.start is None:  # an output with a start (a plant's state) is known initially
+                    initial.append(index)
             attrs = (
                 f'name="{name}" valueReference="{refs[v.name] + k}" causality="{v.causality}" '
                 f'variability="{v.variability}"'
@@ -121,17 +164,17 @@ def _model_description_2(unit, source_files, token):
             out.append(
                 f"    <!-- {index} --><ScalarVariable {attrs}\n      description={quoteattr(v.description)}>"
             )
-            type_attrs = _range_attributes(v)
+            type_attrs = _unit_attribute(v) + _range_attributes(v)
             if v.start is not None:
                 type_attrs += f' start="{_number(v.start, v.type)}"'
             out.append(f"      <{tag}{type_attrs}/>")
             out.append("    </ScalarVariable>")
     out.append("  </ModelVariables>")
     out.append("  <ModelStructure>")
-    if outputs:  # the schema wants at least one Unknown in each list that is present
-        for section in ("Outputs", "InitialUnknowns"):
+    for section, indices in (("Outputs", outputs), ("InitialUnknowns", initial)):
+        if indices:  # the schema wants at least one Unknown in each list that is present
             out.append(f"    <{section}>")
-            out += [f'      <Unknown index="{i}" dependencies=""/>' for i in outputs]
+            out += [f'      <Unknown index="{i}" dependencies=""/>' for i in indices]
             out.append(f"    </{section}>")
     out.append("  </ModelStructure>")
     out.append("</fmiModelDescription>")
@@ -141,10 +184,12 @@ def _model_description_2(unit, source_files, token):
 def _model_description_3(unit, token):
     out = [_header(unit, 3, token).rstrip("\n")]
     out.append(
-        f'  <CoSimulation modelIdentifier="{unit.name}" canHandleVariableCommunicationStepSize="true" '
+        f'  <CoSimulation modelIdentifier="{unit.name}" '
+        'canHandleVariableCommunicationStepSize="true" '
         'canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" '
         'providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false"/>'
     )
+    out += _unit_definitions(unit)
     out += _log_categories()
     out.append(f'  <DefaultExperiment startTime="0" stepSize="{unit.step_size!r}"/>')
     out.append("  <ModelVariables>")
@@ -161,7 +206,7 @@ def _model_description_3(unit, token):
         )
         if v.causality in ("parameter", "output", "local"):
             attrs += f' initial="{_initial(v)}"'
-        attrs += _range_attributes(v)
+        attrs += _unit_attribute(v) + _range_attributes(v)
         if v.start is not None:
             attrs += ' start="' + " ".join([_number(v.start, v.type)] * v.count) + '"'
         if v.causality == "output":
@@ -176,8 +221,13 @@ def _model_description_3(unit, token):
     out.append("  </ModelVariables>")
     out.append("  <ModelStructure>")
     out += [f'    <Output valueReference="{r}" dependencies=""/>' for r in outputs]
-    out += [f'    <InitialUnknown valueReference="{r}" dependencies=""/>' for r in outputs]
+    initial = [refs[v.name] for v in unit.variables if v.causality == "output" and v.start is None]
+    out += [f'    <InitialUnknown valueReference="{r}" dependencies=""/>' for r in initial]
     out.append("  </ModelStructure>")
+    claim = _port_claim(unit)
+    if claim:
+        out += ["  <Annotations>", '    <Annotation type="homeo">', f"      {claim}", "    </Annotation>",
+                "  </Annotations>"]
     out.append("</fmiModelDescription>")
     return "\n".join(out) + "\n"
 
@@ -211,7 +261,11 @@ def config_header(unit, function_sizes, token=TOKEN_PLACEHOLDER):
         f'#define UNIT_IDENTIFIER_STRING "{unit.name}"',
         f'#define UNIT_TOKEN "{token}"',
         f"#define UNIT_N_VARIABLES {len(unit.variables)}",
+        f"#define UNIT_STEP_RULE UNIT_STEP_{unit.step_rule.upper()}",
     ]
+    if unit.step_parameter:
+        out += [f"#define UNIT_STEP_PARAMETER {unit.step_parameter}",
+                f'#define UNIT_STEP_PARAMETER_STRING "{unit.step_parameter}"']
     out += [f"#define UNIT_{k.upper()} {int(v)}" for k, v in sorted(unit.sizes.items())]
     for name, sizes in sorted(function_sizes.items()):
         for what, size in zip(("SZ_ARG", "SZ_RES", "SZ_IW", "SZ_W"), sizes):

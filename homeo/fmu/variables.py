@@ -18,7 +18,23 @@ from homeo.errors import HomeoError
 CAUSALITIES = ("parameter", "input", "output", "local")
 VARIABILITIES = ("fixed", "tunable", "discrete", "continuous")
 TYPES = ("Float64", "Int32")
+# How a unit treats the communication step size h (docs/fmu_reference.md, "Communication step"):
+# "any": its outputs do not depend on h; "substeps": h is a whole multiple n of the model step (the
+# step parameter, or the h of the first doStep) and one doStep takes n model steps, its inputs held.
+STEP_RULES = ("any", "substeps")
+# Physical units the generator can declare (UnitDefinitions): name -> SI base-unit exponents.
+UNITS = {"s": {"s": 1}, "Hz": {"s": -1}, "1/s": {"s": -1}, "rad": {"rad": 1}}
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*$")
+
+
+def base_units(name):
+    """The SI base-unit exponents of unit `name`: from `UNITS`, else read as a Modelica/FMI unit
+    string such as "N.m" or "m/s2" (homeo.fmu.si, for the units of Modelica plants)."""
+    if name in UNITS:
+        return UNITS[name]
+    from homeo.fmu.si import base_units as parse
+
+    return parse(name)
 
 
 @dataclass(frozen=True)
@@ -26,9 +42,11 @@ class Variable:
     """One variable of a unit (scalar when `shape` is (), else an array in row-major order).
 
     `start`: the start value (parameters and inputs; a number fills an array); None for outputs
-    and locals, whose values are calculated (outputs are 0 until the first step). `equation`: where
+    and locals, whose values are calculated (outputs are 0 until the first step), except the
+    continuous states of a plant, which start at their start value (initial="exact"). `equation`: where
     its meaning comes from (cited in the docs table). `low`/`high`: the accepted range of a
-    parameter or input; the unit refuses values outside it. `unit`: physical unit, for the docs.
+    parameter or input; the unit refuses values outside it. `unit`: physical unit (one of `UNITS`),
+    written to the model descriptions and the docs.
     """
 
     name: str
@@ -61,7 +79,12 @@ class Variable:
 @dataclass(frozen=True)
 class Unit:
     """A unit: model identifier `name`, its model folder `fmus/<model>/`, variables, sizes, and the
-    CasADi functions to code-generate (callables returning a `casadi.Function`, called at build)."""
+    CasADi functions to code-generate (callables returning a `casadi.Function`, called at build).
+
+    `step_rule` (one of `STEP_RULES`) and `step_parameter` (a fixed Float64 parameter in seconds,
+    whose start is `step_size`) say what the unit does with the communication step size h;
+    `step_size` is also the default experiment's step size.
+    """
 
     name: str
     model: str
@@ -70,6 +93,8 @@ class Unit:
     sizes: dict = field(default_factory=dict)
     functions: tuple = ()
     step_size: float = 0.01
+    step_rule: str = "substeps"
+    step_parameter: str = ""
 
     def __post_init__(self):
         check_unit(self)
@@ -113,7 +138,8 @@ def check_unit(unit):
         needs_start = v.causality in ("parameter", "input")
         if needs_start and v.start is None:
             raise HomeoError(f"{where}: {v.causality}s need a start value")
-        if not needs_start and v.start is not None:
+        is_state = v.causality in ("output", "local") and v.variability == "continuous"
+        if not needs_start and not is_state and v.start is not None:  # a state starts at its start
             raise HomeoError(f"{where}: {v.causality}s are calculated and take no start value")
         if needs_start and not (v.low <= v.start <= v.high):
             raise HomeoError(f"{where}: start {v.start} outside [{v.low}, {v.high}]")
@@ -121,3 +147,27 @@ def check_unit(unit):
             raise HomeoError(f"{where}: shape {v.shape}, expected () or 1 or 2 positive sizes")
         if not v.description:
             raise HomeoError(f"{where}: expected a description")
+        if v.unit:
+            try:
+                base_units(v.unit)
+            except HomeoError as e:
+                raise HomeoError(f"{where}: {e}") from None
+    _check_step(unit)
+
+
+def _check_step(unit):
+    """Refuse a step rule the glue cannot honour, naming what is wrong."""
+    where = f"unit {unit.name}"
+    if unit.step_rule not in STEP_RULES:
+        raise HomeoError(f"{where}: step_rule {unit.step_rule!r}, expected one of {STEP_RULES}")
+    if not unit.step_parameter:
+        return
+    if unit.step_rule == "any":
+        raise HomeoError(f"{where}: step_rule 'any' takes no step_parameter")
+    p = next((v for v in unit.variables if v.name == unit.step_parameter), None)
+    if p is None or p.causality != "parameter" or p.variability != "fixed" or p.type != "Float64" or p.shape:
+        raise HomeoError(f"{where}: step_parameter {unit.step_parameter!r}: expected a fixed scalar Float64 parameter")
+    if not (p.low > 0 and p.start == unit.step_size):
+        raise HomeoError(
+            f"{where}: step_parameter {p.name!r}: expected a range above 0 and start = step_size {unit.step_size!r}"
+        )

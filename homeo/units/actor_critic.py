@@ -41,7 +41,11 @@ EQUATIONS = {
     "propagate_mode": "flip where V(c_k) < 0 (0) or < mean V (1)",
     "seed": "SplitMix64 seed of W_A and the probe noise",
 }
-FIXED = ("x_low", "x_high", "width", "actor_init", "seed")
+# dt is fixed: it is the unit's communication step, which a master cannot change mid-run.
+FIXED = ("dt", "x_low", "x_high", "width", "actor_init", "seed")
+# Physical units of the parameters given in seconds (or per second).
+UNITS = {"dt": "s", "tau": "s", "kappa": "s", "tau_n": "s", "fit_tau": "s", "switch_hold": "s",
+         "eta_V": "1/s", "eta_A": "1/s"}
 
 
 def _parameter(p):
@@ -56,6 +60,7 @@ def _parameter(p):
         type="Int32" if p.integer else "Float64",
         low=p.low,
         high=high,
+        unit=UNITS.get(p.name, ""),
     )
 
 
@@ -64,15 +69,15 @@ def declare(name, n, m, grid):
     K = grid**n
     variables = (
         Variable(
-            "x", "input", "continuous", "sensor values x_t", shape=(n,), start=0.0, equation="Eq. 2: b(x_t)"
+            "x", "input", "discrete", "sensor values x_t", shape=(n,), start=0.0, equation="Eq. 2: b(x_t)"
         ),
         Variable(
-            "r", "input", "continuous", "reward r_t earned over (t − 1, t]", start=0.0, equation="Eq. 4"
+            "r", "input", "discrete", "reward r_t earned over (t − 1, t]", start=0.0, equation="Eq. 4"
         ),
         Variable(
             "y_teacher",
             "input",
-            "continuous",
+            "discrete",
             "pre-training: the driving controller's command y_{t−1} (ignored in RL)",
             shape=(m,),
             start=0.0,
@@ -81,7 +86,7 @@ def declare(name, n, m, grid):
         Variable(
             "y",
             "output",
-            "continuous",
+            "discrete",
             "motor commands u_t (RL: with probe noise; pre-training: u_max s(A(x_t)))",
             shape=(m,),
             equation="Eq. 1",
@@ -123,4 +128,6 @@ def declare(name, n, m, grid):
         "(homeo.actor_critic)",
         variables=variables,
         sizes={"n": n, "m": m, "grid": grid, "k": K},
+        # every rate is multiplied by dt: h = n·dt takes n model steps, the inputs held
+        step_parameter="dt",
     )

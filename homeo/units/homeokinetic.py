@@ -54,7 +54,7 @@ def declare(name, n, m):
         Variable(
             "x",
             "input",
-            "continuous",
+            "discrete",
             "sensor values x_t (robot order)",
             shape=(n,),
             start=0.0,
@@ -63,7 +63,7 @@ def declare(name, n, m):
         Variable(
             "y",
             "output",
-            "continuous",
+            "discrete",
             "motor commands y_t = tanh(C x_t + c), 0 before the first step",
             shape=(m,),
             equation="Eq. 6",
@@ -91,4 +91,6 @@ def declare(name, n, m):
         variables=variables,
         sizes={"n": n, "m": m},
         functions=(lambda: step_function(n, m),),
+        # the rule is per step: the first doStep's h is the model step, a later h a whole multiple of it
+        step_rule="substeps",
     )

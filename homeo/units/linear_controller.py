@@ -15,10 +15,10 @@ def declare(name="LinearController", n=12, m=12):
     law = "y = tanh(((1 − γ)P + γH)x)"
     variables = (
         Variable(
-            "x", "input", "continuous", "sensor values x_t (robot order)", shape=(n,), start=0.0, equation=law
+            "x", "input", "discrete", "sensor values x_t (robot order)", shape=(n,), start=0.0, equation=law
         ),
         Variable(
-            "y", "output", "continuous", "motor commands, 0 before the first step", shape=(m,), equation=law
+            "y", "output", "discrete", "motor commands, 0 before the first step", shape=(m,), equation=law
         ),
         Variable(
             "P",
@@ -56,4 +56,5 @@ def declare(name="LinearController", n=12, m=12):
         "matrix P into a learned one H (homeo.linear_controller)",
         variables=variables,
         sizes={"n": n, "m": m},
+        step_rule="any",  # memoryless: y depends on the last x only, whatever h is
     )

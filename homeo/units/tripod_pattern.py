@@ -22,12 +22,12 @@ TRIPOD_B = (1, 2, 5)
 def declare(name="TripodPattern"):
     """The tripod pattern generator following the controller port convention (12 in, 12 out)."""
     n = m = 2 * N_LEGS
-    phase = "φ = 2π·frequency·dt·k after k steps"
+    phase = "φ = 2π·frequency·dt·k after k model steps"
     variables = (
         Variable(
             "x",
             "input",
-            "continuous",
+            "discrete",
             "sensor values (ignored: the pattern is open loop)",
             shape=(n,),
             start=0.0,
@@ -36,7 +36,7 @@ def declare(name="TripodPattern"):
         Variable(
             "y",
             "output",
-            "continuous",
+            "discrete",
             "motor commands [lift0, swing0, …, lift5, swing5], 0 before the first step",
             shape=(m,),
             equation="lift_i = A_l s_i cos φ, swing_i = direction A_s s_i sin φ",
@@ -87,7 +87,8 @@ def declare(name="TripodPattern"):
             "dt",
             "parameter",
             "fixed",
-            "time per step used for the phase (independent of the master's h)",
+            "model step: the phase advances by 2π·frequency·dt per model step; doStep(t, h) takes h/dt "
+            "of them (h a whole multiple of dt)",
             start=0.01,
             low=1e-6,
             high=10.0,
@@ -105,4 +106,6 @@ def declare(name="TripodPattern"):
         "lift leading swing by a quarter period",
         variables=variables,
         sizes={"n": n, "m": m, "legs": N_LEGS},
+        step_rule="substeps",  # the phase is a step count: h/dt model steps per doStep give any h
+        step_parameter="dt",
     )
