@@ -223,19 +223,19 @@ def _learn_fmu(record, params, r):
         unit.close()
 
 
-def learn_variant(record, cfg):
+def learn_variant(record, cfg, r=None):
     """The variant's W̄ from a (virtual-leg) exploration record: returns (W̄, lag, per-lag table).
 
     With `cfg.lag` ≥ 0 that lag is used. With −1 every lag in `cfg.lag_candidates` is learned and
     the one whose H = g·W̄ᵀ/ρ has its leading-eigenvalue angle nearest `cfg.target_angle` is kept:
     the lag turns the exploration's rotation of ω per step into an angle ≈ ω(lag + servo delay),
     and 0.5–1.0 rad oscillates (docs/theory/correlation.md). The table maps each lag tried to
-    {"leading_angle", "W_bar"}.
+    {"leading_angle", "W_bar"}. `r` replaces the record's rewards (as in `learn`).
     """
     lags = (cfg.lag,) if cfg.lag >= 0 else tuple(cfg.lag_candidates)
     table = {}
     for lag in lags:
-        W_bar = learn(record, cfg, variant(lag)).W_bar
+        W_bar = learn(record, cfg, variant(lag), r=r).W_bar
         table[int(lag)] = {
             "leading_angle": leading_angle(closed_loop_matrix(W_bar, cfg.gain)),
             "W_bar": W_bar,
@@ -287,6 +287,14 @@ def measure(record, cfg, skip=None):
         **tripod_phase(record, skip),
         "upright": bool(np.min(record.up) > 0.0),
     }
+
+
+WALKS = 0.1  # m/s: a closed loop "walks" when its net forward speed exceeds this in magnitude
+
+
+def walk_verdict(v):
+    """'walks forward', 'walks backward' or 'does not walk' for a net forward speed v (m/s)."""
+    return "walks forward" if v > WALKS else ("walks backward" if v < -WALKS else "does not walk")
 
 
 def matrix_report(H, cfg, P=None):

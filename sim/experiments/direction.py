@@ -32,6 +32,7 @@ import numpy as np
 from homeo.correlation import leading_angle
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
+    WALKS,
     designed,
     learn,
     matrix_report,
@@ -86,7 +87,6 @@ CANDIDATES = (
     ("no_reward", "Eq. 13, no reward", "heading", {"reward_weighted": 0}, "W_bar"),
 )
 DEFAULT, PREVIOUS = "heading_rplus", "world_rplus"
-WALKS = 0.1  # m/s: a learned matrix "walks" when |net forward speed| exceeds this
 
 
 def learned_matrix(explore, r, cfg, options, which):

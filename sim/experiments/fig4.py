@@ -35,7 +35,8 @@ from sim.experiments.correlation import (
 
 
 def run(cfg):
-    """Run the four pipelines for `cfg.seed`; returns {"matrices": {...}, "summary": {...}}."""
+    """Run the four pipelines for `cfg.seed`; returns {"matrices": {...}, "summary": {...},
+    "records": {"virtual_leg": the variant's exploration}} (the notebook re-learns from it)."""
     st = streams(cfg.seed)
     P = designed(cfg)
     rec_P = run_designed(cfg, st["designed"], cfg.P_seconds)
@@ -63,7 +64,7 @@ def run(cfg):
         "W̄ 12-DoF homeokinesis, Eq. 14 as printed": W_pr,
         f"W̄ virtual leg, Eq. 14, lag {lag}": W_va,
     }
-    return {"matrices": matrices, "summary": summary}
+    return {"matrices": matrices, "summary": summary, "records": {"virtual_leg": rec_vl}}
 
 
 def plot(result, out_dir):
