@@ -22,7 +22,8 @@ def _demo(args):
     from sim.demo import demo, describe
 
     print("demo: the homeokinetic unit drives the hexapod from rest, sensor noise on", flush=True)
-    result = demo(out=args.out, duration=args.duration)
+    overrides = [f"seed={args.seed}"] if args.seed is not None else []
+    result = demo(out=args.out, duration=args.duration, overrides=overrides)
     print(describe(result))
     if args.story:
         from sim.experiments.story import story_beside
@@ -32,7 +33,7 @@ def _demo(args):
             "(20 simulated minutes, about a minute)",
             flush=True,
         )
-        print(story_beside(result.folder))
+        print(story_beside(result.folder, seed=args.seed or 0))
     return 0
 
 
@@ -202,6 +203,7 @@ def build_parser():
         action="store_true",
         help="then the whole story: exploration → learned gait matrix → walking (make demo)",
     )
+    p.add_argument("--seed", type=int, default=None, help="root seed of the run and of the story (default 0)")
     _progress_options(p)
     p.set_defaults(func=_demo)
 
@@ -285,16 +287,20 @@ def build_parser():
     _progress_options(p)
     p.set_defaults(func=_bench)
 
-    p = sub.add_parser("reproduce", help="reproduce a figure of the seed paper (fig2 … fig9)")
+    p = sub.add_parser(
+        "reproduce", help="reproduce a figure of the seed paper (fig2 … fig9) or the direction study"
+    )
     p.add_argument("figure", choices=["fig2", "fig3", *CORRELATION_FIGURES])
     p.add_argument("--fast", action="store_true", help="the short version (seconds, not minutes)")
     p.add_argument(
         "--seeds",
         type=int,
         metavar="N",
-        help="fig3: seeds per condition (default 10); fig8: seeds (default 6)",
+        help="fig3: seeds per condition (default 10); fig8: seeds (default 6); direction: seeds (default 10)",
     )
-    p.add_argument("--workers", type=int, default=2, metavar="W", help="fig3, fig8: local worker processes")
+    p.add_argument(
+        "--workers", type=int, default=2, metavar="W", help="fig3, fig8, direction: local worker processes"
+    )
     p.add_argument(
         "--scheduler", metavar="ADDRESS", help="fig3: run on a Dask scheduler, e.g. tcp://host:8786"
     )
@@ -303,7 +309,7 @@ def build_parser():
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="fig4–fig9: override an experiment setting, e.g. eps_W=1e-5 (repeatable)",
+        help="fig4–fig9, direction: override an experiment setting, e.g. eps_W=1e-5 (repeatable)",
     )
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
     _progress_options(p)

@@ -142,6 +142,10 @@ def test_demo_with_story_prints_both_folders(tmp_path, monkeypatch, capsys):
     out = capsys.readouterr().out
     assert "run folder:" in out and "story:" in out and "closed loop" in out
     assert len(list(tmp_path.glob("story/*/hexapod.gif"))) == 1
+    assert main(["demo", "--duration", "2", "--story", "--seed", "2", "--out", str(tmp_path / "s2")]) == 0
+    (story_summary,) = tmp_path.glob("s2/story/*_s2/summary.json")
+    assert json.loads(story_summary.read_text())["seed"] == 2
+    assert "rotation sense of H" in capsys.readouterr().out
 
 
 def test_same_config_same_figure_result():

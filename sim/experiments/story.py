@@ -2,8 +2,9 @@
 
 1. The 2 × 2 homeokinetic controller explores on the virtual leg (no reward) for
    `explore_seconds`; the 12-D sensors, motors and forward reward are recorded.
-2. The reward-weighted correlation (Eqs. 14–15, uncentred r⁺, the sensors lagged behind the
-   motors by the lag chosen from the data) turns the record into W̄ and H = g·W̄ᵀ/ρ(W̄).
+2. The reward-weighted correlation (Eqs. 14–15, uncentred r⁺ of the forward displacement along
+   the trunk's heading, the sensors lagged behind the motors by the lag chosen from the data)
+   turns the record into W̄ and H = g·W̄ᵀ/ρ(W̄).
 3. The hexapod runs in closed loop y = tanh(Hx) for `walk_seconds`, from rest.
 
 The folder gets story.png (W̄, and the trunk's forward position during exploration and walking),
@@ -25,6 +26,7 @@ from sim.experiments.correlation import (
     measure,
     run_virtual_leg,
     streams,
+    walk_verdict,
 )
 from sim.rollout import rollout
 
@@ -88,7 +90,8 @@ def _plot(explore, walk, W_bar, s, path):
     ax[2].set(
         xlabel="time (s)",
         ylabel="trunk x (m)",
-        title=f"3. closed loop y = tanh(Hx): {s['walk']['mean_speed']:+.2f} m/s",
+        title=f"3. closed loop y = tanh(Hx) {walk_verdict(s['walk']['mean_speed'])}: "
+        f"{s['walk']['mean_speed']:+.2f} m/s",
     )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -103,7 +106,8 @@ def describe_story(summary, folder):
             f"story: {summary['explore_seconds']:g} s of virtual-leg homeokinesis (net "
             f"{summary['exploration']['mean_speed']:+.2f} m/s) → reward-weighted W̄ (lag {summary['lag']}, "
             f"∠λ₁ {summary['H']['leading_angle']:.2f} rad, tripod signs {summary['H']['tripod_agreement']:.0%}) "
-            f"→ closed loop {w['mean_speed']:+.2f} m/s [{w['ci95'][0]:+.2f}, {w['ci95'][1]:+.2f}], "
+            f"→ closed loop {walk_verdict(w['mean_speed'])} at {w['mean_speed']:+.2f} m/s "
+            f"[{w['ci95'][0]:+.2f}, {w['ci95'][1]:+.2f}] (rotation sense of H {summary['H']['rotation_sense']:+.2f}), "
             f"FR–FL foot correlation {w['corr_FR_FL']:+.2f}",
             f"  folder {Path(folder).resolve()}: story.png, hexapod.gif, summary.json",
         ]
