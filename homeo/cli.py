@@ -144,7 +144,7 @@ def _ssp_export(args):
 def _fmu_check(args):
     from homeo.fmu.check import check_all
 
-    verdicts = check_all(args.paths)
+    verdicts = check_all(args.paths, ports=args.ports)
     for v in verdicts:
         print(v.line())
     return 0 if all(v.ok for v in verdicts) else 1
@@ -260,6 +260,11 @@ def build_parser():
     q.set_defaults(func=_fmu_build)
     q = fmu.add_parser("check", help="validate units, test determinism and FMU state round trips")
     q.add_argument("paths", nargs="+", metavar="PATH", help=".fmu files")
+    q.add_argument(
+        "--ports",
+        action="store_true",
+        help="also check the port convention (x inputs, y outputs, reward r) when an FMU does not claim it",
+    )
     q.set_defaults(func=_fmu_check)
     q = fmu.add_parser("docs", help="rewrite the unit tables of docs/fmu_reference.md from the declarations")
     q.set_defaults(func=_fmu_docs)

@@ -241,7 +241,9 @@ def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
 
 
 def run_environment(config, folder=None, progress=None, where="environment.toml", resume=None):
-    """Run the resolved `config`; write the run folder `folder` (a Path, or None for no files).
+    """Run the resolved `config`; write the run folder `folder` (a Path, a function that makes and
+    returns it — called only once the units and the master accepted the configuration, so that a
+    refused FMU leaves nothing behind — or None for no files).
 
     Returns a RunResult. If the run stops early (an exception, Ctrl-C), what was computed is kept:
     the rows streamed so far stay in timeseries.csv and summary.json is written with
@@ -257,7 +259,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
     out = config["output"]
-    want_gif = folder is not None and out["gif"]
+    want_gif = folder is not None and out["gif"]  # a function counts: it will make the folder
     frame_every = max(1, math.ceil(steps / out["gif_frames"])) if want_gif else 0
     gif_size = (out["gif_width"], out["gif_width"] * 3 // 4)
 
@@ -273,6 +275,8 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             noise_std=config["robot"]["sensor_noise"],
             noise_rng=np.random.default_rng(noise_ss),
         )
+        if callable(folder):  # everything is accepted: now the run folder may exist
+            folder = folder()
         k0 = 0
         frames = []
         if resume is not None:
@@ -365,7 +369,9 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 summary["error"] = str(error) or type(error).__name__
             if folder is not None:
                 (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-                if error is not None:
+                if error is None:  # a resumed run that completes: the interruption is history
+                    (folder / "error.txt").unlink(missing_ok=True)
+                else:
                     (folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
                     if learned:  # the learned matrices as they were when the run stopped
                         np.savez(
@@ -445,20 +451,27 @@ def run(config, out=None, progress=None, where="environment.toml", on_start=None
     """`homeo run`: make a new run folder under `out` (or output.dir), run, return the RunResult.
 
     `on_start(folder)` is called once the folder exists (the CLI prints it, so that a user who
-    stops the run knows where its rows are)."""
+    stops the run knows where its rows are). The folder is made only after the units were accepted:
+    a refused FMU or parameter leaves nothing behind."""
+
+    def make_folder():
+        folder = new_run_folder(config, out)
+        if on_start is not None:
+            on_start(folder)
+        return folder
+
     if "world" in config:  # refuse a plant world (its ports, the units' sizes) before any folder exists
         from sim.plant import check_world
 
         check_world(config, where)
-    folder = new_run_folder(config, out)
-    if on_start is not None:
-        on_start(folder)
-    try:
-        return run_environment(config, folder, progress=progress, where=where)
-    except HomeoError:
-        if not any(folder.iterdir()):  # refused before anything was written: leave no empty folder
-            folder.rmdir()
-        raise
+        folder = make_folder()
+        try:
+            return run_environment(config, folder, progress=progress, where=where)
+        except HomeoError:
+            if not any(folder.iterdir()):  # refused before anything was written: leave no empty folder
+                folder.rmdir()
+            raise
+    return run_environment(config, make_folder, progress=progress, where=where)
 
 
 def check_config_units(config, where="environment.toml"):

@@ -331,6 +331,11 @@ class FmuUnit:
         status = self._step_f(self._c, t, h, *self._step_tail)
         if status > 1:
             self._failed(2, status)
+        if self.fmi3 and self._terminate.value:  # the unit asks to end the simulation here
+            raise HomeoError(
+                f"{self.path}: unit {self.name!r} asked to end the simulation at t = {t + h:.17g} "
+                "(fmi3DoStep returned terminateSimulation = true)"
+            )
         if self.y is not None:
             status = self._get_f(*self.y.args)
             if status > 1:

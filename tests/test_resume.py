@@ -96,6 +96,7 @@ def test_fmi3_unit_resumes_bit_identically(tmp_path, monkeypatch):
 def test_resume_is_bit_identical_to_the_uninterrupted_run(tmp_path, monkeypatch, uninterrupted, physics):
     folder = tmp_path / "run"
     interrupted_run(folder, monkeypatch)
+    assert (folder / "error.txt").exists()  # the interruption, until the run completes
     if physics == "replay":
         result = resume_run(folder, progress=False)
     else:
@@ -109,6 +110,8 @@ def test_resume_is_bit_identical_to_the_uninterrupted_run(tmp_path, monkeypatch,
     for k in a.files:
         np.testing.assert_array_equal(a[k], b[k])
     assert not (folder / "checkpoint").exists()  # used up
+    assert not (folder / "error.txt").exists()  # complete: no error left behind
+    assert "error" not in json.loads((folder / "summary.json").read_text())
 
 
 def test_resumed_gif_frames_equal_the_uninterrupted_ones(tmp_path, monkeypatch):

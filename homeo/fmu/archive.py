@@ -59,6 +59,8 @@ class FmuInfo:
     can_serialize_state: bool
     sha256: str
     variables: dict = field(default_factory=dict, repr=False)  # name -> (value reference, causality)
+    port_role: str | None = None  # the role the FMU claims in its port-convention annotation
+    port_problems: tuple = ()  # why its variables do not follow the port convention (empty: they do)
 
 
 def _fail(path, message):
@@ -252,13 +254,29 @@ def _ports(path, version, variables):
     n, x_refs = array("x", "input")
     m, y_refs = array("y", "output")
     r_ref = None
-    if "r" in variables:
+    if "r" in variables and variables["r"][1] == "input":  # r of another causality is no port
         vr, c, kind, dims = variables["r"]
-        if c != "input" or kind not in real or dims:
-            missing.append(f"r as a scalar {real[0]} input (it is a {kind} {c})")
+        if kind not in real or dims:
+            missing.append(f"r as a scalar {real[0]} input (it is a {kind} input)")
         else:
             r_ref = vr
     return n, m, x_refs, y_refs, r_ref, missing
+
+
+def _claimed_role(root, version):
+    """The role ('controller', 'observer') an FMU claims with the port-convention annotation, or None.
+
+    FMI 2.0: <VendorAnnotations><Tool name="homeo"><PortConvention role=…/>; FMI 3.0:
+    <Annotations><Annotation type="homeo"><PortConvention role=…/> (docs/fmu_reference.md)."""
+    if version == "2.0":
+        tools = root.findall("VendorAnnotations/Tool[@name='homeo']")
+    else:
+        tools = root.findall("Annotations/Annotation[@type='homeo']")
+    for tool in tools:
+        claim = tool.find("PortConvention")
+        if claim is not None:
+            return claim.get("role", "controller")
+    return None
 
 
 def _describe_ports(variables):
@@ -359,6 +377,8 @@ def inspect_fmu(path, require_ports=True):
         can_serialize_state=(cs.get("canSerializeFMUstate") or cs.get("canSerializeFMUState")) == "true",
         sha256=_sha256(path),
         variables={k: (v[0], v[1]) for k, v in variables.items()},
+        port_role=_claimed_role(root, version),
+        port_problems=tuple(missing),
     )
 
 

@@ -1,11 +1,24 @@
-"""`homeo fmu check`: is this unit fit to hand to an importer? One verdict line per unit.
+"""`homeo fmu check`: is this co-simulation FMU fit to hand to an importer? One verdict line per file.
 
-Checks, in order (the first failure stops that unit): the archive and its modelDescription.xml
-(`homeo.fmu.archive.inspect_fmu`: safe entries, a binary for this platform), `fmpy validate`,
-`fmutool -check` (fmu-manipulation-toolbox), a determinism rollout (two instances, every Float64
-input driven by the same sequence, bit-identical Float64 outputs), and an FMU state round trip (save,
-run on, restore, rerun: bit-identical; the same through serialized bytes) when the unit declares
-it can. Any co-simulation unit can be checked, not only those following the port convention.
+Any co-simulation FMU (FMI 2.0 or 3.0) can be checked, homeo's units and anyone else's. The checks,
+in order (the first failure stops that file):
+
+1. archive: the zip and its modelDescription.xml (`homeo.fmu.archive`: safe entries, a binary for
+   this platform, a CoSimulation interface);
+2. fmpy validate (the schema and FMPy's rules);
+3. fmutool -check (fmu-manipulation-toolbox);
+4. lifecycle: instantiate, initialise, `steps` doSteps of the default experiment's step size with
+   the default inputs (nothing set), terminate, free; every Float64 output finite;
+5. determinism: two instances, every Float64 input driven by the same sequence (clipped to its
+   min/max), bit-identical Float64 outputs;
+6. state round trip (only when the FMU declares canGetAndSetFMUState; through serialized bytes too
+   when it declares canSerializeFMUState): save, run on, restore, rerun: bit-identical;
+7. ports: the port convention (x inputs, y outputs, optional reward r) — only when the FMU claims it
+   (the homeo annotation, docs/fmu_reference.md) or the caller asks (`--ports`).
+
+The verdict line names the checks that passed and those that did not apply, and why.
+An FMU that asks to stop (FMI 3.0: doStep's terminateSimulation; FMI 2.0: fmi2Discard with the
+status fmi2Terminated) ends a rollout early; the line says at which step.
 """
 
 import subprocess
@@ -19,29 +32,31 @@ import numpy as np
 from homeo.errors import HomeoError
 
 ROLLOUT_STEPS = 200
+DEFAULT_STEP = 0.01  # when the FMU's DefaultExperiment gives no step size
+_FLOATS = ("Real", "Float64")
 
 
 @dataclass
 class Verdict:
-    """The outcome for one unit: `ok`, the checks passed, and the reason it failed."""
+    """The outcome for one file: `ok`, the checks passed, those not applied, and why it failed."""
 
     path: Path
     ok: bool
     passed: list = field(default_factory=list)
     problem: str = ""
     label: str = ""
+    not_applied: list = field(default_factory=list)
 
     def line(self):
-        """One line: ok/FAILED, the file, the unit and the checks (or the reason)."""
+        """One line: ok/FAILED, the file, the unit, the checks passed (or the reason), those not applied."""
         head = f"{'ok    ' if self.ok else 'FAILED'} {self.path}"
         if self.label:
             head += f" ({self.label})"
         body = ", ".join(self.passed)
-        return (
-            f"{head}: {body}"
-            if self.ok
-            else f"{head}: {self.problem}" + (f" [passed: {body}]" if body else "")
-        )
+        skipped = f"; not applied: {', '.join(self.not_applied)}" if self.not_applied else ""
+        if self.ok:
+            return f"{head}: {body}{skipped}"
+        return f"{head}: {self.problem}" + (f" [passed: {body}]" if body else "")
 
 
 def test_inputs(n, steps):
@@ -52,6 +67,7 @@ def test_inputs(n, steps):
 
 
 def _fmutool(path):
+    """None if fmutool -check finds nothing, else its first error or warning line."""
     exe = Path(sys.executable).with_name("fmutool")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "fmu_manipulation_toolbox.cli.fmutool"]
     r = subprocess.run(cmd + ["-input", str(path), "-check"], capture_output=True, text=True, timeout=120)
@@ -62,91 +78,261 @@ def _fmutool(path):
     return None
 
 
-class _Driver:
-    """Drives every Float64 (FMI 2.0: Real) input of a unit and reads every such output."""
+def _size(v):
+    """Number of scalar values of a variable (FMPy resolves arrays sized by structural parameters)."""
+    return int(np.prod(v.shape)) if getattr(v, "shape", None) else 1
+
+
+class StepFailed(Exception):
+    """A call into the FMU failed: the message names the call, the step and the FMU's reason."""
+
+
+class _Instance:
+    """One initialised instance of any co-simulation FMU, driven through FMPy's FMI calls.
+
+    Reads every Float64 (FMI 2.0: Real) output; `step(u)` sets every Float64 input (u: their values
+    in declaration order, or None for the defaults) and takes one doStep of h."""
 
     def __init__(self, folder, md):
-        from homeo.fmu.run import Session
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
 
-        self.s = Session(None, unzipdir=folder, model_description=md)
-        floats = ("Real", "Float64")
+        self.version = int(md.fmiVersion[0])
+        self.fmi = f"fmi{self.version}"
+        ex = md.defaultExperiment
+        self.t0 = float(ex.startTime) if ex is not None and ex.startTime is not None else 0.0
+        self.h = float(ex.stepSize) if ex is not None and ex.stepSize else DEFAULT_STEP
+        self.k, self.terminated_at = 0, None
+        ins = [v for v in md.modelVariables if v.causality == "input" and v.type in _FLOATS]
+        outs = [v for v in md.modelVariables if v.causality == "output" and v.type in _FLOATS]
+        self.in_refs, self.n_in = [v.valueReference for v in ins], sum(_size(v) for v in ins)
+        self.out_refs, self.n_out = [v.valueReference for v in outs], sum(_size(v) for v in outs)
+        self.low = np.concatenate([[_bound(v.min, -np.inf)] * _size(v) for v in ins]) if ins else np.zeros(0)
+        self.high = np.concatenate([[_bound(v.max, np.inf)] * _size(v) for v in ins]) if ins else np.zeros(0)
+        token = md.guid if self.version == 2 else md.instantiationToken
+        cls = FMU2Slave if self.version == 2 else FMU3Slave
+        self.fmu = cls(
+            guid=token,
+            unzipDirectory=folder,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="check",
+        )
+        self.messages = []
+        log = lambda status, category, text: self.messages.append(text)  # noqa: E731
+        self._live = False
+        self._call("instantiate", self._instantiate, log)
+        self._live = True
+        if self.version == 2:
+            self._call("fmi2SetupExperiment", self.fmu.setupExperiment, startTime=self.t0)
+            self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        else:
+            self._call("fmi3EnterInitializationMode", self.fmu.enterInitializationMode, startTime=self.t0)
+        self._call(f"{self.fmi}ExitInitializationMode", self.fmu.exitInitializationMode)
 
-        def size(v):
-            return int(np.prod([int(d.start) for d in v.dimensions])) if getattr(v, "dimensions", None) else 1
+    def _instantiate(self, log):
+        from homeo.fmu.run import _fmi2_callbacks, _fmi3_logger
 
-        ins = [v for v in md.modelVariables if v.causality == "input" and v.type in floats]
-        outs = [v for v in md.modelVariables if v.causality == "output" and v.type in floats]
-        self.in_refs, self.n_in = [v.valueReference for v in ins], sum(size(v) for v in ins)
-        self.out_refs, self.n_out = [v.valueReference for v in outs], sum(size(v) for v in outs)
+        if self.version == 2:
+            self._callbacks = _fmi2_callbacks(log)
+            self.fmu.instantiate(callbacks=self._callbacks)
+        else:
+            self.fmu.instantiate(logMessage=_fmi3_logger(log))
 
-    def step(self, u):
-        f, s = self.s.fmu, self.s
-        if self.in_refs:
-            (f.setReal(self.in_refs, list(u)) if s.version == 2 else f.setFloat64(self.in_refs, list(u)))
-        f.doStep(currentCommunicationPoint=s.t0 + s.k * s.h, communicationStepSize=s.h)
-        s.k += 1
+    def _call(self, name, function, *args, **kwargs):
+        """Call an FMI function; a failure becomes StepFailed naming it and the FMU's last message."""
+        try:
+            return function(*args, **kwargs)
+        except Exception as e:
+            reason = self.messages[-1] if self.messages else str(e) or type(e).__name__
+            where = (
+                f" at step {self.k} (t = {self.t0 + self.k * self.h:.17g})" if name.endswith("DoStep") else ""
+            )
+            raise StepFailed(f"{name}{where} failed: {reason}") from None
+
+    def step(self, u=None):
+        """Set the Float64 inputs to u (unless None), take doStep(t_k, h), return the Float64 outputs."""
+        f, t = self.fmu, self.t0 + self.k * self.h
+        if u is not None and self.in_refs:
+            u = np.clip(u, self.low, self.high)
+            if self.version == 2:
+                self._call("fmi2SetReal", f.setReal, self.in_refs, list(u))
+            else:
+                self._call("fmi3SetFloat64", f.setFloat64, self.in_refs, list(u))
+        if self.version == 2:
+            self._step2(t)
+        else:
+            result = self._call(
+                "fmi3DoStep", f.doStep, currentCommunicationPoint=t, communicationStepSize=self.h
+            )
+            if result[1]:  # terminateSimulation
+                self.terminated_at = self.k + 1
+        self.k += 1
+        return self.outputs()
+
+    def _step2(self, t):
+        """FMI 2.0 doStep; fmi2Discard with the status fmi2Terminated is the FMU asking to stop."""
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=self.h)
+        except FMICallException as e:
+            if e.status == 2 and self._call("fmi2GetBooleanStatus", self.fmu.getBooleanStatus, 3):
+                self.terminated_at = self.k + 1  # 3 = fmi2Terminated
+                return
+            self._call("fmi2DoStep", _raise, e)
+
+    def outputs(self):
+        """Every Float64 output, as one array."""
         if not self.out_refs:
             return np.zeros(0)
-        return np.array(
-            f.getReal(self.out_refs) if s.version == 2 else f.getFloat64(self.out_refs, self.n_out)
-        )
+        if self.version == 2:
+            return np.array(self._call("fmi2GetReal", self.fmu.getReal, self.out_refs))
+        return np.array(self._call("fmi3GetFloat64", self.fmu.getFloat64, self.out_refs, self.n_out))
 
     def get_state(self):
-        f = self.s.fmu
-        return f.getFMUstate() if self.s.version == 2 else f.getFMUState()
+        f = self.fmu
+        return self._call(f"{self.fmi}GetFMUState", f.getFMUstate if self.version == 2 else f.getFMUState)
 
     def set_state(self, state):
-        f = self.s.fmu
-        f.setFMUstate(state) if self.s.version == 2 else f.setFMUState(state)
-
-    def free_state(self, state):
-        f = self.s.fmu
-        f.freeFMUstate(state) if self.s.version == 2 else f.freeFMUState(state)
+        f = self.fmu
+        self._call(f"{self.fmi}SetFMUState", f.setFMUstate if self.version == 2 else f.setFMUState, state)
 
     def reserialize(self, state):
         """The state through bytes: serialize, free, deserialize."""
-        f = self.s.fmu
-        if self.s.version == 2:
-            raw = f.serializeFMUstate(state)
+        f = self.fmu
+        if self.version == 2:
+            raw = self._call("fmi2SerializeFMUstate", f.serializeFMUstate, state)
             f.freeFMUstate(state)
-            return f.deSerializeFMUstate(raw)
-        raw = f.serializeFMUState(state)
+            return self._call("fmi2DeSerializeFMUstate", f.deSerializeFMUstate, raw)
+        raw = self._call("fmi3SerializeFMUState", f.serializeFMUState, state)
         f.freeFMUState(state)
-        return f.deserializeFMUState(raw)
+        return self._call("fmi3DeserializeFMUState", f.deserializeFMUState, raw)
+
+    def free_state(self, state):
+        f = self.fmu
+        f.freeFMUstate(state) if self.version == 2 else f.freeFMUState(state)
+
+    def close(self, strict=False):
+        """Terminate (checked when `strict`) and free the instance."""
+        if not self._live:
+            return
+        self._live = False
+        try:
+            self._call(f"{self.fmi}Terminate", self.fmu.terminate)
+        except StepFailed:
+            if strict:
+                raise
+        finally:
+            self.fmu.freeInstance()
 
 
-def _rollout(folder, md, steps):
-    d = _Driver(folder, md)
+def _raise(e):
+    raise e
+
+
+def _bound(value, default):
+    return float(value) if value is not None else default
+
+
+def _rollout(folder, md, steps, driven):
+    """Outputs of one instance over `steps` doSteps (fewer if the FMU asks to terminate), and the
+    step at which it asked (or None). Inputs: the test sequence when `driven`, else the defaults."""
+    d = _Instance(folder, md)
     try:
-        us = test_inputs(d.n_in, steps)
-        return np.array([d.step(u) for u in us])
+        us = test_inputs(d.n_in, steps) if driven else [None] * steps
+        rows = []
+        for u in us:
+            rows.append(d.step(u))
+            if d.terminated_at is not None:
+                break
+        d.close(strict=True)
+        return np.array(rows), d.terminated_at, d.h
     finally:
-        d.s.close()
+        d.close()
 
 
 def _state_round_trip(folder, md, steps, serialize):
-    d = _Driver(folder, md)
+    """Whether save, run on, restore (through bytes when `serialize`), rerun gives the same outputs."""
+    d = _Instance(folder, md)
     try:
         us = test_inputs(d.n_in, steps)
         half = steps // 2
         for u in us[:half]:
             d.step(u)
         state = d.get_state()
-        k = d.s.k
+        k = d.k
         first = np.array([d.step(u) for u in us[half:]])
         if serialize:
             state = d.reserialize(state)
         d.set_state(state)
-        d.s.k = k
+        d.k = k
         second = np.array([d.step(u) for u in us[half:]])
         d.free_state(state)
         return np.array_equal(first, second)
     finally:
-        d.s.close()
+        d.close()
 
 
-def check_fmu(path, steps=ROLLOUT_STEPS):
-    """Run every check on the unit at `path`; returns a `Verdict` (never raises for a bad unit)."""
+def _port_problem(info, asked):
+    """Why the FMU does not follow the port convention it claims (or is asked for), or None."""
+    role = info.port_role or "controller"
+    problems = [p for p in info.port_problems if role == "controller" or "output" not in p]
+    if problems:
+        why = "claims the port convention" if info.port_role else "checked with --ports"
+        return f"ports ({why}, role {role}): missing {'; '.join(problems)}"
+    return None
+
+
+def _check_ports(v, info, ports):
+    """Add the port check to the verdict `v` when it applies; returns False if it failed."""
+    if not (info.port_role or ports):
+        v.not_applied.append("ports (the FMU does not claim the port convention; --ports checks them)")
+        return True
+    why = _port_problem(info, ports)
+    if why:
+        v.problem = why
+        return False
+    reward = ", reward r" if info.r_ref is not None else ""
+    role = info.port_role or "controller"
+    v.passed.append(f"ports ({role}, {info.n_inputs} → {info.n_outputs}{reward})")
+    return True
+
+
+def _check_runs(v, tmp, md, steps):
+    """Lifecycle, determinism and state round trip into the verdict `v`; returns False if one failed."""
+    a, stop, h = _rollout(tmp, md, steps, driven=False)
+    if not np.all(np.isfinite(a)):
+        v.problem = "lifecycle: a Float64 output is not finite with the default inputs"
+        return False
+    done = f"{len(a)} steps of h = {h:g}" + (f", stop requested at step {stop}" if stop else "")
+    v.passed.append(f"lifecycle ({done})")
+    (a, _, _), (b, _, _) = _rollout(tmp, md, steps, driven=True), _rollout(tmp, md, steps, driven=True)
+    if not (np.array_equal(a, b) and np.all(np.isfinite(a))):
+        v.problem = "determinism: two instances with the same inputs differ or give non-finite outputs"
+        return False
+    v.passed.append("determinism")
+    # Capabilities as FMPy reads them (it knows both spellings, FMUstate / FMUState).
+    if not md.coSimulation.canGetAndSetFMUstate:
+        v.not_applied.append("state round trip (canGetAndSetFMUState is false)")
+        return True
+    if stop is not None:
+        v.not_applied.append("state round trip (the FMU terminates the rollout)")
+        return True
+    serialize = bool(md.coSimulation.canSerializeFMUstate)
+    if not _state_round_trip(tmp, md, steps, serialize=False):
+        v.problem = "state round trip: the rerun after setFMUState differs"
+        return False
+    if serialize and not _state_round_trip(tmp, md, steps, serialize=True):
+        v.problem = "state round trip: the rerun after deserializing the state differs"
+        return False
+    v.passed.append("state round trip" + (" (serialized too)" if serialize else ""))
+    return True
+
+
+def check_fmu(path, steps=ROLLOUT_STEPS, ports=False):
+    """Run every check on the FMU at `path`; returns a `Verdict` (never raises for a bad FMU).
+
+    `ports`: check the port convention even when the FMU does not claim it."""
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
@@ -170,36 +356,23 @@ def check_fmu(path, steps=ROLLOUT_STEPS):
                 return v
             v.passed.append("fmutool -check")
             md = read_model_description(tmp)
-            a, b = _rollout(tmp, md, steps), _rollout(tmp, md, steps)
-            if not (np.array_equal(a, b) and np.all(np.isfinite(a))):
-                v.problem = (
-                    "determinism: two instances with the same inputs differ or give non-finite outputs"
-                )
+            if not _check_runs(v, tmp, md, steps) or not _check_ports(v, info, ports):
                 return v
-            v.passed.append(f"determinism ({steps} steps)")
-            # Capabilities as FMPy reads them (it knows both spellings, FMUstate / FMUState).
-            can_state = bool(md.coSimulation.canGetAndSetFMUstate)
-            can_serialize = bool(md.coSimulation.canSerializeFMUstate)
-            if can_state:
-                if not _state_round_trip(tmp, md, steps, serialize=False):
-                    v.problem = "state round trip: the rerun after setFMUState differs"
-                    return v
-                if can_serialize and not _state_round_trip(tmp, md, steps, serialize=True):
-                    v.problem = "state round trip: the rerun after deserializing the state differs"
-                    return v
-                v.passed.append("state round trip" + (" (serialized too)" if can_serialize else ""))
+    except StepFailed as e:
+        v.problem = str(e)
+        return v
     except HomeoError as e:
         v.problem = str(e)
         return v
-    except Exception as e:  # an importer's exception about this unit is the verdict, not a crash
-        v.problem = f"{type(e).__name__}: {e}"
+    except Exception as e:  # an importer's exception about this FMU is the verdict, not a crash
+        v.problem = f"{type(e).__name__}: {e}".splitlines()[0]
         return v
     v.ok = True
     return v
 
 
-def check_all(paths, steps=ROLLOUT_STEPS):
+def check_all(paths, steps=ROLLOUT_STEPS, ports=False):
     """Check every path; returns the list of `Verdict`s."""
     if not paths:
         raise HomeoError("fmu check: expected at least one .fmu file")
-    return [check_fmu(p, steps) for p in paths]
+    return [check_fmu(p, steps, ports=ports) for p in paths]

@@ -43,8 +43,10 @@ def step_rule_text(unit):
     if unit.step_rule == "any":
         return "any h (the outputs do not depend on h)."
     step = f"`{unit.step_parameter}`" if unit.step_parameter else "the h of the first doStep"
-    return (f"a whole multiple of the model step, {step}: doStep(t, h) takes h / model step model steps "
-            "with the inputs held; another h is refused.")
+    return (
+        f"a whole multiple of the model step, {step}: doStep(t, h) takes h / model step model steps "
+        "with the inputs held; another h is refused."
+    )
 
 
 def unit_table(unit):

@@ -140,8 +140,13 @@ def _model_description_2(unit, source_files, token):
     out.append(f'  <DefaultExperiment startTime="0" stepSize="{unit.step_size!r}"/>')
     claim = _port_claim(unit)
     if claim:
-        out += ["  <VendorAnnotations>", '    <Tool name="homeo">', f"      {claim}", "    </Tool>",
-                "  </VendorAnnotations>"]
+        out += [
+            "  <VendorAnnotations>",
+            '    <Tool name="homeo">',
+            f"      {claim}",
+            "    </Tool>",
+            "  </VendorAnnotations>",
+        ]
     # No `time` variable: it is optional in FMI 2.0, and the FMI Library (libcosim) refuses an
     # independent variable without a start value, which FMI 2.0 forbids it to have.
     out.append("  <ModelVariables>")
@@ -226,8 +231,13 @@ def _model_description_3(unit, token):
     out.append("  </ModelStructure>")
     claim = _port_claim(unit)
     if claim:
-        out += ["  <Annotations>", '    <Annotation type="homeo">', f"      {claim}", "    </Annotation>",
-                "  </Annotations>"]
+        out += [
+            "  <Annotations>",
+            '    <Annotation type="homeo">',
+            f"      {claim}",
+            "    </Annotation>",
+            "  </Annotations>",
+        ]
     out.append("</fmiModelDescription>")
     return "\n".join(out) + "\n"
 
@@ -264,8 +274,10 @@ def config_header(unit, function_sizes, token=TOKEN_PLACEHOLDER):
         f"#define UNIT_STEP_RULE UNIT_STEP_{unit.step_rule.upper()}",
     ]
     if unit.step_parameter:
-        out += [f"#define UNIT_STEP_PARAMETER {unit.step_parameter}",
-                f'#define UNIT_STEP_PARAMETER_STRING "{unit.step_parameter}"']
+        out += [
+            f"#define UNIT_STEP_PARAMETER {unit.step_parameter}",
+            f'#define UNIT_STEP_PARAMETER_STRING "{unit.step_parameter}"',
+        ]
     out += [f"#define UNIT_{k.upper()} {int(v)}" for k, v in sorted(unit.sizes.items())]
     for name, sizes in sorted(function_sizes.items()):
         for what, size in zip(("SZ_ARG", "SZ_RES", "SZ_IW", "SZ_W"), sizes):

@@ -90,8 +90,9 @@ class Session:
             reason = self.messages[-1][2] if self.messages else "no reason logged"
             raise HomeoError(f"{self.md.modelName}: instantiate refused: {reason}") from None
         self.h, self.t0, self.k = h, t0, 0
-        self.x_refs, self.n_x = self.refs("x")
-        self.y_refs, self.n_y = self.refs("y")
+        # the ports x, y of the port convention, when the unit has them
+        self.x_refs, self.n_x = self.refs("x") if self.has("x") else ([], 0)
+        self.y_refs, self.n_y = self.refs("y") if self.has("y") else ([], 0)
         if self.version == 2:
             self.fmu.setupExperiment(startTime=t0)
             self.fmu.enterInitializationMode()
@@ -101,13 +102,17 @@ class Session:
             self.set(name, value)
         self.fmu.exitInitializationMode()
 
+    def has(self, name):
+        """Whether the unit has a variable `name` (FMI 2.0: or its elements `name[1]`, …)."""
+        return name in self.vars or any(v.startswith(name + "[") for v in self.vars)
+
     def refs(self, name):
         """Value references of variable `name` (its elements for FMI 2.0) and its element count."""
         if self.version == 3:
             v = self.vars.get(name)
             if v is None:
                 raise HomeoError(f"{self.md.modelName}: no variable {name!r}")
-            count = int(np.prod([int(d.start) for d in v.dimensions])) if v.dimensions else 1
+            count = int(np.prod(v.shape)) if v.shape else 1  # FMPy resolves structural parameters
             return [v.valueReference], count
         if name in self.vars:
             return [self.vars[name].valueReference], 1

@@ -166,7 +166,9 @@ def _check_step(unit):
         raise HomeoError(f"{where}: step_rule 'any' takes no step_parameter")
     p = next((v for v in unit.variables if v.name == unit.step_parameter), None)
     if p is None or p.causality != "parameter" or p.variability != "fixed" or p.type != "Float64" or p.shape:
-        raise HomeoError(f"{where}: step_parameter {unit.step_parameter!r}: expected a fixed scalar Float64 parameter")
+        raise HomeoError(
+            f"{where}: step_parameter {unit.step_parameter!r}: expected a fixed scalar Float64 parameter"
+        )
     if not (p.low > 0 and p.start == unit.step_size):
         raise HomeoError(
             f"{where}: step_parameter {p.name!r}: expected a range above 0 and start = step_size {unit.step_size!r}"

@@ -44,8 +44,16 @@ EQUATIONS = {
 # dt is fixed: it is the unit's communication step, which a master cannot change mid-run.
 FIXED = ("dt", "x_low", "x_high", "width", "actor_init", "seed")
 # Physical units of the parameters given in seconds (or per second).
-UNITS = {"dt": "s", "tau": "s", "kappa": "s", "tau_n": "s", "fit_tau": "s", "switch_hold": "s",
-         "eta_V": "1/s", "eta_A": "1/s"}
+UNITS = {
+    "dt": "s",
+    "tau": "s",
+    "kappa": "s",
+    "tau_n": "s",
+    "fit_tau": "s",
+    "switch_hold": "s",
+    "eta_V": "1/s",
+    "eta_A": "1/s",
+}
 
 
 def _parameter(p):
@@ -69,15 +77,15 @@ def declare(name, n, m, grid):
     K = grid**n
     variables = (
         Variable(
-            "x", "input", "discrete", "sensor values x_t", shape=(n,), start=0.0, equation="Eq. 2: b(x_t)"
+            "x", "input", "continuous", "sensor values x_t", shape=(n,), start=0.0, equation="Eq. 2: b(x_t)"
         ),
         Variable(
-            "r", "input", "discrete", "reward r_t earned over (t − 1, t]", start=0.0, equation="Eq. 4"
+            "r", "input", "continuous", "reward r_t earned over (t − 1, t]", start=0.0, equation="Eq. 4"
         ),
         Variable(
             "y_teacher",
             "input",
-            "discrete",
+            "continuous",
             "pre-training: the driving controller's command y_{t−1} (ignored in RL)",
             shape=(m,),
             start=0.0,

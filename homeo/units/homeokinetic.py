@@ -54,7 +54,7 @@ def declare(name, n, m):
         Variable(
             "x",
             "input",
-            "discrete",
+            "continuous",
             "sensor values x_t (robot order)",
             shape=(n,),
             start=0.0,

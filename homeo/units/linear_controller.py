@@ -15,7 +15,7 @@ def declare(name="LinearController", n=12, m=12):
     law = "y = tanh(((1 − γ)P + γH)x)"
     variables = (
         Variable(
-            "x", "input", "discrete", "sensor values x_t (robot order)", shape=(n,), start=0.0, equation=law
+            "x", "input", "continuous", "sensor values x_t (robot order)", shape=(n,), start=0.0, equation=law
         ),
         Variable(
             "y", "output", "discrete", "motor commands, 0 before the first step", shape=(m,), equation=law

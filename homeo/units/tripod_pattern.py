@@ -27,7 +27,7 @@ def declare(name="TripodPattern"):
         Variable(
             "x",
             "input",
-            "discrete",
+            "continuous",
             "sensor values (ignored: the pattern is open loop)",
             shape=(n,),
             start=0.0,
