@@ -279,3 +279,20 @@ def test_units_and_unit_definitions_are_declared(version):
     assert {"Hz", "s", "rad"} <= units
     by_name = {v.name: v for v in md.modelVariables}
     assert by_name["frequency"].unit == "Hz" and by_name["dt"].unit == "s" and by_name["phase"].unit == "rad"
+
+
+@pytest.mark.parametrize("name", ["ActorCritic2", "CorrelationLearner"])
+def test_fmpy_simulate_fmu_cannot_drive_mixed_scalar_and_array_inputs(name):
+    """FMPy's limitation documented in docs/fmu_reference.md: its Input class stacks every Float64
+    input signal into one table. If this starts passing, FMPy was fixed: update the docs."""
+    import fmpy
+
+    fmu = DIST / "fmi3" / f"{name}.fmu"
+    md = read_model_description(str(fmu))
+    ins = [v for v in md.modelVariables if v.causality == "input"]
+    dtype = [("time", float)] + [(v.name, float, v.shape) if v.shape else (v.name, float) for v in ins]
+    signal = np.zeros(3, dtype=dtype)
+    signal["time"] = [0.0, 0.01, 0.02]
+    with pytest.raises(ValueError, match="all input arrays must have the same shape"):
+        fmpy.simulate_fmu(str(fmu), stop_time=0.02, output_interval=0.01, input=signal)
+    fmpy.simulate_fmu(str(fmu), stop_time=0.02, output_interval=0.01)  # without inputs it runs
