@@ -100,11 +100,6 @@ def test_a_new_model_becomes_valid_fmus_that_match_rumoca(oscillator, version):
     assert worst(t_ref, ref, t, got) < TOLERANCE
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="homeo fmu check drives only units with ports x, y (\"no variable 'x'\"); issue 18 makes it take "
-    "any co-simulation FMU — then this marker goes",
-)
 def test_fmu_check_passes_on_a_modelica_plant(oscillator):
     r = subprocess.run(
         [sys.executable, "-m", "homeo.cli", "fmu", "check", *map(str, sorted(oscillator.glob("fmi*/*.fmu")))],
