@@ -28,6 +28,7 @@ _open = []  # the bars open in this process, innermost last
 _queue = None  # in a sweep's worker: where the reports go
 _task = ""  # in a sweep's worker: the label of the task being computed
 REPORT_EVERY = 0.5  # wall seconds between two reports sent by a worker
+REDRAW_EVERY = 0.5  # wall seconds between two redraws for a new text alone
 
 
 def configure(show=None):
@@ -75,6 +76,7 @@ class Bar:
 
     def __init__(self, label, total=None, unit="it", simulated=False):
         self.label, self.tqdm, self.simulated = label, None, simulated
+        self._drawn = time.monotonic()
         if not shown():
             return
         if _in_jupyter():
@@ -104,9 +106,14 @@ class Bar:
             self.tqdm.update(n)
 
     def say(self, text):
-        """What is running now, shown after the counts (refreshed at most twice a second)."""
+        """What is running now, shown after the counts (redrawn at most twice a second, also
+        between two counts: a sweep's line changes while its tasks run)."""
         if self.tqdm is not None:
             self.tqdm.set_postfix_str(text, refresh=False)
+            now = time.monotonic()
+            if now - self._drawn >= REDRAW_EVERY:
+                self._drawn = now
+                self.tqdm.refresh()
 
     def close(self):
         if self.tqdm is not None:
@@ -184,14 +191,13 @@ class Loop:
                 self.line = _open[-1]
 
     def text(self, t):
-        """What the line says about this loop: task, units, simulated seconds done of its length,
-        and when the loop will end at its pace so far."""
+        """What the line says about this loop: units, simulated seconds done of its length, and
+        when the loop will end at its pace so far."""
         what = f"{self.label} {self.done:.0f}/{self.seconds:.0f} s (t = {t:.0f} s"
         if 0 < self.done < self.seconds and not self.own:
             left = (time.monotonic() - self._start) * (self.seconds - self.done) / self.done
             what += f", ends in {_clock(left)}"
-        what += ")"
-        return f"{_task}: {what}" if _task else what
+        return what + ")"
 
     def at(self, done, t):
         """`done` simulated seconds of this loop are computed; the master's clock is at `t`."""
@@ -199,12 +205,12 @@ class Loop:
         if self.line is not None:
             if self.line.simulated:
                 self.line.advance(step)
-            self.line.say(self.text(t))
+            self.line.say(f"{_task}: {self.text(t)}" if _task else self.text(t))
         elif _queue is not None:
             now = time.monotonic()
             if now - self._last >= REPORT_EVERY:
                 self._last = now
-                _queue.put(self.text(t))
+                _queue.put((_task, self.text(t)))
 
     def close(self):
         if self.own:
@@ -242,13 +248,17 @@ def run_task(fn, label, task):
         _task = saved
 
 
-def show_report(b, queue):
-    """Show on bar `b` the latest report waiting in `queue` (sent by the workers), if any."""
-    latest = None
+def show_report(b, queue, finished=()):
+    """Show on bar `b` the latest report of every running task: those waiting in `queue` (sent by
+    the workers) update `b.reports` (task label → text); the tasks in `finished` leave it."""
+    reports = b.__dict__.setdefault("reports", {})
     while True:
         try:
-            latest = queue.get_nowait()
+            task, text = queue.get_nowait()
         except Exception:  # queue.Empty, or a queue closed with the pool
             break
-    if latest is not None:
-        b.say(latest)
+        reports[task] = text
+    for task in finished:
+        reports.pop(task, None)
+    if reports:
+        b.say(" | ".join(f"{task}: {text}" for task, text in reports.items()))

@@ -111,7 +111,7 @@ def _map(ex, fn, tasks, callback=None, labels=None):
         while pending:
             finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             if queue is not None:
-                progress.show_report(line, queue)
+                progress.show_report(line, queue, [labels[futures[f]] for f in finished])
             for fut in finished:
                 results[futures[fut]] = fut.result()
                 done += 1
