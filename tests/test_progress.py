@@ -57,6 +57,10 @@ def test_sweep_workers_report_through_the_parent(tmp_path):
     lines = [f for f in frames(r.stderr) if f.startswith("reproduce fig3 · tasks")]
     assert any(re.search(r"\b[RH] seed \d: \S+ \d+/\d+ s", f) for f in lines), r.stderr  # a worker's loop
     assert any("/4 [" in f and "<" in f for f in lines)  # tasks done of 4, with the remaining time
+    redraws = {}
+    for f in lines:
+        redraws.setdefault(re.search(r"(\d)/4 \[", f).group(1), set()).add(f)
+    assert any(len(v) >= 2 for v in redraws.values())  # redrawn while tasks run, not only as they end
 
 
 def test_a_loop_without_a_line_draws_its_own_with_an_estimate(capsys):
