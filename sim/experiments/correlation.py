@@ -418,8 +418,10 @@ def describe_summary(name, s):
 
     def cond(label, d):
         lo, hi = d["ci95"]
+        ci = f"[{lo:+.3f}, {hi:+.3f}]" if np.isfinite(lo) else f"(no interval: {d['windows']} window)"
         extra = f", ∠λ₁ {d['leading_angle']:.2f} rad" if "leading_angle" in d else ""
-        return f"  {label:28s} v = {d['mean_speed']:+.3f} m/s [{lo:+.3f}, {hi:+.3f}]{extra}"
+        extra += f", rotation sense {d['rotation_sense']:+.2f}" if "rotation_sense" in d else ""
+        return f"  {label:28s} v = {d['mean_speed']:+.3f} m/s {ci}{extra}"
 
     if name == "direction":
         from sim.experiments.direction import describe
