@@ -42,8 +42,8 @@ class Variable:
     """One variable of a unit (scalar when `shape` is (), else an array in row-major order).
 
     `start`: the start value (parameters and inputs; a number fills an array); None for outputs
-    and locals, whose values are calculated (outputs are 0 until the first step), except the
-    continuous states of a plant, which start at their start value (initial="exact"). `equation`: where
+    and locals, whose values are calculated (outputs are 0 until the first step), except a plant's
+    continuous states (`state`), which may start at their start value (initial="exact"). `equation`: where
     its meaning comes from (cited in the docs table). `low`/`high`: the accepted range of a
     parameter or input; the unit refuses values outside it. `unit`: physical unit (one of `UNITS`),
     written to the model descriptions and the docs.
@@ -60,6 +60,7 @@ class Variable:
     low: float = -math.inf
     high: float = math.inf
     unit: str = ""
+    state: bool = False  # a plant's continuous state (output or local): starts at `start`, initial="exact"
 
     @property
     def count(self):
@@ -138,8 +139,9 @@ def check_unit(unit):
         needs_start = v.causality in ("parameter", "input")
         if needs_start and v.start is None:
             raise HomeoError(f"{where}: {v.causality}s need a start value")
-        is_state = v.causality in ("output", "local") and v.variability == "continuous"
-        if not needs_start and not is_state and v.start is not None:  # a state starts at its start
+        if v.state and (v.causality not in ("output", "local") or v.variability != "continuous"):
+            raise HomeoError(f"{where}: a state is a continuous output or local variable")
+        if not needs_start and not v.state and v.start is not None:
             raise HomeoError(f"{where}: {v.causality}s are calculated and take no start value")
         if needs_start and not (v.low <= v.start <= v.high):
             raise HomeoError(f"{where}: start {v.start} outside [{v.low}, {v.high}]")

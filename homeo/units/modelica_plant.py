@@ -53,6 +53,7 @@ def _variable(v):
         low=low if v.kind != "state" else float("-inf"),
         high=high if v.kind != "state" else float("inf"),
         unit=v.unit,
+        state=v.kind == "state",
     )
 
 
