@@ -115,6 +115,11 @@ class Bar:
                 self._drawn = now
                 self.tqdm.refresh()
 
+    def clear(self):
+        """Erase the line from the terminal for now (the next count or text draws it again)."""
+        if self.tqdm is not None:
+            self.tqdm.clear()
+
     def close(self):
         if self.tqdm is not None:
             self.tqdm.close()
@@ -181,12 +186,12 @@ class Loop:
     def __init__(self, label, t0, seconds):
         self.label, self.seconds = label, seconds
         self.done, self._last, self._start = 0.0, 0.0, time.monotonic()
-        self.line, self.own = None, False
+        self.line, self.own, self.commands_line = None, False, False
         if _queue is None:
             if not _open:
                 self.line, self.own = Bar(label, total=seconds, unit="s", simulated=True), True
             elif isinstance(_open[-1], _Command):
-                self.line = _open[-1].bar()
+                self.line, self.commands_line = _open[-1].bar(), True
             else:
                 self.line = _open[-1]
 
@@ -213,8 +218,12 @@ class Loop:
                 _queue.put((_task, self.text(t)))
 
     def close(self):
+        """The loop's own line closes; a command's line is cleared (until the next loop draws it
+        again), so that what the command prints between its loops starts on a clean line."""
         if self.own:
             self.line.close()
+        elif self.commands_line:
+            self.line.clear()
 
 
 def _clock(seconds):
