@@ -63,7 +63,10 @@ def shown():
 
 
 def _in_jupyter():
-    return "ipykernel" in sys.modules
+    """Whether this code runs in a Jupyter kernel (not merely a process that imported ipykernel)."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    return shell is not None and "IPKernelApp" in getattr(shell, "config", {})
 
 
 def active():

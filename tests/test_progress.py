@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sim import progress
 from sim.config import load_config
@@ -74,6 +75,7 @@ def test_a_loop_without_a_line_draws_its_own_with_an_estimate(capsys):
 
 
 def test_progress_is_off_when_not_asked_and_stderr_is_a_pipe(monkeypatch):
+    pytest.importorskip("ipykernel")  # imported (as by the notebook tests), yet this is no kernel
     monkeypatch.delenv("HOMEO_PROGRESS", raising=False)
     monkeypatch.setattr(sys, "stderr", open(os.devnull, "w"))  # not a terminal
     progress.configure(None)
