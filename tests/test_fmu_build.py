@@ -175,7 +175,7 @@ def test_numpy_parameters_are_the_unit_parameters():
 @pytest.mark.parametrize(
     "variable,message",
     [
-        (Variable("y", "output", "continuous", "out", start=0.0), "calculated and take no start value"),
+        (Variable("y", "output", "discrete", "out", start=0.0), "calculated and take no start value"),
         (Variable("k", "parameter", "tunable", "rate"), "parameters need a start value"),
         (Variable("k", "parameter", "tunable", "rate", start=2.0, high=1.0), "start 2.0 outside"),
         (Variable("k", "parameter", "discrete", "rate", start=0.0), "parameters are fixed or tunable"),
