@@ -74,6 +74,14 @@ def active():
     return _queue is not None or shown()
 
 
+def _columns():
+    """The width of the terminal on stderr, 0 when unknown (a pseudo-terminal never sized)."""
+    try:
+        return os.get_terminal_size(sys.stderr.fileno()).columns
+    except (AttributeError, OSError, ValueError):
+        return 0
+
+
 class Bar:
     """One progress line (a tqdm bar), or nothing when progress is not shown."""
 
@@ -99,7 +107,8 @@ class Bar:
             file=sys.stderr,
             mininterval=0.5,
             leave=False,
-            dynamic_ncols=True,
+            dynamic_ncols=_columns() > 0,  # follow the terminal's width; 0 (unknown): tqdm's 100
+            ncols=None if _columns() > 0 else 100,
             bar_format=fmt,
         )
 

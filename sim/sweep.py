@@ -23,12 +23,15 @@ from sim import progress
 
 
 def _init_worker(queue=None):
-    """One thread per worker; with `queue`, the worker's loops report their progress into it."""
+    """One thread per worker; with `queue`, the worker's loops report their progress into it,
+    without, they report nothing (a worker never draws on the terminal it shares)."""
     os.environ["OMP_NUM_THREADS"] = "1"
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
     os.environ["MKL_NUM_THREADS"] = "1"
     if queue is not None:
         progress.worker_init(queue)
+    else:
+        progress.configure(False)
 
 
 @contextmanager

@@ -3,10 +3,13 @@ remaining time on stderr; --quiet silences it; without a terminal it is off unle
 sweep's workers report through the parent; showing progress changes nothing a run computes."""
 
 import copy
+import fcntl
 import os
 import re
+import struct
 import subprocess
 import sys
+import termios
 from pathlib import Path
 
 import numpy as np
@@ -93,3 +96,37 @@ def test_showing_progress_changes_nothing_computed(tmp_path):
     hidden = run_environment(cfg, folder=tmp_path / "b", progress=False)
     assert np.array_equal(shown.rows, hidden.rows)
     assert (tmp_path / "a/timeseries.csv").read_bytes() == (tmp_path / "b/timeseries.csv").read_bytes()
+
+
+def on_a_terminal(*args):
+    """`homeo ARGS` with stderr on a pseudo-terminal (as in an interactive shell); returns
+    (exit status, what the terminal received)."""
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))  # 120 columns
+    env = {k: v for k, v in os.environ.items() if k != "HOMEO_PROGRESS"}
+    env["OMP_NUM_THREADS"] = "1"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "homeo.cli", *args], stdout=subprocess.DEVNULL, stderr=slave, cwd=ROOT, env=env
+    )
+    os.close(slave)
+    received = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:  # EIO: the terminal's other end closed
+            break
+        if not chunk:
+            break
+        received += chunk
+    os.close(master)
+    return p.wait(), received.decode(errors="replace")
+
+
+def test_on_a_terminal_the_line_is_shown_and_quiet_silences_it_in_the_workers_too(tmp_path):
+    out = str(tmp_path / "a")
+    status, shown = on_a_terminal("run", "--duration", "20", "--set", "output.gif=false", "--out", out)
+    assert status == 0 and "s simulated" in shown and "Homeokinetic" in shown, shown
+    status, quiet = on_a_terminal(
+        "reproduce", "fig3", "--fast", "--workers", "2", "--quiet", "--out", str(tmp_path / "b")
+    )
+    assert status == 0 and "simulated" not in quiet and "%|" not in quiet, quiet
