@@ -88,3 +88,27 @@ def test_rotation_sense_is_the_sign_of_the_antisymmetric_part():
     assert rotation_sense(np.eye(12)) == 0.0
     H = closed_loop_matrix(P.T, 2.0)  # W̄ = Pᵀ gives H = P scaled to ρ = 2
     assert closed_loop_sense(H) == +1 and closed_loop_sense(H.T) == -1
+
+
+def test_sense_and_displacement_tells_the_frames_apart():
+    """A synthetic exploration: the legs turn forward and backward in turn, and the trunk, which
+    faces +x in the first half and −x in the second, moves along its heading in the legs' sense.
+    Along the heading the sense and the displacement agree in every window; along world x they
+    agree in the first half only."""
+    from sim.experiments.direction import sense_and_displacement
+    from sim.rollout import Record
+
+    x, _, sense = exploration()
+    N, h = len(x), 0.02
+    yaw = np.where(np.arange(N + 1) < N // 2, 0.0, np.pi)
+    heading_speed = 1.0 * np.append(sense, sense[-1])
+    px = np.concatenate([[0.0], np.cumsum(heading_speed[:-1] * np.cos(yaw[:-1]) * h)])
+    pose = np.zeros((N + 1, 6))
+    pose[:, 0], pose[:, 5] = px, yaw
+    rec = Record(
+        h, np.arange(N) * h, x, x, np.zeros(N), pose[1:, :3], np.ones(N), np.zeros((N, 3)), None, pose
+    )
+    d = sense_and_displacement(rec, window=10.0)
+    assert d["windows"] == (N - 1) // 500
+    assert d["heading"] > 0.9
+    assert abs(d["forward_x"]) < 0.5

@@ -43,6 +43,7 @@ from sim.experiments.correlation import (
     variant,
 )
 from sim.rollout import rewards
+from sim.wiring import wiring_matrices
 
 # (key, label, reward frame, CorrelationLearner options besides the lag, matrix used)
 CANDIDATES = (
@@ -89,6 +90,26 @@ CANDIDATES = (
 DEFAULT, PREVIOUS = "heading_rplus", "world_rplus"
 
 
+def sense_and_displacement(record, window=30.0):
+    """Does the exploration's sense of rotation go with its forward displacement, per frame?
+
+    Over windows of `window` seconds: L_w, the signed area the virtual leg's sensors (lift, swing)
+    sweep (Σ lift·Δswing − swing·Δlift; > 0 in P's sense, forward), and the trunk's displacement
+    along the world's +x and along its heading (Σ r·h of each reward). Returns the correlation of L_w
+    with each displacement over the windows: {"forward_x": …, "heading": …, "windows": n}."""
+    S, _ = wiring_matrices("virtual_leg", 2, 2)
+    v = record.x @ S.T
+    area = v[:-1, 0] * np.diff(v[:, 1]) - v[:-1, 1] * np.diff(v[:, 0])
+    per = int(round(window / record.h))
+    n = len(area) // per
+    L = area[: n * per].reshape(n, per).sum(axis=1)
+    out = {"windows": int(n)}
+    for kind in ("forward_x", "heading"):
+        d = rewards(record, kind)[: n * per].reshape(n, per).sum(axis=1) * record.h
+        out[kind] = float(np.corrcoef(L, d)[0, 1]) if n > 2 and np.std(L) > 0 and np.std(d) > 0 else 0.0
+    return out
+
+
 def learned_matrix(explore, r, cfg, options, which):
     """(W, lag, {lag: angle}): the candidate's matrix for each lag; the lag nearest the target angle."""
     table = {}
@@ -111,7 +132,12 @@ def one_seed(cfg):
     st = streams(cfg.seed)
     explore = run_virtual_leg(replace(cfg, reward="heading"), st["virtual_leg"], cfg.explore_seconds)
     r = {"heading": explore.r, "forward_x": rewards(explore, "forward_x")}
-    out = {"exploration": measure(explore, cfg, skip=0.0)}
+    out = {
+        "exploration": {
+            **measure(explore, cfg, skip=0.0),
+            "sense_vs_displacement": sense_and_displacement(explore),
+        }
+    }
     for key, _label, frame, options, which in CANDIDATES:
         W, lag, angles = learned_matrix(explore, r[frame], cfg, options, which)
         if not np.any(W):
