@@ -212,9 +212,9 @@ _CONSTRUCTION_ONLY = ("grid", "x_low", "x_high", "width", "actor_init", "seed")
 class ActorCritic:
     """Doya's actor-critic with NGnet critic and actor (controller contract).
 
-    `step(x, r, y_prev=None) -> u` learns (the module docstring's steps); `step_no_learning(x)`
-    returns the deterministic command u_max s(A(x)). In phase 0 the caller passes `y_prev`, the
-    command the driving controller sent at the previous step.
+    `step(x, y_prev=None, r=0.0) -> u` learns (the module docstring's steps; the step contract
+    every rule shares); `step_no_learning(x)` returns the deterministic command u_max s(A(x)). In
+    phase 0 the caller passes `y_prev`, the command the driving controller sent at the previous step.
     """
 
     def __init__(self, n_sensors, n_motors, **params):
@@ -276,14 +276,14 @@ class ActorCritic:
         """A(x) = W_A b(x) (the pre-activation), shape (m,) or (N, m)."""
         return self.net.basis(x) @ self.W_A.T
 
-    def step_no_learning(self, x):
+    def step_no_learning(self, x, y=None, r=0.0):
         """The deterministic command u_max s(A(x)), without noise or learning."""
         x = check_array("x", x, (self.n,))
         return self.params["u_max"] * output_function(self.actor(x), self.params["output"])
 
     # -- one control step -------------------------------------------------------------------
 
-    def step(self, x, r, y_prev=None):
+    def step(self, x, y_prev=None, r=0.0):
         """One control step: learn from (x_{t−1}, x_t, r_t), then return u_t (module docstring)."""
         p = self.params
         x = check_array("x", x, (self.n,))

@@ -190,7 +190,8 @@ _CONSTRUCTION_ONLY = ("lag", "reward_window")
 class CorrelationLearner:
     """Learns W (Eq. 13/14) and W̄ (Eq. 15) from the observed (x_t, y_t, r_t); it drives nothing.
 
-    `step(x, y, r)` learns and returns W̄ (a copy); `inspect()` gives W, W̄ and the closed-loop
+    `step(x, y, r)` learns and returns W̄ (a copy) — the step contract every rule shares, the
+    observer's y being the motor commands it sees; `inspect()` gives W, W̄ and the closed-loop
     diagnostics are functions of this module. Parameters: `PARAMS`; `params` holds their values.
     """
 
@@ -236,7 +237,7 @@ class CorrelationLearner:
             rho = rho - self.r_mean
         return rho
 
-    def step(self, x, y, r=0.0):
+    def step(self, x, y=None, r=0.0):
         """Observe (x_t, y_t, r_t); learn from the pair (x_{t−lag}, y_t) weighted by ρ(r_t).
 
         With `reward_window` w > 1 the pair (x_{s−lag}, y_s) is learned w − 1 steps late, at
@@ -263,6 +264,10 @@ class CorrelationLearner:
             self.W = self.moments.W()
             self.W_bar = self.W_bar + self.params["eps_W"] * (self.W - self.W_bar)
             self.remember_best(r_bar, alpha)
+        return self.W_bar.copy()
+
+    def step_no_learning(self, x, y=None, r=0.0):
+        """W̄ as it is (a copy): the learner observes nothing without learning (step contract)."""
         return self.W_bar.copy()
 
     def remember_best(self, r_bar, alpha):

@@ -180,14 +180,15 @@ class Homeokinetic:
             raise HomeoError(f"Homeokinetic parameter {name}: only used at construction")
         self.params = resolve_params(PARAMS, {**self.params, name: value}, "Homeokinetic")
 
-    def step(self, x):
-        """One control step with learning (the module docstring's steps); returns y_t."""
+    def step(self, x, y=None, r=0.0):
+        """One control step with learning (the module docstring's steps); returns y_t. `y` and `r`
+        (the step contract every rule shares) are not used: homeokinesis needs no reward."""
         x = check_array("x", x, (self.n,))
         if self.params["learning"] and self.k >= 1:
             self._learn(x)
         return self._act(x)
 
-    def step_no_learning(self, x):
+    def step_no_learning(self, x, y=None, r=0.0):
         """One control step without learning: y_t = tanh(C x_t + c) (Eq. 6)."""
         return self._act(check_array("x", x, (self.n,)))
 

@@ -88,7 +88,11 @@ class LinearController:
         self.H = check_array("H", zero if H is None else H, (self.m, self.n)).copy()
 
     def set_param(self, name, value):
-        """Change one parameter during a run (γ is the unit's tunable parameter)."""
+        """Change one parameter during a run: γ, or the matrix P or H (the unit's tunable
+        parameters)."""
+        if name in ("P", "H"):
+            self.set_matrices(**{name: value})
+            return
         self.params = resolve_params(PARAMS, {**self.params, name: value}, "LinearController")
 
     def set_matrices(self, P=None, H=None):
@@ -98,8 +102,8 @@ class LinearController:
         if H is not None:
             self.H = check_array("H", H, (self.m, self.n)).copy()
 
-    def step(self, x):
-        """y = tanh(((1 − γ)P + γH)x)."""
+    def step(self, x, y=None, r=0.0):
+        """y = tanh(((1 − γ)P + γH)x); `y` and `r` (the step contract every rule shares) are not used."""
         x = check_array("x", x, (self.n,))
         g = self.params["gamma"]
         return np.tanh(((1.0 - g) * self.P + g * self.H) @ x)

@@ -87,22 +87,21 @@ def show(frames, frame_seconds):
     return Image(data=gif_bytes(frames, frame_seconds), format="gif")
 
 
-def walking_rows(seconds=8.0, seed=0, gain=2.0, h=0.02):
-    """Rows of the designed closed-loop tripod gait y = tanh(g·P/ρ(P)·x) (notebook 02), from rest."""
-    from homeo.linear_controller import LinearController, designed_matrix, normalise
+def walking_rows(seconds=8.0, seed=0, gain=2.0, h=0.02, backend="fmu"):
+    """Rows of the designed closed-loop tripod gait y = tanh(g·P/ρ(P)·x) (notebook 02), from rest:
+    the LinearController unit (`backend` 'fmu', or 'numpy' for the numpy rule)."""
+    from homeo.linear_controller import designed_matrix, normalise
+    from sim.backends import make_unit
     from sim.master import Master
-    from sim.units import PythonUnit
 
-    ctrl = LinearController(N_JOINTS, N_JOINTS, P=normalise(designed_matrix(), gain), gamma=0.0)
-    with Hexapod() as bot:
-        master = Master(
-            bot,
-            [(PythonUnit.from_controller(ctrl), "direct")],
-            h,
-            noise_std=0.05,
-            noise_rng=np.random.default_rng(seed),
-        )
-        return master.run(int(round(seconds / h)))
+    P = normalise(designed_matrix(), gain)
+    unit = make_unit("linear_controller", N_JOINTS, N_JOINTS, {"P": P, "gamma": 0.0}, backend)
+    try:
+        with Hexapod() as bot:
+            master = Master(bot, [(unit, "direct")], h, noise_std=0.05, noise_rng=np.random.default_rng(seed))
+            return master.run(int(round(seconds / h)))
+    finally:
+        unit.close()
 
 
 def walking_gif(path, seconds=8.0, show=3.0, frames=30, width=280, seed=0):

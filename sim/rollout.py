@@ -16,7 +16,7 @@ import numpy as np
 
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS, Master, forward_reward
-from sim.units import PythonUnit
+from sim.units import NumpyUnit
 
 FEET = (4, 3, 5)  # front right, middle left (same tripod), front left (other tripod); seed Fig. 7
 
@@ -70,8 +70,9 @@ def rollout(
 ):
     """Run `controller` for `seconds` of simulated time; return a `Record`.
 
-    `controller` is a unit (FMU or Python, anything the master steps) or any object with
-    `step(x) -> y` and `n`, `m`, which is wrapped in a `PythonUnit`; `wiring` is how its ports meet
+    `controller` is a unit (FMU or Python, anything the master steps, e.g. from
+    `sim.backends.make_unit`) or a numpy rule (the step contract `step(x, y, r) -> y`, `n`, `m`),
+    which is wrapped in a `NumpyUnit`; `wiring` is how its ports meet
     the robot's 12 signals (`sim.wiring`: 'direct', or 'virtual_leg' for a 2 × 2 controller). The
     record always holds the robot's 12 sensors and 12 motor commands. `seed` (an int or a numpy
     `SeedSequence`) seeds the sensor noise of std `noise` on each joint. `keep_rows` keeps the
@@ -79,7 +80,7 @@ def rollout(
     (`sim.master.forward_reward`: 'forward_x' along the world's +x, 'heading' along the trunk's own
     heading).
     """
-    unit = controller if hasattr(controller, "do_step") else PythonUnit.from_controller(controller)
+    unit = controller if hasattr(controller, "do_step") else NumpyUnit(controller)
     h = control_every * physics.dt
     steps = int(round(seconds / h))
     feet = np.zeros((steps, len(FEET)))

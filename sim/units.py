@@ -341,9 +341,40 @@ class FmuUnit:
             if status > 1:
                 self._failed(1, status)
 
+    def set_parameter(self, name, value):
+        """Set the tunable parameter `name` during the run: a scalar (e.g. γ) or a matrix or vector
+        (e.g. H; FMI 2.0 scalars `H[i,j]`, FMI 3.0 one array), values row-major."""
+        var = self.tunable_parameters().get(name)
+        if var is not None and not var.shape:
+            self._set_parameter(var, value)
+            return
+        found = self._locals(name)
+        if found is None:
+            raise HomeoError(
+                f"{self.path}: unit {self.name!r} has no tunable parameter {name!r}; "
+                f"expected one of {', '.join(sorted(self.tunable_parameters()))}"
+            )
+        refs, shape, _ = found
+        values = np.asarray(value, dtype=float).reshape(-1)
+        if values.size != int(np.prod(shape)):
+            raise HomeoError(
+                f"{self.path}: unit {self.name!r}: parameter {name!r} has shape {shape}, got {np.shape(value)}"
+            )
+        if self.fmi3:
+            self.fmu.setFloat64(refs, list(values))
+        else:
+            self.fmu.setReal(refs, list(values))
+
+    def _locals(self, name):
+        """`_matrix_locals` of `name`, looked up once per unit."""
+        cache = self.__dict__.setdefault("_locals_found", {})
+        if name not in cache:
+            cache[name] = _matrix_locals(self.md, name)
+        return cache[name]
+
     def read_local(self, name):
         """A learned matrix or vector exposed as locals (e.g. 'C'), as an array, or None."""
-        found = _matrix_locals(self.md, name)
+        found = self._locals(name)
         if found is None:
             return None
         refs, shape, is_array = found
@@ -371,8 +402,8 @@ class FmuUnit:
 class PythonUnit:
     """A Python function in the loop with a unit's interface: `fn(t, x, r) -> y` (m values).
 
-    For tests and examples: an open-loop pattern written in numpy, or a numpy controller
-    (`PythonUnit.from_controller(ctrl)` calls `ctrl.step(x)`).
+    For tests and examples: an open-loop pattern written in numpy. A numpy rule (controller or
+    observer) goes through `NumpyUnit`.
     """
 
     fmi3 = False
@@ -385,10 +416,6 @@ class PythonUnit:
         self.parameters = {}
         self.path = None
         self.info = None
-
-    @classmethod
-    def from_controller(cls, ctrl, name="python"):
-        return cls(lambda t, x, r: ctrl.step(x), ctrl.n, ctrl.m, name=name)
 
     @property
     def n_inputs(self):
@@ -408,6 +435,55 @@ class PythonUnit:
 
     def read_local(self, name):
         return None
+
+    def close(self):
+        pass
+
+
+class NumpyUnit:
+    """A numpy rule in the master's loop through the port convention: the reference backend of
+    every controller and observer unit (`sim.backends.make_unit(..., backend='numpy')`).
+
+    Every rule has the same step contract, `rule.step(x, y, r) -> y` (y: the motor commands the
+    master hands an observer, None for a controller; r: the reward), so this one adapter serves
+    all of them. `reward(x, r)`, when given, turns the master's r into the rule's (e.g. |speed|
+    for the actor-critic); `role` 'observer' has no outputs.
+    """
+
+    fmi3 = False
+
+    def __init__(self, rule, name="numpy", role="controller", reward=None):
+        self.rule, self.name, self.role, self.reward = rule, name, role, reward
+        self.x = np.zeros(rule.n)
+        self.y_in = None
+        self.r = 0.0
+        self.outputs = np.zeros(rule.m if role == "controller" else 0)
+        self.parameters = dict(rule.params)
+        self.path = self.info = None
+
+    n_inputs = property(lambda self: self.x.size)
+    n_outputs = property(lambda self: self.outputs.size)
+
+    def set_inputs(self, x, y=None, r=0.0):
+        """Hold x, the motor commands y (observers) and r for the next `do_step`."""
+        self.x[:] = x
+        self.y_in = None if y is None else np.array(y, dtype=float)
+        self.r = r
+
+    def do_step(self, t, h):
+        """One step of the rule; its motor commands become `outputs` (controllers)."""
+        r = self.r if self.reward is None else self.reward(self.x, self.r)
+        out = self.rule.step(self.x.copy(), self.y_in, r)
+        if self.role == "controller":
+            self.outputs[:] = out
+
+    def set_parameter(self, name, value):
+        """Change a tunable parameter during the run (`rule.set_param`, as the unit's)."""
+        self.rule.set_param(name, value)
+
+    def read_local(self, name):
+        """A learned matrix or vector (`rule.inspect()`), or None."""
+        return self.rule.inspect().get(name)
 
     def close(self):
         pass

@@ -59,7 +59,7 @@ def test_critic_learns_V_equal_r_tau_for_a_constant_reward(kappa):
         return np.stack([1.1 * np.sin(1.3 * t), 1.1 * np.sin(2.9 * t + 0.4)], axis=-1)
 
     for k in range(12000):  # 120 s of a Lissajous path over the plane: V must become rτ along it
-        ac.step(path(k * dt), r)
+        ac.step(path(k * dt), r=r)
     V = ac.value(path(np.arange(9000, 12000) * dt))  # the last 30 s of the path
     assert np.max(np.abs(V - r * tau)) < 0.03 * r * tau
 
@@ -91,7 +91,7 @@ def test_critic_converges_to_the_exact_value_of_a_markov_chain(kappa):
     s, s_prev, trace = 0, 0, []
     for k in range(60000):
         r = reward[s_prev] if k else 0.0
-        ac.step([float(s)], r)
+        ac.step([float(s)], r=r)
         s_prev, s = s, rng.choice(S, p=P[s])
         if k >= 30000:
             trace.append(ac.value(ac.net.centres))
@@ -127,7 +127,7 @@ def test_pretraining_fits_the_teacher_then_switches_and_propagates():
     y_prev = np.zeros(2)
     for _ in range(20000):  # a driver y = tanh(Mx) on random states; the observer fits z = Mx
         x = rng.uniform(-1, 1, 2)
-        ac.step(x, x[0], y_prev=y_prev)  # reward = first sensor: V changes sign across the plane
+        ac.step(x, y_prev, x[0])  # reward = first sensor: V changes sign across the plane
         y_prev = np.tanh(M @ x)
         if ac.params["phase"] == 1:
             break
@@ -177,14 +177,14 @@ def test_state_round_trip_is_exact_and_same_seed_same_result():
     rs = rng.uniform(0, 1, 600)
     a = ActorCritic(2, 2, kappa=0.1, schedule=1, seed=9)
     for x, r in zip(xs[:300], rs[:300]):
-        a.step(x, r)
+        a.step(x, r=r)
     saved = a.get_state()
-    first = np.array([a.step(x, r) for x, r in zip(xs[300:], rs[300:])])
+    first = np.array([a.step(x, r=r) for x, r in zip(xs[300:], rs[300:])])
     a.set_state(saved)
-    second = np.array([a.step(x, r) for x, r in zip(xs[300:], rs[300:])])
+    second = np.array([a.step(x, r=r) for x, r in zip(xs[300:], rs[300:])])
     b = ActorCritic(2, 2, kappa=0.1, schedule=1, seed=9)
     b.set_state(saved)
-    third = np.array([b.step(x, r) for x, r in zip(xs[300:], rs[300:])])
+    third = np.array([b.step(x, r=r) for x, r in zip(xs[300:], rs[300:])])
     assert np.array_equal(first, second) and np.array_equal(first, third)
     c = ActorCritic(2, 2, kappa=0.1, schedule=1, seed=10)
     assert not np.array_equal(c.W_A, ActorCritic(2, 2, seed=9).W_A)
@@ -194,9 +194,9 @@ def test_bad_input_is_a_clear_error():
     with pytest.raises(HomeoError, match="kappa"):
         ActorCritic(2, 2, kappa=5.0, tau=1.0)
     with pytest.raises(HomeoError, match="y_prev"):
-        ActorCritic(2, 2, phase=0).step([0.0, 0.0], 0.0)
+        ActorCritic(2, 2, phase=0).step([0.0, 0.0], r=0.0)
     with pytest.raises(HomeoError, match="x: expected shape"):
-        ActorCritic(2, 2).step([0.0], 0.0)
+        ActorCritic(2, 2).step([0.0], r=0.0)
     with pytest.raises(HomeoError, match="grid"):
         ActorCritic(2, 2).set_param("grid", 5)
 
@@ -210,7 +210,7 @@ def test_actor_climbs_the_reward_on_a_lag_plant():
         ac = ActorCritic(1, 1, grid=7, width=1.0, seed=seed, eta_A=eta_A)
         x, r, xs = 0.0, 0.0, []
         for _ in range(4000):
-            u = ac.step([x], r)[0]
+            u = ac.step([x], r=r)[0]
             x = x + (0.01 / 0.07) * (u - x)
             r = x
             xs.append(x)

@@ -11,7 +11,7 @@ from homeo.linear_controller import LinearController, designed_matrix
 from sim import animation
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
-from sim.units import PythonUnit
+from sim.units import NumpyUnit
 
 
 def walk(steps, live_at):
@@ -21,7 +21,7 @@ def walk(steps, live_at):
     with Hexapod() as bot:
         master = Master(
             bot,
-            [(PythonUnit.from_controller(ctrl), "direct")],
+            [(NumpyUnit(ctrl), "direct")],
             0.02,
             noise_std=0.05,
             noise_rng=np.random.default_rng(0),

@@ -62,12 +62,12 @@ def test_numpy_and_fmu_drivers_both_run():
 
 
 def test_actor_critic_unit_in_the_loop_matches_numpy_through_pretraining():
-    """Learner 'fmu' (the ActorCritic2 unit in the master) vs 'numpy': during pre-training the same
+    """Learner 'fmu' (the ActorCritic2 unit in the master, the default) vs 'numpy': during pre-training the same
     driver moves the robot, so the physics is identical and the learned weights agree to rounding.
     After the switch the learner drives: 1e-17 differences grow through the contacts (chaos), so
     the runs are compared only up to the switch."""
-    a = run_condition(SHORT, 2, "H")
-    b = run_condition(LowDimConfig(duration=10.0, pretrain=5.0, learner="fmu"), 2, "H")
+    a = run_condition(LowDimConfig(duration=10.0, pretrain=5.0, learner="numpy"), 2, "H")
+    b = run_condition(SHORT, 2, "H")  # the default: the ActorCritic2 unit
     assert np.array_equal(a.v5[:1], b.v5[:1]) and np.array_equal(a.C_switch, b.C_switch)
     assert np.max(np.abs(a.W_A_switch - b.W_A_switch)) < 1e-12
     assert np.max(np.abs(a.w_V_switch - b.w_V_switch)) < 1e-12 and a.fit_error == pytest.approx(

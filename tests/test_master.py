@@ -8,7 +8,7 @@ from homeo.errors import HomeoError
 from homeo.homeokinetic import Homeokinetic
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
-from sim.units import PythonUnit
+from sim.units import NumpyUnit, PythonUnit
 from sim.wiring import tripod_sign, wiring_matrices
 
 H = 0.02
@@ -72,7 +72,7 @@ def test_numpy_controller_in_the_loop_equals_a_replay():
     try:
         m = Master(
             hexapod,
-            [(PythonUnit.from_controller(Homeokinetic(12, 12)), "direct")],
+            [(NumpyUnit(Homeokinetic(12, 12)), "direct")],
             H,
             noise_std=0.05,
             noise_rng=np.random.default_rng(2),

@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from homeo.correlation import CorrelationLearner, describe, leading_angle, sign_agreement
+from homeo.correlation import describe, leading_angle, sign_agreement
 from homeo.errors import HomeoError
 from homeo.fast import fast as fast_env
-from homeo.homeokinetic import Homeokinetic
-from homeo.linear_controller import LinearController, closed_loop_matrix, designed_matrix, normalise
+from homeo.linear_controller import closed_loop_matrix, designed_matrix, normalise
+from sim.backends import make_unit
 from sim.master import REWARDS
 from sim.rollout import FEET, rollout
 
@@ -54,7 +54,7 @@ class Config:
     vl_noise: float = 0.1  # its sensor noise (0.05 gave no cycles at 50 Hz here)
     tau_W: float = 500.0  # Eq. 13 time constant (control steps)
     eps_W: float = 1e-4  # Eq. 15 rate
-    backend: str = "fmu"  # the correlation learner: "fmu" (the CorrelationLearner FMU) or "numpy"
+    backend: str = "fmu"  # every unit (controllers, learner): "fmu" (fmus/dist) or "numpy" (reference)
     reward: str = "heading"  # the learner's r: along the trunk's heading, or "forward_x" (world +x)
     lag: int = -1  # the variant's sensor lag (steps); −1: chosen per exploration
     lag_candidates: tuple = (3, 4, 5, 6, 8, 10)  # lags tried when lag = −1
@@ -138,44 +138,49 @@ def designed(cfg):
     return normalise(designed_matrix(cfg.theta, cfg.c), cfg.gain)
 
 
+def run_unit(cfg, rule, size, params, seed, seconds, **kw):
+    """`rollout` of `rule` (n = m = `size`) with `params`, as a unit of `cfg.backend`: its FMU
+    (default) or its numpy rule (`sim.backends.make_unit`); the unit is closed afterwards."""
+    unit = make_unit(rule, size, size, params, cfg.backend)
+    try:
+        return rollout(unit, seconds, seed, control_every=cfg.control_every, **kw)
+    finally:
+        unit.close()
+
+
 def run_designed(cfg, seed, seconds, **kw):
-    return rollout(
-        LinearController(12, 12, H=designed(cfg)),
-        seconds,
-        seed,
-        noise=cfg.eval_noise,
-        control_every=cfg.control_every,
-        **kw,
+    """The LinearController on the designed P (y = tanh(Px)) for `seconds`."""
+    return run_unit(
+        cfg, "linear_controller", 12, {"H": designed(cfg)}, seed, seconds, noise=cfg.eval_noise, **kw
     )
 
 
 def run_homeokinetic(cfg, seed, seconds):
-    ctrl = Homeokinetic(12, 12, eps_C=cfg.hk_eps_C)
-    return rollout(
-        ctrl, seconds, seed, noise=cfg.hk_noise, control_every=cfg.control_every, reward=cfg.reward
-    )
+    """The 12 × 12 homeokinetic controller on the robot's joints for `seconds`."""
+    params = {"eps_C": cfg.hk_eps_C}
+    return run_unit(cfg, "homeokinetic", 12, params, seed, seconds, noise=cfg.hk_noise, reward=cfg.reward)
 
 
 def run_virtual_leg(cfg, seed, seconds):
     """The 2 × 2 homeokinetic controller on the virtual leg (`sim.wiring` 'virtual_leg': one (lift,
     swing) for all legs, tripod {0, 3, 4} in phase, {1, 2, 5} in anti-phase, sensors the
     sign-corrected mean leg); the record holds the robot's 12-D x and y."""
-    ctrl = Homeokinetic(2, 2, eps_C=cfg.vl_eps_C)
-    return rollout(
-        ctrl,
-        seconds,
+    return run_unit(
+        cfg,
+        "homeokinetic",
+        2,
+        {"eps_C": cfg.vl_eps_C},
         seed,
+        seconds,
         noise=cfg.vl_noise,
-        control_every=cfg.control_every,
         wiring="virtual_leg",
         reward=cfg.reward,
     )
 
 
 def run_matrix(cfg, H, seed, seconds):
-    return rollout(
-        LinearController(12, 12, H=H), seconds, seed, noise=cfg.eval_noise, control_every=cfg.control_every
-    )
+    """The LinearController on H (y = tanh(Hx)) for `seconds`."""
+    return run_unit(cfg, "linear_controller", 12, {"H": H}, seed, seconds, noise=cfg.eval_noise)
 
 
 def learn(record, cfg, options, r=None):
@@ -184,16 +189,19 @@ def learn(record, cfg, options, r=None):
     another way, `sim.rollout.rewards`); `options` may override τ_W and ε_W.
 
     `cfg.backend` 'fmu' runs the CorrelationLearner FMU (FMI 2.0, built by `homeo fmu build`) as an
-    observer unit; 'numpy' the numpy rule `homeo.correlation.CorrelationLearner` (the reference;
-    both give the same numbers, tests/test_fmu_correlation.py)."""
+    observer unit; 'numpy' the numpy rule `homeo.correlation.CorrelationLearner` through the same
+    adapter (the reference; both give the same numbers, tests/test_fmu_correlation.py)."""
     params = {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **options}
     r = record.r if r is None else r
-    if cfg.backend == "numpy":
-        learner = CorrelationLearner(12, 12, **params)
-        for x, y, rk in zip(record.x, record.y, r):
-            learner.step(x, y, rk)
-        return Learned(learner.W, learner.W_bar, learner.W_best)
-    return _learn_fmu(record, params, r)
+    unit = make_unit("correlation", 12, 12, params, cfg.backend, role="observer")
+    try:
+        h = record.h
+        for k, (x, y, rk) in enumerate(zip(record.x, record.y, r)):
+            unit.set_inputs(x, y, rk)
+            unit.do_step(k * h, h)
+        return Learned(*(unit.read_local(name) for name in ("W", "W_bar", "W_best")))
+    finally:
+        unit.close()
 
 
 @dataclass(frozen=True)
@@ -203,24 +211,6 @@ class Learned:
     W: np.ndarray
     W_bar: np.ndarray
     W_best: np.ndarray
-
-
-def _learn_fmu(record, params, r):
-    from homeo.fmu.build import DIST
-    from sim.units import FmuUnit
-
-    path = DIST / "fmi2" / "CorrelationLearner.fmu"
-    if not path.exists():
-        raise HomeoError(f"{path}: not built; run `homeo fmu build` (or use backend = 'numpy')")
-    unit = FmuUnit("correlation", path, params, role="observer")
-    try:
-        h = record.h
-        for k, (x, y, rk) in enumerate(zip(record.x, record.y, r)):
-            unit.set_inputs(x, y, rk)
-            unit.do_step(k * h, h)
-        return Learned(*(unit.read_local(name) for name in ("W", "W_bar", "W_best")))
-    finally:
-        unit.close()
 
 
 def learn_variant(record, cfg, r=None):

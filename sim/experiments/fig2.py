@@ -22,11 +22,13 @@ from homeo.actor_critic import NGnet, output_function, propagate
 from homeo.fast import fast
 from sim.experiments.low_dim import (
     LowDimConfig,
-    NumpyUnit,
-    _actor_critic,
+    actor_critic_params,
+    actor_net,
+    as_unit,
     component_seeds,
     config_dict,
     homeokinetic_driver,
+    learner,
     reward_function,
 )
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
@@ -69,36 +71,45 @@ def fig2(config=None):
     steps = int(round(task.pretrain / h))
     noise = task.virtual_noise * math.sqrt(6.0)
     driver = homeokinetic_driver(task, homeo_seed)
-    critics = {r: _actor_critic(task, ac_seed, phase=0) for r in ("lift", "speed")}
+    rewards = {r: reward_function(r) for r in ("lift", "speed")}
+    critics = {
+        r: learner(task, ac_seed, 0, reward, "observer", name=f"actor_critic_{r}")
+        for r, reward in rewards.items()
+    }
     W_init = critics["lift"].W_A.copy()
     units = [(driver, "virtual_leg")]
     units += [
-        (
-            NumpyUnit(ac, "actor_critic", f"actor_critic_{r}", role="observer", reward=reward_function(r)),
-            "virtual_leg",
-        )
+        (as_unit(task, ac, rewards[r], "observer", f"actor_critic_{r}"), "virtual_leg")
         for r, ac in critics.items()
     ]
-    with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:
-        master = Master(hexapod, units, h, noise, np.random.default_rng(noise_ss))
-        rows = master.run(steps)
-    C = driver.read_local("C")
-    driver.close()
-    maps = {}
-    for r, ac in critics.items():
-        W_prop, flipped = propagate(ac.W_A, ac.w_V, ac.net, ac.params["propagate_mode"])
-        maps[r] = {
-            "W_init": W_init,
-            "W_learned": ac.W_A.copy(),
-            "w_V": ac.w_V.copy(),
-            "W_propagated": W_prop,
-            "flipped": int(flipped.sum()),
-            "fit_error": float(ac.fit_error),
-        }
+    net, mode = actor_net(task), actor_critic_params(task)["propagate_mode"]
+    try:
+        with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:
+            master = Master(hexapod, units, h, noise, np.random.default_rng(noise_ss))
+            rows = master.run(steps)
+        C = driver.read_local("C")
+        maps = {r: _critic_map(ac, W_init, net, mode) for r, ac in critics.items()}
+    finally:
+        for unit, _ in units:
+            unit.close()
     S, _ = wiring_matrices("virtual_leg", 2, 2)  # the sign-corrected mean over the six legs
     q = rows[-int(round(config.trail / h)) :, COLUMNS.index("q1") : COLUMNS.index("q12") + 1]
     trail = q @ S.T  # noise-free virtual sensors (lift, swing)
-    return Fig2Result(config, critics["lift"].net, maps, trail, C)
+    return Fig2Result(config, net, maps, trail, C)
+
+
+def _critic_map(ac, W_init, net, mode):
+    """What one observer learned: its actor, critic, the propagated actor and the fit error."""
+    W_A, w_V = ac.W_A.copy(), ac.w_V.copy()
+    W_prop, flipped = propagate(W_A, w_V, net, mode)
+    return {
+        "W_init": W_init,
+        "W_learned": W_A,
+        "w_V": w_V,
+        "W_propagated": W_prop,
+        "flipped": int(flipped.sum()),
+        "fit_error": float(ac.fit_error),
+    }
 
 
 def summarise(result):

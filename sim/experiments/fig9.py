@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from homeo.correlation import CorrelationLearner
-from homeo.linear_controller import LinearController, closed_loop_matrix
+from homeo.linear_controller import closed_loop_matrix
+from sim.backends import make_unit
 from sim.experiments.correlation import (
     PRINTED,
     designed,
@@ -39,31 +39,54 @@ def gamma_schedule(k, cfg):
 
 
 def blend_run(cfg, continue_learning):
-    """One blending run; returns (record, final H)."""
+    """One blending run; returns (record, final H).
+
+    The LinearController and the CorrelationLearner are units of `cfg.backend` (their FMUs by
+    default, `sim.backends.make_unit`): γ and H are the controller unit's tunable parameters, set
+    before each step; the learner unit observes each (x_k, y_k, r_k) once r_k is known."""
     P = designed(cfg)
-    ctrl = LinearController(12, 12, P=P, gamma=0.0)
-    learner = CorrelationLearner(12, 12, tau_W=cfg.tau_W, eps_W=cfg.eps_W, **PRINTED)
     E = cfg.blend_end_steps
+    h = cfg.control_every * PhysicsParams().dt
+    ctrl = make_unit("linear_controller", 12, 12, {"P": P, "gamma": 0.0}, cfg.backend)
+    learner = make_unit(
+        "correlation",
+        12,
+        12,
+        {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **PRINTED},
+        cfg.backend,
+        role="observer",
+    )
+    learning = [True]
+    H = [np.zeros((12, 12))]
 
     def hook(k):
         if k == E and not continue_learning:
-            learner.set_param("learning", 0)
-        if k >= cfg.blend_learn_steps and learner.params["learning"]:
-            ctrl.set_matrices(H=closed_loop_matrix(learner.W_bar, cfg.gain))
-        ctrl.set_param("gamma", gamma_schedule(k, cfg))
+            learner.set_parameter("learning", 0)
+            learning[0] = False
+        if k >= cfg.blend_learn_steps and learning[0]:
+            H[0] = closed_loop_matrix(learner.read_local("W_bar"), cfg.gain)
+            ctrl.set_parameter("H", H[0])
+        ctrl.set_parameter("gamma", gamma_schedule(k, cfg))
 
-    seconds = (E + cfg.blend_after_steps) * cfg.control_every * PhysicsParams().dt
-    rec = rollout(
-        ctrl,
-        seconds,
-        streams(cfg.seed)["blend"],
-        noise=cfg.eval_noise,
-        control_every=cfg.control_every,
-        hooks=[hook],
-        observers=[lambda k, x, y, r: learner.step(x, y, r)],
-        reward=cfg.reward,
-    )
-    return rec, ctrl.H.copy()
+    def observe(k, x, y, r):
+        learner.set_inputs(x, y, r)
+        learner.do_step(k * h, h)
+
+    try:
+        rec = rollout(
+            ctrl,
+            (E + cfg.blend_after_steps) * h,
+            streams(cfg.seed)["blend"],
+            noise=cfg.eval_noise,
+            control_every=cfg.control_every,
+            hooks=[hook],
+            observers=[observe],
+            reward=cfg.reward,
+        )
+    finally:
+        ctrl.close()
+        learner.close()
+    return rec, H[0]
 
 
 def _phase_speed(rec, k0, k1):

@@ -24,13 +24,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from homeo.actor_critic import ActorCritic
+from homeo.actor_critic import PARAMS as AC_PARAMS
+from homeo.actor_critic import ActorCritic, NGnet
 from homeo.errors import HomeoError
 from homeo.fmu.build import DIST
 from homeo.homeokinetic import Homeokinetic
+from homeo.params import resolve_params
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
-from sim.units import FmuUnit, _find_port
+from sim.units import FmuUnit, NumpyUnit, _find_port
 
 HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
 # The prototype's working settings (width 1: ρ = one grid spacing, its "width = grid spacing"),
@@ -70,8 +72,9 @@ class LowDimConfig:
     i.e. 0.02 on the virtual leg, homeokinesis found no limit cycle).
 
     `driver` is how the homeokinetic controller runs in condition H: 'fmu' (the Homeokinetic2 unit,
-    FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a NumpyUnit); `learner` likewise for
-    the actor-critic: 'numpy' (homeo.actor_critic) or 'fmu' (the ActorCritic2 unit).
+    FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a `sim.units.NumpyUnit`, the
+    reference); `learner` likewise for the actor-critic: 'fmu' (the ActorCritic2 unit) or 'numpy'
+    (homeo.actor_critic).
 
     `reset_up`: when the trunk's up axis has a world z component below this at the end of a window
     (0.5: tilted more than 60°, on its side or back), the robot is put back to its settled rest
@@ -88,7 +91,7 @@ class LowDimConfig:
     homeokinetic: dict = field(default_factory=dict)
     actor_critic: dict = field(default_factory=dict)
     driver: str = "fmu"
-    learner: str = "numpy"
+    learner: str = "fmu"
     reset_up: float = 0.5
     root_seed: int = 0
 
@@ -118,46 +121,8 @@ class LowDimConfig:
 
 
 # ---------------------------------------------------------------------------------------------
-# numpy controllers as units of the master (same interface as sim.units.FmuUnit)
+# the units: FMUs by default, numpy rules (sim.units.NumpyUnit) as the reference
 # ---------------------------------------------------------------------------------------------
-
-
-class NumpyUnit:
-    """A numpy controller in the master's loop: `set_inputs(x, y, r)`, `do_step(t, h)`, `outputs`.
-
-    kind 'homeokinetic': y = ctrl.step(x). kind 'actor_critic': y = ctrl.step(x, reward(x, r), y_prev)
-    — as an observer it receives the motor commands y_{k−1} through the master (observer convention).
-    """
-
-    def __init__(self, ctrl, kind, name, role="controller", reward=None):
-        self.ctrl, self.kind, self.name, self.role, self.reward = ctrl, kind, name, role, reward
-        self.x = np.zeros(ctrl.n)
-        self.y_in = np.zeros(ctrl.m)
-        self.r = 0.0
-        self.outputs = np.zeros(ctrl.m)
-        self.parameters = dict(ctrl.params)
-        self.path = self.info = None
-
-    n_inputs = property(lambda self: self.ctrl.n)
-    n_outputs = property(lambda self: self.ctrl.m)
-
-    def set_inputs(self, x, y=None, r=0.0):
-        self.x[:] = x
-        if y is not None:
-            self.y_in[:] = y
-        self.r = r
-
-    def do_step(self, t, h):
-        if self.kind == "homeokinetic":
-            self.outputs[:] = self.ctrl.step(self.x)
-        else:
-            self.outputs[:] = self.ctrl.step(self.x, self.reward(self.x, self.r), self.y_in)
-
-    def read_local(self, name):
-        return self.ctrl.inspect().get(name)
-
-    def close(self):
-        pass
 
 
 class ActorCriticFmu(FmuUnit):
@@ -166,8 +131,8 @@ class ActorCriticFmu(FmuUnit):
     observers; `switch()` sets the tunable parameter phase to 1 (the unit propagates and starts RL).
     """
 
-    def __init__(self, params, reward, role):
-        super().__init__("actor_critic", ACTOR_CRITIC2_FMU, parameters=params, role="controller")
+    def __init__(self, params, reward, role, name="actor_critic"):
+        super().__init__(name, ACTOR_CRITIC2_FMU, parameters=params, role="controller")
         self.role, self.reward = role, reward
         self.teacher = _find_port(self.md, "y_teacher", "input")
 
@@ -220,7 +185,7 @@ def homeokinetic_driver(config, seed):
     """The 2 × 2 homeokinetic controller as the driving unit: the Homeokinetic2 FMU or numpy."""
     params = {**HOMEOKINETIC, **config.homeokinetic, "seed": seed % 2**31}
     if config.driver == "numpy":
-        return NumpyUnit(Homeokinetic(2, 2, **params), "homeokinetic", "homeokinetic")
+        return NumpyUnit(Homeokinetic(2, 2, **params), "homeokinetic")
     path = HOMEOKINETIC2_FMU
     if not path.is_file():
         raise HomeoError(
@@ -229,7 +194,7 @@ def homeokinetic_driver(config, seed):
     return FmuUnit("homeokinetic", path, parameters=params, role="controller")
 
 
-def learner(config, seed, phase, reward, role):
+def learner(config, seed, phase, reward, role, name="actor_critic"):
     """The actor-critic for a run: a numpy ActorCritic (wrapped later) or the ActorCritic2 unit."""
     if config.learner == "numpy":
         return _actor_critic(config, seed, phase=phase)
@@ -246,7 +211,24 @@ def learner(config, seed, phase, reward, role):
         raise HomeoError(
             f"actor_critic.grid: the ActorCritic2 unit is built for a 7 × 7 grid, got {config.actor_critic['grid']}"
         )
-    return ActorCriticFmu(params, reward, role)
+    return ActorCriticFmu(params, reward, role, name)
+
+
+def as_unit(config, ac, reward, role, name="actor_critic"):
+    """The actor-critic `ac` from `learner` as a unit of the master: the ActorCritic2 unit as it is,
+    a numpy ActorCritic in a `sim.units.NumpyUnit` with its reward."""
+    return ac if config.learner == "fmu" else NumpyUnit(ac, name, role=role, reward=reward)
+
+
+def actor_critic_params(config):
+    """Every ActorCritic parameter of `config` (homeo.actor_critic.PARAMS defaults filled in)."""
+    return resolve_params(AC_PARAMS, {**ACTOR_CRITIC, **config.actor_critic}, "ActorCritic")
+
+
+def actor_net(config):
+    """The actor's and critic's NGnet (basis centres and widths) for `config`'s parameters."""
+    p = actor_critic_params(config)
+    return NGnet(2, p["grid"], p["x_low"], p["x_high"], p["width"])
 
 
 def _actor_critic(config, seed, **extra):
@@ -336,12 +318,7 @@ def run_condition(config, seed, condition):
         if condition == "R":
             ac = learner(config, ac_seed, 1, reward, "controller")
             W_init = ac.W_A.copy()
-            unit = (
-                ac
-                if config.learner == "fmu"
-                else NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
-            )
-            units = [(unit, "virtual_leg")]
+            units = [(as_unit(config, ac, reward, "controller"), "virtual_leg")]
             _run_windows(
                 lambda t: Master(hexapod, units, h, noise, rng, t0=t),
                 0.0,
@@ -363,12 +340,7 @@ def run_condition(config, seed, condition):
             ac = learner(config, ac_seed, 0, reward, "observer")
             W_init = ac.W_A.copy()
             driver = homeokinetic_driver(config, homeo_seed)
-            observer = (
-                ac
-                if config.learner == "fmu"
-                else NumpyUnit(ac, "actor_critic", "actor_critic", role="observer", reward=reward)
-            )
-            units = [(driver, "virtual_leg"), (observer, "virtual_leg")]
+            units = [(driver, "virtual_leg"), (as_unit(config, ac, reward, "observer"), "virtual_leg")]
             pre_windows = int(round(config.pretrain / config.window))
             stop = ac.switch_ready if config.switch == "rule" else None
             t_switch = _run_windows(
@@ -395,7 +367,7 @@ def run_condition(config, seed, condition):
                 unit = ac
             else:
                 ac.switch_to_rl()
-                unit = NumpyUnit(ac, "actor_critic", "actor_critic", reward=reward)
+                unit = as_unit(config, ac, reward, "controller")
             units = [(unit, "virtual_leg")]
             _run_windows(
                 lambda t: Master(hexapod, units, h, noise, rng, t0=t),

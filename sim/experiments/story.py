@@ -17,18 +17,18 @@ from pathlib import Path
 import numpy as np
 
 from homeo.fast import fast as fast_env
-from homeo.linear_controller import LinearController, closed_loop_matrix
+from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
     _jsonable,
     learn_variant,
     make_config,
     matrix_report,
     measure,
+    run_unit,
     run_virtual_leg,
     streams,
     walk_verdict,
 )
-from sim.rollout import rollout
 
 
 def story(out, seed=0, fast=False, walk_seconds=30.0):
@@ -44,12 +44,14 @@ def story(out, seed=0, fast=False, walk_seconds=30.0):
     explore = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
     W_bar, lag, table = learn_variant(explore, cfg)
     H = closed_loop_matrix(W_bar, cfg.gain)
-    walk = rollout(
-        LinearController(12, 12, H=H),
-        walk_seconds,
+    walk = run_unit(
+        cfg,
+        "linear_controller",
+        12,
+        {"H": H},
         st["closed_learned"],
+        walk_seconds,
         noise=cfg.eval_noise,
-        control_every=cfg.control_every,
         keep_rows=True,
     )
     summary = {
