@@ -7,12 +7,12 @@ the run folder (see `sim.run`), together with the fault.
 """
 
 import collections
-import ctypes
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
+from homeo.fmu.access import fmi2_callbacks, fmi3_logger
 
 # A learned variable larger than this in magnitude counts as diverged (homeokinetic C, A stay O(1)).
 DIVERGENCE_BOUND = 1e6
@@ -49,35 +49,15 @@ class UnitLog:
         self.messages.append((int(status), text(category), text(message)))
 
     def fmi2_callbacks(self):
-        from fmpy.fmi2 import (
-            calloc,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-            free,
-        )
-
-        def logger(env, name, status, category, message):
-            self._record(status, category, message)
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:  # no native proxy for this platform: messages keep their format string
-            pass
+        """FMI 2.0 callbacks recording into this log (`homeo.fmu.access.fmi2_callbacks`)."""
+        cb = fmi2_callbacks(self._record)
         self._keep_alive.append(cb)
         return cb
 
     def fmi3_logger(self):
-        def logger(env, status, category, message):
-            self._record(status, category, message)
-
+        """The FMI 3.0 log function recording into this log (`homeo.fmu.access.fmi3_logger`)."""
+        logger = fmi3_logger(self._record)
+        self._keep_alive.append(logger)
         return logger
 
     def last_error(self):
@@ -153,13 +133,6 @@ def check_learning(unit, step, t, names, values, shapes=None, bound=DIVERGENCE_B
         f"is {float(values[i])!r}" if not np.isfinite(values[i]) else f"is {values[i]:.3g}, beyond ±{bound:g}"
     )
     raise UnitFault(unit, step, t, f"learned {variable}", f"{what}: learning diverged")
-
-
-def as_fault(unit, step, t, exc, log=None):
-    """Convert an exception raised by a unit call into a UnitFault (others pass through)."""
-    if isinstance(exc, FMICallException):
-        return call_failed(unit, step, t, exc, log)
-    return exc
 
 
 class LearnedCheck:

@@ -19,12 +19,12 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from homeo.errors import HomeoError
+from homeo.fmu.access import read_description
 from homeo.fmu.archive import safe_extract
 from sim.faults import UnitLog, call_failed
 from sim.master import NOISE_BLOCK, Master, unit_clip
@@ -69,7 +69,7 @@ class PlantWorld:
         self.fmu = None
         try:
             self.info = safe_extract(path, self._dir, require_ports=False)
-            self.md = read_model_description(str(self._dir))
+            self.md = read_description(self._dir, self.path)
             self.fmi3 = self.info.fmi_version == "3.0"
             self.sensors, self.motors, self.reward_var = world_ports(self.md, self.path)
             self.sensor_names = [n for v in self.sensors for n in _element_names(v)]

@@ -8,24 +8,22 @@ outputs `y[1..m]`, optional input `r` (FMI 3.0: arrays `x`, `y`). An observer un
 """
 
 import ctypes
-import re
 import shutil
 import tempfile
 from pathlib import Path
 
 import numpy as np
-from fmpy import read_model_description
-from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
 from homeo.errors import HomeoError
+from homeo.fmu.access import FLOAT_TYPES as _FLOAT_TYPES
+from homeo.fmu.access import check_status, find_matrix, find_port, read_description
 from homeo.fmu.archive import safe_extract
 from sim.faults import UnitLog
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _UINT_P = ctypes.POINTER(ctypes.c_uint32)
-_FLOAT_TYPES = ("Real", "Float64")
 _INT_TYPES = (
     "Integer",
     "Int8",
@@ -51,46 +49,11 @@ class Port:
         self.values_p = self.values.ctypes.data_as(_DOUBLE_P)
 
 
-def _find_port(md, sym, causality):
-    """The Port for x/y/r of `causality` in a modelDescription, or None if the unit has none."""
-    by_name = {v.name: v for v in md.modelVariables}
-    v = by_name.get(sym)
-    if v is not None and v.causality == causality and v.type in _FLOAT_TYPES:
-        size = int(np.prod(v.shape)) if v.shape else 1
-        return Port([v.valueReference], size)
-    refs, k = [], 1
-    while (
-        (v := by_name.get(f"{sym}[{k}]")) is not None and v.causality == causality and v.type in _FLOAT_TYPES
-    ):
-        refs.append(v.valueReference)
-        k += 1
-    return Port(refs, len(refs)) if refs else None
-
-
-def _matrix_locals(md, name):
-    """(refs, shape, fmi3_array) of a learned matrix/vector `name` exposed as locals, or None.
-
-    FMI 2.0: scalars `C[i,j]` (1-based) or `c[i]`; FMI 3.0: one array variable `C`.
-    """
-    by_name = {v.name: v for v in md.modelVariables}
-    v = by_name.get(name)
-    if v is not None and v.shape:
-        return [v.valueReference], tuple(v.shape), True
-    cells = {}
-    pat = re.compile(rf"^{re.escape(name)}\[(\d+)(?:,(\d+))?\]$")
-    for var in md.modelVariables:
-        m = pat.match(var.name)
-        if m and var.type in _FLOAT_TYPES:
-            cells[(int(m[1]), int(m[2] or 1))] = var.valueReference
-    if not cells:
-        return None
-    rows, cols = max(i for i, _ in cells), max(j for _, j in cells)
-    try:
-        refs = [cells[(i, j)] for i in range(1, rows + 1) for j in range(1, cols + 1)]
-    except KeyError:
-        return None
-    shape = (rows, cols) if any(pat.match(n) and "," in n for n in by_name) else (rows,)
-    return refs, shape, False
+def _port(md, name, causality):
+    """The Port (buffers for the raw calls) of variable `name`, resolved by
+    `homeo.fmu.access.find_port`, or None when the unit has none."""
+    found = find_port(md, name, causality)
+    return Port(*found) if found else None
 
 
 class FmuUnit:
@@ -111,19 +74,12 @@ class FmuUnit:
         self.fmu = None
         try:
             self.info = safe_extract(path, self._dir, require_ports=(role == "controller"))
-            try:
-                self.md = read_model_description(str(self._dir))
-            except Exception as e:  # FMPy's validation of the modelDescription
-                first = str(e).strip().splitlines()
-                raise HomeoError(
-                    f"{self.path}: modelDescription.xml refused by FMPy: "
-                    f"{' '.join(s.strip('- ') for s in first[1:3] or first)}"
-                ) from None
+            self.md = read_description(self._dir, self.path)
             self.fmi3 = self.info.fmi_version == "3.0"
-            self.x = _find_port(self.md, "x", "input")
-            self.y = _find_port(self.md, "y", "output")
-            self.y_in = _find_port(self.md, "y", "input")
-            self.r = _find_port(self.md, "r", "input")
+            self.x = _port(self.md, "x", "input")
+            self.y = _port(self.md, "y", "output")
+            self.y_in = _port(self.md, "y", "input")
+            self.r = _port(self.md, "r", "input")
             if self.x is None:
                 raise HomeoError(f"{self.path}: unit {name!r} has no inputs x[1..n] (port convention)")
             if role == "controller" and self.y is None:
@@ -270,16 +226,15 @@ class FmuUnit:
 
     def read(self, p):
         """Read the unit's values of Port `p` (from `port`) into `p.values`; one FMI call."""
-        self._get(p)
+        status = self._get_f(*self._port_args(p))
+        if status > 1:
+            self._failed(1, status)
         return p.values
 
     def _failed(self, which, status):
-        raise FMICallException(function=self._names[which], status=status)
-
-    def _step(self, t, h):
-        status = self._step_f(self._c, t, h, *self._step_tail)
-        if status > 1:
-            self._failed(2, status)
+        """The status gate (`homeo.fmu.access.check_status`) for the raw call `_names[which]`; the
+        hot path calls it only for a status worse than warning."""
+        check_status(self._names[which], status)
 
     def _port_args(self, p):
         """The argument tuple of fmi2Set/GetReal or fmi3Set/GetFloat64 for port `p`, built once."""
@@ -297,12 +252,6 @@ class FmuUnit:
         status = self._set_f(*self._port_args(p))
         if status > 1:
             self._failed(0, status)
-
-    def _get(self, p):
-        """Read the unit's values of port `p` into its buffer."""
-        status = self._get_f(*self._port_args(p))
-        if status > 1:
-            self._failed(1, status)
 
     # -- the loop -----------------------------------------------------------------------------
 
@@ -366,10 +315,10 @@ class FmuUnit:
             self.fmu.setReal(refs, list(values))
 
     def _locals(self, name):
-        """`_matrix_locals` of `name`, looked up once per unit."""
+        """`homeo.fmu.access.find_matrix` of `name`, looked up once per unit."""
         cache = self.__dict__.setdefault("_locals_found", {})
         if name not in cache:
-            cache[name] = _matrix_locals(self.md, name)
+            cache[name] = find_matrix(self.md, name)
         return cache[name]
 
     def read_local(self, name):

@@ -193,7 +193,7 @@ def test_stop_time_is_honoured(version, tmp_path):
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
-    from homeo.fmu.run import _fmi2_callbacks, _fmi3_logger
+    from homeo.fmu.access import fmi2_callbacks, fmi3_logger
 
     fmu = DIST / f"fmi{version}" / "Homeokinetic2.fmu"
     md = read_model_description(str(fmu))
@@ -203,7 +203,7 @@ def test_stop_time_is_honoured(version, tmp_path):
     ident = md.coSimulation.modelIdentifier
     if version == 2:
         f = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=ident, instanceName="u")
-        callbacks = _fmi2_callbacks(log)
+        callbacks = fmi2_callbacks(log)
         f.instantiate(callbacks=callbacks)
         f.setupExperiment(startTime=0.0, stopTime=0.05)
         f.enterInitializationMode()
@@ -211,7 +211,7 @@ def test_stop_time_is_honoured(version, tmp_path):
         f = FMU3Slave(
             guid=md.instantiationToken, unzipDirectory=unzip, modelIdentifier=ident, instanceName="u"
         )
-        f.instantiate(logMessage=_fmi3_logger(log))
+        f.instantiate(logMessage=fmi3_logger(log))
         f.enterInitializationMode(startTime=0.0, stopTime=0.05)
     f.exitInitializationMode()
     for k in range(5):
@@ -240,7 +240,7 @@ def test_messages_name_the_function_of_the_fmi_version_in_use():
 def test_intermediate_variable_requests_are_ignored():
     import ctypes
 
-    from homeo.fmu.run import _fmi3_logger
+    from homeo.fmu.access import fmi3_logger
 
     fmu = DIST / "fmi3" / "Homeokinetic2.fmu"
     md = read_model_description(str(fmu))
@@ -248,7 +248,7 @@ def test_intermediate_variable_requests_are_ignored():
     lib = s.fmu.dll
     messages = []
     types = s.fmu._functions["fmi3InstantiateCoSimulation"].argtypes
-    logger = types[10](_fmi3_logger(lambda st, cat, text: messages.append(text)))
+    logger = types[10](fmi3_logger(lambda st, cat, text: messages.append(text)))
     lib.fmi3InstantiateCoSimulation.restype = ctypes.c_void_p
     lib.fmi3FreeInstance.argtypes = [ctypes.c_void_p]
     vrs = (ctypes.c_uint32 * 2)(1, 2)

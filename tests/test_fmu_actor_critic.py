@@ -61,7 +61,7 @@ def test_unit_equals_numpy_through_pretraining_switch_and_rl(version, case):
             unit.set("phase", 1)
         unit.set("r", r[k])
         unit.set("y_teacher", y_prev[k])
-        worst = max(worst, rel_err(unit.step(x[k]), ctrl.step(x[k], r[k], y_prev[k])))
+        worst = max(worst, rel_err(unit.step(x[k]), ctrl.step(x[k], y_prev[k], r[k])))
     assert worst <= 1e-13  # measured: ~1.5e-15 (rounding; the noise itself is bit-identical)
     for name, ours in ctrl.inspect().items():
         assert rel_err(np.reshape(unit.get(name), np.shape(ours)), ours) <= 1e-13, name

@@ -317,7 +317,7 @@ def test_the_run_loader_refuses_before_any_importer_sees_the_file(tmp_path, monk
     import sim.units
 
     seen = []
-    monkeypatch.setattr(sim.units, "read_model_description", lambda *a, **k: seen.append(a))
+    monkeypatch.setattr(sim.units, "read_description", lambda *a, **k: seen.append(a))
     monkeypatch.setattr(sim.units, "FMU2Slave", lambda *a, **k: seen.append(a))
     monkeypatch.setattr(sim.units, "FMU3Slave", lambda *a, **k: seen.append(a))
     p = tmp_path / "unit.fmu"

@@ -130,13 +130,13 @@ class _Instance:
         self._call(f"{self.fmi}ExitInitializationMode", self.fmu.exitInitializationMode)
 
     def _instantiate(self, log):
-        from homeo.fmu.run import _fmi2_callbacks, _fmi3_logger
+        from homeo.fmu.access import fmi2_callbacks, fmi3_logger
 
         if self.version == 2:
-            self._callbacks = _fmi2_callbacks(log)
+            self._callbacks = fmi2_callbacks(log)
             self.fmu.instantiate(callbacks=self._callbacks)
         else:
-            self.fmu.instantiate(logMessage=_fmi3_logger(log))
+            self.fmu.instantiate(logMessage=fmi3_logger(log))
 
     def _call(self, name, function, *args, **kwargs):
         """Call an FMI function; a failure becomes StepFailed naming it and the FMU's last message."""
@@ -333,9 +333,9 @@ def check_fmu(path, steps=ROLLOUT_STEPS, ports=False):
     """Run every check on the FMU at `path`; returns a `Verdict` (never raises for a bad FMU).
 
     `ports`: check the port convention even when the FMU does not claim it."""
-    from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
+    from homeo.fmu.access import read_description
     from homeo.fmu.archive import safe_extract
 
     path = Path(path)
@@ -355,7 +355,7 @@ def check_fmu(path, steps=ROLLOUT_STEPS, ports=False):
                 v.problem = f"fmutool -check: {why}"
                 return v
             v.passed.append("fmutool -check")
-            md = read_model_description(tmp)
+            md = read_description(tmp, path)
             if not _check_runs(v, tmp, md, steps) or not _check_ports(v, info, ports):
                 return v
     except StepFailed as e:

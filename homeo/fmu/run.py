@@ -13,37 +13,11 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from homeo.errors import HomeoError
+from homeo.fmu.access import find_matrix, find_port, fmi2_callbacks, fmi3_logger
 
 
 def _variables_by_name(md):
     return {v.name: v for v in md.modelVariables}
-
-
-def _fmi2_callbacks(log):
-    """FMI 2.0 callbacks whose logger hands (status, category, formatted message) to `log`."""
-    from ctypes import byref
-
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-    )
-    from fmpy.logging import addLoggerProxy
-
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(
-        lambda env, name, status, category, message: log(status, category.decode(), message.decode())
-    )
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(cb))
-    return cb
-
-
-def _fmi3_logger(log):
-    return lambda env, status, category, message: log(status, category.decode(), message.decode())
 
 
 class Session:
@@ -82,10 +56,10 @@ class Session:
         log = lambda status, category, text: self.messages.append((status, category, text))  # noqa: E731
         try:
             if self.version == 2:
-                self._callbacks = _fmi2_callbacks(log)
+                self._callbacks = fmi2_callbacks(log)
                 self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
             else:
-                self.fmu.instantiate(logMessage=_fmi3_logger(log), loggingOn=logging_on)
+                self.fmu.instantiate(logMessage=fmi3_logger(log), loggingOn=logging_on)
         except Exception:
             reason = self.messages[-1][2] if self.messages else "no reason logged"
             raise HomeoError(f"{self.md.modelName}: instantiate refused: {reason}") from None
@@ -107,19 +81,14 @@ class Session:
         return name in self.vars or any(v.startswith(name + "[") for v in self.vars)
 
     def refs(self, name):
-        """Value references of variable `name` (its elements for FMI 2.0) and its element count."""
-        if self.version == 3:
-            v = self.vars.get(name)
-            if v is None:
-                raise HomeoError(f"{self.md.modelName}: no variable {name!r}")
-            count = int(np.prod(v.shape)) if v.shape else 1  # FMPy resolves structural parameters
-            return [v.valueReference], count
-        if name in self.vars:
-            return [self.vars[name].valueReference], 1
-        elements = [v for v in self.md.modelVariables if v.name.startswith(name + "[")]
-        if not elements:
+        """Value references of variable `name` (its elements for FMI 2.0) and its element count
+        (`homeo.fmu.access.find_port`, or `find_matrix` for FMI 2.0 matrix elements `P[i,j]`)."""
+        found = find_port(self.md, name, types=None)
+        if found is None and (matrix := find_matrix(self.md, name)) is not None:
+            found = matrix[0], int(np.prod(matrix[1]))
+        if found is None:
             raise HomeoError(f"{self.md.modelName}: no variable {name!r}")
-        return [v.valueReference for v in elements], len(elements)
+        return found
 
     def _type(self, name):
         v = self.vars.get(name) or self.vars.get(name + "[1]") or self.vars.get(name + "[1,1]")

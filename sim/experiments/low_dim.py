@@ -27,12 +27,13 @@ import numpy as np
 from homeo.actor_critic import PARAMS as AC_PARAMS
 from homeo.actor_critic import ActorCritic, NGnet
 from homeo.errors import HomeoError
+from homeo.fmu.access import find_port
 from homeo.fmu.build import DIST
 from homeo.homeokinetic import Homeokinetic
 from homeo.params import resolve_params
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
-from sim.units import FmuUnit, NumpyUnit, _find_port
+from sim.units import FmuUnit, NumpyUnit
 
 HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
 # The prototype's working settings (width 1: ρ = one grid spacing, its "width = grid spacing"),
@@ -134,7 +135,7 @@ class ActorCriticFmu(FmuUnit):
     def __init__(self, params, reward, role, name="actor_critic"):
         super().__init__(name, ACTOR_CRITIC2_FMU, parameters=params, role="controller")
         self.role, self.reward = role, reward
-        self.teacher = _find_port(self.md, "y_teacher", "input")
+        self.teacher = self.port(*find_port(self.md, "y_teacher", "input"))
 
     def set_inputs(self, x, y=None, r=0.0):
         super().set_inputs(x, None, self.reward(x, r))
