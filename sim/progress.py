@@ -29,6 +29,7 @@ _queue = None  # in a sweep's worker: where the reports go
 _task = ""  # in a sweep's worker: the label of the task being computed
 REPORT_EVERY = 0.5  # wall seconds between two reports sent by a worker
 REDRAW_EVERY = 0.5  # wall seconds between two redraws for a new text alone
+FALLBACK_COLUMNS = 100  # the line's width when stderr is no terminal or reports no width
 
 
 def configure(show=None):
@@ -107,8 +108,8 @@ class Bar:
             file=sys.stderr,
             mininterval=0.5,
             leave=False,
-            dynamic_ncols=_columns() > 0,  # follow the terminal's width; 0 (unknown): tqdm's 100
-            ncols=None if _columns() > 0 else 100,
+            dynamic_ncols=_columns() > 0,  # follow the terminal's width
+            ncols=None if _columns() > 0 else FALLBACK_COLUMNS,
             bar_format=fmt,
         )
 

@@ -34,16 +34,35 @@ def frames(stderr):
     return [f.strip() for f in re.split(r"[\r\n]", stderr) if f.strip()]
 
 
-def test_reproduce_shows_a_live_progress_line(tmp_path):
+def test_reproduce_shows_its_progress_line(tmp_path):
     r = homeo("reproduce", "fig2", "--fast", "--progress", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
-    lines = frames(r.stderr)
-    live = [f for f in lines if f.startswith("reproduce fig2") and "s simulated" in f]
-    assert len(live) >= 2, r.stderr  # redrawn while it ran (tqdm: at most twice a second)
-    assert any("Homeokinetic2" in f and "ends in" in f for f in live)  # the units and an estimate
-    done = [float(m) for f in live for m in re.findall(r"^reproduce fig2: (\d+) s simulated", f)]
-    assert done == sorted(done) and done[-1] > 0  # simulated time grows
+    live = [f for f in frames(r.stderr) if f.startswith("reproduce fig2")]
+    assert live and all(re.match(r"reproduce fig2: \d+ s simulated \[", f) for f in live), r.stderr
     assert "wall" in r.stdout and "reproduce fig2" not in r.stdout  # the result on stdout, clean
+
+
+def test_a_commands_line_says_what_runs_and_when_the_loop_ends(capsys, monkeypatch):
+    """Inside a command, loops add their simulated seconds to the command's line and say which
+    units run, how far the loop is and, at its pace so far, when it ends."""
+    monkeypatch.setattr(progress, "REDRAW_EVERY", 0.0)  # draw every new text (no waiting here)
+    monkeypatch.setattr(progress, "FALLBACK_COLUMNS", 300)  # stderr is captured: no terminal width
+    with progress.forced(True), progress.command("reproduce figX"):
+        loop = progress.loop("Homeokinetic2 + actor_critic", 100.0, 20.0)
+        for s in range(1, 11):
+            loop.at(float(s), 100.0 + s)
+        loop.close()
+        again = progress.loop("LinearController", 0.0, 5.0)
+        again.at(1.0, 1.0)
+        again.close()
+    shown = frames(capsys.readouterr().err)
+    assert any(
+        re.match(
+            r"reproduce figX: 10 s simulated .*Homeokinetic2 \+ actor_critic 10/20 s \(t = 110 s, ends in", f
+        )
+        for f in shown
+    ), shown
+    assert any(re.match(r"reproduce figX: 11 s simulated .*LinearController 1/5 s", f) for f in shown), shown
 
 
 def test_quiet_and_no_terminal_mean_no_progress_line(tmp_path):
@@ -124,7 +143,7 @@ def on_a_terminal(*args):
 
 def test_on_a_terminal_the_line_is_shown_and_quiet_silences_it_in_the_workers_too(tmp_path):
     out = str(tmp_path / "a")
-    status, shown = on_a_terminal("run", "--duration", "20", "--set", "output.gif=false", "--out", out)
+    status, shown = on_a_terminal("run", "--duration", "300", "--set", "output.gif=false", "--out", out)
     assert status == 0 and "s simulated" in shown and "Homeokinetic" in shown, shown
     status, quiet = on_a_terminal(
         "reproduce", "fig3", "--fast", "--workers", "2", "--quiet", "--out", str(tmp_path / "b")
