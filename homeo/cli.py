@@ -95,6 +95,10 @@ def _bench(args):
         from sim.sweep import bench_sweep, format_bench_sweep
 
         print(format_bench_sweep(bench_sweep()))
+    if args.what in ("experiment", "all"):
+        from sim.bench import bench_experiment, format_experiment
+
+        print(format_experiment(bench_experiment(args.figure, fast=not args.full)))
     return 0
 
 
@@ -158,27 +162,10 @@ def _fmu_docs(args):
 
 
 def _reproduce(args):
-    from sim.experiments.reproduce import FIGURES
+    from sim.experiments.reproduce import reproduce
 
-    if args.figure in CORRELATION_FIGURES:
-        return _reproduce_correlation(args)
-    kw = {"out": args.out, "fast": args.fast}
-    if args.figure == "fig3":
-        kw.update(seeds=args.seeds, workers=args.workers, scheduler=args.scheduler)
-    print(FIGURES[args.figure](**kw))
-    return 0
-
-
-CORRELATION_FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "direction")
-
-
-def _reproduce_correlation(args):
-    from sim.experiments.correlation import describe_summary, reproduce
-
-    folder, summary, path = reproduce(
-        args.figure, out=args.out, fast=args.fast, seeds=args.seeds, workers=args.workers, settings=args.set
-    )
-    print(f"{describe_summary(args.figure, summary)}\nfigure {path}; summary {folder / 'summary.json'}")
+    kw = dict(seeds=args.seeds, workers=args.workers, scheduler=args.scheduler, settings=args.set)
+    print(reproduce(args.figure, out=args.out, fast=args.fast, **kw))
     return 0
 
 
@@ -282,10 +269,17 @@ def build_parser():
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
     p.add_argument(
         "what",
-        choices=["fmu", "cosim", "sweep", "all"],
+        choices=["fmu", "cosim", "sweep", "experiment", "all"],
         help="fmu: the 12×12 unit vs the numpy step; cosim: full loop vs bare physics loop; "
-        "sweep: 2 worker processes vs 1",
+        "sweep: 2 worker processes vs 1; experiment: one figure on the FMU backend vs the numpy backend",
     )
+    p.add_argument(
+        "--figure",
+        default="fig4",
+        choices=["fig4", "fig5", "fig8", "fig9", "direction"],
+        help="experiment: the figure to run (default fig4)",
+    )
+    p.add_argument("--full", action="store_true", help="experiment: the full figure, not fast mode")
     p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
@@ -295,7 +289,9 @@ def build_parser():
     p = sub.add_parser(
         "reproduce", help="reproduce a figure of the seed paper (fig2 … fig9) or the direction study"
     )
-    p.add_argument("figure", choices=["fig2", "fig3", *CORRELATION_FIGURES])
+    from sim.experiments.registry import EXPERIMENTS
+
+    p.add_argument("figure", choices=list(EXPERIMENTS))
     p.add_argument("--fast", action="store_true", help="the short version (seconds, not minutes)")
     p.add_argument(
         "--seeds",

@@ -54,13 +54,6 @@ def frames_from_rows(rows, robot=RobotParams(), count=60, width=320):
     return frames, index
 
 
-def frames_from_result(result, count=60, width=320):
-    """`frames_from_rows` for a `sim.run.RunResult`, with the robot of its configuration."""
-    from sim.config import robot_params
-
-    return frames_from_rows(result.rows, robot_params(result.config), count, width)
-
-
 def gif_bytes(frames, frame_seconds):
     """The frames as an animated GIF (bytes), looping, each shown `frame_seconds` (at least 20 ms)."""
     from PIL import Image

@@ -176,3 +176,53 @@ def format_cosim(r):
     )
     lines.append(f"same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}")
     return "\n".join(lines)
+
+
+def _timed_run(name, cfg):
+    """(wall seconds, CPU seconds of this process, summary) of one run of experiment `name`."""
+    from sim.experiments.registry import experiment
+
+    run = experiment(name).run
+    wall, cpu = time.perf_counter(), time.process_time()
+    summary = run(cfg)["summary"]
+    return time.perf_counter() - wall, time.process_time() - cpu, summary
+
+
+def bench_experiment(name="fig4", fast=True, seed=0):
+    """`homeo bench experiment`: one run of the experiment `name` (a figure of the high-dimensional
+    family, fast mode by default) on the FMU backend and one on the numpy backend, in this
+    process, one after the other; wall and CPU seconds and the ratios numpy / FMU (> 1: the units
+    are faster). Both runs do the same work: the same control steps, physics and recording."""
+    from sim.experiments.correlation import make_config
+
+    times = {}
+    with progress.bar(f"{name} on the FMUs and on numpy", total=2) as line:
+        for backend in ("fmu", "numpy"):
+            wall, cpu, _ = _timed_run(name, make_config(fast, seed=seed, backend=backend))
+            times[backend] = {"wall": wall, "cpu": cpu}
+            line.advance(1)
+    return {
+        "experiment": name,
+        "fast": fast,
+        "seed": seed,
+        "times": times,
+        "ratio": {c: times["numpy"][c] / times["fmu"][c] for c in ("wall", "cpu")},
+        "load_average": os.getloadavg()[0],
+        "cores": os.cpu_count(),
+    }
+
+
+def format_experiment(r):
+    """The experiment benchmark as printed lines."""
+    t = r["times"]
+    mode = "fast mode" if r["fast"] else "full"
+    return "\n".join(
+        [
+            f"experiment loop: homeo reproduce {r['experiment']} ({mode}, seed {r['seed']}), one run per "
+            f"backend; load average {r['load_average']:.1f} on {r['cores']} cores",
+            f"  FMU backend {t['fmu']['wall']:.1f} s wall, {t['fmu']['cpu']:.1f} s CPU; numpy backend "
+            f"{t['numpy']['wall']:.1f} s wall, {t['numpy']['cpu']:.1f} s CPU",
+            f"  ratio numpy / FMU: {r['ratio']['cpu']:.2f} by CPU time, {r['ratio']['wall']:.2f} by wall clock "
+            f"({'the FMUs are faster' if r['ratio']['cpu'] > 1 else 'numpy is faster'})",
+        ]
+    )

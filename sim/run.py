@@ -198,6 +198,33 @@ def _describe_learned(learned):
     return out
 
 
+def fmu_record(path):
+    """What meta.json says of one FMU: its path, sha256, FMI version and model identifier."""
+    from homeo.fmu.archive import inspect_fmu
+
+    info = inspect_fmu(path, require_ports=False)
+    return {
+        "fmu": str(path),
+        "sha256": info.sha256,
+        "fmi_version": info.fmi_version,
+        "model_identifier": info.model_identifier,
+    }
+
+
+def write_experiment_meta(folder, seed, fmus, **extra):
+    """meta.json of a figure folder: versions, the root seed, every FMU the experiment ran
+    (name → `fmu_record`), the start time and the command, plus `extra` (e.g. the backend)."""
+    meta = {
+        "versions": _versions(),
+        "seed": seed,
+        **extra,
+        "units": {name: fmu_record(path) for name, path in fmus.items()},
+        "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "command": sys.argv,
+    }
+    (Path(folder) / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+
+
 def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
     """meta.json: versions, seeds, every unit's FMU (path, sha256, FMI version, parameters), and the
     plant FMU of a `[world]` (sim.plant)."""
@@ -472,13 +499,6 @@ def run(config, out=None, progress=None, where="environment.toml", on_start=None
                 folder.rmdir()
             raise
     return run_environment(config, make_folder, progress=progress, where=where)
-
-
-def check_config_units(config, where="environment.toml"):
-    """Load and free every unit of `config` once (checks FMU files and parameters); raise HomeoError."""
-    _, unit_seeds = component_seeds(config)
-    for unit, _ in load_units(config, unit_seeds, where):
-        unit.close()
 
 
 __all__ = [

@@ -134,9 +134,10 @@ def test_high_dimensional_figure_on_fmus_and_on_numpy_agree_in_fast_mode(name):
     """fig4 runs every unit of the family (designed P, both homeokinetic explorations, the learner,
     the learned matrices in closed loop), fig9 the LinearController with γ and H changed during the
     run next to the CorrelationLearner observing."""
-    from sim.experiments.correlation import _figure_module, make_config
+    from sim.experiments.correlation import make_config
+    from sim.experiments.registry import experiment
 
-    run, _ = _figure_module(name)
+    run = experiment(name).run
     fmu, ref = (run(make_config(True, backend=b))["summary"] for b in ("fmu", "numpy"))
     assert compare(fmu, ref) == []
     assert fmu != ref  # two realisations: the contacts amplify the last bits (docs/backends.md)

@@ -8,7 +8,9 @@ import pytest
 
 from homeo.correlation import CorrelationLearner, leading_angle, sign_agreement, tripod_structure
 from homeo.linear_controller import LinearController, closed_loop_matrix, designed_matrix, normalise
-from sim.experiments.correlation import FIGURES, NO_REWARD, make_config, reproduce
+from sim.experiments.correlation import NO_REWARD, make_config
+from sim.experiments.registry import CORRELATION as FIGURES
+from sim.experiments.reproduce import reproduce_correlation as reproduce
 from sim.rollout import rollout
 
 
@@ -74,12 +76,38 @@ def test_unknown_config_key_is_named():
         reproduce("fig10", out="unused")
 
 
+def assert_result_folder(folder, name, backend):
+    """config.toml (resolved, readable TOML) and meta.json with the sha256 of every FMU the
+    experiment ran, as in a run folder."""
+    import tomllib
+
+    from sim.backends import fmu_path
+    from sim.experiments.registry import experiment
+
+    config = tomllib.loads((folder / "config.toml").read_text())
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["experiment"] == name and meta["versions"]["numpy"] == np.__version__
+    from sim.experiments.story import UNITS
+
+    units = UNITS if name == "story" else experiment(name).units
+    assert set(meta["backends"].values()) == {backend}
+    if backend == "fmu":
+        assert set(meta["units"]) == {f"{r}{n}" for r, n in units}
+        for rule, n in units:
+            entry = meta["units"][f"{rule}{n}"]
+            assert entry["fmu"] == str(fmu_path(rule, n, n)) and len(entry["sha256"]) == 64
+    else:
+        assert meta["units"] == {}
+    return config, meta
+
+
 @pytest.mark.parametrize("name", FIGURES)
 def test_every_figure_runs_in_fast_mode(name, tmp_path):
     folder, summary, path = reproduce(name, out=tmp_path, fast=True)
     assert path.exists() and path.stat().st_size > 10_000
     written = json.loads((folder / "summary.json").read_text())
     assert written["figure"] == name and written["fast"] is True
+    assert_result_folder(folder, name, backend="fmu")
     if name == "fig4":
         assert summary["designed"]["mean_speed"] > 0.5
         assert summary["learned_from_P_no_reward"]["tripod_is_tripod"]
@@ -130,6 +158,8 @@ def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
     summary = story(tmp_path, fast=True, walk_seconds=8.0)
     for name in ("story.png", "hexapod.gif", "summary.json"):
         assert (tmp_path / name).stat().st_size > 500
+    config, meta = assert_result_folder(tmp_path, "story", backend="fmu")
+    assert config["walk_seconds"] == 8.0 and config["backend"] == "fmu"
     assert json.loads((tmp_path / "summary.json").read_text())["lag"] == summary["lag"]
     assert "closed loop" in describe_story(summary, tmp_path)
 

@@ -148,3 +148,19 @@ def test_fig3_statistics_against_hand_computed_values():
     assert s["cliffs_delta"] == pytest.approx(2 * 8 / 9 - 1)
     assert s["threshold"] == pytest.approx(0.9 * 0.2)
     assert [r["time_to_threshold"] for r in s["per_seed"]["R"]] == [None, 10.0, 10.0]
+
+
+def test_reproduce_fig2_writes_config_meta_and_summary(tmp_path):
+    import tomllib
+
+    from sim.experiments.reproduce import reproduce
+
+    text = reproduce("fig2", out=tmp_path, fast=True)
+    (folder,) = (tmp_path / "fig2").iterdir()
+    assert "propagation negated" in text
+    config = tomllib.loads((folder / "config.toml").read_text())
+    meta = json.loads((folder / "meta.json").read_text())
+    assert config["task"]["learner"] == "fmu" and config["task"]["pretrain"] == 20.0
+    assert set(meta["units"]) == {"homeokinetic2", "actor_critic2"}
+    assert all(len(u["sha256"]) == 64 for u in meta["units"].values())
+    assert json.loads((folder / "summary.json").read_text())["rewards"]

@@ -26,7 +26,6 @@ import numpy as np
 
 from homeo.correlation import describe, leading_angle, sign_agreement
 from homeo.errors import HomeoError
-from homeo.fast import fast as fast_env
 from homeo.linear_controller import closed_loop_matrix, designed_matrix, normalise
 from sim.backends import make_unit
 from sim.master import REWARDS
@@ -336,24 +335,8 @@ def write_summary(out_dir, name, cfg, summary):
 
 
 # ---------------------------------------------------------------------------------------------
-# `homeo reproduce fig4 … fig9`
+# Settings and the lines a person reads
 # ---------------------------------------------------------------------------------------------
-
-FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "direction")
-
-
-def _figure_module(name):
-    from sim.experiments import direction, fig4, fig5_7, fig8, fig9
-
-    return {
-        "fig4": (fig4.run, fig4.plot),
-        "fig5": (fig5_7.run, fig5_7.plot),
-        "fig6": (fig5_7.run, fig5_7.plot_fig6),
-        "fig7": (fig5_7.run, fig5_7.plot_fig7),
-        "fig8": (fig8.run, fig8.plot),
-        "fig9": (fig9.run, fig9.plot),
-        "direction": (direction.run, direction.plot),
-    }[name]
 
 
 def parse_settings(settings):
@@ -373,71 +356,11 @@ def parse_settings(settings):
     return out
 
 
-def reproduce(name, out="runs", fast=False, seed=0, seeds=None, workers=1, settings=()):
-    """Run figure `name` (fig4 … fig9), write `<out>/<name>/<stamp>/` with the figure and
-    summary.json; return (folder, summary dict, figure path). `settings` ("key=value" strings)
-    override `Config` fields."""
-    import datetime
-
-    if name not in FIGURES:
-        raise HomeoError(f"figure {name!r}: expected one of {', '.join(FIGURES)}")
-    if seeds is not None and seeds < 1:
-        raise HomeoError(f"--seeds: expected at least 1, got {seeds}")
-    changes = {"seed": seed, "workers": workers, **parse_settings(settings)}
-    if seeds is not None:
-        changes["seeds"] = seeds
-    elif name == "fig8" and not fast:
-        changes["seeds"] = 6
-    elif name == "direction" and not fast:
-        changes["seeds"] = 10
-    if name == "direction" and not fast and "eval_seconds" not in changes:
-        changes["eval_seconds"] = 140.0  # ≥ 120 s measured after the 20-s start-up
-    cfg = make_config(fast or fast_env(), **changes)
-    run, plot = _figure_module(name)
-    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    folder = Path(out) / name / stamp
-    folder.mkdir(parents=True, exist_ok=False)
-    result = run(cfg)
-    path = plot(result, folder)
-    write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
-    return folder, result["summary"], path
-
-
-def describe_summary(name, s):
-    """A few lines a person reads after `homeo reproduce figN`."""
-
-    def cond(label, d):
-        lo, hi = d["ci95"]
-        ci = f"[{lo:+.3f}, {hi:+.3f}]" if np.isfinite(lo) else f"(no interval: {d['windows']} window)"
-        extra = f", ∠λ₁ {d['leading_angle']:.2f} rad" if "leading_angle" in d else ""
-        extra += f", rotation sense {d['rotation_sense']:+.2f}" if "rotation_sense" in d else ""
-        return f"  {label:28s} v = {d['mean_speed']:+.3f} m/s {ci}{extra}"
-
-    if name == "direction":
-        from sim.experiments.direction import describe
-
-        return describe(s)
-    lines = [f"{name}:"]
-    if name == "fig4":
-        for key in (
-            "designed",
-            "learned_from_P_no_reward",
-            "printed_pipeline",
-            "variant",
-            "variant_without_reward",
-        ):
-            lines.append(cond(key, s[key]))
-    elif name in ("fig5", "fig6", "fig7"):
-        for key, d in s.items():
-            lines.append(cond(key, d) + f", corr FR–ML {d['corr_FR_ML']:+.2f}, FR–FL {d['corr_FR_FL']:+.2f}")
-    elif name == "fig8":
-        med = s["median_speed"]
-        lines.append("  median speed over seeds " + ", ".join(f"{k} {v:+.3f}" for k, v in med.items()))
-        lines.append(
-            f"  learned / designed (median) = {s['learned_over_designed_median']:.2f}; learned walks "
-            f"forward in {s['learned_walks_forward']} of {len(s['seeds'])} seeds"
-        )
-    elif name == "fig9":
-        for key in ("frozen", "continued"):
-            lines.append(cond(f"closed loop, learning {key}", s[key]["closed_loop"]))
-    return "\n".join(lines)
+def describe_condition(label, d):
+    """One line of a measured closed loop: speed, its interval, the leading angle and the rotation
+    sense when known."""
+    lo, hi = d["ci95"]
+    ci = f"[{lo:+.3f}, {hi:+.3f}]" if np.isfinite(lo) else f"(no interval: {d['windows']} window)"
+    extra = f", ∠λ₁ {d['leading_angle']:.2f} rad" if "leading_angle" in d else ""
+    extra += f", rotation sense {d['rotation_sense']:+.2f}" if "rotation_sense" in d else ""
+    return f"  {label:28s} v = {d['mean_speed']:+.3f} m/s {ci}{extra}"

@@ -20,6 +20,7 @@ import numpy as np
 from sim.experiments.correlation import (
     NO_REWARD,
     PRINTED,
+    describe_condition,
     designed,
     evaluated,
     learn_variant,
@@ -65,6 +66,12 @@ def run(cfg):
         f"W̄ virtual leg, Eq. 14, lag {lag}": W_va,
     }
     return {"matrices": matrices, "summary": summary, "records": {"virtual_leg": rec_vl}}
+
+
+def describe(s):
+    """The lines `homeo reproduce fig4` prints: one per condition."""
+    keys = ("designed", "learned_from_P_no_reward", "printed_pipeline", "variant", "variant_without_reward")
+    return "\n".join(describe_condition(key, s[key]) for key in keys)
 
 
 def plot(result, out_dir):

@@ -18,6 +18,7 @@ import numpy as np
 
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
+    describe_condition,
     designed,
     learn_variant,
     measure,
@@ -107,6 +108,14 @@ def plot_fig7(result, out_dir):
         ax.set(title=name, xlabel="front-right foot x (m, trunk frame)", ylabel="foot x (m, trunk frame)")
         ax.legend(fontsize=8)
     return _save(plt, fig, out_dir, "fig7_tripod_phase.png")
+
+
+def describe(s):
+    """The lines `homeo reproduce fig5` (fig6, fig7) prints: one per closed loop."""
+    return "\n".join(
+        describe_condition(key, d) + f", corr FR–ML {d['corr_FR_ML']:+.2f}, FR–FL {d['corr_FR_FL']:+.2f}"
+        for key, d in s.items()
+    )
 
 
 def plot(result, out_dir):

@@ -96,6 +96,18 @@ def run(cfg):
     return {"curves": {str(s): r["curves"] for s, r in zip(seeds, per_seed)}, "summary": summary}
 
 
+def describe(s):
+    """The lines `homeo reproduce fig8` prints: medians over seeds and the learned/designed ratio."""
+    med = s["median_speed"]
+    return "\n".join(
+        [
+            "  median speed over seeds " + ", ".join(f"{k} {v:+.3f}" for k, v in med.items()),
+            f"  learned / designed (median) = {s['learned_over_designed_median']:.2f}; learned walks "
+            f"forward in {s['learned_walks_forward']} of {len(s['seeds'])} seeds",
+        ]
+    )
+
+
 def plot(result, out_dir):
     """Forward reward (1-s means, smoothed over 10 s) against time, per condition; seeds overlaid."""
     import matplotlib.pyplot as plt

@@ -18,6 +18,7 @@ from homeo.linear_controller import closed_loop_matrix
 from sim.backends import make_unit
 from sim.experiments.correlation import (
     PRINTED,
+    describe_condition,
     designed,
     matrix_report,
     speed_ci,
@@ -113,6 +114,13 @@ def run(cfg):
         }
     out["gamma"] = [gamma_schedule(k, cfg) for k in range(0, E + cfg.blend_after_steps, 25)]
     return out
+
+
+def describe(s):
+    """The lines `homeo reproduce fig9` prints: the closed loop after the ramp, in both branches."""
+    return "\n".join(
+        describe_condition(f"closed loop, learning {k}", s[k]["closed_loop"]) for k in ("frozen", "continued")
+    )
 
 
 def plot(result, out_dir):

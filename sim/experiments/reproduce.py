@@ -1,15 +1,20 @@
-"""`homeo reproduce figN`: run one of the seed's figures, write its folder, describe it.
+"""`homeo reproduce NAME`: run one registered experiment (`sim.experiments.registry`), write its
+folder, describe it.
 
-Each figure folder is `<out>/<figN>/<stamp>/` with summary.json (the numbers and the resolved
-configuration) and figN.png. `fast=True` (or HOMEO_FAST=1) runs the short version of the same code.
+Each figure folder is `<out>/<name>/<stamp>/` with, like a run folder, `config.toml` (the resolved
+configuration), `meta.json` (versions, the root seed, the backend and the sha256 of every FMU the
+experiment ran, `sim.run.write_experiment_meta`) and `summary.json` (the numbers), plus the
+figure. `fast=True` (or HOMEO_FAST=1) runs the short version of the same code.
 """
 
+import dataclasses
 import datetime
 import time
 from pathlib import Path
 
 from homeo.errors import HomeoError
 from homeo.fast import fast as fast_env
+from sim.experiments.registry import experiment
 
 
 def _folder(out, name):
@@ -19,13 +24,36 @@ def _folder(out, name):
     return folder
 
 
+def _without_none(d):
+    """A config dict without its None values (TOML has no null): nested dicts kept."""
+    return {k: _without_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+
+
+def write_config_and_meta(folder, name, config, seed, units, backends):
+    """config.toml (the resolved `config`, a dataclass or a dict) and meta.json of the result folder
+    of experiment `name`; `units` are the (rule, size) it ran, `backends` maps each rule to 'fmu' or
+    'numpy' (only FMUs have a sha256 to record)."""
+    from sim.backends import fmu_path
+    from sim.config import to_toml
+    from sim.run import write_experiment_meta
+
+    resolved = config if isinstance(config, dict) else dataclasses.asdict(config)
+    (Path(folder) / "config.toml").write_text(to_toml(_without_none(resolved)), encoding="utf-8")
+    fmus = {f"{rule}{size}": fmu_path(rule, size, size) for rule, size in units if backends[rule] == "fmu"}
+    write_experiment_meta(folder, seed, fmus, experiment=name, backends=backends)
+
+
 def reproduce_fig2(out="runs", fast=False, seed=0):
     from sim.experiments.fig2 import Fig2Config, describe, fig2, write_fig2
 
     config = Fig2Config.fast(seed=seed) if (fast or fast_env()) else Fig2Config(seed=seed)
     start = time.perf_counter()
     result = fig2(config)
-    summary, path = write_fig2(result, _folder(out, "fig2"))
+    folder = _folder(out, "fig2")
+    summary, path = write_fig2(result, folder)
+    task = config.task
+    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
+    write_config_and_meta(folder, "fig2", config, seed, experiment("fig2").units, backends)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
@@ -40,8 +68,54 @@ def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None
     config = Fig3Config.fast(**kw) if (fast or fast_env()) else Fig3Config(**kw)
     start = time.perf_counter()
     result = fig3(config)
-    summary, path = write_fig3(result, _folder(out, "fig3"))
+    folder = _folder(out, "fig3")
+    summary, path = write_fig3(result, folder)
+    task = config.task
+    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
+    write_config_and_meta(folder, "fig3", config, task.root_seed, experiment("fig3").units, backends)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
-FIGURES = {"fig2": reproduce_fig2, "fig3": reproduce_fig3}
+LOW_DIM = {"fig2": reproduce_fig2, "fig3": reproduce_fig3}
+
+
+def reproduce_correlation(name, out="runs", fast=False, seed=0, seeds=None, workers=1, settings=()):
+    """Run figure `name` (fig4 … fig9, direction), write `<out>/<name>/<stamp>/` with the figure,
+    config.toml, meta.json and summary.json; return (folder, summary dict, figure path).
+    `settings` ("key=value" strings) override `Config` fields."""
+    from sim.experiments.correlation import make_config, parse_settings, write_summary
+
+    exp = experiment(name)
+    if seeds is not None and seeds < 1:
+        raise HomeoError(f"--seeds: expected at least 1, got {seeds}")
+    changes = {"seed": seed, "workers": workers, **parse_settings(settings)}
+    if seeds is not None:
+        changes["seeds"] = seeds
+    elif name == "fig8" and not fast:
+        changes["seeds"] = 6
+    elif name == "direction" and not fast:
+        changes["seeds"] = 10
+    if name == "direction" and not fast and "eval_seconds" not in changes:
+        changes["eval_seconds"] = 140.0  # ≥ 120 s measured after the 20-s start-up
+    cfg = make_config(fast or fast_env(), **changes)
+    folder = _folder(out, name)
+    result = exp.run(cfg)
+    path = exp.plot(result, folder)
+    write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
+    backends = {rule: cfg.backend for rule, _ in exp.units}
+    write_config_and_meta(folder, name, cfg, cfg.seed, exp.units, backends)
+    return folder, result["summary"], path
+
+
+def reproduce(name, out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=()):
+    """`homeo reproduce NAME`: run the registered experiment, write its folder; the text to print."""
+    exp = experiment(name)
+    if exp.family == "low_dim":
+        kw = {"out": out, "fast": fast}
+        if name == "fig3":
+            kw.update(seeds=seeds, workers=workers, scheduler=scheduler)
+        return LOW_DIM[name](**kw)
+    folder, summary, path = reproduce_correlation(
+        name, out=out, fast=fast, seeds=seeds, workers=workers, settings=settings
+    )
+    return f"{exp.describe(summary)}\nfigure {path}; summary {folder / 'summary.json'}"

@@ -8,10 +8,12 @@
 3. The hexapod runs in closed loop y = tanh(Hx) for `walk_seconds`, from rest.
 
 The folder gets story.png (W̄, and the trunk's forward position during exploration and walking),
-hexapod.gif (the closed-loop walk) and summary.json.
+hexapod.gif (the closed-loop walk), summary.json, and as every result folder config.toml (resolved)
+and meta.json (versions, the sha256 of every FMU it ran).
 """
 
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +31,10 @@ from sim.experiments.correlation import (
     streams,
     walk_verdict,
 )
+from sim.experiments.reproduce import write_config_and_meta
+
+# the units the story runs (sim.backends), recorded in meta.json
+UNITS = (("homeokinetic", 2), ("correlation", 12), ("linear_controller", 12))
 
 
 def story(out, seed=0, fast=False, walk_seconds=30.0):
@@ -68,6 +74,8 @@ def story(out, seed=0, fast=False, walk_seconds=30.0):
     (folder / "hexapod.gif").write_bytes(gif_bytes(frames, walk_seconds / len(frames)))
     _plot(explore, walk, W_bar, summary, folder / "story.png")
     (folder / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+    resolved = {**asdict(cfg), "walk_seconds": walk_seconds}
+    write_config_and_meta(folder, "story", resolved, seed, UNITS, {rule: cfg.backend for rule, _ in UNITS})
     return summary
 
 

@@ -1,0 +1,84 @@
+"""The experiments `homeo reproduce` runs, registered once.
+
+Each entry names its figure module — a leaf: nothing in homeo or sim imports it but this registry,
+by name, when the experiment runs — and the functions it provides: for the high-dimensional family
+(`sim.experiments.correlation`'s `Config`) `run(cfg) -> {"summary": …}`, `plot(result, folder) ->
+path` and `describe(summary) -> text`; the low-dimensional figures (fig2, fig3) keep their own
+config classes and are run by `sim.experiments.reproduce`. The command line takes its choices
+from `EXPERIMENTS`; importing this module imports no experiment.
+"""
+
+import importlib
+from dataclasses import dataclass
+
+from homeo.errors import HomeoError
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment: `name` (the command's argument), its `module`, its `family` ('low_dim' or
+    'correlation'), the name of its plotting function and a one-line description."""
+
+    name: str
+    module: str
+    family: str
+    what: str
+    plot_name: str = "plot"
+    units: tuple = ()  # (rule, size) of every unit it runs (sim.backends), for meta.json
+
+    def load(self):
+        """The figure module (imported on first use)."""
+        return importlib.import_module(self.module)
+
+    @property
+    def run(self):
+        return self.load().run
+
+    @property
+    def plot(self):
+        return getattr(self.load(), self.plot_name)
+
+    def describe(self, summary):
+        """The lines a person reads after the experiment ran."""
+        text = self.load().describe(summary)
+        return text if self.name == "direction" or self.family == "low_dim" else f"{self.name}:\n{text}"
+
+
+LOW_DIM = (("homeokinetic", 2), ("actor_critic", 2))
+ALL = (("linear_controller", 12), ("homeokinetic", 12), ("homeokinetic", 2), ("correlation", 12))
+EXPERIMENTS = {
+    e.name: e
+    for e in (
+        Experiment(
+            "fig2", "sim.experiments.fig2", "low_dim", "pre-training's actor and critic", units=LOW_DIM
+        ),
+        Experiment("fig3", "sim.experiments.fig3", "low_dim", "RL from random vs pre-trained", units=LOW_DIM),
+        Experiment("fig4", "sim.experiments.fig4", "correlation", "designed, learned, variant", units=ALL),
+        Experiment("fig5", "sim.experiments.fig5_7", "correlation", "gait trajectories", "plot", ALL),
+        Experiment("fig6", "sim.experiments.fig5_7", "correlation", "gait joint angles", "plot_fig6", ALL),
+        Experiment("fig7", "sim.experiments.fig5_7", "correlation", "gait tripod phase", "plot_fig7", ALL),
+        Experiment("fig8", "sim.experiments.fig8", "correlation", "speeds over seeds", units=ALL),
+        Experiment(
+            "fig9",
+            "sim.experiments.fig9",
+            "correlation",
+            "blending P into H",
+            units=(("linear_controller", 12), ("correlation", 12)),
+        ),
+        Experiment(
+            "direction",
+            "sim.experiments.direction",
+            "correlation",
+            "which reward walks forward",
+            units=(("linear_controller", 12), ("homeokinetic", 2), ("correlation", 12)),
+        ),
+    )
+}
+CORRELATION = tuple(name for name, e in EXPERIMENTS.items() if e.family == "correlation")
+
+
+def experiment(name):
+    """The registered experiment `name`; an unknown name is a one-line `HomeoError`."""
+    if name not in EXPERIMENTS:
+        raise HomeoError(f"figure {name!r}: expected one of {', '.join(EXPERIMENTS)}")
+    return EXPERIMENTS[name]
