@@ -179,3 +179,12 @@ def test_low_dimensional_runs_on_fmus_and_on_numpy_agree():
         assert (fmu.switch_time, fmu.flipped) == (ref.switch_time, ref.flipped)
         assert np.max(np.abs(fmu.v5 - ref.v5)) <= 0.05
         assert np.array_equal(fmu.W_A_init, ref.W_A_init)
+
+
+def test_bench_experiment_times_both_backends_and_prints_the_ratio(capsys):
+    from homeo.cli import main
+
+    assert main(["bench", "experiment", "--figure", "fig9", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "homeo reproduce fig9 (fast mode, seed 0)" in out
+    assert "FMU backend" in out and "numpy backend" in out and "ratio numpy / FMU" in out
