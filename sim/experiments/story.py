@@ -100,7 +100,7 @@ def _plot(explore, walk, W_bar, s, path):
     ax[2].set(
         xlabel="time (s)",
         ylabel="trunk x (m)",
-        title=f"3. closed loop y = tanh(Hx) {walk_verdict(s['walk']['mean_speed'])}: "
+        title=f"3. closed loop y = tanh(Hx)\n{walk_verdict(s['walk']['mean_speed'])}: "
         f"{s['walk']['mean_speed']:+.2f} m/s",
     )
     fig.tight_layout()
