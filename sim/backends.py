@@ -55,6 +55,8 @@ def make_unit(rule, n, m, params=None, backend="fmu", *, name=None, role="contro
     name = name or rule
     if backend == "numpy":
         return NumpyUnit(RULES[rule][0](n, m, **params), name, role=role, reward=reward)
+    if fmu is not None and not Path(fmu).is_file():
+        raise HomeoError(f"{fmu}: no such FMU file (the {rule} unit to use instead of homeo's)")
     path = Path(fmu) if fmu is not None else fmu_path(rule, n, m)
     if not path.is_file():
         raise HomeoError(f"{path}: not built; run `homeo fmu build` (or use backend = 'numpy')")

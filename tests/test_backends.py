@@ -188,3 +188,107 @@ def test_bench_experiment_times_both_backends_and_prints_the_ratio(capsys):
     out = capsys.readouterr().out
     assert "homeo reproduce fig9 (fast mode, seed 0)" in out
     assert "FMU backend" in out and "numpy backend" in out and "ratio numpy / FMU" in out
+
+
+# ---------------------------------------------------------------------------------------------
+# A foreign FMU swapped into an experiment
+# ---------------------------------------------------------------------------------------------
+
+GUID = "{6f2c1a40-0000-4000-8000-00000000f012}"
+
+
+def foreign_description(n=12):
+    """modelDescription.xml of tests/units/foreign_linear.c: x[1..n], y[1..n], tunable H[i,j]."""
+    rows = [
+        f'<ScalarVariable name="x[{i}]" valueReference="{i - 1}" causality="input" '
+        f'variability="continuous"><Real start="0"/></ScalarVariable>'
+        for i in range(1, n + 1)
+    ]
+    rows += [
+        f'<ScalarVariable name="y[{i}]" valueReference="{n + i - 1}" causality="output" '
+        f'variability="continuous" initial="calculated"><Real/></ScalarVariable>'
+        for i in range(1, n + 1)
+    ]
+    rows += [
+        f'<ScalarVariable name="H[{i},{j}]" valueReference="{2 * n + n * (i - 1) + j - 1}" '
+        f'causality="parameter" variability="tunable"><Real start="0"/></ScalarVariable>'
+        for i in range(1, n + 1)
+        for j in range(1, n + 1)
+    ]
+    outputs = "".join(f'<Unknown index="{n + i}"/>' for i in range(1, n + 1))
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" '
+        f'modelName="ForeignLinear" guid="{GUID}" generationTool="tests/test_backends.py, by hand">'
+        '<CoSimulation modelIdentifier="ForeignLinear"/>'
+        f"<ModelVariables>{''.join(rows)}</ModelVariables>"
+        f"<ModelStructure><Outputs>{outputs}</Outputs></ModelStructure></fmiModelDescription>"
+    )
+
+
+@pytest.fixture(scope="module")
+def foreign_fmu(tmp_path_factory):
+    """tests/units/foreign_linear.c compiled with gcc against FMPy's copy of the FMI 2.0 headers
+    and zipped with its modelDescription: a unit neither homeo's generator nor its glue made."""
+    import shutil
+    import subprocess
+    import zipfile
+    from pathlib import Path
+
+    from homeo.fmu.build import fmi_headers
+
+    if shutil.which("gcc") is None:
+        pytest.fail("gcc is not installed; the README's prerequisites name it", pytrace=False)
+    tmp = tmp_path_factory.mktemp("foreign")
+    source = Path(__file__).parent / "units" / "foreign_linear.c"
+    lib = tmp / "ForeignLinear.so"
+    subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-O2",
+            "-shared",
+            "-fPIC",
+            f"-I{fmi_headers()}",
+            str(source),
+            "-o",
+            str(lib),
+            "-lm",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    path = tmp / "ForeignLinear.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", foreign_description())
+        z.write(lib, "binaries/linux64/ForeignLinear.so")
+        z.write(source, "sources/foreign_linear.c")
+    return path
+
+
+def test_a_foreign_fmu_swapped_into_an_experiment_runs_it(foreign_fmu, tmp_path):
+    """`--set fmu_linear_controller=<path>` runs fig5 (fast) with a hand-written FMU in place of
+    homeo's LinearController: every closed loop of the figure goes through it, meta.json records
+    its sha256, and since it sums H x in the same order as homeo's unit the numbers are the same."""
+    import json
+
+    from sim.experiments.reproduce import reproduce_correlation
+
+    ours = reproduce_correlation("fig5", out=tmp_path / "ours", fast=True)[1]
+    folder, theirs, _ = reproduce_correlation(
+        "fig5", out=tmp_path / "theirs", fast=True, settings=[f"fmu_linear_controller={foreign_fmu}"]
+    )
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["units"]["linear_controller12"]["fmu"] == str(foreign_fmu)
+    assert meta["units"]["linear_controller12"]["model_identifier"] == "ForeignLinear"
+    assert meta["units"]["homeokinetic12"]["model_identifier"] == "Homeokinetic"
+    assert theirs["designed"]["mean_speed"] > 0.5  # the designed P walks on the foreign unit
+    assert json.dumps(theirs, sort_keys=True) == json.dumps(ours, sort_keys=True)
+
+
+def test_a_missing_foreign_fmu_is_one_line(tmp_path):
+    from sim.experiments.reproduce import reproduce_correlation
+
+    with pytest.raises(HomeoError, match=r"Mine.fmu: no such FMU file \(the linear_controller unit"):
+        reproduce_correlation(
+            "fig9", out=tmp_path, fast=True, settings=[f"fmu_linear_controller={tmp_path}/Mine.fmu"]
+        )

@@ -54,6 +54,12 @@ class Config:
     tau_W: float = 500.0  # Eq. 13 time constant (control steps)
     eps_W: float = 1e-4  # Eq. 15 rate
     backend: str = "fmu"  # every unit (controllers, learner): "fmu" (fmus/dist) or "numpy" (reference)
+    # Another FMU in place of a unit of fmus/dist ("" = homeo's): the port convention, and the
+    # parameters homeo's unit takes (e.g. the LinearController's tunable H[i,j]); see docs/backends.md.
+    fmu_linear_controller: str = ""
+    fmu_homeokinetic: str = ""  # the 12 × 12 homeokinetic controller
+    fmu_virtual_leg: str = ""  # the 2 × 2 homeokinetic controller
+    fmu_correlation: str = ""
     reward: str = "heading"  # the learner's r: along the trunk's heading, or "forward_x" (world +x)
     lag: int = -1  # the variant's sensor lag (steps); −1: chosen per exploration
     lag_candidates: tuple = (3, 4, 5, 6, 8, 10)  # lags tried when lag = −1
@@ -137,10 +143,29 @@ def designed(cfg):
     return normalise(designed_matrix(cfg.theta, cfg.c), cfg.gain)
 
 
+FMU_KEYS = {
+    ("linear_controller", 12): "fmu_linear_controller",
+    ("homeokinetic", 12): "fmu_homeokinetic",
+    ("homeokinetic", 2): "fmu_virtual_leg",
+    ("correlation", 12): "fmu_correlation",
+}
+
+
+def unit_fmu(cfg, rule, size):
+    """The FMU `cfg` names for `rule` of `size` (its `fmu_*` key), or None for homeo's own."""
+    return getattr(cfg, FMU_KEYS[(rule, size)]) or None
+
+
+def config_unit(cfg, rule, size, params, role="controller"):
+    """`rule` (n = m = `size`) with `params` as a unit of `cfg.backend`: its FMU (homeo's or the one
+    `cfg` names) or its numpy rule (`sim.backends.make_unit`)."""
+    return make_unit(rule, size, size, params, cfg.backend, role=role, fmu=unit_fmu(cfg, rule, size))
+
+
 def run_unit(cfg, rule, size, params, seed, seconds, **kw):
     """`rollout` of `rule` (n = m = `size`) with `params`, as a unit of `cfg.backend`: its FMU
-    (default) or its numpy rule (`sim.backends.make_unit`); the unit is closed afterwards."""
-    unit = make_unit(rule, size, size, params, cfg.backend)
+    (default) or its numpy rule (`config_unit`); the unit is closed afterwards."""
+    unit = config_unit(cfg, rule, size, params)
     try:
         return rollout(unit, seconds, seed, control_every=cfg.control_every, **kw)
     finally:
@@ -192,7 +217,7 @@ def learn(record, cfg, options, r=None):
     adapter (the reference; both give the same numbers, tests/test_fmu_correlation.py)."""
     params = {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **options}
     r = record.r if r is None else r
-    unit = make_unit("correlation", 12, 12, params, cfg.backend, role="observer")
+    unit = config_unit(cfg, "correlation", 12, params, role="observer")
     try:
         h = record.h
         for k, (x, y, rk) in enumerate(zip(record.x, record.y, r)):

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from homeo.linear_controller import closed_loop_matrix
-from sim.backends import make_unit
 from sim.experiments.correlation import (
     PRINTED,
+    config_unit,
     describe_condition,
     designed,
     matrix_report,
@@ -43,19 +43,14 @@ def blend_run(cfg, continue_learning):
     """One blending run; returns (record, final H).
 
     The LinearController and the CorrelationLearner are units of `cfg.backend` (their FMUs by
-    default, `sim.backends.make_unit`): γ and H are the controller unit's tunable parameters, set
+    default, `sim.experiments.correlation.config_unit`): γ and H are the controller unit's tunable parameters, set
     before each step; the learner unit observes each (x_k, y_k, r_k) once r_k is known."""
     P = designed(cfg)
     E = cfg.blend_end_steps
     h = cfg.control_every * PhysicsParams().dt
-    ctrl = make_unit("linear_controller", 12, 12, {"P": P, "gamma": 0.0}, cfg.backend)
-    learner = make_unit(
-        "correlation",
-        12,
-        12,
-        {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **PRINTED},
-        cfg.backend,
-        role="observer",
+    ctrl = config_unit(cfg, "linear_controller", 12, {"P": P, "gamma": 0.0})
+    learner = config_unit(
+        cfg, "correlation", 12, {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **PRINTED}, role="observer"
     )
     learning = [True]
     H = [np.zeros((12, 12))]

@@ -29,18 +29,23 @@ def _without_none(d):
     return {k: _without_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
 
 
-def write_config_and_meta(folder, name, config, seed, units, backends):
+def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None):
     """config.toml (the resolved `config`, a dataclass or a dict) and meta.json of the result folder
     of experiment `name`; `units` are the (rule, size) it ran, `backends` maps each rule to 'fmu' or
-    'numpy' (only FMUs have a sha256 to record)."""
+    'numpy' (only FMUs have a sha256 to record), `fmus` maps (rule, size) to an FMU used instead of
+    homeo's."""
     from sim.backends import fmu_path
     from sim.config import to_toml
     from sim.run import write_experiment_meta
 
     resolved = config if isinstance(config, dict) else dataclasses.asdict(config)
     (Path(folder) / "config.toml").write_text(to_toml(_without_none(resolved)), encoding="utf-8")
-    fmus = {f"{rule}{size}": fmu_path(rule, size, size) for rule, size in units if backends[rule] == "fmu"}
-    write_experiment_meta(folder, seed, fmus, experiment=name, backends=backends)
+    used = {
+        f"{rule}{size}": (fmus or {}).get((rule, size)) or fmu_path(rule, size, size)
+        for rule, size in units
+        if backends[rule] == "fmu"
+    }
+    write_experiment_meta(folder, seed, used, experiment=name, backends=backends)
 
 
 def reproduce_fig2(out="runs", fast=False, seed=0):
@@ -83,7 +88,7 @@ def reproduce_correlation(name, out="runs", fast=False, seed=0, seeds=None, work
     """Run figure `name` (fig4 … fig9, direction), write `<out>/<name>/<stamp>/` with the figure,
     config.toml, meta.json and summary.json; return (folder, summary dict, figure path).
     `settings` ("key=value" strings) override `Config` fields."""
-    from sim.experiments.correlation import make_config, parse_settings, write_summary
+    from sim.experiments.correlation import make_config, parse_settings, unit_fmu, write_summary
 
     exp = experiment(name)
     if seeds is not None and seeds < 1:
@@ -103,7 +108,8 @@ def reproduce_correlation(name, out="runs", fast=False, seed=0, seeds=None, work
     path = exp.plot(result, folder)
     write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
     backends = {rule: cfg.backend for rule, _ in exp.units}
-    write_config_and_meta(folder, name, cfg, cfg.seed, exp.units, backends)
+    fmus = {(rule, size): unit_fmu(cfg, rule, size) for rule, size in exp.units}
+    write_config_and_meta(folder, name, cfg, cfg.seed, exp.units, backends, fmus)
     return folder, result["summary"], path
 
 
