@@ -92,7 +92,7 @@ def _bench(args):
     if args.what in ("cosim", "all"):
         print(format_cosim(bench_cosim(args.config, duration=args.duration, repeats=args.repeats)))
     if args.what in ("sweep", "all"):
-        from sim.sweep import bench_sweep, format_bench_sweep
+        from sim.bench import bench_sweep, format_bench_sweep
 
         print(format_bench_sweep(bench_sweep()))
     if args.what in ("experiment", "all"):

@@ -226,3 +226,79 @@ def format_experiment(r):
             f"({'the FMUs are faster' if r['ratio']['cpu'] > 1 else 'numpy is faster'})",
         ]
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# `homeo bench sweep` (here, not in sim.sweep: the sweep machinery imports no experiment)
+# ---------------------------------------------------------------------------------------------
+
+
+def timed_run_task(task):
+    """(CPU seconds of this process, result) of `sim.experiments.low_dim.run_task(task)`."""
+    from sim.experiments.low_dim import run_task
+
+    start = time.process_time()
+    result = run_task(task)
+    return time.process_time() - start, result
+
+
+def bench_sweep(tasks=8, seconds=40.0, repeats=2):
+    """`homeo bench sweep`: throughput of 1 and 2 local workers on the same low-dimensional runs.
+
+    Each task is one run of condition H (`seconds` of simulated time, half of it pre-training).
+    The two pool sizes run the same tasks alternately (1, 2, 1, 2, …) `repeats` times in this
+    process, so a change of the machine's load hits both; the results must be equal every time.
+    Returns the median rates (runs/s), their ratio, the CPU seconds per run in each mode (equal
+    when the workers do not slow each other down; on a shared machine the wall-clock ratio also
+    depends on how much of the 2 cores other processes take), whether all results matched, and the
+    load average.
+    """
+    from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
+    from sim.sweep import _map, open_executor, warm_up
+
+    task = config_dict(LowDimConfig(duration=seconds, pretrain=seconds / 2))
+    work = [(task, seed, "H") for seed in range(int(tasks))]
+    load_before = os.getloadavg()
+    rates, cpu = {1: [], 2: []}, {1: [], 2: []}
+    reference, same = None, True
+    for _ in range(int(repeats)):
+        for workers in (1, 2):
+            with open_executor(workers) as ex:
+                _map(ex, warm_up, [run_task.__module__] * (2 * workers))
+                start = time.perf_counter()
+                timed = _map(ex, timed_run_task, work)
+                rates[workers].append(len(work) / (time.perf_counter() - start))
+            cpu[workers] += [c for c, _ in timed]
+            results = [r for _, r in timed]
+            if reference is None:
+                reference = results
+            same = same and all(
+                np.array_equal(a.v5, b.v5) and np.array_equal(a.W_A_final, b.W_A_final)
+                for a, b in zip(reference, results)
+            )
+    r1, r2 = statistics.median(rates[1]), statistics.median(rates[2])
+    return {
+        "tasks": len(work),
+        "sim_seconds_per_task": seconds,
+        "repeats": int(repeats),
+        "rate_1": r1,
+        "rate_2": r2,
+        "speedup": r2 / r1,
+        "identical_results": same,
+        "cpu_per_run_1": statistics.median(cpu[1]),
+        "cpu_per_run_2": statistics.median(cpu[2]),
+        "cpus": os.cpu_count(),
+        "load_before": load_before,
+        "load_after": os.getloadavg(),
+    }
+
+
+def format_bench_sweep(b):
+    return (
+        f"sweep: {b['tasks']} runs of {b['sim_seconds_per_task']:g} s simulated (condition H), "
+        f"1 and 2 workers alternately, median of {b['repeats']}\n"
+        f"  1 worker  {b['rate_1']:.3f} runs/s ({b['cpu_per_run_1']:.2f} CPU s per run)\n"
+        f"  2 workers {b['rate_2']:.3f} runs/s ({b['cpu_per_run_2']:.2f} CPU s per run)\n"
+        f"  speed-up {b['speedup']:.2f}× (target ≥ 1.7×); results identical: {b['identical_results']}\n"
+        f"  {b['cpus']} CPUs; load average before {b['load_before'][0]:.2f}, after {b['load_after'][0]:.2f}"
+    )

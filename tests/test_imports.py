@@ -112,3 +112,12 @@ def test_no_import_circle_among_the_experiments():
 
     cycles = [c for n in sorted(experiments) if (c := cycle_from(n))]
     assert cycles == []
+
+
+def test_the_sweep_machinery_imports_no_experiment():
+    bad = [
+        f"{where('sim.sweep', line)} imports {m}"
+        for m, line in GRAPH["sim.sweep"]
+        if m.startswith("sim.experiments")
+    ]
+    assert bad == []
