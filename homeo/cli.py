@@ -164,7 +164,13 @@ def _fmu_docs(args):
 def _reproduce(args):
     from sim.experiments.reproduce import reproduce
 
-    kw = dict(seeds=args.seeds, workers=args.workers, scheduler=args.scheduler, settings=args.set)
+    kw = dict(
+        seeds=args.seeds,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        settings=args.set,
+        config=args.config,
+    )
     print(reproduce(args.figure, out=args.out, fast=args.fast, **kw))
     return 0
 
@@ -311,6 +317,12 @@ def build_parser():
         default=[],
         metavar="KEY=VALUE",
         help="fig4–fig9, direction: override an experiment setting, e.g. eps_W=1e-5 (repeatable)",
+    )
+    p.add_argument(
+        "--config",
+        metavar="FILE",
+        help="fig4–fig9, direction: an experiment file (TOML, the keys of --set) read over the "
+        "experiment's own sim/experiments/<name>.toml",
     )
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
     _progress_options(p)

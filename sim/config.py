@@ -12,7 +12,6 @@ unit drives all legs, see `sim.wiring`) and `[units.<name>.parameters]` (values 
 tunable parameters, checked against its modelDescription when the master loads it).
 """
 
-import copy
 import math
 import re
 import tomllib
@@ -318,6 +317,22 @@ def apply_override(raw, key, value):
     node[leaf] = value
 
 
+def read_toml(path, what="environment file"):
+    """The TOML table of the file at `path`; a missing or unreadable file or a syntax error is one
+    line naming the file (the reader of environment files and of experiment files)."""
+    where = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise HomeoError(f"{where}: {what} not found") from None
+    except OSError as e:
+        raise HomeoError(f"{where}: cannot read the {what} ({e.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise HomeoError(f"{where}: TOML syntax error: {e}") from None
+
+
 def load_config(path="environment.toml", overrides=(), controller=None, duration=None, seed=None):
     """Load, override and check the environment at `path`; return the resolved config dict.
 
@@ -328,17 +343,7 @@ def load_config(path="environment.toml", overrides=(), controller=None, duration
     """
     path = Path(path)
     where = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise HomeoError(f"{where}: environment file not found") from None
-    except OSError as e:
-        raise HomeoError(f"{where}: cannot read the environment file ({e.strerror})") from None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise HomeoError(f"{where}: TOML syntax error: {e}") from None
-    raw = copy.deepcopy(raw)
+    raw = read_toml(path)
     if controller is not None:
         units = raw.setdefault("units", {})
         names = [

@@ -200,3 +200,68 @@ def test_settings_are_typed_and_bad_ones_named(capsys):
     assert "eps_w" in capsys.readouterr().err
     assert main(["reproduce", "fig4", "--fast", "--set", "lag=1.5"]) == 2
     assert "expected a int for lag" in capsys.readouterr().err
+
+
+def test_every_experiment_file_loads_and_says_what_full_mode_changes():
+    from sim.experiments.registry import EXPERIMENTS
+    from sim.experiments.reproduce import experiment_settings
+
+    for name in FIGURES:
+        assert EXPERIMENTS[name].settings_file is not None, name
+        full, fast = (experiment_settings(EXPERIMENTS[name], f) for f in (False, True))
+        make_config(**full), make_config(fast=True, **fast)  # every key is a Config field, typed
+    assert experiment_settings(EXPERIMENTS["fig8"], False)["seeds"] == 6
+    assert experiment_settings(EXPERIMENTS["direction"], False)["eval_seconds"] == 140.0
+    assert "seeds" not in experiment_settings(EXPERIMENTS["direction"], True)
+
+
+def test_a_user_experiment_file_is_read_like_an_environment_file(tmp_path, capsys):
+    """Keys of --set, typed; [full] only outside --fast; relative FMU paths from the file's folder;
+    --set wins over the file; every mistake is one line naming the file and the key."""
+    from homeo.cli import main
+    from homeo.errors import HomeoError
+    from sim.experiments.correlation import read_settings
+
+    good = tmp_path / "mine.toml"
+    good.write_text("blend_after_steps = 100\neps_W = 1\nlag_candidates = [2, 3]\n[full]\nseeds = 3\n")
+    assert read_settings(good, fast=True) == {
+        "blend_after_steps": 100,
+        "eps_W": 1.0,
+        "lag_candidates": (2, 3),
+    }
+    assert read_settings(good, fast=False)["seeds"] == 3
+    bad = tmp_path / "bad.toml"
+    for text, message in (
+        ("eps_w = 1e-5", "unknown key 'eps_w'"),
+        ('lag = "four"', "lag: expected a int, got 'four'"),
+        ("[full]\nseed = 1.5", "full.seed: expected a int, got 1.5"),
+        ('fmu_correlation = "Mine.fmu"', f"fmu_correlation: file not found: {tmp_path / 'Mine.fmu'}"),
+        ("lag = ", "TOML syntax error"),
+    ):
+        bad.write_text(text)
+        with pytest.raises(HomeoError) as e:
+            read_settings(bad, fast=False)
+        assert str(e.value).startswith(f"{bad}: ") and message in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(HomeoError, match="experiment file not found"):
+        read_settings(tmp_path / "none.toml", fast=True)
+    assert (
+        main(
+            [
+                "reproduce",
+                "fig9",
+                "--fast",
+                "--config",
+                str(good),
+                "--set",
+                "eps_W=1e-4",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    (folder,) = (tmp_path / "fig9").iterdir()
+    config = json.loads((folder / "summary.json").read_text())["config"]
+    assert config["blend_after_steps"] == 100 and config["eps_W"] == 1e-4 and config["seeds"] == 1
+    assert main(["reproduce", "fig2", "--fast", "--config", str(good)]) == 2
+    assert "fig2 takes no experiment file" in capsys.readouterr().err

@@ -381,6 +381,45 @@ def parse_settings(settings):
     return out
 
 
+def read_settings(path, fast):
+    """The `Config` changes an experiment file at `path` sets (TOML, the keys of `Config` — the
+    same as `--set`; a `[full]` table applies only outside fast mode). Read by the environment
+    files' reader (`sim.config.read_toml`); a bad key or value is one line naming the file and the
+    key; relative `fmu_*` paths are taken from the file's folder."""
+    from sim.config import read_toml
+
+    path = Path(path)
+    raw = read_toml(path, "experiment file")
+    full = raw.pop("full", {})
+    if not isinstance(full, dict):
+        raise HomeoError(f"{path}: full: expected a table of settings for full mode, got {full!r}")
+    out = {}
+    for table, prefix in ((raw, ""), ({} if fast else full, "full.")):
+        for key, value in table.items():
+            out[key] = _setting(path, prefix + key, key, value)
+    return out
+
+
+def _setting(path, full_key, key, value):
+    """One setting of an experiment file, typed like its `Config` field."""
+    types = {f.name: type(getattr(Config(), f.name)) for f in fields(Config)}
+    if key not in types:
+        raise HomeoError(f"{path}: unknown key {full_key!r}; expected one of {', '.join(sorted(types))}")
+    kind = types[key]
+    if kind is tuple and isinstance(value, list) and all(isinstance(v, int) for v in value):
+        return tuple(value)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type(value) is not kind:
+        raise HomeoError(f"{path}: {full_key}: expected a {kind.__name__}, got {value!r}")
+    if key.startswith("fmu_") and value:
+        fmu = (path.parent / value).resolve()
+        if not fmu.is_file():
+            raise HomeoError(f"{path}: {full_key}: file not found: {fmu}")
+        return str(fmu)
+    return value
+
+
 def describe_condition(label, d):
     """One line of a measured closed loop: speed, its interval, the leading angle and the rotation
     sense when known."""

@@ -10,6 +10,7 @@ from `EXPERIMENTS`; importing this module imports no experiment.
 
 import importlib
 from dataclasses import dataclass
+from pathlib import Path
 
 from homeo.errors import HomeoError
 
@@ -25,6 +26,12 @@ class Experiment:
     what: str
     plot_name: str = "plot"
     units: tuple = ()  # (rule, size) of every unit it runs (sim.backends), for meta.json
+
+    @property
+    def settings_file(self):
+        """The experiment's own settings (`sim/experiments/<module>.toml`), or None."""
+        path = Path(__file__).parent / f"{self.module.rpartition('.')[2]}.toml"
+        return path if path.is_file() else None
 
     def load(self):
         """The figure module (imported on first use)."""

@@ -84,25 +84,35 @@ def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None
 LOW_DIM = {"fig2": reproduce_fig2, "fig3": reproduce_fig3}
 
 
-def reproduce_correlation(name, out="runs", fast=False, seed=0, seeds=None, workers=1, settings=()):
-    """Run figure `name` (fig4 … fig9, direction), write `<out>/<name>/<stamp>/` with the figure,
-    config.toml, meta.json and summary.json; return (folder, summary dict, figure path).
-    `settings` ("key=value" strings) override `Config` fields."""
-    from sim.experiments.correlation import make_config, parse_settings, unit_fmu, write_summary
+def experiment_settings(exp, fast, config=None, seed=None, seeds=None, workers=1, settings=()):
+    """The `Config` changes of a run of `exp`, later ones winning: `workers`, the experiment's own
+    file (`exp.settings_file`), the user's experiment file `config`, `seed`, `seeds`, then the
+    `--set` strings `settings`."""
+    from sim.experiments.correlation import parse_settings, read_settings
 
-    exp = experiment(name)
     if seeds is not None and seeds < 1:
         raise HomeoError(f"--seeds: expected at least 1, got {seeds}")
-    changes = {"seed": seed, "workers": workers, **parse_settings(settings)}
-    if seeds is not None:
-        changes["seeds"] = seeds
-    elif name == "fig8" and not fast:
-        changes["seeds"] = 6
-    elif name == "direction" and not fast:
-        changes["seeds"] = 10
-    if name == "direction" and not fast and "eval_seconds" not in changes:
-        changes["eval_seconds"] = 140.0  # ≥ 120 s measured after the 20-s start-up
-    cfg = make_config(fast or fast_env(), **changes)
+    changes = {"workers": workers}
+    for path in (exp.settings_file, config):
+        if path is not None:
+            changes.update(read_settings(path, fast))
+    changes.update({k: v for k, v in (("seed", seed), ("seeds", seeds)) if v is not None})
+    return {**changes, **parse_settings(settings)}
+
+
+def reproduce_correlation(
+    name, out="runs", fast=False, seed=None, seeds=None, workers=1, settings=(), config=None
+):
+    """Run figure `name` (fig4 … fig9, direction), write `<out>/<name>/<stamp>/` with the figure,
+    config.toml, meta.json and summary.json; return (folder, summary dict, figure path).
+    The settings come from the experiment's file, the user's experiment file `config`, `seed`,
+    `seeds` and `settings` ("key=value" strings), in that order (`experiment_settings`)."""
+    from sim.experiments.correlation import make_config, unit_fmu, write_summary
+
+    exp = experiment(name)
+    fast = fast or fast_env()
+    changes = experiment_settings(exp, fast, config, seed, seeds, workers, settings)
+    cfg = make_config(fast, **changes)
     folder = _folder(out, name)
     result = exp.run(cfg)
     path = exp.plot(result, folder)
@@ -113,15 +123,17 @@ def reproduce_correlation(name, out="runs", fast=False, seed=0, seeds=None, work
     return folder, result["summary"], path
 
 
-def reproduce(name, out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=()):
+def reproduce(name, out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=(), config=None):
     """`homeo reproduce NAME`: run the registered experiment, write its folder; the text to print."""
     exp = experiment(name)
+    if exp.family == "low_dim" and config is not None:
+        raise HomeoError(f"--config {config}: {name} takes no experiment file (fig4 … fig9 and direction do)")
     if exp.family == "low_dim":
         kw = {"out": out, "fast": fast}
         if name == "fig3":
             kw.update(seeds=seeds, workers=workers, scheduler=scheduler)
         return LOW_DIM[name](**kw)
     folder, summary, path = reproduce_correlation(
-        name, out=out, fast=fast, seeds=seeds, workers=workers, settings=settings
+        name, out=out, fast=fast, seeds=seeds, workers=workers, settings=settings, config=config
     )
     return f"{exp.describe(summary)}\nfigure {path}; summary {folder / 'summary.json'}"
