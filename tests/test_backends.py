@@ -83,7 +83,7 @@ def test_bad_backend_and_sizes_are_one_line_errors(tmp_path):
         make_unit("homeokinetic", 2, 2, backend="c")
     with pytest.raises(HomeoError, match="no unit is built for 3 × 3"):
         make_unit("homeokinetic", 3, 3)
-    with pytest.raises(HomeoError, match="not built"):
+    with pytest.raises(HomeoError, match=r"Mine.fmu: no such FMU file \(the homeokinetic unit"):
         make_unit("homeokinetic", 2, 2, fmu=tmp_path / "Mine.fmu")
 
 
