@@ -316,7 +316,8 @@ def build_parser():
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="fig4–fig9, direction: override an experiment setting, e.g. eps_W=1e-5 (repeatable)",
+        help="override an experiment setting, e.g. eps_W=1e-5 or backend=numpy (repeatable); "
+        "fig2, fig3: backend, driver, learner and the task's numbers",
     )
     p.add_argument(
         "--config",

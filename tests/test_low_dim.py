@@ -164,3 +164,20 @@ def test_reproduce_fig2_writes_config_meta_and_summary(tmp_path):
     assert set(meta["units"]) == {"homeokinetic2", "actor_critic2"}
     assert all(len(u["sha256"]) == 64 for u in meta["units"].values())
     assert json.loads((folder / "summary.json").read_text())["rewards"]
+
+
+def test_reproduce_fig2_on_the_numpy_backend_and_bad_settings(tmp_path):
+    import tomllib
+
+    from sim.experiments.reproduce import reproduce
+
+    reproduce("fig2", out=tmp_path, fast=True, settings=["backend=numpy"])
+    (folder,) = (tmp_path / "fig2").iterdir()
+    config = tomllib.loads((folder / "config.toml").read_text())
+    meta = json.loads((folder / "meta.json").read_text())
+    assert (config["task"]["driver"], config["task"]["learner"]) == ("numpy", "numpy")
+    assert meta["units"] == {} and set(meta["backends"].values()) == {"numpy"}
+    with pytest.raises(HomeoError, match="expected KEY=VALUE with KEY one of backend, duration, pretrain"):
+        reproduce("fig2", out=tmp_path, fast=True, settings=["eps_W=1"])
+    with pytest.raises(HomeoError, match="driver: expected 'fmu' or 'numpy', got 'c'"):
+        reproduce("fig2", out=tmp_path, fast=True, settings=["backend=c"])

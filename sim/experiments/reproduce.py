@@ -48,10 +48,38 @@ def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None
     write_experiment_meta(folder, seed, used, experiment=name, backends=backends)
 
 
-def reproduce_fig2(out="runs", fast=False, seed=0):
+def task_settings(settings):
+    """`--set` strings for fig2, fig3: `backend=fmu|numpy` (the driver and the learner), `driver=`,
+    `learner=` and the task's other numbers (`LowDimConfig` fields), typed like the fields."""
+    from sim.experiments.low_dim import LowDimConfig
+
+    types = {
+        f.name: type(f.default)
+        for f in dataclasses.fields(LowDimConfig)
+        if type(f.default) in (str, int, float)
+    }
+    out = {}
+    for item in settings or ():
+        key, sep, value = (s.strip() for s in item.partition("="))
+        if not sep or key not in (*types, "backend"):
+            raise HomeoError(
+                f"--set {item!r}: expected KEY=VALUE with KEY one of {', '.join(['backend', *types])}"
+            )
+        if key == "backend":
+            out.update(driver=value, learner=value)
+            continue
+        try:
+            out[key] = types[key](value)
+        except ValueError:
+            raise HomeoError(f"--set {item!r}: expected a {types[key].__name__} for {key}") from None
+    return out
+
+
+def reproduce_fig2(out="runs", fast=False, seed=0, settings=()):
     from sim.experiments.fig2 import Fig2Config, describe, fig2, write_fig2
 
     config = Fig2Config.fast(seed=seed) if (fast or fast_env()) else Fig2Config(seed=seed)
+    config = dataclasses.replace(config, task=dataclasses.replace(config.task, **task_settings(settings)))
     start = time.perf_counter()
     result = fig2(config)
     folder = _folder(out, "fig2")
@@ -62,7 +90,7 @@ def reproduce_fig2(out="runs", fast=False, seed=0):
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
-def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None):
+def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=()):
     from sim.experiments.fig3 import Fig3Config, describe, fig3, write_fig3
 
     kw = {"workers": workers, "scheduler": scheduler}
@@ -71,6 +99,7 @@ def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None
             raise HomeoError(f"--seeds: expected at least 2 seeds per condition, got {seeds}")
         kw["seeds"] = seeds
     config = Fig3Config.fast(**kw) if (fast or fast_env()) else Fig3Config(**kw)
+    config = dataclasses.replace(config, task=dataclasses.replace(config.task, **task_settings(settings)))
     start = time.perf_counter()
     result = fig3(config)
     folder = _folder(out, "fig3")
@@ -129,7 +158,7 @@ def reproduce(name, out="runs", fast=False, seeds=None, workers=2, scheduler=Non
     if exp.family == "low_dim" and config is not None:
         raise HomeoError(f"--config {config}: {name} takes no experiment file (fig4 … fig9 and direction do)")
     if exp.family == "low_dim":
-        kw = {"out": out, "fast": fast}
+        kw = {"out": out, "fast": fast, "settings": settings}
         if name == "fig3":
             kw.update(seeds=seeds, workers=workers, scheduler=scheduler)
         return LOW_DIM[name](**kw)
