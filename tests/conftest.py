@@ -1,5 +1,6 @@
-"""Shared fixtures. A tool the README's prerequisites name and the machine lacks fails the tests
-that need it with one line naming it (no traceback)."""
+"""Shared fixtures: the units built once per session (`built_units`), and a tool the README's
+prerequisites name and the machine lacks fails the tests that need it with one line naming it (no
+traceback)."""
 
 import shutil
 
@@ -20,3 +21,12 @@ def require_tool(name, purpose):
 def valgrind():
     """valgrind memcheck on PATH: the leak and memory checks of the units' shipped binaries."""
     require_tool("valgrind", "the memory checks of the units' shipped binaries run under it")
+
+
+@pytest.fixture(scope="session")
+def built_units():
+    """Every unit of homeo.units built for FMI 2.0 and 3.0 into fmus/dist, once for the whole session
+    (an up-to-date build only compares hashes, 0.1 s); the tests that load homeo's FMUs use it."""
+    from homeo.fmu.build import build_all
+
+    return build_all()

@@ -9,6 +9,8 @@ from homeo.errors import HomeoError
 from homeo.linear_controller import designed_matrix, normalise
 from sim.backends import make_unit
 
+pytestmark = pytest.mark.usefixtures("built_units")  # tests/conftest.py: homeo's units, built once
+
 # (rule, n, params, role): every rule the experiments run, with parameters by the rule's names
 RULES = [
     ("linear_controller", 12, {"P": normalise(designed_matrix(), 2.0), "gamma": 0.3}, "controller"),

@@ -8,15 +8,13 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from homeo.actor_critic import ActorCritic
-from homeo.fmu.build import DIST, build_all
+from homeo.fmu.build import DIST
 from homeo.fmu.run import Session
 
 STEPS = 1500
 
 
-@pytest.fixture(scope="module", autouse=True)
-def units():
-    build_all()
+pytestmark = pytest.mark.usefixtures("built_units")  # tests/conftest.py: built once
 
 
 def path(version):

@@ -6,7 +6,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from homeo.errors import HomeoError
-from homeo.fmu.build import DIST, build_all
+from homeo.fmu.build import DIST
 from homeo.fmu.check import test_inputs as fixed_inputs
 from homeo.fmu.container import container_description, make_container
 from homeo.fmu.run import Session
@@ -16,8 +16,7 @@ from sim.run import run_environment
 
 
 @pytest.fixture(scope="module")
-def container(tmp_path_factory):
-    build_all()
+def container(tmp_path_factory, built_units):
     path, log = make_container(
         DIST / "fmi2" / "Homeokinetic.fmu", tmp_path_factory.mktemp("c") / "HomeokineticContainer.fmu", 0.02
     )
@@ -55,8 +54,7 @@ def test_container_through_environment_toml_gives_the_same_run(container):
     assert np.array_equal(bare.rows, mine.rows)
 
 
-def test_bad_input_is_named(tmp_path):
-    build_all()
+def test_bad_input_is_named(tmp_path, built_units):
     with pytest.raises(HomeoError, match="FMI 3.0 unit; the container packs FMI 2.0 units"):
         make_container(DIST / "fmi3" / "Homeokinetic.fmu", tmp_path / "c.fmu", 0.02)
     with pytest.raises(HomeoError, match="expected a file name ending in .fmu"):

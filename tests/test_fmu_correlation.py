@@ -6,17 +6,13 @@ import numpy as np
 import pytest
 
 from homeo.correlation import CorrelationLearner
-from homeo.fmu.build import DIST, build_all
+from homeo.fmu.build import DIST
 from homeo.fmu.run import Session
 from homeo.linear_controller import LinearController, designed_matrix, normalise
-from homeo.units import correlation, linear_controller
 from sim.rollout import rollout
 from sim.units import FmuUnit
 
-
-@pytest.fixture(scope="module", autouse=True)
-def units():
-    build_all(units=[correlation.declare(), linear_controller.declare()])
+pytestmark = pytest.mark.usefixtures("built_units")  # tests/conftest.py: built once
 
 
 def path(version, name):

@@ -10,7 +10,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
-from homeo.fmu.build import DIST, build_all
+from homeo.fmu.build import DIST
 from homeo.fmu.check import test_inputs as fixed_inputs
 from homeo.fmu.run import Session
 from homeo.homeokinetic import Homeokinetic
@@ -19,9 +19,7 @@ PARAMS = {"C_init_noise": 0.1, "seed": 3}
 STEPS = 2000
 
 
-@pytest.fixture(scope="module", autouse=True)
-def units():
-    build_all()
+pytestmark = pytest.mark.usefixtures("built_units")  # tests/conftest.py: built once
 
 
 def path(version, name="Homeokinetic"):

@@ -10,7 +10,7 @@ import pytest
 
 from homeo.errors import HomeoError
 from homeo.fmu import importers
-from homeo.fmu.build import DIST, build_all
+from homeo.fmu.build import DIST
 from homeo.fmu.check import test_inputs as fixed_inputs
 from homeo.fmu.importers import run_in_subprocess
 from homeo.fmu.run import Session
@@ -18,9 +18,7 @@ from homeo.fmu.run import Session
 STEPS = 2000
 
 
-@pytest.fixture(scope="module", autouse=True)
-def units():
-    build_all()
+pytestmark = pytest.mark.usefixtures("built_units")  # tests/conftest.py: built once
 
 
 def fmpy_outputs(fmu, xs):

@@ -15,8 +15,7 @@ HERE = Path(__file__).parent
 
 
 @pytest.fixture(scope="module")
-def driver(tmp_path_factory, valgrind):
-    B.build_all()
+def driver(tmp_path_factory, valgrind, built_units):
     exe = tmp_path_factory.mktemp("cycles") / "fmu_cycles"
     subprocess.run(
         [

@@ -5,16 +5,14 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from homeo.fmu.build import DIST, build_all
+from homeo.fmu.build import DIST
 from homeo.fmu.run import Session
 from homeo.units.tripod_pattern import TRIPOD_A, TRIPOD_B
 
 STEPS = 300
 
 
-@pytest.fixture(scope="module", autouse=True)
-def units():
-    build_all()
+pytestmark = pytest.mark.usefixtures("built_units")  # tests/conftest.py: built once
 
 
 def expected(k, frequency=1.0, lift=1.0, swing=1.0, direction=1, dt=0.01):

@@ -6,15 +6,11 @@ import numpy as np
 import pytest
 
 from homeo.correlation import CorrelationLearner
-from homeo.fmu.build import DIST, build_all
-from homeo.units import correlation
+from homeo.fmu.build import DIST
 from sim.faults import LearnedCheck
 from sim.units import FmuUnit
 
-
-@pytest.fixture(scope="module", autouse=True)
-def units():
-    build_all(units=[correlation.declare()])
+pytestmark = pytest.mark.usefixtures("built_units")  # tests/conftest.py: built once
 
 
 def signals(steps=400, seed=1):
