@@ -267,10 +267,93 @@ def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
     (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
 
 
+class RunFolder:
+    """The files of a run folder, written beside the loop through the master's hooks.
+
+    `start` writes config.toml and meta.json and opens timeseries.csv (or, resuming at step k0,
+    reopens it after its first k0 rows); `write_block` is the master's `on_block` (the rows of
+    every simulated second, streamed); `checkpoint` saves the loop's state on a signal; `finish`
+    writes summary.json, error.txt and learned.npz however the loop ended; `write_results` the
+    learned matrices, the plots and the GIF of a completed run. `RunFolder(None)` writes nothing.
+    """
+
+    ROW = ",".join([CSV_FORMAT] * len(COLUMNS)) + "\n"
+
+    def __init__(self, folder):
+        self.folder = None if folder is None else Path(folder)
+        self.csv = None
+
+    def start(self, config, units, noise_ss, unit_seeds, k0=0):
+        """config.toml, meta.json and the time series' header (a new run) or its first k0 rows."""
+        if self.folder is None:
+            return
+        if k0:
+            self.csv = _reopen_csv(self.folder / "timeseries.csv", k0)
+            return
+        self.folder.mkdir(parents=True, exist_ok=True)
+        (self.folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
+        write_meta(self.folder, config, units, noise_ss, unit_seeds)
+        self.csv = open(self.folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
+        self.csv.write(",".join(COLUMNS) + "\n")
+
+    @property
+    def on_block(self):
+        """The master's `on_block` hook: `write_block`, or None without a folder."""
+        return self.write_block if self.csv is not None else None
+
+    def write_block(self, block):
+        """Append the rows of `block` to timeseries.csv (17 significant digits) and flush."""
+        self.csv.write("".join(self.ROW % tuple(r) for r in block.tolist()))
+        self.csv.flush()
+
+    def checkpoint(self, master, units):
+        """The loop's state after its last step (sim.checkpoint), for `homeo run --resume`."""
+        if self.csv is not None:
+            self.csv.flush()
+            write_checkpoint(self.folder, master, units)
+
+    def finish(self, summary, learned, error):
+        """summary.json; error.txt when the loop stopped on `error` (removed when a resumed run
+        completes); learned.npz as it was when it stopped."""
+        if self.folder is None:
+            return
+        (self.folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        if error is None:  # a resumed run that completes: the interruption is history
+            (self.folder / "error.txt").unlink(missing_ok=True)
+            return
+        (self.folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
+        self._save_learned(learned)
+
+    def write_results(self, result, plots, frames, frame_seconds, resumed):
+        """After a completed run: learned.npz, the plots, hexapod.gif; a resume's checkpoint goes."""
+        if resumed:
+            shutil.rmtree(self.folder / CHECKPOINT, ignore_errors=True)  # used up: the run is complete
+        if self.folder is None:
+            return
+        self._save_learned(result.learned)
+        if plots:
+            from sim.plots import plot_run
+
+            plot_run(result, self.folder)
+        if frames:
+            write_gif(frames, self.folder / "hexapod.gif", frame_seconds)
+
+    def _save_learned(self, learned):
+        if learned:
+            np.savez(
+                self.folder / "learned.npz",
+                **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()},
+            )
+
+    def close(self):
+        if self.csv is not None:
+            self.csv.close()
+
+
 def run_environment(config, folder=None, progress=None, where="environment.toml", resume=None):
     """Run the resolved `config`; write the run folder `folder` (a Path, a function that makes and
     returns it — called only once the units and the master accepted the configuration, so that a
-    refused FMU leaves nothing behind — or None for no files).
+    refused FMU leaves nothing behind — or None for no files) through a `RunFolder`.
 
     Returns a RunResult. If the run stops early (an exception, Ctrl-C), what was computed is kept:
     the rows streamed so far stay in timeseries.csv and summary.json is written with
@@ -292,7 +375,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
 
     units = load_units(config, unit_seeds, where)
     hexapod = None
-    csv = None
+    files = RunFolder(None)
     try:
         hexapod = Hexapod(robot_params(config), physics_params(config))
         master = Master(
@@ -304,10 +387,11 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         )
         if callable(folder):  # everything is accepted: now the run folder may exist
             folder = folder()
+        folder = None if folder is None else Path(folder)
+        files = RunFolder(folder)
         k0 = 0
         frames = []
         if resume is not None:
-            folder = Path(folder)
 
             def render_replayed(i):  # the frames before the interruption: the replayed world is the same
                 if frame_every and i % frame_every == 0:
@@ -317,20 +401,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 folder, load_checkpoint(folder), master, units, physics=resume, on_replay=render_replayed
             )
             k0 = before.shape[0]
-            csv = _reopen_csv(Path(folder) / "timeseries.csv", k0)
-        elif folder is not None:
-            folder = Path(folder)
-            folder.mkdir(parents=True, exist_ok=True)
-            (folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
-            write_meta(folder, config, units, noise_ss, unit_seeds)
-            csv = open(folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
-            csv.write(",".join(COLUMNS) + "\n")
-
-        row_format = ",".join([CSV_FORMAT] * len(COLUMNS)) + "\n"
-
-        def write_block(block):
-            csv.write("".join(row_format % tuple(r) for r in block.tolist()))
-            csv.flush()
+        files.start(config, units, noise_ss, unit_seeds, k0)
 
         # the progress line, in simulated seconds (the master's loop advances it); `progress`:
         # True / False force it on / off, None leaves the choice of sim.progress.configure
@@ -361,15 +432,13 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 master.run(
                     steps - k0,
                     rows[k0:],
-                    on_block=write_block if csv else None,
+                    on_block=files.on_block,
                     block=max(1, int(round(1.0 / h))),
                     on_step=on_step,
                     should_stop=stop.requested,
                 )
             if stop.signum is not None and master.k < steps:  # a signal after the last step changes nothing
-                if csv is not None:
-                    csv.flush()
-                    write_checkpoint(folder, master, units)
+                files.checkpoint(master, units)
                 raise RunInterrupted(stop.signum, master.k, master.t0 + master.k * h, folder)
         except BaseException as e:  # a unit fault, Ctrl-C, …: keep what was computed, record why
             error = e
@@ -394,38 +463,14 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 summary["resumed_at_step"] = k0
             if error is not None:
                 summary["error"] = str(error) or type(error).__name__
-            if folder is not None:
-                (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-                if error is None:  # a resumed run that completes: the interruption is history
-                    (folder / "error.txt").unlink(missing_ok=True)
-                else:
-                    (folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
-                    if learned:  # the learned matrices as they were when the run stopped
-                        np.savez(
-                            folder / "learned.npz",
-                            **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()},
-                        )
+            files.finish(summary, learned, error)
         result = RunResult(
             config=config, rows=done, summary=summary, learned=learned, frames=frames, folder=folder
         )
-        if resume is not None:
-            shutil.rmtree(Path(folder) / CHECKPOINT, ignore_errors=True)  # used up: the run is complete
-        if folder is not None:
-            if learned:
-                np.savez(
-                    folder / "learned.npz",
-                    **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()},
-                )
-            if out["plots"]:
-                from sim.plots import plot_run
-
-                plot_run(result, folder)
-            if frames:
-                write_gif(frames, folder / "hexapod.gif", frame_every * h)
+        files.write_results(result, out["plots"], frames, frame_every * h, resumed=resume is not None)
         return result
     finally:
-        if csv is not None:
-            csv.close()
+        files.close()
         if hexapod is not None:
             hexapod.close()
         for unit, _ in units:
