@@ -4,6 +4,7 @@ archive checks; the FMI Compliance Checker on every homeo FMI 2.0 unit; a master
 communication steps; the standard's state machine (stop time, error state, FMI version names)."""
 
 import csv
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,7 +20,23 @@ from homeo.fmu.run import Session
 
 ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "fmus" / "dist"
-THIRD = ROOT.parent / "shared" / "third_party"
+
+
+def third_party():
+    """The Modelica Association's Reference FMUs and Compliance Checker, used in place: HOMEO_THIRD_PARTY,
+    else `../shared/third_party` beside the checkout, else the workplace's `/work/shared/third_party`
+    (a clone made elsewhere, e.g. in /tmp, still finds them)."""
+    for candidate in (
+        os.environ.get("HOMEO_THIRD_PARTY"),
+        ROOT.parent / "shared" / "third_party",
+        "/work/shared/third_party",
+    ):
+        if candidate and Path(candidate).is_dir():
+            return Path(candidate)
+    return ROOT.parent / "shared" / "third_party"
+
+
+THIRD = third_party()
 REFERENCE = sorted((THIRD / "reference-fmus").glob("fmi*/*.fmu"))
 CHECKER = THIRD / "fmi-compliance-checker" / "fmuCheck.linux64"
 HOMEO = ROOT / ".venv" / "bin" / "homeo"
