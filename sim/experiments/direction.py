@@ -45,48 +45,25 @@ from sim.experiments.correlation import (
 from sim.rollout import rewards
 from sim.wiring import wiring_matrices
 
-# (key, label, reward frame, CorrelationLearner options besides the lag, matrix used)
-CANDIDATES = (
-    ("world_rplus", "r⁺, world x (the previous default)", "forward_x", {}, "W_bar"),
-    ("world_signed", "signed r, world x", "forward_x", {"rectify": 0}, "W_bar"),
-    (
-        "world_centred",
-        "r − ⟨r⟩ (sliding τ_W), world x",
-        "forward_x",
-        {"rectify": 0, "centre_reward": 1},
-        "W_bar",
-    ),
-    (
-        "world_centred_ep",
-        "r − ⟨r⟩ (whole episode), world x",
-        "forward_x",
-        {"rectify": 0, "centre_reward": 2},
-        "W_bar",
-    ),
-    ("world_window", "window displacement⁺ (10 s), world x", "forward_x", {"reward_window": 500}, "W_bar"),
-    ("world_best", "W̄ of the best-rewarded stretch, world x", "forward_x", {}, "W_best"),
-    ("world_eps1e-5", "r⁺, ε_W 1e-5, world x", "forward_x", {"eps_W": 1e-5}, "W_bar"),
-    ("heading_rplus", "r⁺, heading (the new default)", "heading", {}, "W_bar"),
-    ("heading_signed", "signed r, heading", "heading", {"rectify": 0}, "W_bar"),
-    (
-        "heading_centred",
-        "r − ⟨r⟩ (sliding τ_W), heading",
-        "heading",
-        {"rectify": 0, "centre_reward": 1},
-        "W_bar",
-    ),
-    (
-        "heading_centred_ep",
-        "r − ⟨r⟩ (whole episode), heading",
-        "heading",
-        {"rectify": 0, "centre_reward": 2},
-        "W_bar",
-    ),
-    ("heading_window", "window displacement⁺ (10 s), heading", "heading", {"reward_window": 500}, "W_bar"),
-    ("heading_best", "W̄ of the best-rewarded stretch, heading", "heading", {}, "W_best"),
-    ("heading_eps1e-5", "r⁺, ε_W 1e-5, heading", "heading", {"eps_W": 1e-5}, "W_bar"),
-    ("no_reward", "Eq. 13, no reward", "heading", {"reward_weighted": 0}, "W_bar"),
+# Each weighting: (key, label, CorrelationLearner options besides the lag, matrix used) ...
+WEIGHTINGS = (
+    ("rplus", "r⁺", {}, "W_bar"),
+    ("signed", "signed r", {"rectify": 0}, "W_bar"),
+    ("centred", "r − ⟨r⟩ (sliding τ_W)", {"rectify": 0, "centre_reward": 1}, "W_bar"),
+    ("centred_ep", "r − ⟨r⟩ (whole episode)", {"rectify": 0, "centre_reward": 2}, "W_bar"),
+    ("window", "window displacement⁺ (10 s)", {"reward_window": 500}, "W_bar"),
+    ("best", "W̄ of the best-rewarded stretch", {}, "W_best"),
+    ("eps1e-5", "r⁺, ε_W 1e-5", {"eps_W": 1e-5}, "W_bar"),
 )
+# ... in each reward frame: (key prefix, label, `sim.master.forward_reward` kind).
+FRAMES = (("world", "world x", "forward_x"), ("heading", "heading", "heading"))
+_NOTES = {"world_rplus": " (the previous default)", "heading_rplus": " (the new default)"}
+# (key, label, reward frame, CorrelationLearner options besides the lag, matrix used)
+CANDIDATES = tuple(
+    (f"{f}_{w}", f"{label}, {frame_label}{_NOTES.get(f'{f}_{w}', '')}", kind, options, which)
+    for f, frame_label, kind in FRAMES
+    for w, label, options, which in WEIGHTINGS
+) + (("no_reward", "Eq. 13, no reward", "heading", {"reward_weighted": 0}, "W_bar"),)
 DEFAULT, PREVIOUS = "heading_rplus", "world_rplus"
 
 
