@@ -1,6 +1,7 @@
 """The low-dimensional task through the master, the Fig. 2/3 pipeline in fast mode, and sweeps that
 give the same results with 1 and 2 worker processes and through a Dask LocalCluster."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -181,3 +182,25 @@ def test_reproduce_fig2_on_the_numpy_backend_and_bad_settings(tmp_path):
         reproduce("fig2", out=tmp_path, fast=True, settings=["eps_W=1"])
     with pytest.raises(HomeoError, match="driver: expected 'fmu' or 'numpy', got 'c'"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["backend=c"])
+
+
+def test_actor_critic_settings_reach_the_run_and_the_panel(tmp_path):
+    """`--set actor_critic.propagate_mode=1` propagates against the mean of V: for the walking
+    reward (V > 0 everywhere) it negates centres where the printed rule negates none, and panel (d)
+    marks exactly the centres `propagate` negated. Unknown names and values out of range: one line."""
+    from homeo.actor_critic import propagate
+    from sim.experiments.reproduce import reproduce, with_settings
+
+    base = fig2_mod.Fig2Config.fast()
+    task = with_settings(base.task, ["actor_critic.propagate_mode=1", "actor_critic.eta_V=0.5"])
+    assert task.actor_critic == {**base.task.actor_critic, "propagate_mode": 1, "eta_V": 0.5}
+    res = fig2_mod.fig2(
+        dataclasses.replace(base, task=with_settings(base.task, ["actor_critic.propagate_mode=1"]))
+    )
+    walk = res.maps["speed"]
+    _, mask = propagate(walk["W_learned"], walk["w_V"], res.net, 1)
+    assert np.array_equal(walk["flipped_mask"], mask) and 0 < walk["flipped"] == mask.sum() < res.net.K
+    with pytest.raises(HomeoError, match="expected actor_critic.NAME with NAME one of"):
+        reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.nope=1"])
+    with pytest.raises(HomeoError, match=r"propagate_mode: expected a finite value in \[0, 1\], got 3"):
+        reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.propagate_mode=3"])

@@ -5,7 +5,8 @@ observe the same exploration, one learning the value of the toy reward (the virt
 sensor, "related to the vertical position of one leg"), one of the walking reward |forward speed|.
 Both start from the same random actor (same seed). Four maps over the leg's (swing, lift) plane per
 reward: (a) the random initial actor, (b) the homeokinetically learned actor, (c) the value
-function V, (d) the propagated actor (kept where V > 0, negated where V < 0).
+function V, (d) the propagated actor (kept where V > 0, negated where V < 0; with the actor-critic's
+propagate_mode 1, above or below the mean of V over the centres, `homeo.actor_critic.propagate`).
 
 `fig2(config)` returns a `Fig2Result`; `plot_fig2(result, path)` draws it; `write_fig2` writes
 summary.json and fig2.png.
@@ -56,7 +57,7 @@ class Fig2Config:
 class Fig2Result:
     config: Fig2Config
     net: NGnet
-    maps: dict  # reward → dict(W_init, W_learned, w_V, W_propagated, flipped, fit_error)
+    maps: dict  # reward → dict(W_init, W_learned, w_V, W_propagated, flipped, flipped_mask, fit_error)
     trail: np.ndarray  # the virtual sensors (lift, swing) over the last `trail` seconds
     C: np.ndarray  # the homeokinetic controller at the end
 
@@ -108,6 +109,7 @@ def _critic_map(ac, W_init, net, mode):
         "w_V": w_V,
         "W_propagated": W_prop,
         "flipped": int(flipped.sum()),
+        "flipped_mask": flipped,
         "fit_error": float(ac.fit_error),
     }
 
@@ -174,9 +176,8 @@ def plot_fig2(result, path):
                 )
                 if key == "W_learned":
                     ax.plot(result.trail[:, 1], result.trail[:, 0], color="tab:orange", lw=0.6, alpha=0.8)
-                if key == "W_propagated":
-                    V = net.basis(net.centres) @ m["w_V"]
-                    neg = V < 0
+                if key == "W_propagated":  # the centres `propagate` negated, in the run's mode
+                    neg = np.asarray(m["flipped_mask"], dtype=bool)
                     ax.scatter(
                         net.centres[neg, 1],
                         net.centres[neg, 0],

@@ -50,7 +50,8 @@ def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None
 
 def task_settings(settings):
     """`--set` strings for fig2, fig3: `backend=fmu|numpy` (the driver and the learner), `driver=`,
-    `learner=` and the task's other numbers (`LowDimConfig` fields), typed like the fields."""
+    `learner=`, the task's other numbers (`LowDimConfig` fields), typed like the fields, and
+    `actor_critic.NAME` for one of the actor-critic's parameters."""
     from sim.experiments.low_dim import LowDimConfig
 
     types = {
@@ -61,6 +62,9 @@ def task_settings(settings):
     out = {}
     for item in settings or ():
         key, sep, value = (s.strip() for s in item.partition("="))
+        if sep and key.startswith("actor_critic."):
+            out.setdefault("actor_critic", {}).update(actor_critic_setting(item, key, value))
+            continue
         if not sep or key not in (*types, "backend"):
             raise HomeoError(
                 f"--set {item!r}: expected KEY=VALUE with KEY one of {', '.join(['backend', *types])}"
@@ -75,11 +79,39 @@ def task_settings(settings):
     return out
 
 
+def with_settings(task, settings):
+    """The task `task` (a `LowDimConfig`) with the `--set` strings applied (`task_settings`); an
+    `actor_critic.NAME` setting changes that parameter and keeps the task's others."""
+    changes = task_settings(settings)
+    if "actor_critic" in changes:
+        changes["actor_critic"] = {**task.actor_critic, **changes["actor_critic"]}
+    return dataclasses.replace(task, **changes)
+
+
+def actor_critic_setting(item, key, value):
+    """`actor_critic.NAME=VALUE`: one ActorCritic parameter (`homeo.actor_critic.PARAMS`), typed
+    and range-checked like the rule's own parameters, e.g. `actor_critic.propagate_mode=1`."""
+    from homeo.actor_critic import PARAMS
+    from homeo.params import resolve_params
+
+    name = key.removeprefix("actor_critic.")
+    params = {p.name: p for p in PARAMS}
+    if name not in params:
+        raise HomeoError(f"--set {item!r}: expected actor_critic.NAME with NAME one of {', '.join(params)}")
+    try:
+        number = int(value) if params[name].integer else float(value)
+    except ValueError:
+        kind = "an integer" if params[name].integer else "a number"
+        raise HomeoError(f"--set {item!r}: expected {kind} for {key}") from None
+    resolve_params(PARAMS, {name: number}, f"--set {item!r}")  # the range check, one line
+    return {name: number}
+
+
 def reproduce_fig2(out="runs", fast=False, seed=0, settings=()):
     from sim.experiments.fig2 import Fig2Config, describe, fig2, write_fig2
 
     config = Fig2Config.fast(seed=seed) if (fast or fast_env()) else Fig2Config(seed=seed)
-    config = dataclasses.replace(config, task=dataclasses.replace(config.task, **task_settings(settings)))
+    config = dataclasses.replace(config, task=with_settings(config.task, settings))
     start = time.perf_counter()
     result = fig2(config)
     folder = _folder(out, "fig2")
@@ -99,7 +131,7 @@ def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None
             raise HomeoError(f"--seeds: expected at least 2 seeds per condition, got {seeds}")
         kw["seeds"] = seeds
     config = Fig3Config.fast(**kw) if (fast or fast_env()) else Fig3Config(**kw)
-    config = dataclasses.replace(config, task=dataclasses.replace(config.task, **task_settings(settings)))
+    config = dataclasses.replace(config, task=with_settings(config.task, settings))
     start = time.perf_counter()
     result = fig3(config)
     folder = _folder(out, "fig3")
