@@ -116,6 +116,24 @@ class Unit:
         return refs
 
 
+def parameter_variable(p, equation, fixed=(), unit=""):
+    """The unit variable of a rule's parameter `p` (a `homeo.params.Param`): causality parameter,
+    variability 'fixed' when its name is in `fixed` (used only at initialisation) else 'tunable',
+    Int32 for integer parameters else Float64, with the parameter's default, range and description."""
+    return Variable(
+        p.name,
+        "parameter",
+        "fixed" if p.name in fixed else "tunable",
+        p.description,
+        start=p.default,
+        equation=equation,
+        type="Int32" if p.integer else "Float64",
+        low=p.low,
+        high=p.high,
+        unit=unit,
+    )
+
+
 def check_unit(unit):
     """Refuse a declaration the generator cannot turn into a valid unit, naming what is wrong."""
     if not _IDENTIFIER.match(unit.name):

@@ -12,7 +12,7 @@ last command y_{t−1}); outputs y[1..m]. Switching: set the tunable parameter `
 """
 
 from homeo.actor_critic import PARAMS
-from homeo.fmu.variables import Unit, Variable
+from homeo.fmu.variables import Unit, Variable, parameter_variable
 
 EQUATIONS = {
     "dt": "all continuous rates × Δt",
@@ -56,22 +56,6 @@ UNITS = {
 }
 
 
-def _parameter(p):
-    high = p.high
-    return Variable(
-        p.name,
-        "parameter",
-        "fixed" if p.name in FIXED else "tunable",
-        p.description,
-        start=p.default,
-        equation=EQUATIONS[p.name],
-        type="Int32" if p.integer else "Float64",
-        low=p.low,
-        high=high,
-        unit=UNITS.get(p.name, ""),
-    )
-
-
 def declare(name, n, m, grid):
     """The ActorCritic unit with n sensors, m motors and grid**n basis functions (sizes fixed at build)."""
     K = grid**n
@@ -99,7 +83,11 @@ def declare(name, n, m, grid):
             shape=(m,),
             equation="Eq. 1",
         ),
-        *[_parameter(p) for p in PARAMS if p.name != "grid"],
+        *[
+            parameter_variable(p, EQUATIONS[p.name], FIXED, UNITS.get(p.name, ""))
+            for p in PARAMS
+            if p.name != "grid"
+        ],
         Variable(
             "w_V",
             "local",

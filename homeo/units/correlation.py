@@ -9,7 +9,7 @@ rule's operations in the same order, so both give the same numbers.
 """
 
 from homeo.correlation import MAX_LAG, MAX_WINDOW, PARAMS
-from homeo.fmu.variables import Unit, Variable
+from homeo.fmu.variables import Unit, Variable, parameter_variable
 
 EQUATIONS = {
     "tau_W": "Eq. 13: ⟨a⟩ ← ⟨a⟩ + α(a − ⟨a⟩), α = max(1/k, 1/τ_W)",
@@ -22,20 +22,6 @@ EQUATIONS = {
     "learning": "learning gate",
 }
 FIXED = ("lag", "reward_window")
-
-
-def _parameter(p):
-    return Variable(
-        p.name,
-        "parameter",
-        "fixed" if p.name in FIXED else "tunable",
-        p.description,
-        start=p.default,
-        equation=EQUATIONS[p.name],
-        type="Int32" if p.integer else "Float64",
-        low=p.low,
-        high=p.high,
-    )
 
 
 def declare(name="CorrelationLearner", n=12, m=12):
@@ -67,7 +53,7 @@ def declare(name="CorrelationLearner", n=12, m=12):
             "the reward weight ρ_t of the last pair learned from",
             equation="Eq. 14",
         ),
-        *[_parameter(p) for p in PARAMS],
+        *[parameter_variable(p, EQUATIONS[p.name], FIXED) for p in PARAMS],
         Variable(
             "W",
             "local",
