@@ -370,10 +370,9 @@ def run_world(config, folder=None, progress=None, where="environment.toml", resu
     from sim.run import (
         CSV_FORMAT,
         RunResult,
-        _describe_learned,
-        _learned,
         _reopen_csv,
         component_seeds,
+        finish_summary,
         load_units,
         write_meta,
     )
@@ -437,17 +436,7 @@ def run_world(config, folder=None, progress=None, where="environment.toml", resu
         finally:
             done = rows[: k0 + master.completed]
             summary = summarise_plant(config, done, columns, time.perf_counter() - start, steps)
-            try:
-                learned = _learned(units)
-            except Exception:
-                if error is None:
-                    raise
-                learned = {}
-            summary["learned"] = _describe_learned(learned)
-            if k0:
-                summary["resumed_at_step"] = k0
-            if error is not None:
-                summary["error"] = str(error) or type(error).__name__
+            learned = finish_summary(summary, units, k0, error)
             if folder is not None:
                 (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
                 if error is not None:

@@ -185,6 +185,24 @@ def _learned(units):
     return out
 
 
+def finish_summary(summary, units, k0, error):
+    """Complete a run's `summary` in place — the learned matrices' description, the step a resumed
+    run started from, the error that stopped it — and return the learned matrices read from `units`
+    (empty when a failed unit refuses to be read: the fault is what matters then)."""
+    try:
+        learned = _learned(units)
+    except Exception:
+        if error is None:
+            raise
+        learned = {}
+    summary["learned"] = _describe_learned(learned)
+    if k0:
+        summary["resumed_at_step"] = k0
+    if error is not None:
+        summary["error"] = str(error) or type(error).__name__
+    return learned
+
+
 def _describe_learned(learned):
     out = {}
     for name, mats in learned.items():
@@ -452,17 +470,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             summary = summarise(config, done, final, wall, steps)
             summary["render_time"] = render_time[0]
             summary["cpu_time"] = cpu  # CPU time of the loop's thread: robust on a shared machine
-            try:
-                learned = _learned(units)
-            except Exception:  # a failed unit may refuse to be read; the fault is what matters
-                if error is None:
-                    raise
-                learned = {}
-            summary["learned"] = _describe_learned(learned)
-            if k0:
-                summary["resumed_at_step"] = k0
-            if error is not None:
-                summary["error"] = str(error) or type(error).__name__
+            learned = finish_summary(summary, units, k0, error)
             files.finish(summary, learned, error)
         result = RunResult(
             config=config, rows=done, summary=summary, learned=learned, frames=frames, folder=folder
