@@ -315,7 +315,7 @@ def plot_plant_run(result, folder):
     """sensors.png (every sensor and motor over the last 10 s, and x1 against x2) and C_<unit>.png."""
     import matplotlib.pyplot as plt
 
-    from sim.plots import plot_matrix
+    from sim.plots import plot_learned
 
     folder = Path(folder)
     h = result.config["control_interval"]
@@ -340,15 +340,7 @@ def plot_plant_run(result, folder):
     paths = [folder / "sensors.png"]
     fig.savefig(paths[0], dpi=100)
     plt.close(fig)
-    for name, mats in result.learned.items():
-        if "C" in mats:
-            fig, ax = plt.subplots(figsize=(5.2, 4.4))
-            plot_matrix(mats["C"], ax, f"learned C of unit {name!r} at the end")
-            fig.tight_layout()
-            paths.append(folder / f"C_{name}.png")
-            fig.savefig(paths[-1], dpi=100)
-            plt.close(fig)
-    return paths
+    return paths + plot_learned(result, folder)
 
 
 def run_world(config, folder=None, progress=None, where="environment.toml", resume=None):

@@ -60,6 +60,20 @@ def plot_matrix(C, ax, title):
     ax.figure.colorbar(im, ax=ax)
 
 
+def plot_learned(result, folder):
+    """C_<unit>.png for every unit whose learned C the run read at its end; returns the paths."""
+    paths = []
+    for name, mats in result.learned.items():
+        if "C" in mats:
+            fig, ax = plt.subplots(figsize=(5.2, 4.4))
+            plot_matrix(mats["C"], ax, f"learned C of unit {name!r} at the end")
+            fig.tight_layout()
+            paths.append(folder / f"C_{name}.png")
+            fig.savefig(paths[-1], dpi=100)
+            plt.close(fig)
+    return paths
+
+
 def plot_run(result, folder):
     """Write reward.png, legs.png and C_<unit>.png (for units that expose C) into `folder`."""
     folder = Path(folder)
@@ -77,12 +91,4 @@ def plot_run(result, folder):
     fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
 
-    for name, mats in result.learned.items():
-        if "C" in mats:
-            fig, ax = plt.subplots(figsize=(5.2, 4.4))
-            plot_matrix(mats["C"], ax, f"learned C of unit {name!r} at the end")
-            fig.tight_layout()
-            paths.append(folder / f"C_{name}.png")
-            fig.savefig(paths[-1], dpi=100)
-            plt.close(fig)
-    return paths
+    return paths + plot_learned(result, folder)
