@@ -34,17 +34,26 @@ def _flush_c_stdio():
         pass
 
 
+# The file descriptors C's stdio writes to. Not `sys.stdout.fileno()`: in a Jupyter kernel that is a
+# copy of the kernel's original stdout, while fd 1 itself is a pipe that ipykernel forwards into the
+# cell's output, so silencing `fileno()` would let Bullet's lines through onto every page.
+C_STDOUT, C_STDERR = 1, 2
+
+
 @contextlib.contextmanager
-def _quiet(stream):
-    """Silence what the Bullet library prints on `stream` (its build time on import, a stray
-    'argv[0]=' on connect): those lines come from C, below Python's sys.stdout/sys.stderr."""
+def _quiet(fd):
+    """Silence what the Bullet library prints on file descriptor `fd` (its build time on stderr at
+    import, a stray 'argv[0]=' on stdout at connect): those lines come from C, below Python's
+    sys.stdout/sys.stderr, so the descriptor itself is pointed at /dev/null meanwhile."""
+    for stream in (sys.stdout, sys.stderr):  # what Python has buffered goes out before, not into null
+        with contextlib.suppress(AttributeError, OSError, ValueError):
+            stream.flush()
+    _flush_c_stdio()
     try:
-        fd = stream.fileno()
-    except (AttributeError, OSError, ValueError):
+        saved = os.dup(fd)
+    except OSError:  # no such descriptor (a daemon with closed stdio): nothing to silence
         yield
         return
-    stream.flush()
-    saved = os.dup(fd)
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), fd)
@@ -55,7 +64,7 @@ def _quiet(stream):
         os.close(saved)
 
 
-with _quiet(sys.stderr):
+with _quiet(C_STDERR):
     import pybullet
 import pybullet_data  # noqa: E402
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
@@ -269,7 +278,7 @@ class Hexapod:
 
     def __init__(self, robot=RobotParams(), physics=PhysicsParams(), fixed_base=False):
         self.robot, self.physics = robot, physics
-        with _quiet(sys.stdout):
+        with _quiet(C_STDOUT):
             self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self._build(fixed_base)
         self._limits = np.array([robot.lift_limit, robot.swing_limit] * N_LEGS)
