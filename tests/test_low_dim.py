@@ -149,6 +149,12 @@ def test_fig3_statistics_against_hand_computed_values():
     assert s["cliffs_delta"] == pytest.approx(2 * 8 / 9 - 1)
     assert s["threshold"] == pytest.approx(0.9 * 0.2)
     assert [r["time_to_threshold"] for r in s["per_seed"]["R"]] == [None, 10.0, 10.0]
+    # times (never = 100 s): R [100, 10, 10], H [10, 10, 10]; U_H counts H sooner as losses:
+    # H's 10 s ties R's two 10 s (½ each) and loses to nothing, beats none → U_H = 3 × (0 + ½ + ½) = 3
+    assert s["time_to_threshold_median"] == {"R": 10.0, "H": 10.0}
+    assert s["time_mann_whitney_U_H_vs_R"] == 3.0
+    assert s["time_cliffs_delta"] == pytest.approx(2 * 3 / 9 - 1)
+    assert s["time_to_threshold_ratio_H_R"] == 1.0
 
 
 def test_reproduce_fig2_writes_config_meta_and_summary(tmp_path):

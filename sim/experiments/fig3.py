@@ -13,6 +13,8 @@ statistics (a dict, written as summary.json); `plot_fig3(result, path)` draws th
   start at or after the switch; for R the switch is t = 0); None if never reached;
 - statistics on the final speeds: Mann–Whitney U (two-sided), Cliff's δ = 2U_H/(n_H n_R) − 1 and
   Cohen's d with the pooled standard deviation;
+- statistics on the times to threshold from t = 0 (a run that never reaches it counts as the run's
+  length): medians, their ratio H / R, Mann–Whitney U (two-sided) and Cliff's δ (negative: H sooner);
 - flipped: basis centres the propagation negated, per H seed.
 """
 
@@ -135,6 +137,12 @@ def summarise(result):
         if nH + nR > 2
         else math.nan
     )
+    never = float(cfg.task.duration)
+    times = {
+        c: [never if r["time_to_threshold"] is None else r["time_to_threshold"] for r in rows]
+        for c, rows in per_seed.items()
+    }
+    ut = stats.mannwhitneyu(times["H"], times["R"], alternative="two-sided")
     bands = {}
     edges = np.arange(
         0.0, cfg.task.duration + 1e-9, 600.0 if cfg.task.duration >= 1200 else cfg.task.duration / 2
@@ -156,6 +164,11 @@ def summarise(result):
         "mann_whitney_p": float(u.pvalue),
         "cliffs_delta": float(2 * u.statistic / (nH * nR) - 1),
         "cohens_d": float((np.mean(fin["H"]) - np.mean(fin["R"])) / pooled) if pooled > 0 else None,
+        "time_to_threshold_median": {c: float(np.median(v)) for c, v in times.items()},
+        "time_to_threshold_ratio_H_R": float(np.median(times["H"]) / np.median(times["R"])),
+        "time_mann_whitney_U_H_vs_R": float(ut.statistic),
+        "time_mann_whitney_p": float(ut.pvalue),
+        "time_cliffs_delta": float(2 * ut.statistic / (nH * nR) - 1),
         "reached_threshold": {
             c: sum(r["time_to_threshold"] is not None for r in rows) for c, rows in per_seed.items()
         },
@@ -266,6 +279,10 @@ def describe(summary):
         f"Cliff's δ = {summary['cliffs_delta']:.2f}",
         f"threshold {summary['threshold']:.3f} m/s reached by R {summary['reached_threshold']['R']}/{len(ps['R'])}, "
         f"H {summary['reached_threshold']['H']}/{len(ps['H'])}",
+        f"time to threshold from t = 0 (never = {summary['config']['task']['duration']:g} s): median "
+        f"R {summary['time_to_threshold_median']['R']:.0f} s, H {summary['time_to_threshold_median']['H']:.0f} s "
+        f"(H / R {summary['time_to_threshold_ratio_H_R']:.2f}); Mann–Whitney p = {summary['time_mann_whitney_p']:.3g}, "
+        f"Cliff's δ = {summary['time_cliffs_delta']:.2f}",
         f"propagation flipped centres per H seed: {summary['propagation_flipped_centres']}",
         f"robot put back after tipping (per seed): R {summary['resets_after_tipping']['R']}, "
         f"H {summary['resets_after_tipping']['H']}",
