@@ -10,6 +10,7 @@ An exercise that has not been attempted yet (the function returns None or raises
 NotImplementedError) is reported as such, not as an error.
 """
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,8 @@ class Check:
     passed: bool
     message: str
     attempted: bool = True
+    expected: object = None  # the reference on the draw the message quotes (None if passed)
+    got: object = None  # the learner's value on that draw
 
     def __bool__(self):
         return self.passed
@@ -57,22 +60,59 @@ def _close(a, b, scale):
     return np.max(np.abs(a - b)) <= RTOL * scale
 
 
-def _as_array(name, value, shape):
-    """The learner's output as a float array of `shape`, or a message saying why it is not."""
+def _as_array(name, value, shape, dims=""):
+    """The learner's output as a float array of `shape`, or a message saying why it is not.
+
+    `dims` names the axes, e.g. "rows: m = 3 motors, columns: n = 5 sensors"; it goes into the
+    message beside the expected shape."""
+    shape = tuple(shape)
+    meant = f"{shape} ({dims})" if dims else f"{shape}"
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        return None, f"{name}: expected an array of shape {shape}, got {type(value).__name__}"
+        return None, f"{name}: expected an array of shape {meant}, got {type(value).__name__}"
     if a.shape == shape:
         return a, None
+    if shape == () and a.size == 1:
+        return a.reshape(()), None
+    if shape == ():
+        return None, f"{name}: expected a scalar, got an array of shape {a.shape}"
     if a.shape == shape[::-1] and len(shape) == 2:
-        return None, f"{name}: shape {a.shape}, expected {shape} — transposed?"
+        return None, f"{name}: shape {a.shape}, but {meant} was expected — is it transposed?"
     if a.size == int(np.prod(shape)):
         return (
             None,
-            f"{name}: shape {a.shape}, expected {shape} (same entries, wrong shape: ravel or reshape it)",
+            f"{name}: shape {a.shape}, but {meant} was expected: the same {a.size} entries in the wrong "
+            "shape (ravel or reshape it)",
         )
-    return None, f"{name}: shape {a.shape}, expected {shape}"
+    return None, f"{name}: shape {a.shape} ({a.size} entries), but {meant} was expected"
+
+
+def _fmt(v):
+    return f"{float(v):.6g}"
+
+
+def _numbers(name, got, ref, draw=None, of=None):
+    """One line (two more for a small array) that shows the learner's value against the reference:
+    the largest deviation, where it is, and both values there."""
+    got, ref = np.asarray(got, dtype=float), np.asarray(ref, dtype=float)
+    on = f" on draw {draw} of {of}" if draw is not None and of else (f" on draw {draw}" if draw else "")
+    if ref.ndim == 0 or ref.size == 1:
+        g, r = float(got.reshape(-1)[0]), float(ref.reshape(-1)[0])
+        return f"{name}{on}: expected {_fmt(r)}, yours {_fmt(g)} (deviation {abs(g - r):.4g})"
+    dev = np.abs(got - ref)
+    bad = ~np.isfinite(dev)
+    i = np.unravel_index(int(np.argmax(np.where(bad, np.inf, dev))), dev.shape)
+    where = ", ".join(str(int(k)) for k in i)
+    line = (
+        f"{name}{on}: the largest deviation |yours − expected| is {dev[i]:.4g}, at [{where}]: "
+        f"expected {_fmt(ref[i])}, yours {_fmt(got[i])}"
+    )
+    if ref.size <= 12:
+        with np.printoptions(precision=4, suppress=True, linewidth=120):
+            line += f"\n  expected {np.array2string(ref, prefix='  expected ')}"
+            line += f"\n  yours    {np.array2string(got, prefix='  yours    ')}"
+    return line
 
 
 def _fit_factor(got, ref):
@@ -113,7 +153,9 @@ def _fit_terms(got, terms):
 def _call(fn, args):
     """Call the learner's function on copies of `args`; returns (result, message or None)."""
     try:
-        out = fn(*[np.array(a, copy=True) for a in args])
+        out = fn(
+            *[np.array(a, copy=True) if isinstance(a, (np.ndarray, list)) else copy.deepcopy(a) for a in args]
+        )
     except NotImplementedError:
         return None, "not attempted"
     except Exception as e:  # the learner's code: report any failure as a finding
@@ -225,14 +267,19 @@ def check_closed_form_update(fn, trials=6, seed=0):
                 + (f" of length {len(out)}" if isinstance(out, (tuple, list)) else ""),
             )
         m, n = C.shape
-        dC, msg = _as_array("dC", out[0], (m, n))
+        dC, msg = _as_array("dC", out[0], (m, n), f"rows: m = {m} motors, columns: n = {n} sensors")
         if msg:
-            return Check(False, msg + f" for n = {n} sensors, m = {m} motors")
-        dc, msg = _as_array("dc", out[1], (m,))
+            return Check(False, msg)
+        dc, msg = _as_array("dc", out[1], (m,), f"m = {m} motors")
         if msg:
-            return Check(False, msg + f" for m = {m} motors")
-        if not (np.all(np.isfinite(dC)) and np.all(np.isfinite(dc))):
-            return Check(False, "your result contains NaN or Inf on a well-conditioned draw")
+            return Check(False, msg)
+        bad = int(np.sum(~np.isfinite(dC)) + np.sum(~np.isfinite(dc)))
+        if bad:
+            return Check(
+                False,
+                f"{bad} of {dC.size + dc.size} entries of (dC, dc) are NaN or Inf on a well-conditioned "
+                f"draw (draw {len(got_C) + 1}, m = {m}, n = {n})",
+            )
         got_C.append(dC)
         got_c.append(dc)
         refs.append(hk.closed_form_update(C, c, D, x, eta))
@@ -250,13 +297,18 @@ def check_closed_form_update(fn, trials=6, seed=0):
         )
 
     findings = []
+    which = 0 if not ok_C else 1
+    got_w, ref_w = (got_C, ref_C) if which == 0 else (got_c, ref_c)
+    k_w = int(np.argmax([np.max(np.abs(g - r)) for g, r in zip(got_w, ref_w)]))
+    numbers = _numbers(("dC", "dc")[which], got_w[k_w], ref_w[k_w], k_w + 1, trials)
+    failed = dict(expected=ref_w[k_w], got=got_w[k_w])
     for k in range(len(variants[0])):
         words = variants[0][k][0]
         if all(
             _close(gC, v[k][1], np.max(np.abs(v[k][1]))) and _close(gc, v[k][2], np.max(np.abs(v[k][2])))
             for gC, gc, v in zip(got_C, got_c, variants)
         ):
-            return Check(False, words)
+            return Check(False, words + "\n" + numbers, **failed)
     if not ok_C:
         transposed = all(
             g.shape == r.T.shape and _close(g, r.T, np.max(np.abs(r))) for g, r in zip(got_C, ref_C)
@@ -278,7 +330,7 @@ def check_closed_form_update(fn, trials=6, seed=0):
             if exact
             else "dc: does not match −2 χ∘g∘ζ (the c-part of the indirect term)"
         )
-    return Check(False, "\n".join(findings))
+    return Check(False, "\n".join(findings + [numbers]), **failed)
 
 
 def _terms_message(w):
@@ -316,7 +368,7 @@ def check_time_loop_error(fn, trials=6, seed=1):
             return _not_attempted(msg)
         a = np.asarray(out, dtype=float)
         if a.size != 1:
-            return Check(False, f"E: expected a scalar, got shape {a.shape} (E = νᵀν is a number: ν @ ν)")
+            return Check(False, f"E: expected a scalar, got an array of shape {a.shape} (E is one number)")
         got.append(float(a.reshape(())))
         ref.append(hk.time_loop_error(C, c, D, x, eta))
         g = np.tanh(C @ x + c)
@@ -326,16 +378,18 @@ def check_time_loop_error(fn, trials=6, seed=1):
     got, ref = np.array(got), np.array(ref)
     if np.allclose(got, ref, rtol=RTOL, atol=0):
         return Check(True, f"E agrees with νᵀν (Eq. 10) to {RTOL:g} on {trials} random draws")
+    k = int(np.argmax(np.abs(got - ref) / np.abs(ref)))
+    numbers, failed = _numbers("E", got[k], ref[k], k + 1, trials), dict(expected=ref[k], got=got[k])
     if np.allclose(got, no_gp, rtol=1e-10, atol=0):
-        return Check(False, "E: g′ is missing — ν = R⁻¹ζ with ζ = η ⊘ g′, not R⁻¹η")
+        return Check(False, "E: g′ is missing — ν = R⁻¹ζ with ζ = η ⊘ g′, not R⁻¹η\n" + numbers, **failed)
     if np.allclose(got, times_gp, rtol=1e-10, atol=0):
-        return Check(False, "E: ζ is η divided by g′ element-wise, not multiplied")
+        return Check(False, "E: ζ is η divided by g′ element-wise, not multiplied\n" + numbers, **failed)
     if np.allclose(got, np.sqrt(ref), rtol=1e-10, atol=0):
-        return Check(False, "E: this is ‖ν‖; the error is its square νᵀν")
+        return Check(False, "E: this is ‖ν‖; the error is its square νᵀν\n" + numbers, **failed)
     alpha, exact = _fit_factor([got], [ref])
     if exact:
-        return Check(False, _factor_message("E", alpha, update=False))
-    return Check(False, "E: does not match νᵀν, ν = (CD)⁻¹(η ⊘ g′(Cx + c))")
+        return Check(False, _factor_message("E", alpha, update=False) + "\n" + numbers, **failed)
+    return Check(False, "E: does not match νᵀν, ν = (CD)⁻¹(η ⊘ g′(Cx + c))\n" + numbers, **failed)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -349,7 +403,7 @@ def check_td_error(fn, trials=200, seed=2):
     from homeo.actor_critic import td_error
 
     rng = np.random.default_rng(seed)
-    got, ref, variants = [], [], {}
+    got, ref, variants, draws = [], [], {}, []
     slips = {
         "the time derivative V̇ is (V − V_prev)/Δt, not (V_prev − V)/Δt": lambda r, V, Vp, dt, tau: (
             r + ((1 + dt / tau) * Vp - V) / dt
@@ -372,9 +426,10 @@ def check_td_error(fn, trials=200, seed=2):
             rng.normal(),
             rng.normal(),
             rng.normal(),
-            rng.choice([0.01, 0.02, 0.05]),
-            rng.choice([0.5, 1.0, 2.0]),
+            float(rng.choice([0.01, 0.02, 0.05])),
+            float(rng.choice([0.5, 1.0, 2.0])),
         )
+        draws.append(args)
         out, msg = _call(fn, args)
         if msg:
             return _not_attempted(msg)
@@ -388,13 +443,20 @@ def check_td_error(fn, trials=200, seed=2):
     got, ref = np.array(got), np.array(ref)
     if np.allclose(got, ref, rtol=1e-10, atol=1e-12):
         return Check(True, f"δ agrees with r − V/τ + V̇ (backward Euler, Eq. 4) on {trials} random draws")
+    k = int(np.argmax(np.abs(got - ref)))
+    r, V, Vp, dt, tau = draws[k]
+    numbers = (
+        f"δ on draw {k + 1} of {trials} (r = {r:.4g}, V = {V:.4g}, V_prev = {Vp:.4g}, Δt = {dt:g}, "
+        f"τ = {tau:g}): expected {_fmt(ref[k])}, yours {_fmt(got[k])} (deviation {abs(got[k] - ref[k]):.4g})"
+    )
+    failed = dict(expected=ref[k], got=got[k])
     for words, values in variants.items():
         if np.allclose(got, values, rtol=1e-10, atol=1e-12):
-            return Check(False, "δ: " + words)
+            return Check(False, "δ: " + words + "\n" + numbers, **failed)
     alpha, exact = _fit_factor([got], [ref])
     if exact:
-        return Check(False, _factor_message("δ", alpha, update=False))
-    return Check(False, "δ: does not match r + [(1 − Δt/τ) V − V_prev]/Δt")
+        return Check(False, _factor_message("δ", alpha, update=False) + "\n" + numbers, **failed)
+    return Check(False, "δ: does not match the TD error of Eq. 4 in discrete time\n" + numbers, **failed)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -421,9 +483,9 @@ def check_reward_weighted_correlation(fn, trials=4, seed=3):
         out, msg = _call(fn, (x, y, r))
         if msg:
             return _not_attempted(msg)
-        W, msg = _as_array("W", out, (n, m))
+        W, msg = _as_array("W", out, (n, m), f"rows: n = {n} sensors, columns: m = {m} motors")
         if msg:
-            return Check(False, msg + f" for n = {n} sensors, m = {m} motors (rows are sensors)")
+            return Check(False, msg)
         rho = np.maximum(r, 0.0)
         ref = correlation(x, y, tau_W=N, rho=rho)
         got_all.append(W)
@@ -449,9 +511,14 @@ def check_reward_weighted_correlation(fn, trials=4, seed=3):
             alt.setdefault(words, []).append(value)
     if all(_close(g, r_, np.max(np.abs(r_))) for g, r_ in zip(got_all, ref_all)):
         return Check(True, f"W agrees with Eq. 14 on {trials} random records")
+    k = int(np.argmax([np.max(np.abs(g - r_)) for g, r_ in zip(got_all, ref_all)]))
+    numbers = _numbers("W", got_all[k], ref_all[k], k + 1, trials)
+    failed = dict(expected=ref_all[k], got=got_all[k])
     for words, values in alt.items():
         if all(_close(g, v, np.max(np.abs(v))) for g, v in zip(got_all, values)):
-            return Check(False, "W: " + words)
+            return Check(False, "W: " + words + "\n" + numbers, **failed)
+    if all(g.shape == r_.T.shape and _close(g, r_.T, np.max(np.abs(r_))) for g, r_ in zip(got_all, ref_all)):
+        return Check(False, "W: the transpose of the reference (rows are sensors)\n" + numbers, **failed)
     alpha, exact = _fit_factor(got_all, ref_all)
     if exact:
         findings.append(
@@ -459,5 +526,272 @@ def check_reward_weighted_correlation(fn, trials=4, seed=3):
             + (" (mixing N and N − 1 in the averages?)" if abs(alpha - 1) < 0.02 else "")
         )
     else:
-        findings.append("W: does not match ⟨r⁺ x̃ ỹᵀ⟩ / √(⟨x̃²⟩⟨ỹ²⟩)")
-    return Check(False, "\n".join(findings))
+        findings.append("W: does not match Eq. 14 over the record")
+    return Check(False, "\n".join(findings + [numbers]), **failed)
+
+
+# ---------------------------------------------------------------------------------------------
+# A function against a reference on a few draws: the checks of the other lessons
+# ---------------------------------------------------------------------------------------------
+
+_NAMED_FACTORS = {
+    -1.0: "the sign is flipped",
+    2.0: "twice the expected value",
+    0.5: "half the expected value",
+    2 * np.pi: "2π times the expected value (an angular frequency ω where f = ω/2π is asked?)",
+    1 / (2 * np.pi): "1/(2π) times the expected value",
+}
+
+
+def _scale_message(name, alpha):
+    for value, words in _NAMED_FACTORS.items():
+        if abs(alpha - value) < 1e-6 * max(1.0, abs(value)):
+            return f"{name}: {words}: yours = {alpha:.6g} × expected"
+    return f"{name}: off by a constant factor: yours = {alpha:.6g} × expected"
+
+
+def check_values(fn, draws, reference, name, dims=None, slips=(), passed="", what="the reference", rtol=RTOL):
+    """Check `fn(*args)` against `reference(*args)` for every `args` in `draws`.
+
+    `dims(*args)` names the axes of the expected shape (for the shape messages); `slips` is a list
+    of (words, slip function): a learner's result that equals a slip on every draw is named by it.
+    A failure always shows numbers: the shapes, or the largest deviation on the worst draw, where it
+    is, and the expected and the learner's value there.
+    """
+    gots, refs, alts = [], [], {}
+    for k, args in enumerate(draws):
+        out, msg = _call(fn, args)
+        if msg:
+            return _not_attempted(msg)
+        ref = np.asarray(reference(*args), dtype=float)
+        a, msg = _as_array(name, out, ref.shape, dims(*args) if dims else "")
+        if msg:
+            return Check(
+                False,
+                msg + (f" (draw {k + 1} of {len(draws)})" if len(draws) > 1 else ""),
+                expected=ref,
+                got=out,
+            )
+        bad = int(np.sum(~np.isfinite(a)))
+        if bad:
+            return Check(
+                False,
+                f"{name}: {bad} of {a.size} entries are NaN or Inf on draw {k + 1}",
+                expected=ref,
+                got=a,
+            )
+        gots.append(a)
+        refs.append(ref)
+        for words, slip in slips:
+            alts.setdefault(words, []).append(np.asarray(slip(*args), dtype=float))
+
+    def close(g, r):
+        return g.shape == r.shape and np.max(np.abs(g - r), initial=0.0) <= rtol * max(
+            np.max(np.abs(r), initial=0.0), 1e-12
+        )
+
+    if all(close(g, r) for g, r in zip(gots, refs)):
+        return Check(
+            True, passed or f"{name} agrees with {what} on {len(draws)} draw{'s' * (len(draws) > 1)}"
+        )
+    k = int(np.argmax([np.max(np.abs(g - r), initial=0.0) for g, r in zip(gots, refs)]))
+    numbers = _numbers(name, gots[k], refs[k], k + 1, len(draws))
+    failed = dict(expected=refs[k], got=gots[k])
+    for words, values in alts.items():
+        if all(close(g, v) for g, v in zip(gots, values)):
+            return Check(False, f"{name}: {words}\n{numbers}", **failed)
+    if all(g.ndim == 2 and g.shape == r.T.shape and close(g, r.T) for g, r in zip(gots, refs)):
+        return Check(False, f"{name}: this is the transpose of the expected matrix\n{numbers}", **failed)
+    alpha, exact = _fit_factor(gots, refs)
+    if exact and abs(alpha - 1) > 1e-9:
+        return Check(False, f"{_scale_message(name, alpha)}\n{numbers}", **failed)
+    return Check(False, f"{name}: does not match {what}\n{numbers}", **failed)
+
+
+# 01 · the tripod pattern -------------------------------------------------------------------------
+
+
+def check_tripod_pattern(fn, t, expected, frequency):
+    """Check `fn(t, frequency) -> y` (len(t) × 12) against the outputs `expected` the unit gave at
+    the output times t (the notebook's FMU run)."""
+    expected = np.asarray(expected, dtype=float)
+    return check_values(
+        fn,
+        [(np.asarray(t, dtype=float), float(frequency))],
+        lambda t, f: expected,
+        "y",
+        dims=lambda t, f: f"rows: {len(t)} output times, columns: 12 motors lift0, swing0, …",
+        slips=[
+            (
+                "the times are one step early: the outputs after doStep(t_k, h) belong to t_k + h",
+                lambda t, f: _tripod(t - (t[1] - t[0]), f),
+            ),
+            (
+                "lift and swing are swapped (the order is lift0, swing0, lift1, …)",
+                lambda t, f: _tripod(t, f)[:, np.arange(12) ^ 1],
+            ),
+        ],
+        what="the unit's outputs",
+    )
+
+
+def _tripod(t, f, amplitude_lift=1.0, amplitude_swing=1.0, direction=1):
+    sign = np.array([1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
+    phi = 2 * np.pi * f * np.asarray(t, dtype=float)[:, None]
+    y = np.empty((len(t), 12))
+    y[:, 0::2] = amplitude_lift * sign * np.cos(phi)
+    y[:, 1::2] = direction * amplitude_swing * sign * np.sin(phi)
+    return y
+
+
+# 05 · the test input sequence --------------------------------------------------------------------
+
+
+def check_test_inputs(fn):
+    """Check `fn(n, steps) -> xs` (steps × n) against `homeo.fmu.check.test_inputs`."""
+    from homeo.fmu.check import test_inputs
+
+    return check_values(
+        fn,
+        [(12, 300), (3, 40)],
+        test_inputs,
+        "xs",
+        dims=lambda n, steps: f"rows: {steps} steps, columns: n = {n} inputs",
+        slips=[
+            (
+                "the period of input i is 50 + 7i steps, not 50 + 7i seconds or radians",
+                lambda n, steps: (
+                    0.5 * np.sin(np.arange(steps)[:, None] / (50 + 7 * np.arange(n)) + np.arange(n))
+                ),
+            ),
+            (
+                "the inputs are numbered from 0 in the formula (x_k[0] has period 50)",
+                lambda n, steps: (
+                    0.5
+                    * np.sin(
+                        2 * np.pi * np.arange(steps)[:, None] / (57 + 7 * np.arange(n)) + np.arange(n) + 1
+                    )
+                ),
+            ),
+        ],
+        what="x_k[i] of the rollouts",
+    )
+
+
+# 07 · the propagation of a pre-trained actor -----------------------------------------------------
+
+
+def check_propagate(fn, trials=4, seed=5):
+    """Check `fn(W_A, V) -> W_A'` against the seed's propagation (mode 0 of
+    `homeo.actor_critic.propagate`): W_A is m × K (one column per basis centre), V the value at the
+    K centres."""
+    rng = np.random.default_rng(seed)
+    draws = []
+    for k in range(trials):
+        m, K = (2, 49) if k % 2 == 0 else (3, 9)
+        V = rng.normal(size=K) + 0.2
+        draws.append((rng.normal(size=(m, K)), V))
+
+    def reference(W_A, V):
+        return W_A * np.where(V < 0, -1.0, 1.0)
+
+    return check_values(
+        fn,
+        draws,
+        reference,
+        "W_A'",
+        dims=lambda W_A, V: f"rows: m = {W_A.shape[0]} motors, columns: K = {W_A.shape[1]} centres",
+        slips=[
+            (
+                "the actor is negated where V > 0; it is kept where the value is positive",
+                lambda W_A, V: W_A * np.where(V > 0, -1.0, 1.0),
+            ),
+            (
+                "scaled by V; the propagation only keeps or negates (a sign, not a weight)",
+                lambda W_A, V: W_A * V,
+            ),
+            (
+                "negated where V is below its mean: that is mode 1; the seed's rule compares V with 0",
+                lambda W_A, V: W_A * np.where(V < V.mean(), -1.0, 1.0),
+            ),
+        ],
+        what="the seed's propagation",
+    )
+
+
+# 09 · a difference over seeds --------------------------------------------------------------------
+
+
+def check_difference(fn, trials=4, seed=6):
+    """Check `fn(a, b) -> (difference, standard error)`: the difference of the means of two groups
+    of per-seed results and its standard error √(s_a²/n_a + s_b²/n_b) (sample variances)."""
+    rng = np.random.default_rng(seed)
+    draws = [
+        (rng.normal(0.8, 0.3, size=n_a), rng.normal(0.5, 0.4, size=n_b))
+        for n_a, n_b in ((10, 10), (3, 5), (6, 6), (4, 8))[:trials]
+    ]
+
+    def reference(a, b):
+        se = np.sqrt(np.var(a, ddof=1) / len(a) + np.var(b, ddof=1) / len(b))
+        return np.array([np.mean(a) - np.mean(b), se])
+
+    return check_values(
+        fn,
+        draws,
+        reference,
+        "(difference, standard error)",
+        dims=lambda a, b: "two numbers",
+        slips=[
+            (
+                "the standard error uses the population variance (ddof = 0); per-seed results are a sample",
+                lambda a, b: [np.mean(a) - np.mean(b), np.sqrt(np.var(a) / len(a) + np.var(b) / len(b))],
+            ),
+            (
+                "this is the spread of the results, not the standard error of their means (divide by n)",
+                lambda a, b: [np.mean(a) - np.mean(b), np.sqrt(np.var(a, ddof=1) + np.var(b, ddof=1))],
+            ),
+            (
+                "the difference is the wrong way round: the first group minus the second",
+                lambda a, b: [np.mean(b) - np.mean(a), reference(a, b)[1]],
+            ),
+        ],
+        what="(mean(a) − mean(b), √(s_a²/n_a + s_b²/n_b))",
+    )
+
+
+# 10 · the normal modes of the two pendulums ------------------------------------------------------
+
+
+def check_normal_modes(fn, trials=4, seed=7):
+    """Check `fn(g, l, m, k) -> (f_in, f_anti)`, the frequencies in Hz of the in-phase and the
+    anti-phase mode of the two spring-coupled pendulums, linearised about rest."""
+    rng = np.random.default_rng(seed)
+    draws = [(9.81, 0.25, 0.1, 0.2)] + [
+        (9.81, float(rng.uniform(0.1, 1.0)), float(rng.uniform(0.05, 1.0)), float(rng.uniform(0.01, 1.0)))
+        for _ in range(trials - 1)
+    ]
+
+    def reference(g, length, m, k):
+        return np.sqrt([g / length, g / length + 2 * k / (m * length * length)]) / (2 * np.pi)
+
+    return check_values(
+        fn,
+        draws,
+        reference,
+        "(f_in, f_anti)",
+        dims=lambda *a: "two frequencies in Hz",
+        slips=[
+            (
+                "the anti-phase mode stretches the spring from both ends: its stiffness is 2k, not k",
+                lambda g, length, m, k: (
+                    np.sqrt([g / length, g / length + k / (m * length * length)]) / (2 * np.pi)
+                ),
+            ),
+            (
+                "the modes are in the wrong order: the in-phase mode does not stretch the spring, so it is the slower",
+                lambda g, length, m, k: reference(g, length, m, k)[::-1],
+            ),
+        ],
+        what="the linearised normal modes",
+        rtol=1e-6,
+    )

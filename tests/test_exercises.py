@@ -1,5 +1,8 @@
 """The exercise checks: reference solutions pass, deliberately wrong ones are caught with a message
-that names the mistake."""
+that names the mistake and shows numbers (the shapes, or the expected value against the learner's
+where they differ most)."""
+
+import re
 
 import numpy as np
 import pytest
@@ -76,9 +79,12 @@ WRONG = [
     (_scaled(1, 3), "dc: off by a constant factor 3"),
     (
         lambda *a: (written_out(*a)[0].T, written_out(*a)[1]),
-        "dC: shape (5, 3), expected (3, 5) — transposed?",
+        "dC: shape (5, 3), but (3, 5) (rows: m = 3 motors, columns: n = 5 sensors) was expected — is it transposed?",
     ),
-    (lambda *a: (written_out(*a)[0], written_out(*a)[1][:, None]), "dc: shape (3, 1), expected (3,)"),
+    (
+        lambda *a: (written_out(*a)[0], written_out(*a)[1][:, None]),
+        "dc: shape (3, 1), but (3,) (m = 3 motors) was expected",
+    ),
     (lambda *a: written_out(*a)[0], "expected a pair (dC, dc), got ndarray"),
     (_terms(1, 0), "the indirect term −2(χ∘g∘ζ)xᵀ is missing"),
     (_terms(1, -1), "the indirect term −2(χ∘g∘ζ)xᵀ has the wrong sign"),
@@ -199,7 +205,7 @@ def test_reward_weighted_correlation_check():
     cases = [
         (_signed, "use r⁺ = max(r, 0)"),
         (lambda x, y, r: _eq14(x, y, np.ones(len(x))), "the reward weight is missing"),
-        (lambda x, y, r: _eq14(x, y, r).T, "transposed?"),
+        (lambda x, y, r: _eq14(x, y, r).T, "was expected — is it transposed?"),
         (
             lambda x, y, r: (
                 (np.maximum(r, 0)[:, None] * x).T
@@ -216,3 +222,106 @@ def test_reward_weighted_correlation_check():
     for fn, expected in cases:
         result = ex.check_reward_weighted_correlation(fn)
         assert not result.passed and expected in result.message, result.message
+
+
+# ---------------------------------------------------------------------------------------------
+# Every lesson's check: its hidden solution passes; each kind of wrong answer gets numbers
+# ---------------------------------------------------------------------------------------------
+
+from homeo import solutions  # noqa: E402
+from sim import exercises as sx  # noqa: E402
+
+_T = np.arange(1, 101) * 0.01
+
+
+def _tripod_check(fn):
+    return ex.check_tripod_pattern(fn, _T, solutions.tripod_pattern(_T, 1.0), 1.0)
+
+
+# lesson → (its check, the hidden solution, which kinds of wrong answer apply)
+LESSONS = {
+    "00 close_loop": (sx.check_close_loop, solutions.close_loop, "matrix"),
+    "01 tripod_pattern": (_tripod_check, solutions.tripod_pattern, "matrix"),
+    "02 virtual_leg": (sx.check_virtual_leg, solutions.virtual_leg, "matrix"),
+    "03 time_loop_error": (ex.check_time_loop_error, solutions.time_loop_error, "scalar"),
+    "03 closed_form_update": (ex.check_closed_form_update, solutions.closed_form_update, "pair"),
+    "04 pc1_share": (sx.check_pc1_share, solutions.pc1_share, "scalar"),
+    "05 test_inputs": (ex.check_test_inputs, solutions.test_inputs, "matrix"),
+    "06 td_error": (ex.check_td_error, solutions.td_error, "scalar"),
+    "07 propagate": (ex.check_propagate, solutions.propagate, "matrix"),
+    "08 correlation": (ex.check_reward_weighted_correlation, solutions.reward_weighted_correlation, "matrix"),
+    "09 difference": (ex.check_difference, solutions.difference, "vector"),
+    "10 normal_modes": (ex.check_normal_modes, solutions.normal_modes, "vector"),
+}
+
+
+def _on_first(transform):
+    """Apply `transform` to dC of a (dC, dc) pair, to the whole of any other result."""
+
+    def wrap(out, kind):
+        if kind == "pair":
+            return (transform(np.asarray(out[0])), out[1])
+        return transform(np.asarray(out, dtype=float))
+
+    return wrap
+
+
+def _arbitrary(a):
+    return a + 0.0137 * (1 + np.arange(a.size).reshape(a.shape)) if a.ndim else a + 0.0137
+
+
+WRONG_KINDS = {
+    "wrong shape": _on_first(lambda a: np.append(a.ravel(), 0.0) if a.ndim else np.array([a, a])),
+    "transposed": _on_first(lambda a: a.T),
+    "wrong sign": _on_first(lambda a: -a),
+    "wrong scale": _on_first(lambda a: 3.0 * a),
+    "arbitrary values": _on_first(_arbitrary),
+}
+APPLIES = {
+    "transposed": {"matrix", "pair"},
+}
+
+
+@pytest.mark.parametrize("lesson", LESSONS)
+def test_each_lessons_solution_passes(lesson):
+    check, solution, _ = LESSONS[lesson]
+    result = check(solution)
+    assert result.passed, result.message
+
+
+def _cases():
+    for lesson, (_, _, kind) in LESSONS.items():
+        for wrong in WRONG_KINDS:
+            if kind in APPLIES.get(wrong, {kind}):
+                yield lesson, wrong
+
+
+@pytest.mark.parametrize("lesson,wrong", list(_cases()))
+def test_each_kind_of_wrong_answer_gets_numbers(lesson, wrong):
+    check, solution, kind = LESSONS[lesson]
+    transform = WRONG_KINDS[wrong]
+    result = check(lambda *args: transform(solution(*args), kind))
+    assert not result.passed and result.attempted, result.message
+    msg = result.message
+    if result.got is not None and np.shape(result.got) == np.shape(result.expected):
+        got, expected = np.asarray(result.got, dtype=float), np.asarray(result.expected, dtype=float)
+        deviation = np.max(np.abs(got - expected))
+        assert f"{deviation:.4g}" in msg, msg  # the largest deviation
+        i = np.unravel_index(np.argmax(np.abs(got - expected)), got.shape)
+        assert f"expected {float(expected[i]):.6g}" in msg and f"yours {float(got[i]):.6g}" in msg, msg
+    else:  # a shape mismatch: both shapes are named
+        assert "shape" in msg and re.search(r"\(\d+(, \d+)*,?\)", msg), msg
+        if wrong == "transposed":
+            assert "is it transposed?" in msg and msg.rstrip().endswith(("transposed?", ")")), msg
+    if wrong == "wrong sign" and kind != "scalar":
+        assert "sign is flipped" in msg or "negated where V > 0" in msg, msg  # 07 names it
+
+
+def test_the_transposed_shape_message_reads_as_one_sentence():
+    result = ex.check_closed_form_update(
+        lambda *a: (solutions.closed_form_update(*a)[0].T, solutions.closed_form_update(*a)[1])
+    )
+    assert result.message == (
+        "dC: shape (5, 3), but (3, 5) (rows: m = 3 motors, columns: n = 5 sensors) was expected — "
+        "is it transposed?"
+    )

@@ -1,0 +1,114 @@
+"""Solutions of the notebooks' exercises, written as a learner would write them (numpy only).
+
+Each notebook's exercise cell is followed by a hidden cell (collapsed in JupyterLab, behind a toggle
+on the site) that prints one of these with `show` and runs the lesson's check on it. They are kept
+apart from the library's own implementations on purpose: a check that passes both the library and
+these has two independent witnesses. tests/test_exercises.py runs every check on every solution.
+"""
+
+import inspect
+
+import numpy as np
+
+
+def show(fn):
+    """Print the source of a solution (what the hidden cell shows)."""
+    print(inspect.getsource(fn))
+
+
+# 00 · a first closed loop
+def close_loop(controller, plant, steps):
+    ys = []
+    for _ in range(steps):
+        x = plant.sense()  # read the sensors (with their noise)
+        y = controller.step(x)  # the controller learns from x, then answers with a command
+        plant.advance(y)  # the joints move towards the command for one step
+        ys.append(y)
+    return np.array(ys)  # one row per step
+
+
+# 01 · the tripod pattern, from the unit's table
+def tripod_pattern(t, frequency):
+    sign = np.array([+1, -1, -1, +1, +1, -1])  # tripod {0, 3, 4} is +1, {1, 2, 5} is −1
+    phi = 2 * np.pi * frequency * t[:, None]  # the phase at each output time, one column per leg
+    y = np.zeros((len(t), 12))
+    y[:, 0::2] = sign * np.cos(phi)  # lift_i,  amplitude_lift = 1
+    y[:, 1::2] = sign * np.sin(phi)  # swing_i, amplitude_swing = 1, direction = +1
+    return y
+
+
+# 02 · the virtual leg's wiring
+def virtual_leg():
+    M = np.zeros((12, 2))
+    for leg in range(6):
+        s = 1.0 if leg in (0, 3, 4) else -1.0  # the two tripods in anti-phase
+        M[2 * leg, 0] = s  # lift of this leg ← the virtual lift
+        M[2 * leg + 1, 1] = s  # swing of this leg ← the virtual swing
+    return M
+
+
+# 03 · the time-loop error (Eq. 10)
+def time_loop_error(C, c, D, x, eta):
+    g = np.tanh(C @ x + c)
+    zeta = eta / (1 - g * g)  # η ⊘ g′
+    nu = np.linalg.solve(C @ D, zeta)  # ν = R⁻¹ζ, R = CD
+    return nu @ nu
+
+
+# 03 · the update of C and c (Eq. 11/12)
+def closed_form_update(C, c, D, x, eta):
+    g = np.tanh(C @ x + c)
+    zeta = eta / (1 - g * g)
+    R = C @ D
+    nu = np.linalg.solve(R, zeta)
+    chi = np.linalg.solve(R.T, nu)  # χ = R⁻ᵀν
+    rho = chi * g * zeta
+    return np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho
+
+
+# 04 · the share of the first principal component
+def pc1_share(q):
+    q = q - q.mean(axis=0)  # each joint about its mean
+    cov = q.T @ q / (len(q) - 1)  # 12 × 12
+    lam = np.linalg.eigvalsh(cov)  # ascending
+    return lam[-1] / lam.sum()
+
+
+# 05 · the fixed input sequence of the rollouts
+def test_inputs(n, steps):
+    k = np.arange(steps)[:, None]  # one row per step
+    i = np.arange(n)[None, :]  # one column per input
+    return 0.5 * np.sin(2 * np.pi * k / (50 + 7 * i) + i)
+
+
+# 06 · the TD error (Eq. 4 by backward Euler)
+def td_error(r, V, V_prev, dt, tau):
+    V_dot = (V - V_prev) / dt
+    return r - V / tau + V_dot
+
+
+# 07 · the propagation of the pre-trained actor
+def propagate(W_A, V):
+    keep = np.where(V < 0, -1.0, 1.0)  # one sign per centre: negate where V < 0
+    return W_A * keep  # broadcasts over the rows (the motors)
+
+
+# 08 · the reward-weighted correlation (Eq. 14)
+def reward_weighted_correlation(x, y, r):
+    xt, yt = x - x.mean(axis=0), y - y.mean(axis=0)
+    weight = np.maximum(r, 0.0)
+    numerator = (weight[:, None] * xt).T @ yt / len(x)  # n × m
+    return numerator / np.sqrt(np.outer((xt**2).mean(axis=0), (yt**2).mean(axis=0)))
+
+
+# 09 · a difference over seeds and its standard error
+def difference(a, b):
+    se = np.sqrt(np.var(a, ddof=1) / len(a) + np.var(b, ddof=1) / len(b))
+    return np.mean(a) - np.mean(b), se
+
+
+# 10 · the normal modes of two spring-coupled pendulums
+def normal_modes(g, length, m, k):
+    omega_in = np.sqrt(g / length)  # both swing together: the spring is not stretched
+    omega_anti = np.sqrt(g / length + 2 * k / (m * length**2))  # opposite: stretched from both ends
+    return omega_in / (2 * np.pi), omega_anti / (2 * np.pi)
