@@ -103,10 +103,18 @@ def _bench(args):
 
 
 def _fmu_build(args):
-    from homeo.fmu.build import build_all
+    from homeo.fmu.build import build_all, build_declaration
     from homeo.units.modelica_plant import build_modelica, build_shipped
 
-    if args.modelica:
+    if args.unit and args.modelica:
+        raise HomeoError("--unit and --modelica: build one at a time")
+    if args.unit:
+        if args.set or args.model:
+            raise HomeoError(
+                "--set and --model apply to --modelica only; a --unit takes its values from declare()"
+            )
+        built = build_declaration(args.unit, out=args.out, force=args.force)
+    elif args.modelica:
         overrides = dict(parse_parameter(s) for s in args.set)
         built = build_modelica(
             args.modelica,
@@ -224,6 +232,12 @@ def build_parser():
     q = fmu.add_parser("build", help="build every unit into fmus/dist/fmi2 and fmus/dist/fmi3 (when changed)")
     q.add_argument("--quiet", action="store_true", help="print only the units that were rebuilt")
     q.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
+    q.add_argument(
+        "--unit",
+        metavar="FILE.py",
+        help="build only the unit this file's declare() returns, its model folder relative to the file "
+        "(fmus/README.md, 'Adding a unit'); written to a dist/ folder beside it unless --out",
+    )
     q.add_argument("--modelica", metavar="FILE.mo", help="build only this Modelica plant (docs/modelica.md)")
     q.add_argument(
         "--model", metavar="NAME", help="--modelica: the model to build (default: the file's stem)"
@@ -249,7 +263,11 @@ def build_parser():
         metavar="PARAM=VALUE",
         help="--modelica: recompile with this parameter value (e.g. N=4 for an array size)",
     )
-    q.add_argument("--out", metavar="DIR", help="--modelica: write DIR/fmi2 and DIR/fmi3 (default fmus/dist)")
+    q.add_argument(
+        "--out",
+        metavar="DIR",
+        help="--modelica, --unit: write DIR/fmi2 and DIR/fmi3 (default fmus/dist; for --unit, dist/ beside the file)",
+    )
     q.set_defaults(func=_fmu_build)
     q = fmu.add_parser("check", help="validate units, test determinism and FMU state round trips")
     q.add_argument("paths", nargs="+", metavar="PATH", help=".fmu files")

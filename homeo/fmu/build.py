@@ -178,3 +178,72 @@ def build_all(units=None, dist=DIST, build=BUILD, force=False, versions=(2, 3), 
     tasks = [(u, v) for u in units for v in versions]
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         return list(pool.map(lambda t: build_unit(t[0], t[1], dist, build, force), tasks))
+
+
+# ---------------------------------------------------------------------------------------------
+# A unit declared outside homeo (`homeo fmu build --unit FILE.py`)
+# ---------------------------------------------------------------------------------------------
+
+
+def load_declaration(path):
+    """The `Unit` declared by the Python file `path`: its `declare()` called without arguments, with
+    the unit's model folder taken relative to the file's folder (fmus/README.md, "Adding a unit").
+    Every mistake is one `HomeoError` line naming the file."""
+    import dataclasses
+    import importlib.util
+    import sys
+
+    from homeo.fmu.variables import Unit
+
+    path = Path(path)
+    where = f"--unit {path}"
+    if not path.is_file():
+        raise HomeoError(f"{where}: file not found")
+    if path.suffix != ".py":
+        raise HomeoError(f"{where}: expected a Python file (.py) with a declare() function")
+    name = f"_homeo_declaration_{hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:12]}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except SyntaxError as e:
+        raise HomeoError(f"{where}: syntax error at line {e.lineno}: {e.msg}") from None
+    except HomeoError as e:
+        raise HomeoError(f"{where}: {e}") from None
+    except Exception as e:  # the user's own module failed: say what and where, in one line
+        raise HomeoError(f"{where}: importing it raised {type(e).__name__}: {e}") from None
+    finally:
+        sys.modules.pop(name, None)
+    declare = getattr(module, "declare", None)
+    if not callable(declare):
+        raise HomeoError(f"{where}: defines no declare() function; expected declare() returning a Unit")
+    try:
+        unit = declare()
+    except HomeoError as e:
+        raise HomeoError(f"{where}: {e}") from None
+    except Exception as e:
+        raise HomeoError(f"{where}: declare() raised {type(e).__name__}: {e}") from None
+    if not isinstance(unit, Unit):
+        raise HomeoError(
+            f"{where}: declare() returned {type(unit).__name__}; expected a homeo.fmu.variables.Unit"
+        )
+    model_dir = (path.parent / unit.model).resolve()
+    if not model_dir.is_dir():
+        raise HomeoError(
+            f"{where}: unit {unit.name}: model folder {model_dir} not found "
+            f"(Unit.model {unit.model!r} is taken relative to {path.parent})"
+        )
+    missing = [f for f in ("model.c", "model.h") if not (model_dir / f).is_file()]
+    if missing:
+        raise HomeoError(f"{where}: unit {unit.name}: {' and '.join(missing)} not found in {model_dir}")
+    return dataclasses.replace(unit, model=str(model_dir))
+
+
+def build_declaration(path, out=None, force=False, versions=(2, 3)):
+    """Build the unit declared by `path` (see `load_declaration`) into `out`/fmi2 and `out`/fmi3
+    (default: a `dist` folder beside the declaration; the incremental stamps go to `out`/.build);
+    returns the `Built` of each FMU."""
+    unit = load_declaration(path)
+    out = Path(path).parent / "dist" if out is None else Path(out)
+    return [build_unit(unit, v, dist=out, build=out / ".build", force=force) for v in versions]
