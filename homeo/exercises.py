@@ -795,3 +795,84 @@ def check_normal_modes(fn, trials=4, seed=7):
         what="the linearised normal modes",
         rtol=1e-6,
     )
+
+
+# 11 · your own unit: the tripod gait controller --------------------------------------------------
+
+
+def tripod_gait(x, gain, theta, c):
+    """The reference of notebook 11's unit: y = tanh(g/(1 + c) · P x), P = (I₆ + cT) ⊗ R(θ) — the
+    designed matrix of `homeo.linear_controller`, normalised by ρ(P) = 1 + c."""
+    from homeo.linear_controller import designed_matrix, normalise
+
+    return np.tanh(normalise(designed_matrix(theta, c), gain) @ np.asarray(x, dtype=float))
+
+
+def _gait_variant(x, gain, theta, c, coupling=None, scale=None, squash=np.tanh):
+    """tripod_gait with one part replaced (for the named slips): the leg coupling, the scale, tanh."""
+    from homeo.linear_controller import rotation, tripod_coupling
+
+    T = tripod_coupling() if coupling is None else coupling
+    P = np.kron(np.eye(6) + c * T, rotation(theta))
+    return squash((gain / (1.0 + c) if scale is None else scale) * P @ np.asarray(x, dtype=float))
+
+
+def check_tripod_gait(fn, trials=4, seed=11):
+    """Check `fn(x, gain, theta, c) -> y` (12 motor commands) against `tripod_gait`, naming the
+    slips: R(θ)ᵀ for R(θ), the coupling c dropped, no division by ρ(P) = 1 + c, no tanh, the tripod
+    signs or the diagonal of T missing."""
+    from homeo.correlation import TRIPOD_SIGN
+
+    rng = np.random.default_rng(seed)
+    draws = [(rng.uniform(-1, 1, 12), 2.0, 0.8, 0.5)] + [
+        (
+            rng.uniform(-1, 1, 12),
+            float(rng.uniform(0.5, 3)),
+            float(rng.uniform(0.2, 1.5)),
+            float(rng.uniform(0.2, 2)),
+        )
+        for _ in range(trials - 1)
+    ]
+    s = TRIPOD_SIGN
+    return check_values(
+        fn,
+        draws,
+        tripod_gait,
+        "y",
+        dims=lambda *a: "12 motor commands, [lift0, swing0, …, lift5, swing5]",
+        slips=[
+            (
+                "each leg turns the other way: that is R(θ)ᵀ = R(−θ), and this robot would walk backward "
+                "(R(θ) = [[cos θ, −sin θ], [sin θ, cos θ]] maps (lift, swing) to (lift cos θ − swing sin θ, …))",
+                lambda x, g, th, c: tripod_gait(x, g, -th, c),
+            ),
+            (
+                "the legs are not coupled: the c·T term is missing (each leg's u_a = x_a + c Σ_b T_ab x_b)",
+                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.zeros((6, 6))),
+            ),
+            (
+                "c is dropped altogether: this is the gait with c = 0, uncoupled legs "
+                "(each leg's u_a = x_a + c Σ_b T_ab x_b, scaled by g/(1 + c))",
+                lambda x, g, th, c: tripod_gait(x, g, th, 0.0),
+            ),
+            (
+                "the gain is not divided by ρ(P) = 1 + c (the loop gain would be g(1 + c), not g)",
+                lambda x, g, th, c: _gait_variant(x, g, th, c, scale=g),
+            ),
+            (
+                "tanh is missing: the commands must stay in [−1, 1]",
+                lambda x, g, th, c: _gait_variant(x, g, th, c, squash=lambda z: z),
+            ),
+            (
+                "every pair of legs is coupled with +c/5: the tripod signs are missing "
+                "(T_ab = s_a s_b / 5: +1/5 within a tripod, −1/5 across)",
+                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=(np.ones((6, 6)) - np.eye(6)) / 5),
+            ),
+            (
+                "each leg is coupled to itself too: T = s sᵀ/5 where (s sᵀ − I)/5 is meant (T_aa = 0)",
+                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.outer(s, s) / 5),
+            ),
+        ],
+        what="tanh(g/(1 + c) · P x)",
+        rtol=1e-9,
+    )

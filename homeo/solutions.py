@@ -112,3 +112,19 @@ def normal_modes(g, length, m, k):
     omega_in = np.sqrt(g / length)  # both swing together: the spring is not stretched
     omega_anti = np.sqrt(g / length + 2 * k / (m * length**2))  # opposite: stretched from both ends
     return omega_in / (2 * np.pi), omega_anti / (2 * np.pi)
+
+
+# 11 · your own unit: the tripod gait, leg by leg (no kron)
+def tripod_gait(x, gain, theta, c):
+    sign = np.array([+1, -1, -1, +1, +1, -1])  # tripod {0, 3, 4} is +1, {1, 2, 5} is −1
+    legs = np.asarray(x).reshape(6, 2)  # row a: leg a's (lift, swing)
+    coupled = legs.copy()
+    for a in range(6):
+        for b in range(6):
+            if b != a:
+                coupled[a] += c * sign[a] * sign[b] / 5 * legs[b]  # + within a tripod, − across
+    lift, swing = coupled[:, 0], coupled[:, 1]
+    turned = np.column_stack(  # R(θ) (lift, swing): lift leads swing for θ > 0
+        [np.cos(theta) * lift - np.sin(theta) * swing, np.sin(theta) * lift + np.cos(theta) * swing]
+    )
+    return np.tanh(gain / (1 + c) * turned).ravel()  # ρ(P) = 1 + c: the loop gain is g

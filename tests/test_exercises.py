@@ -252,6 +252,7 @@ LESSONS = {
     "08 correlation": (ex.check_reward_weighted_correlation, solutions.reward_weighted_correlation, "matrix"),
     "09 difference": (ex.check_difference, solutions.difference, "vector"),
     "10 normal_modes": (ex.check_normal_modes, solutions.normal_modes, "vector"),
+    "11 tripod_gait": (ex.check_tripod_gait, solutions.tripod_gait, "vector"),
 }
 
 
@@ -325,3 +326,31 @@ def test_the_transposed_shape_message_reads_as_one_sentence():
         "dC: shape (5, 3), but (3, 5) (rows: m = 3 motors, columns: n = 5 sensors) was expected — "
         "is it transposed?"
     )
+
+
+def _gait_slip(x, g, theta, c, T=None, scale=None, squash=np.tanh):
+    """Notebook 11's gait written out with one part replaced, independently of homeo.exercises."""
+    s = np.array([1, -1, -1, 1, 1, -1])
+    T = (np.outer(s, s) - np.eye(6)) / 5 if T is None else T
+    R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    return squash((g / (1 + c) if scale is None else scale) * np.kron(np.eye(6) + c * T, R) @ x)
+
+
+_S = np.array([1, -1, -1, 1, 1, -1])
+GAIT_SLIPS = {
+    "R(θ)ᵀ = R(−θ)": lambda x, g, th, c: _gait_slip(x, g, -th, c),
+    "the c·T term is missing": lambda x, g, th, c: _gait_slip(x, g, th, c, T=np.zeros((6, 6))),
+    "c is dropped altogether": lambda x, g, th, c: _gait_slip(x, g, th, 0.0),
+    "not divided by ρ(P) = 1 + c": lambda x, g, th, c: _gait_slip(x, g, th, c, scale=g),
+    "tanh is missing": lambda x, g, th, c: _gait_slip(x, g, th, c, squash=lambda z: z),
+    "the tripod signs are missing": lambda x, g, th, c: _gait_slip(x, g, th, c, T=(1 - np.eye(6)) / 5),
+    "coupled to itself too": lambda x, g, th, c: _gait_slip(x, g, th, c, T=np.outer(_S, _S) / 5),
+}
+
+
+def test_the_gait_check_passes_the_written_out_gait_and_names_each_slip_with_numbers():
+    assert ex.check_tripod_gait(lambda *a: _gait_slip(*a)).passed
+    for words, slip in GAIT_SLIPS.items():
+        result = ex.check_tripod_gait(slip)
+        assert not result.passed and words in result.message.splitlines()[0], (words, result.message)
+        assert "the largest deviation" in result.message and "expected" in result.message, result.message
