@@ -242,8 +242,22 @@ def expand_globs(app, docname, source):
     source[0] = "".join(lines)
 
 
+# ---------------------------------------------------------------------------------------------
+# The notebooks' links to the docs
+# ---------------------------------------------------------------------------------------------
+
+
+def tutorial_links(app, docname, source):
+    """source-read: a notebook links a docs page as `../docs/theory/x.md`, the path from
+    `notebooks/` that JupyterLab follows; on the site the notebooks are `docs/tutorials/`, so the
+    same page is `../theory/x.md`. Links between notebooks (`03_homeokinesis.ipynb`) need nothing."""
+    if docname.startswith("tutorials/"):
+        source[0] = source[0].replace("](../docs/", "](../")
+
+
 def setup(app):
     app.connect("source-read", expand_globs)
+    app.connect("source-read", tutorial_links)
     app.add_directive("homeo-cli", CliDirective)
     app.add_directive("homeo-api", ApiDirective)
     app.connect("autodoc-process-docstring", plain_docstring)
