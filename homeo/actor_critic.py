@@ -15,10 +15,11 @@ One control step t, after x_t and the reward r_t earned over (t−1, t] are obse
     δ_t = r_t + [(1 − Δt/τ) V_t − V_{t−1}] / Δt            TD error r − V/τ + V̇, backward Euler (Eq. 4)
     w_V += η_V Δt δ_t b(x_{t−1})                           critic, TD(0) (Eq. 5)
         or  e = (1 − Δt/κ) e + Δt b(x_{t−1}),  w_V += η_V Δt δ_t e     eligibility trace, κ > 0
-    W_A += η_A Δt δ_t n_{t−1} b(x_{t−1})ᵀ                   actor (Eq. 3), RL phase
+    W_A += η_A Δt δ_t g_{t−1} n_{t−1} b(x_{t−1})ᵀ           actor (Eq. 3), RL phase (g below)
     W_A += ε_H (z_{t−1} − W_A b(x_{t−1})) b(x_{t−1})ᵀ         actor fitted to a teacher, pre-training
     n_t = a n_{t−1} + √(1 − a²) ξ_t,  a = e^{−Δt/τ_n}       probe noise: exact OU step, unit variance
-    u_t = u_max s(W_A b(x_t) + σ n_t)                      the command (Eq. 1), RL phase
+    u_t = u_max s(W_A b(x_t) + g σ n_t)                    the command (Eq. 1), RL phase; g = 1, or
+                                                           min(1, (t − t_s)/switch_ramp) after a switch at t_s
     u_t = u_max s(W_A b(x_t))                              pre-training: what the actor would do
 
 In pre-training another controller (the homeokinetic one) drives and this one observes: at step t it
@@ -197,6 +198,13 @@ PARAMS = (
     ),
     Param("propagate_mode", 0, 0, 1, "propagation reference: 0 V = 0 (the seed), 1 mean of V", integer=True),
     Param(
+        "switch_ramp",
+        0.0,
+        0.0,
+        1e6,
+        "seconds after the switch over which the probe (and so the actor's update) ramps in: g = min(1, t/ramp)",
+    ),
+    Param(
         "seed",
         0,
         0,
@@ -306,18 +314,27 @@ class ActorCritic:
                 )
         self._advance_noise()
         self.sigma = noise_amplitude(V, p["sigma0"], p["V0"], p["V1"]) if p["schedule"] else p["sigma0"]
+        g = self.probe_gain()
         if p["phase"] == 0:
             if self.k >= 1:
                 self._fit_actor(self.b_prev, self.teacher(y_prev))
             u = p["u_max"] * output_function(self.W_A @ b, p["output"])
         else:
-            u = p["u_max"] * output_function(self.W_A @ b + self.sigma * self.noise, p["output"])
-        self.b_prev, self.V_prev, self.noise_prev = b, V, self.noise.copy()
+            u = p["u_max"] * output_function(self.W_A @ b + g * self.sigma * self.noise, p["output"])
+        self.b_prev, self.V_prev, self.noise_prev = b, V, g * self.noise
         self.k += 1
         if p["phase"] == 0 and p["auto_switch"] and self.switch_ready():
             self.switch_to_rl()
         self.last_phase = self.params["phase"]
         return u
+
+    def probe_gain(self):
+        """g ∈ [0, 1]: the share of the probe applied, min(1, (t − t_switch)/switch_ramp) after a switch
+        (1 without a ramp or a switch). The actor is credited with the probe applied, g·n (Eq. 3)."""
+        ramp = self.params["switch_ramp"]
+        if ramp <= 0 or self.switched_at < 0:
+            return 1.0
+        return min(1.0, (self.k - self.switched_at) * self.params["dt"] / ramp)
 
     def _learn_critic(self, r, V):
         """δ_t (Eq. 4) and the critic step (Eq. 5), TD(0) or with the eligibility trace."""

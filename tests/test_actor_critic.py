@@ -221,3 +221,21 @@ def test_actor_climbs_the_reward_on_a_lag_plant():
         frozen, _ = run(0.0, seed)
         assert learned > 0.8 and learned - frozen > 0.5
         assert ac.actor(np.array([[0.9]]))[0, 0] > 1.0  # where it ended up, the actor pushes up
+
+
+def test_switch_ramp_applies_the_probe_gradually_and_credits_only_what_was_applied():
+    """After a switch with switch_ramp = 0.5 s, the command's probe part is g σ n with g = (t − t_s)/0.5
+    (0 at the switch, 1 from 0.5 s on), and the actor's update uses g n; without a ramp g = 1."""
+    x, y = np.array([0.3, -0.2]), np.array([0.4, 0.1])
+    for ramp in (0.0, 0.5):
+        ac = ActorCritic(2, 2, phase=0, seed=5, sigma0=0.3, switch_ramp=ramp)
+        for _ in range(20):
+            ac.step(x, y, 0.1)
+        ac.set_param("phase", 1)
+        for j in range(80):
+            u = ac.step(x, None, 0.1)
+            g = 1.0 if ramp == 0 else min(1.0, j * 0.01 / ramp)
+            assert ac.probe_gain() == pytest.approx(min(1.0, (j + 1) * 0.01 / ramp) if ramp else 1.0)
+            A = ac.W_A @ ac.net.basis(x)  # the actor after this step's update, which the command used
+            np.testing.assert_allclose(u, np.tanh(A + g * 0.3 * ac.noise), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(ac.noise_prev, g * ac.noise, rtol=0, atol=0)

@@ -129,7 +129,7 @@ static int check(const Variables *v, char *why, size_t why_len) {
 
 int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *why, size_t why_len) {
     const double dt = v->dt;
-    double Vt, a, sq;
+    double Vt, a, sq, g;
     int i, l;
     if (check(v, why, why_len)) return 1;
     if (v->phase == 1 && s->last_phase == 0) switch_to_rl(v, s, w, k);
@@ -157,6 +157,8 @@ int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *w
         v->n[i] = a * v->n[i] + sq * xi;
     }
     v->sigma = v->schedule ? v->sigma0 * fmin(1.0, fmax(0.0, (v->V1 - Vt) / (v->V1 - v->V0))) : v->sigma0;
+    /* the probe's share g after a switch (ActorCritic.probe_gain) */
+    g = (v->switch_ramp <= 0.0 || s->switched_at < 0) ? 1.0 : fmin(1.0, (double)((int64_t)k - s->switched_at) * dt / v->switch_ramp);
     if (v->phase == 0) {
         if (k >= 1) { /* fit A(x_{t-1}) to the driver's command y_{t-1} */
             double E = 0.0, err[M];
@@ -177,10 +179,10 @@ int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *w
         for (i = 0; i < M; i++) v->y[i] = v->u_max * output_function(dot(&v->W_A[i * K], w->b, K), v->output);
     } else {
         for (i = 0; i < M; i++)
-            v->y[i] = v->u_max * output_function(dot(&v->W_A[i * K], w->b, K) + v->sigma * v->n[i], v->output);
+            v->y[i] = v->u_max * output_function(dot(&v->W_A[i * K], w->b, K) + g * v->sigma * v->n[i], v->output);
     }
     memcpy(s->b_prev, w->b, sizeof s->b_prev);
-    memcpy(s->noise_prev, v->n, sizeof s->noise_prev);
+    for (i = 0; i < M; i++) s->noise_prev[i] = g * v->n[i]; /* the probe applied */
     s->V_prev = Vt;
     v->V = Vt;
     if (v->phase == 0 && v->auto_switch && s->below_time >= v->switch_hold) {

@@ -39,6 +39,7 @@ EQUATIONS = {
     "switch_hold": "switch rule: for switch_hold s",
     "auto_switch": "switch rule sets phase = 1 itself",
     "propagate_mode": "flip where V(c_k) < 0 (0) or < mean V (1)",
+    "switch_ramp": "u = u_max s(A + g σ n), g = min(1, (t − t_s)/ramp) after the switch",
     "seed": "SplitMix64 seed of W_A and the probe noise",
 }
 # dt is fixed: it is the unit's communication step, which a master cannot change mid-run.
@@ -51,6 +52,7 @@ UNITS = {
     "tau_n": "s",
     "fit_tau": "s",
     "switch_hold": "s",
+    "switch_ramp": "s",
     "eta_V": "1/s",
     "eta_A": "1/s",
 }
