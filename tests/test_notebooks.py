@@ -86,6 +86,10 @@ def test_committed_without_outputs(path):
 def test_thin_functions_live_in_the_library(path):
     nb = nbformat.read(path, as_version=4)
     for i, cell in enumerate(nb.cells):
+        # A %%writefile cell writes a file of the reader's own (lesson 11's unit declaration), not
+        # a helper of the notebook: it is the code the lesson teaches the reader to write.
+        if cell.source.startswith("%%writefile"):
+            continue
         if cell.cell_type == "code" and "exercise" not in cell.metadata.get("tags", []):
             defs = [line for line in cell.source.splitlines() if line.lstrip().startswith(("def ", "class "))]
             assert not defs, f"{path.name} cell {i} defines {defs[0].strip()!r}: move it into homeo/ or sim/"
