@@ -7,12 +7,15 @@ The token (FMI 2.0 GUID, FMI 3.0 instantiationToken) is a placeholder here; the 
 by a hash of the whole content (`homeo.fmu.build`).
 """
 
+import hashlib
 import math
+import re
 import tempfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import homeo
+from homeo.errors import HomeoError
 from homeo.fmu.variables import base_units
 
 TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
@@ -332,17 +335,71 @@ def variables_source(unit):
 
 def casadi_sources(unit):
     """C code of the unit's CasADi functions: ({file name: text}, {function name: work sizes})."""
-    import casadi as ca
-
     files, sizes = {}, {}
     for make in unit.functions:
         f = make()
-        name = f.name()
-        with tempfile.TemporaryDirectory() as tmp:
-            cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
-            cg.add(f)
-            cg.generate(tmp + "/")
-            for path in sorted(Path(tmp).iterdir()):
-                files[path.name] = path.read_text()
-        sizes[name] = (f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w())
+        files.update(casadi_code(f))
+        sizes[f.name()] = (f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w())
     return files, sizes
+
+
+def casadi_code(f, fast=True):
+    """{file name: text} of CasADi function `f`'s generated C (`<name>.c`, `<name>.h`); with `fast`,
+    its templates replaced by those of fmus/glue/casadi_kernels.c (`fast_kernels`)."""
+    import casadi as ca
+
+    files = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": True})
+        cg.add(f)
+        cg.generate(tmp + "/")
+        for path in sorted(Path(tmp).iterdir()):
+            text = path.read_text()
+            files[path.name] = fast_kernels(text, path.name) if fast and path.suffix == ".c" else text
+    return files
+
+
+KERNELS = Path(__file__).resolve().parents[2] / "fmus" / "glue" / "casadi_kernels.c"
+_KERNEL_MARK = re.compile(r"^/\* == (\w+) ([0-9a-f]{16}) ==", re.M)
+
+
+def _function_span(text, name):
+    """(start, end) of the C function `name` defined at the start of a line in `text` (its first
+    line to its closing brace at the start of a line), or None."""
+    m = re.search(rf"^[A-Za-z_][\w ]*\b{name}\(", text, re.M)
+    if m is None:
+        return None
+    end = text.find("\n}\n", m.start())
+    return (m.start(), end + 2) if end >= 0 else None
+
+
+def kernels():
+    """{template name: (sha256 prefix of the CasADi template it replaces, replacement text)} from
+    fmus/glue/casadi_kernels.c."""
+    text = KERNELS.read_text()
+    out = {}
+    for m in _KERNEL_MARK.finditer(text):
+        span = _function_span(text[m.end() :], m[1])
+        if span is None:
+            raise HomeoError(f"{KERNELS}: marker of {m[1]} is not followed by its definition")
+        out[m[1]] = (m[2], text[m.end() + span[0] : m.end() + span[1]])
+    return out
+
+
+def fast_kernels(text, where="generated code"):
+    """CasADi-generated C `text` with its templates replaced by those of fmus/glue/casadi_kernels.c
+    (the same operations in the same order, bit for bit; faster). A template whose text is not the
+    one a replacement was written for is refused: the replacement is checked against the new one."""
+    for name, (digest, replacement) in kernels().items():
+        span = _function_span(text, name)
+        if span is None:
+            continue
+        template = text[span[0] : span[1]]
+        found = hashlib.sha256(template.encode()).hexdigest()[:16]
+        if found != digest:
+            raise HomeoError(
+                f"{where}: CasADi's template of {name} has sha256 {found}, {KERNELS.name} replaces the one "
+                f"with {digest}: check the replacement against the new template, then update its marker"
+            )
+        text = text[: span[0]] + replacement + text[span[1] :]
+    return text

@@ -140,10 +140,15 @@ def controller_step(n, m, kind="MX", linsol=None):
     Cs, cs, Ds, xs, etas = _symbols(n, m, kind)
     lams, zcs = s("lam_"), s("z_clip_")
     E = _error(Cs, cs, Ds, xs, etas, lams, zcs, linsol)
+    # One reverse sweep for C and c together (the gradient with respect to [vec(C); c]): the
+    # adjoint solve and the backward pass through tanh are shared instead of done once per
+    # gradient; the generated step is the same arithmetic, bit for bit, with one LDL solve fewer
+    # (docs/benchmarks.md, issue 15).
+    g = -0.5 * ca.gradient(E, ca.vertcat(ca.vec(Cs), cs))
     grad = ca.Function(
         "dE_lambda_clipped",
         [Cs, cs, Ds, xs, etas, lams, zcs],
-        [-0.5 * ca.gradient(E, Cs), -0.5 * ca.gradient(E, cs)],
+        [ca.reshape(g[: m * n], m, n), g[m * n :]],
     )
     dC, dc = grad(C, c, D, x_prev, eta, p["lam"], p["z_clip"])
 
