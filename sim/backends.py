@@ -14,6 +14,7 @@ import numpy as np
 
 from homeo.actor_critic import ActorCritic
 from homeo.correlation import CorrelationLearner
+from homeo.dep import DEP
 from homeo.errors import HomeoError
 from homeo.fmu.build import DIST
 from homeo.homeokinetic import Homeokinetic
@@ -28,12 +29,15 @@ RULES = {
     "homeokinetic": (Homeokinetic, {(12, 12): "Homeokinetic", (2, 2): "Homeokinetic2"}),
     "actor_critic": (ActorCritic, {(2, 2): "ActorCritic2"}),
     "correlation": (CorrelationLearner, {(12, 12): "CorrelationLearner"}),
+    "dep": (DEP, {}),  # numpy only (no unit yet)
 }
 
 
 def fmu_path(rule, n, m):
     """The FMI 2.0 unit of `rule` with n sensors and m motors in fmus/dist (built or not)."""
     names = RULES[rule][1]
+    if not names:
+        raise HomeoError(f"{rule}: no unit is built for it; use backend = 'numpy'")
     if (n, m) not in names:
         sizes = ", ".join(f"{a} × {b}" for a, b in names)
         raise HomeoError(f"{rule}: no unit is built for {n} × {m}; expected {sizes} (or backend = 'numpy')")

@@ -73,6 +73,23 @@ SCHEMA = {
         description="servo rate (1/s): joint velocity = rate·(θ* − θ), kp = rate·dt",
     ),
     "robot.max_torque": Key(float, 3.0, 0.0, 100.0, open_low=True, description="servo torque cap (N·m)"),
+    "robot.servo": Key(
+        str,
+        "position",
+        choices=("position", "lpz", "pd"),
+        description="servo law: position (Bullet's stiff position motor), lpz (LpzRobots' velocity "
+        "servo, torque cap max_torque·tanh(|θ*−θ|/limit + servo_damp)) or pd (torque "
+        "servo_kp·(θ*−θ) − servo_kd·θ̇, capped at max_torque)",
+    ),
+    "robot.servo_damp": Key(
+        float,
+        0.0,
+        0.0,
+        1.0,
+        description="lpz servo: torque cap at the set-point, as a fraction (tanh) of max_torque",
+    ),
+    "robot.servo_kp": Key(float, 8.0, 0.0, 1000.0, description="pd servo: stiffness (N·m/rad)"),
+    "robot.servo_kd": Key(float, 0.2, 0.0, 100.0, description="pd servo: damping (N·m·s/rad)"),
     "robot.knee": Key(str, "rigid", choices=("rigid", "spring"), description="knee: rigid or passive spring"),
     "robot.knee_stiffness": Key(float, 1.2, 0.0, 100.0, description="passive knee spring (N·m/rad)"),
     "robot.knee_damping": Key(float, 0.01, 0.0, 10.0, description="passive knee damping (N·m·s/rad)"),

@@ -8,9 +8,15 @@ Conventions (documented in docs/hexapod.md and tested in tests/test_hexapod_conv
 - 12 sensors x and 12 motor commands y, both ordered [lift0, swing0, lift1, swing1, …, lift5, swing5].
   Sensor i = joint angle / limit (+ noise), clipped to [−1, 1]; motor command y ∈ [−1, 1] gives the
   servo set-point θ* = y·limit (limits: lift ±π/8, swing ±π/4 by default).
-- The servo is Bullet's position motor with positionGain = servo_rate·dt and velocityGain 1, so the
-  joint velocity target is servo_rate·(θ* − θ) at any physics step (a first-order lag with time
-  constant 1/servo_rate), with the torque capped at max_torque.
+- The servo (`RobotParams.servo`):
+  'position' (the default) is Bullet's position motor with positionGain = servo_rate·dt and
+  velocityGain 1, so the joint velocity target is servo_rate·(θ* − θ) at any physics step (a
+  first-order lag with time constant 1/servo_rate), with the torque capped at max_torque;
+  'lpz' is LpzRobots' velocity servo (`OneAxisServoVel`): the same velocity target, but the torque
+  cap is max_torque·tanh(|θ* − θ|/limit + servo_damp), recomputed every physics step — near its
+  set-point the servo is weak and the body can push the joint ("body feeling");
+  'pd' is a torque-level PD law, τ = clip(servo_kp·(θ* − θ) − servo_kd·θ̇, ±max_torque), applied
+  every physics step with Bullet's motors off (a spring-damper the body can deflect).
 - Reward = forward (+x) displacement of the trunk over a control interval divided by its length.
 """
 
@@ -24,6 +30,8 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
+
+from homeo.errors import HomeoError
 
 
 def _flush_c_stdio():
@@ -118,6 +126,37 @@ class RobotParams:
     knee_limit: float = math.pi / 4
     back_box: bool = True
     sensor_noise: float = 0.05
+    servo: str = "position"
+    servo_damp: float = 0.0
+    servo_kp: float = 8.0
+    servo_kd: float = 0.2
+
+    def __post_init__(self):
+        """A bad value is one line naming the field (the environment file's `robot.*` keys are
+        checked the same way by `sim.config` before they get here)."""
+        for name, choices in (("servo", SERVOS), ("knee", KNEES)):
+            if getattr(self, name) not in choices:
+                raise HomeoError(
+                    f"RobotParams.{name}: expected one of {', '.join(map(repr, choices))}, "
+                    f"got {getattr(self, name)!r}"
+                )
+        for name, low, high, open_low in (
+            ("servo_rate", 0.0, math.inf, True),
+            ("max_torque", 0.0, math.inf, True),
+            ("servo_damp", 0.0, 1.0, False),
+            ("servo_kp", 0.0, math.inf, False),
+            ("servo_kd", 0.0, math.inf, False),
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise HomeoError(f"RobotParams.{name}: expected a finite number, got {v!r}")
+            if not ((v > low if open_low else v >= low) and v <= high):
+                bounds = f"{'(' if open_low else '['}{low:g}, {high:g}{')' if high == math.inf else ']'}"
+                raise HomeoError(f"RobotParams.{name}: expected a value in {bounds}, got {v!r}")
+
+
+SERVOS = ("position", "lpz", "pd")
+KNEES = ("rigid", "spring")
 
 
 @dataclass(frozen=True)
@@ -331,6 +370,10 @@ class Hexapod:
         self._kp = [rb.servo_rate * ph.dt] * N_JOINTS
         self._kd = [1.0] * N_JOINTS
         self._force = [rb.max_torque] * N_JOINTS
+        if rb.servo == "pd":  # torques every physics step: Bullet's velocity motors off
+            c.setJointMotorControlArray(
+                self.body, self.joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * N_JOINTS
+            )
         self._bind_fast_calls()
 
     def _bind_fast_calls(self):
@@ -351,6 +394,13 @@ class Hexapod:
             physicsClientId=cid,
         )
         self._step_simulation = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
+        self._torque = functools.partial(
+            pybullet.setJointMotorControlArray,
+            self.body,
+            self.joints,
+            pybullet.TORQUE_CONTROL,
+            physicsClientId=cid,
+        )
 
     def joint_angles(self):
         """The 12 hip angles (rad) in sensor order."""
@@ -375,15 +425,39 @@ class Hexapod:
         np.minimum(y, 1.0, out=t)
         np.maximum(t, -1.0, out=t)
         np.multiply(t, self._limits, out=t)
-        self._motor(
-            targetPositions=self._targets.tolist(),
-            positionGains=self._kp,
-            velocityGains=self._kd,
-            forces=self._force,
-        )
+        if self.robot.servo == "position":
+            self._motor(
+                targetPositions=self._targets.tolist(),
+                positionGains=self._kp,
+                velocityGains=self._kd,
+                forces=self._force,
+            )
+        # 'lpz' and 'pd' act in `step`, every physics step, from the joints' state then
+
+    def _servo_step(self):
+        """The compliant servo laws ('lpz', 'pd'; module docstring), from the joints' state now."""
+        rb = self.robot
+        states = self._get_joint_states()
+        q = np.array([s[0] for s in states])
+        error = self._targets - q
+        if rb.servo == "lpz":
+            cap = rb.max_torque * np.tanh(np.abs(error) / self._limits + rb.servo_damp)
+            self._motor(
+                targetPositions=self._targets.tolist(),
+                positionGains=self._kp,
+                velocityGains=self._kd,
+                forces=cap.tolist(),
+            )
+        else:
+            qd = np.array([s[1] for s in states])
+            tau = np.clip(rb.servo_kp * error - rb.servo_kd * qd, -rb.max_torque, rb.max_torque)
+            self._torque(forces=tau.tolist())
 
     def step(self):
-        """Advance physics by one dt (applying the passive knee springs first if there are any)."""
+        """Advance physics by one dt (applying the compliant servo law and the passive knee springs
+        first, when the robot has them)."""
+        if self.robot.servo != "position":
+            self._servo_step()
         if self.knees:
             rb = self.robot
             states = self.client.getJointStates(self.body, self.knees)

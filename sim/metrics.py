@@ -8,13 +8,16 @@ q is a (T × 12) array of normalised joint angles in sensor order [lift0, swing0
   mean across tripods ({0, 3, 4} vs {1, 2, 5}); +2 for a clean tripod gait, ≈ 0 for independent legs.
 - `dominant_frequency(q, dt)`: the frequency of the highest peak of the joint-averaged power
   spectrum of the mean-removed angles (DC excluded).
+- `leg_cycle_sense(q)`: per leg, how consistently its (lift, swing) circles one way: the signed
+  area swept over the sum of its magnitudes, in [−1, 1]; + is the designed matrix's sense (lift
+  leading swing: forward).
 """
 
 import itertools
 
 import numpy as np
 
-from sim.hexapod import N_LEGS, TRIPODS, swing_index
+from sim.hexapod import N_LEGS, TRIPODS, lift_index, swing_index
 
 
 def pc1_share(q):
@@ -57,6 +60,22 @@ def dominant_frequency(q, dt):
     if len(power) < 2 or not np.any(power[1:] > 0):
         return 0.0
     return float(freqs[1 + int(np.argmax(power[1:]))])
+
+
+def leg_cycle_sense(q):
+    """Per leg l: Σ a_k / Σ |a_k| with a_k = lift_k·Δswing_k − swing_k·Δlift_k (the signed area
+    its mean-removed (lift, swing) sweeps in step k). +1: the leg circles every step with lift
+    leading swing (the designed matrix's forward sense), −1 the other way, ≈ 0 no consistent
+    cycle (back-and-forth on a line, or latching). A leg that does not move gives 0."""
+    q = np.asarray(q, dtype=float)
+    out = []
+    for leg in range(N_LEGS):
+        lift = q[:, lift_index(leg)] - q[:, lift_index(leg)].mean()
+        swing = q[:, swing_index(leg)] - q[:, swing_index(leg)].mean()
+        a = lift[:-1] * np.diff(swing) - swing[:-1] * np.diff(lift)
+        total = np.abs(a).sum()
+        out.append(float(a.sum() / total) if total > 0 else 0.0)
+    return out
 
 
 def coordination(q, dt):

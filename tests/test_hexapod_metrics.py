@@ -52,3 +52,22 @@ def test_pc1_share_against_svd_and_limits():
 def test_dominant_frequency_of_a_sine_in_noise(freq):
     q = tripod_gait(freq=freq, seconds=40.0) + 0.3 * np.random.default_rng(3).standard_normal((2000, 12))
     assert dominant_frequency(q, DT) == pytest.approx(freq, abs=1 / 40.0)
+
+
+def test_leg_cycle_sense_sign_and_bounds():
+    from sim.metrics import leg_cycle_sense
+
+    t = np.arange(2000) * 0.02
+    w = 2 * np.pi * 1.0
+    q = np.zeros((len(t), 12))
+    for leg in range(6):
+        phase = 0.5 if leg < 3 else -0.5  # legs 0–2: lift leads swing (forward); 3–5: lags
+        q[:, 2 * leg] = np.sin(w * t + phase)
+        q[:, 2 * leg + 1] = np.sin(w * t)
+    s = leg_cycle_sense(q)
+    assert s[:3] == pytest.approx([1.0] * 3, abs=1e-9) and s[3:] == pytest.approx([-1.0] * 3, abs=1e-9)
+    line = np.column_stack([np.sin(w * t)] * 12)  # lift = swing: back and forth on a line
+    assert leg_cycle_sense(line) == pytest.approx([0.0] * 6, abs=1e-9)
+    assert leg_cycle_sense(np.zeros((50, 12))) == [0.0] * 6
+    noisy = np.random.default_rng(0).normal(size=(5000, 12))
+    assert max(abs(v) for v in leg_cycle_sense(noisy)) < 0.1
