@@ -17,6 +17,7 @@ LEAVES = {
     "sim.experiments.fig8",
     "sim.experiments.fig9",
     "sim.experiments.direction",
+    "sim.experiments.exploration",
     "sim.experiments.story",
 }
 REGISTRY = {"sim.experiments.registry", "sim.experiments.reproduce", CLI}

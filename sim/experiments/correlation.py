@@ -71,6 +71,7 @@ class Config:
     blend_end_steps: int = 20000  # fig9: γ reaches 1 here
     blend_after_steps: int = 20000  # fig9: closed loop after the ramp
     gamma0: float = 0.05  # fig9: γ at the start of the ramp
+    candidates: str = ""  # exploration study: comma-separated candidate keys ("" = all)
 
 
 def fast_config(**changes):

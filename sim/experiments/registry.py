@@ -79,6 +79,13 @@ EXPERIMENTS = {
             "which reward walks forward",
             units=(("linear_controller", 12), ("homeokinetic", 2), ("correlation", 12)),
         ),
+        Experiment(
+            "exploration",
+            "sim.experiments.exploration",
+            "correlation",
+            "coherent 12-DoF exploration: candidates, Eq. 14, closed loop",
+            units=(("linear_controller", 12), ("homeokinetic", 12), ("correlation", 12)),
+        ),
     )
 }
 CORRELATION = tuple(name for name, e in EXPERIMENTS.items() if e.family == "correlation")

@@ -1,0 +1,352 @@
+"""The exploration study (issue 14): which 12-DoF exploration is coordinated, and does Eq. 14 turn
+it into a gait — without the virtual leg, without a hand-imposed tripod.
+
+Every candidate (`CANDIDATES`: an exploration rule with its parameters, and a robot) runs on the
+same seeds, from the same root streams (`sim.experiments.correlation.streams`), on all 12 joints
+(wiring 'direct') for `explore_seconds`. Measured, fixed before any candidate ran:
+
+1. **Coordination over the last half of the exploration** (noise-free normalised joint angles,
+   `sim.metrics`): PC1 share, against two independent-joint baselines — 1/12, and the PC1 share of
+   the same angles with every joint circularly shifted by its own random offset (each joint keeps
+   its spectrum and variance, the joints lose their relation); tripod index; dominant frequency;
+   per-leg cycle sense; the exploration's own speed along its heading and net along world x.
+   *Coordinated*: tripod index ≥ +1 or PC1 share ≥ 0.3 (issue 14).
+2. **What Eq. 14 learns from it**: the CorrelationLearner with the default weighting (uncentred r⁺
+   of the displacement along the trunk's heading, τ_W, ε_W of `Config`) on the record, x_{t−lag}
+   with y_t, for lag 0 (as printed) and each lag of `lag_candidates`; the **chosen** matrix is the
+   one whose H = g·W̄ᵀ/ρ(W̄) has its leading angle nearest `target_angle` — the variant's rule,
+   from the data alone, no closed-loop trial. Lag 0 is reported beside it.
+3. **How it walks**: H in closed loop y = tanh(Hx) on the candidate's own robot for `eval_seconds`
+   from rest (sensor noise `eval_noise`), and the designed matrix P on the same robot with the same
+   noise: speed along the heading (mean heading reward after `eval_skip`), net speed along world x,
+   tripod phases, H's diagnostics. *Walks*: H's heading speed > 0.1 m/s and ≥ 0.5 × P's — P's on
+   the candidate's robot or on the default robot, whichever is faster.
+
+The issue's "done when": coordinated in ≥ 4 of 6 seeds and walks in ≥ 4 of 6 seeds.
+"""
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from homeo.correlation import leading_angle
+from homeo.errors import HomeoError
+from homeo.linear_controller import closed_loop_matrix
+from sim.backends import make_unit
+from sim.experiments.correlation import (
+    WALKS,
+    config_unit,
+    designed,
+    learn,
+    matrix_report,
+    measure,
+    streams,
+    variant,
+)
+from sim.hexapod import RobotParams
+from sim.master import _Q
+from sim.metrics import dominant_frequency, leg_cycle_sense, pc1_share, tripod_index
+from sim.rollout import rollout
+from sim.sweep import map_tasks
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One exploration: `rule` ('homeokinetic' or 'dep') with `params`, sensor noise `noise`
+    (None: the config's hk_noise), on the robot `RobotParams(**robot)`."""
+
+    key: str
+    label: str
+    rule: str
+    params: dict = field(default_factory=dict)
+    robot: dict = field(default_factory=dict)
+    noise: float = None
+
+
+# LpzRobots' hexapod: its velocity servo (damp 0) and spring knees, at this robot's torque cap of 3 N·m
+# (with its own coxaPower of 1 N·m the designed matrix does not walk here: 0.00 m/s on seed 100).
+LPZ_HEXAPOD = {"servo": "lpz", "max_torque": 3.0, "servo_damp": 0.0, "knee": "spring"}
+# PD gains: of kp 4, 8, 16 and kd 0.05 … 0.8 the pair on which the designed matrix walked best on seed 100
+PD = {"servo": "pd", "servo_kp": 8.0, "servo_kd": 0.2}
+DEP_PARAMS = {"kappa": 1.4, "urate": 0.05, "norm": 1, "timedist": 2}  # chosen on seed 100 (docs/results.md)
+CANDIDATES = (
+    Candidate("hk_stiff", "homeokinesis, stiff position servo (make demo)", "homeokinetic"),
+    Candidate("hk_spring", "homeokinesis, spring knees", "homeokinetic", robot={"knee": "spring"}),
+    Candidate("hk_lpz", "homeokinesis, LpzRobots servo + spring knees", "homeokinetic", robot=LPZ_HEXAPOD),
+    Candidate("hk_pd", "homeokinesis, PD torque servo", "homeokinetic", robot=PD),
+    Candidate("dep_stiff", "DEP, stiff position servo", "dep", DEP_PARAMS, noise=0.02),
+    Candidate("dep_lpz", "DEP, LpzRobots servo + spring knees", "dep", DEP_PARAMS, LPZ_HEXAPOD, 0.02),
+    Candidate("dep_pd", "DEP, PD torque servo", "dep", DEP_PARAMS, PD, 0.02),
+)
+BY_KEY = {c.key: c for c in CANDIDATES}
+COORDINATED_TRIPOD, COORDINATED_PC1 = 1.0, 0.3  # issue 14's thresholds
+WALK_RATIO = 0.5  # of the designed matrix's heading speed
+ENOUGH = 4  # seeds of 6
+
+
+def selected(cfg):
+    """The candidates `cfg.candidates` names (comma-separated keys; "" = all)."""
+    keys = [k.strip() for k in cfg.candidates.split(",") if k.strip()] or [c.key for c in CANDIDATES]
+    unknown = [k for k in keys if k not in BY_KEY]
+    if unknown:
+        raise HomeoError(f"candidates: unknown {unknown[0]!r}; expected some of {', '.join(BY_KEY)}")
+    return [BY_KEY[k] for k in keys]
+
+
+# ---------------------------------------------------------------------------------------------
+# Runs
+# ---------------------------------------------------------------------------------------------
+
+
+def explore(cfg, cand, seed):
+    """The candidate's exploration for `explore_seconds` (heading reward, the master's rows kept)."""
+    robot = RobotParams(**cand.robot)
+    if cand.rule == "homeokinetic":
+        unit = config_unit(cfg, "homeokinetic", 12, {"eps_C": cfg.hk_eps_C, **cand.params})
+    else:
+        unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP has no FMU yet
+    noise = cfg.hk_noise if cand.noise is None else cand.noise
+    try:
+        return rollout(
+            unit,
+            cfg.explore_seconds,
+            seed,
+            control_every=cfg.control_every,
+            noise=noise,
+            reward="heading",
+            robot=robot,
+            keep_rows=True,
+        )
+    finally:
+        unit.close()
+
+
+def closed_loop(cfg, H, robot, seed):
+    """y = tanh(Hx) on `robot` for `eval_seconds` from rest, heading reward: the record."""
+    unit = config_unit(cfg, "linear_controller", 12, {"H": H})
+    try:
+        return rollout(
+            unit,
+            cfg.eval_seconds,
+            seed,
+            control_every=cfg.control_every,
+            noise=cfg.eval_noise,
+            reward="heading",
+            robot=robot,
+        )
+    finally:
+        unit.close()
+
+
+def walk_report(cfg, rec):
+    """measure() (world-x speed, tripod phases, upright) plus the mean heading speed after the skip."""
+    k0 = int(np.searchsorted(rec.t, cfg.eval_skip))
+    return {**measure(rec, cfg), "heading_speed": float(np.mean(rec.r[k0:])) if k0 < len(rec.r) else 0.0}
+
+
+def shifted_pc1(q, rng, repeats=5):
+    """The independent-joint baseline: the mean PC1 share of q with every column circularly shifted
+    by its own uniform random offset (`repeats` draws)."""
+    T = len(q)
+    out = []
+    for _ in range(repeats):
+        shifts = rng.integers(0, T, size=q.shape[1])
+        out.append(pc1_share(np.column_stack([np.roll(q[:, j], s) for j, s in enumerate(shifts)])))
+    return float(np.mean(out))
+
+
+def coordination_report(rec, rng):
+    """Item 1 of the module docstring, over the last half of the record."""
+    q = rec.rows[len(rec.rows) // 2 :, _Q]
+    half = len(rec.r) // 2
+    tripod, pc1 = tripod_index(q), pc1_share(q)
+    return {
+        "pc1_share": pc1,
+        "pc1_independent_1_over_12": 1.0 / 12.0,
+        "pc1_shifted_baseline": shifted_pc1(q, rng),
+        "tripod_index": tripod,
+        "dominant_frequency": dominant_frequency(q, rec.h),
+        "leg_cycle_sense": leg_cycle_sense(q),
+        "joint_std": float(q.std(axis=0).mean()),
+        "heading_speed": float(np.mean(rec.r[half:])),
+        "net_speed_x": rec.mean_speed(rec.t[half]) if half < len(rec.t) else 0.0,
+        "upright": bool(np.min(rec.up) > 0.0),
+        "min_up": float(np.min(rec.up)),
+        "coordinated": bool(tripod >= COORDINATED_TRIPOD or pc1 >= COORDINATED_PC1),
+    }
+
+
+def learned_table(rec, cfg):
+    """{lag: (W̄, leading angle of H)} for lag 0 and every lag of `lag_candidates` (r⁺, heading)."""
+    table = {}
+    for lag in (0, *cfg.lag_candidates):
+        W = learn(rec, cfg, variant(lag)).W_bar
+        table[int(lag)] = (W, leading_angle(closed_loop_matrix(W, cfg.gain)) if np.any(W) else 0.0)
+    return table
+
+
+def one_task(task):
+    """One (config, candidate key): exploration, its coordination, Eq. 14, the closed loops."""
+    cfg, key = task
+    cand = BY_KEY[key]
+    st = streams(cfg.seed)
+    robot = RobotParams(**cand.robot)
+    rec = explore(cfg, cand, st["homeokinetic"])
+    out = {"exploration": coordination_report(rec, np.random.default_rng(st["spare"]))}
+    P = designed(cfg)
+    design = walk_report(cfg, closed_loop(cfg, P, robot, st["eval_variant"]))
+    out["designed"] = design
+    # The yardstick: P's heading speed on this robot, or on the default robot when that is faster
+    # (a robot on which P hardly walks would make any learned gait look fast).
+    stiff = (
+        design
+        if robot == RobotParams()
+        else walk_report(cfg, closed_loop(cfg, P, RobotParams(), st["eval_variant"]))
+    )
+    out["designed_default_robot"] = stiff
+    reference = max(design["heading_speed"], stiff["heading_speed"])
+    out["reference_speed"] = reference
+    table = learned_table(rec, cfg)
+    chosen = min((k for k in table if k != 0), key=lambda k: abs(table[k][1] - cfg.target_angle))
+    for name, lag in (("chosen", chosen), ("printed", 0)):
+        W = table[lag][0]
+        if not np.any(W):
+            out[name] = {"learned": False, "lag": lag, "walks": False}
+            continue
+        H = closed_loop_matrix(W, cfg.gain)
+        rep = {**matrix_report(H, cfg, P), **walk_report(cfg, closed_loop(cfg, H, robot, st["eval_variant"]))}
+        ratio = rep["heading_speed"] / reference if reference > 0 else float("nan")
+        rep.update(
+            learned=True,
+            lag=lag,
+            over_designed=ratio,
+            walks=bool(rep["heading_speed"] > WALKS and ratio >= WALK_RATIO),
+        )
+        out[name] = rep
+    out["lag_angles"] = {k: v[1] for k, v in table.items()}
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The study
+# ---------------------------------------------------------------------------------------------
+
+
+def run(cfg):
+    """Every selected candidate on seeds cfg.seed … cfg.seed + seeds − 1, on `cfg.workers`."""
+    cands = selected(cfg)
+    seeds = [cfg.seed + i for i in range(cfg.seeds)]
+    tasks = [(replace(cfg, seed=s), c.key) for c in cands for s in seeds]
+    results = map_tasks(one_task, tasks, cfg.workers, labels=[f"{k} seed {c.seed}" for c, k in tasks])
+    per = {c.key: {} for c in cands}
+    for (c, key), res in zip(tasks, results):
+        per[key][str(c.seed)] = res
+    table = {key: over_seeds(list(runs.values())) for key, runs in per.items()}
+    summary = {
+        "seeds": seeds,
+        "labels": {c.key: c.label for c in cands},
+        "candidates": {
+            c.key: {"rule": c.rule, "params": c.params, "robot": c.robot, "noise": c.noise} for c in cands
+        },
+        "thresholds": {
+            "coordinated": f"tripod index ≥ {COORDINATED_TRIPOD:+g} or PC1 share ≥ {COORDINATED_PC1:g}",
+            "walks": f"heading speed > {WALKS:g} m/s and ≥ {WALK_RATIO:g} × the designed matrix's "
+            "(on this robot or the default one, the faster)",
+            "enough": f"≥ {ENOUGH} of 6 seeds",
+        },
+        "table": table,
+        "meets_done_when": [k for k, t in table.items() if t["meets_done_when"]],
+        "per_seed": per,
+    }
+    return {"summary": summary}
+
+
+def over_seeds(runs):
+    """Counts and medians of one candidate over its seeds."""
+    ex = [r["exploration"] for r in runs]
+
+    def med(rows, key):
+        return float(np.median([d[key] for d in rows if key in d])) if any(key in d for d in rows) else None
+
+    n = len(runs)
+    need = ENOUGH if n >= 6 else max(1, int(np.ceil(ENOUGH * n / 6)))
+    coordinated = sum(d["coordinated"] for d in ex)
+    walks = {name: sum(r[name]["walks"] for r in runs) for name in ("chosen", "printed")}
+    both = sum(r["exploration"]["coordinated"] and r["chosen"]["walks"] for r in runs)
+    return {
+        "coordinated": int(coordinated),
+        "walks": walks["chosen"],
+        "walks_printed": walks["printed"],
+        "coordinated_and_walks": int(both),
+        "median": {
+            k: med(ex, k)
+            for k in (
+                "pc1_share",
+                "pc1_shifted_baseline",
+                "tripod_index",
+                "dominant_frequency",
+                "joint_std",
+                "heading_speed",
+            )
+        },
+        "median_abs_leg_sense": float(np.median([np.mean(np.abs(d["leg_cycle_sense"])) for d in ex])),
+        "upright": int(sum(d["upright"] for d in ex)),
+        "designed_heading_median": med([r["designed"] for r in runs], "heading_speed"),
+        "reference_median": float(np.median([r["reference_speed"] for r in runs])),
+        "chosen_heading_median": med([r["chosen"] for r in runs], "heading_speed"),
+        "chosen_over_designed_median": med([r["chosen"] for r in runs], "over_designed"),
+        "printed_heading_median": med([r["printed"] for r in runs], "heading_speed"),
+        "chosen_heading_speeds": [r["chosen"].get("heading_speed", 0.0) for r in runs],
+        "meets_done_when": bool(coordinated >= need and walks["chosen"] >= need),
+    }
+
+
+def describe(s):
+    """One line per candidate: coordination counts and medians, what Eq. 14 walks."""
+    lines = [
+        f"  seeds {s['seeds'][0]}–{s['seeds'][-1]}; coordinated: {s['thresholds']['coordinated']}; walks: {s['thresholds']['walks']}"
+    ]
+    for key, t in s["table"].items():
+        m = t["median"]
+        lines.append(
+            f"  {s['labels'][key]:48s} coordinated {t['coordinated']}/{len(s['seeds'])} "
+            f"(PC1 {m['pc1_share']:.2f} vs shifted {m['pc1_shifted_baseline']:.2f}, tripod {m['tripod_index']:+.2f}, "
+            f"{m['dominant_frequency']:.2f} Hz, |leg sense| {t['median_abs_leg_sense']:.2f}); Eq. 14 walks "
+            f"{t['walks']}/{len(s['seeds'])} (lag 0: {t['walks_printed']}), heading {t['chosen_heading_median']:+.3f} "
+            f"vs designed {t['designed_heading_median']:+.3f} m/s"
+        )
+    met = s["meets_done_when"]
+    lines.append("  meets issue 14's done-when: " + (", ".join(met) if met else "none"))
+    return "\n".join(lines)
+
+
+def plot(result, out_dir):
+    """Per candidate and seed: PC1 share and tripod index of the exploration (left), heading speed
+    of the learned matrix over the designed one's (right)."""
+    import matplotlib.pyplot as plt
+
+    s = result["summary"]
+    keys = list(s["table"])
+    fig, axes = plt.subplots(1, 3, figsize=(13, 0.45 * len(keys) + 1.6), sharey=True)
+    for i, key in enumerate(keys):
+        runs = list(s["per_seed"][key].values())
+        pc1 = [r["exploration"]["pc1_share"] for r in runs]
+        tri = [r["exploration"]["tripod_index"] for r in runs]
+        ratio = [r["chosen"].get("over_designed", 0.0) for r in runs]
+        axes[0].plot(pc1, np.full(len(pc1), i), "o", color="C0", ms=4)
+        axes[1].plot(tri, np.full(len(tri), i), "o", color="C1", ms=4)
+        axes[2].plot(np.nan_to_num(ratio), np.full(len(ratio), i), "o", color="C3", ms=4)
+    axes[0].axvline(COORDINATED_PC1, color="k", lw=0.6, ls="--")
+    axes[1].axvline(COORDINATED_TRIPOD, color="k", lw=0.6, ls="--")
+    axes[2].axvline(WALK_RATIO, color="k", lw=0.6, ls="--")
+    axes[0].set_yticks(range(len(keys)), [s["labels"][k] for k in keys], fontsize=8)
+    axes[0].set(xlabel="PC1 share, last half")
+    axes[1].set(xlabel="tripod index, last half")
+    axes[2].set(xlabel="Eq. 14's H: heading speed / designed")
+    fig.suptitle(f"12-DoF exploration candidates, seeds {s['seeds'][0]}–{s['seeds'][-1]}")
+    fig.tight_layout()
+    path = Path(out_dir) / "exploration_study.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
