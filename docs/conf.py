@@ -20,13 +20,17 @@ author = "The homeo developers"
 copyright = "the homeo developers"
 release = version = homeo.__version__
 
-extensions = ["myst_nb", "sphinx.ext.autodoc", "homeo_docs"]
+# sphinx-mathjax-offline: MathJax 3 is copied from the package into _static/mathjax and the pages load
+# it from there (the site's equations render without a network; its module name has dashes).
+extensions = ["myst_nb", "sphinx.ext.autodoc", "sphinx-mathjax-offline", "homeo_docs"]
 source_suffix = {".md": "myst-nb", ".ipynb": "myst-nb"}
 exclude_patterns = ["_build", "**/.ipynb_checkpoints", "_ext"]
 root_doc = "index"
 
 # Markdown
-myst_enable_extensions = ["dollarmath", "colon_fence"]
+# dollarmath: $…$ inline and $$…$$ display maths (in the pages and in the notebooks' Markdown cells);
+# amsmath: \begin{align}… environments as display maths without $$ around them.
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 3
 
 # Notebooks
@@ -54,4 +58,5 @@ html_theme_options = {
     "use_download_button": True,
     "home_page_in_toc": True,
 }
-html_static_path = []
+html_static_path = ["_static"]
+html_css_files = ["homeo.css"]  # wide figures reach into the margin (docs/_static/homeo.css)

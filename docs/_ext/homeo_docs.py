@@ -15,8 +15,10 @@ place.
 
 import argparse
 import importlib
+import os
 import pkgutil
 import re
+from pathlib import Path
 
 from docutils import nodes
 from docutils.statemachine import StringList
@@ -255,7 +257,34 @@ def tutorial_links(app, docname, source):
         source[0] = source[0].replace("](../docs/", "](../")
 
 
+# ---------------------------------------------------------------------------------------------
+# Links through the tutorials symlink
+# ---------------------------------------------------------------------------------------------
+
+
+def _relfn2path_through_symlinks(self, filename, docname=None):
+    """BuildEnvironment.relfn2path without following symlinks. Sphinx resolves the path a link
+    names (`Path.resolve()`), and docs/tutorials is a symlink to notebooks/: every link into or
+    out of a tutorial — `tutorials/03_homeokinesis.ipynb` from a theory page, `04_….ipynb` or
+    `../theory/x.md` from a notebook — became a path outside docs/ and "Unknown source document".
+    The path is normalised instead (`..` removed), which keeps it inside the source folder."""
+    file_name = Path(filename)
+    if file_name.parts[:1] in {("/",), ("\\",)}:
+        abs_fn = Path(os.path.normpath(self.srcdir.joinpath(*file_name.parts[1:])))
+    else:
+        doc_dir = self.doc2path(docname or self.docname, base=False).parent
+        abs_fn = Path(os.path.normpath(self.srcdir.joinpath(doc_dir, file_name)))
+    try:
+        rel_fn = abs_fn.relative_to(self.srcdir)
+    except ValueError:  # outside the source folder: as Sphinx does, the absolute path
+        rel_fn = abs_fn
+    return rel_fn.as_posix(), os.fspath(abs_fn)
+
+
 def setup(app):
+    from sphinx.environment import BuildEnvironment
+
+    BuildEnvironment.relfn2path = _relfn2path_through_symlinks
     app.connect("source-read", expand_globs)
     app.connect("source-read", tutorial_links)
     app.add_directive("homeo-cli", CliDirective)
