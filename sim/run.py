@@ -82,6 +82,7 @@ def _versions():
     from importlib.metadata import PackageNotFoundError, version
 
     import fmpy
+
     import sim.hexapod  # noqa: F401  (imports pybullet with its build-time line silenced)
 
     def v(name):
