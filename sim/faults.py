@@ -150,6 +150,8 @@ class LearnedCheck:
         self.count = sum(n for _, _, n, _ in self.variables)
         # one raw get call into a buffer prepared once (FMPy's getReal builds lists every call)
         self._port = unit.port(self.refs, self.count) if self.variables and hasattr(unit, "port") else None
+        self._names = [v[0] for v in self.variables]  # made once: 312 names for the 12 × 12 unit
+        self._shapes = [v[3] for v in self.variables] if getattr(unit, "fmi3", False) else None
 
     def __call__(self, step, t):
         if not self.variables or getattr(self.unit, "fmu", None) is None:
@@ -164,6 +166,4 @@ class LearnedCheck:
                 values = f.getReal(self.refs)
         except FMICallException as e:
             raise call_failed(self.unit.name, step, t, e, getattr(self.unit, "log", None)) from None
-        names = [v[0] for v in self.variables]
-        shapes = [v[3] for v in self.variables] if self.unit.fmi3 else None
-        check_learning(self.unit.name, step, t, names, values, shapes, self.bound)
+        check_learning(self.unit.name, step, t, self._names, values, self._shapes, self.bound)

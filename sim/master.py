@@ -19,7 +19,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
-from sim import progress
+from sim import cstep, progress
 from sim.faults import LearnedCheck, call_failed, check_outputs
 from sim.hexapod import N_JOINTS
 from sim.wiring import wiring_matrices
@@ -37,6 +37,7 @@ COLUMNS = (
 _X = slice(1, 13)
 _Q = slice(13, 25)
 _XQ = slice(1, 25)
+_XQY = slice(1, 37)
 _Y = slice(25, 37)
 _R = 37
 _POSE = slice(38, 44)
@@ -78,9 +79,15 @@ class Master:
     (without one the motors stay at 0). `noise_std` and `noise_rng` (a numpy Generator) give the
     Gaussian sensor noise. Each recorded row holds t, x (what the units saw), q (noise-free
     normalised angles), y (motor commands sent), r, the trunk pose and its up-axis z component.
+
+    With one FMU controller wired directly, the work around the unit (noise, clipping, the FMI
+    calls, the output screen) is one call into compiled code (`sim.cstep`, the same rows bit for
+    bit); `compiled=False` keeps the Python step.
     """
 
-    def __init__(self, hexapod, units, h, noise_std=0.0, noise_rng=None, t0=0.0, reward="forward_x"):
+    def __init__(
+        self, hexapod, units, h, noise_std=0.0, noise_rng=None, t0=0.0, reward="forward_x", compiled=True
+    ):
         dt = hexapod.physics.dt
         if reward not in REWARDS:
             raise HomeoError(f"reward {reward!r}: expected one of {', '.join(REWARDS)}")
@@ -113,11 +120,20 @@ class Master:
         self._motors = np.zeros(N_JOINTS)
         self._prev_x = hexapod.trunk_position()[0]
         self._prev_pose = hexapod.state()[1]
+        self._cstep = None
+        if compiled and type(self).step is Master.step and len(self.units) == 1 and self.units[0][1] is None:
+            unit = self.units[0][0]
+            noise = self._noise_block if self.noise_std > 0 else None
+            self._cstep = cstep.control_step(unit, noise) if unit is self.controller else None
+        if self._cstep is not None:
+            self._cs_call = self._cstep.call
 
     def step(self, row):
         """One control step k; fills `row` (length len(COLUMNS)) and advances k.
 
         x, q and y are computed in place in `row` (no temporary arrays on the hot path)."""
+        if self._cstep is not None:
+            return self._step_compiled(row)
         hx, h = self.hexapod, self.h
         t = self.t0 + self.k * h
         angles, pose, up = hx.state()
@@ -171,6 +187,63 @@ class Master:
         row[0] = t
         row[_R:] = (r, *pose, up)  # r, px, py, pz, roll, pitch, yaw, up
         self.k += 1
+
+    def _step_compiled(self, row):
+        """`step` with the work around the one FMU controller in one compiled call (sim/cstep.c):
+        the same operations on the same values as `step`, so the same row bit for bit."""
+        hx, h, cs = self.hexapod, self.h, self._cstep
+        k = self.k
+        t = self.t0 + k * h
+        angles, pose, up = hx.state()
+        np.divide(angles, self._limits, out=cs.q)
+        if self.noise_std > 0:
+            i = self._noise_i
+            if i == NOISE_BLOCK:
+                self._refill_noise()
+                i = 0
+            self._noise_i = i + 1
+        else:
+            i = -1
+        if self.reward == "forward_x":
+            r = (pose[0] - self._prev_x) / h
+        else:
+            r = forward_reward(self._prev_pose, pose, h, self.reward)
+            self._prev_pose = pose
+        self._prev_x = pose[0]
+        code = self._cs_call(t, h, r, i)
+        if code:
+            row[_XQ] = cs.xqy[: 2 * cs.q.size]  # as `step` leaves the row when the unit fails
+            self._compiled_failed(code, k, t)
+        if k % self.check_every == 0:
+            try:
+                for check in self._learned_checks:
+                    check(k, t)
+            except Exception:
+                row[_XQ] = cs.xqy[: 2 * cs.q.size]
+                raise
+        y = cs.y
+        hx.set_motors(y)
+        for _ in range(self.substeps):
+            hx.step()
+        self._motors = y
+        row[_XQY] = cs.xqy
+        row[0] = t
+        row[_R:] = (r, *pose, up)  # r, px, py, pz, roll, pitch, yaw, up
+        self.k = k + 1
+
+    def _compiled_failed(self, code, k, t):
+        """Raise what `step` raises for the compiled step's failure `code` (sim/cstep.c)."""
+        unit = self.controller
+        if code in (1, 2, 3):  # set, doStep, get: FMPy's exception, as the status gate raises it
+            e = FMICallException(function=unit._names[(0, 2, 1)[code - 1]], status=self._cstep.status)
+            raise call_failed(unit.name, k, t, e, getattr(unit, "log", None))
+        if code == 4:
+            raise HomeoError(
+                f"{unit.path}: unit {unit.name!r} asked to end the simulation at t = {t + self.h:.17g} "
+                "(fmi3DoStep returned terminateSimulation = true)"
+            )
+        check_outputs(unit.name, k, t, unit.outputs)
+        raise HomeoError(f"sim/cstep.c: unexpected code {code}")
 
     def _refill_noise(self):
         """Draw the next NOISE_BLOCK × 12 sensor-noise values, N(0, noise_std²), in one call."""
