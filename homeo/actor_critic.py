@@ -111,18 +111,28 @@ def noise_amplitude(V, sigma0, V0, V1):
     return sigma0 * min(1.0, max(0.0, (V1 - V) / (V1 - V0)))
 
 
-def propagate(W_A, w_V, net, mode=0):
+def propagate(W_A, w_V, net, mode=0, visits=None):
     """The seed's propagation of a pre-trained actor (Fig. 2 d): returns (W_A', flipped mask).
 
     At each basis centre c_k the actor keeps its (homeokinetic) command where V(c_k) > ref and
-    takes the opposite where V(c_k) < ref: column k of W_A is multiplied by −1. With mode 0,
-    ref = 0 (the seed's rule); with mode 1, ref = the mean of V over the centres (a variant for
-    rewards that never go negative, where mode 0 changes nothing). The column flip is "the command
-    at the centre" in the NGnet's own coordinates: A(c_k) ≈ W_A[:, k] to the extent b(c_k) is
-    concentrated on k.
+    takes the opposite where V(c_k) < ref: column k of W_A is multiplied by −1. The reference:
+
+    - mode 0: ref = 0 (the seed's rule);
+    - mode 1: ref = the mean of V over the centres;
+    - mode 2: ref = the mean of V over the states visited in pre-training,
+      Σ_k ν_k V(c_k) / Σ_k ν_k with ν_k = Σ_t b_k(x_t) (`visits`; the centre mean if nothing was visited).
+
+    Modes 1 and 2 are variants for rewards that never go negative, where mode 0 changes nothing. The
+    column flip is "the command at the centre" in the NGnet's own coordinates: A(c_k) ≈ W_A[:, k] to
+    the extent b(c_k) is concentrated on k.
     """
     V = net.basis(net.centres) @ w_V
-    ref = 0.0 if mode == 0 else float(np.mean(V))
+    if mode == 0:
+        ref = 0.0
+    elif mode == 2 and visits is not None and float(np.sum(visits)) > 0:
+        ref = float(np.dot(visits, V) / np.sum(visits))
+    else:
+        ref = float(np.mean(V))
     flipped = V < ref
     return W_A * np.where(flipped, -1.0, 1.0), flipped
 
@@ -196,7 +206,14 @@ PARAMS = (
         "1: when the switch rule fires, propagate and start RL by itself; 0: leave it to the caller",
         integer=True,
     ),
-    Param("propagate_mode", 0, 0, 1, "propagation reference: 0 V = 0 (the seed), 1 mean of V", integer=True),
+    Param(
+        "propagate_mode",
+        0,
+        0,
+        2,
+        "propagation reference: 0 V = 0 (the seed), 1 mean of V over the centres, 2 over the visited states",
+        integer=True,
+    ),
     Param(
         "switch_ramp",
         0.0,
@@ -239,6 +256,7 @@ class ActorCritic:
         )
         self.w_V = np.zeros(K)
         self.e = np.zeros(K)
+        self.visits = np.zeros(K)
         self.noise = np.zeros(self.m)
         self.b_prev = np.zeros(K)
         self.noise_prev = np.zeros(self.m)
@@ -316,6 +334,7 @@ class ActorCritic:
         self.sigma = noise_amplitude(V, p["sigma0"], p["V0"], p["V1"]) if p["schedule"] else p["sigma0"]
         g = self.probe_gain()
         if p["phase"] == 0:
+            self.visits = self.visits + b  # ν_k = Σ_t b_k(x_t) over pre-training (propagate_mode 2)
             if self.k >= 1:
                 self._fit_actor(self.b_prev, self.teacher(y_prev))
             u = p["u_max"] * output_function(self.W_A @ b, p["output"])
@@ -385,7 +404,9 @@ class ActorCritic:
         return self.flipped
 
     def _switch(self):
-        self.W_A, flipped = propagate(self.W_A, self.w_V, self.net, self.params["propagate_mode"])
+        self.W_A, flipped = propagate(
+            self.W_A, self.w_V, self.net, self.params["propagate_mode"], self.visits
+        )
         self.flipped = int(np.sum(flipped))
         self.switched_at = self.k
         self.noise_prev = np.zeros(self.m)  # no probe was applied in pre-training: nothing to credit
@@ -399,6 +420,7 @@ class ActorCritic:
             "w_V": self.w_V.copy(),
             "W_A": self.W_A.copy(),
             "e": self.e.copy(),
+            "visits": self.visits.copy(),
             "n": self.noise.copy(),
             "V": np.array(self.V_prev),
             "delta": np.array(self.delta),
@@ -406,7 +428,7 @@ class ActorCritic:
             "fit_error": np.array(self.fit_error),
         }
 
-    _ARRAYS = ("W_A", "w_V", "e", "noise", "b_prev", "noise_prev")
+    _ARRAYS = ("W_A", "w_V", "e", "visits", "noise", "b_prev", "noise_prev")
     _SCALARS = ("V_prev", "delta", "sigma", "fit_error", "below_time")
     _INTEGERS = ("switched_at", "flipped", "last_phase", "k")
 
@@ -422,7 +444,15 @@ class ActorCritic:
     def set_state(self, state):
         """Restore a state from `get_state` exactly; shapes are checked."""
         K, m = self.net.K, self.m
-        shapes = {"W_A": (m, K), "w_V": (K,), "e": (K,), "noise": (m,), "b_prev": (K,), "noise_prev": (m,)}
+        shapes = {
+            "W_A": (m, K),
+            "w_V": (K,),
+            "e": (K,),
+            "visits": (K,),
+            "noise": (m,),
+            "b_prev": (K,),
+            "noise_prev": (m,),
+        }
         params = resolve_params(PARAMS, state["params"], "ActorCritic")
         for name in _CONSTRUCTION_ONLY[:4]:
             if params[name] != self.params[name]:

@@ -118,6 +118,15 @@ def test_propagation_keeps_where_V_positive_and_negates_where_negative():
     assert not f3.any() and np.array_equal(W3, W)
     _, f4 = propagate(W, np.abs(w_V) + 1.0, net, mode=1)
     assert 0 < f4.sum() < net.K
+    # mode 2: against the mean of V weighted by the visits ν (hand-computed reference)
+    visits = np.zeros(net.K)
+    visits[[0, 8]] = [3.0, 1.0]  # V at centres 0 and 8, weighted 3 : 1
+    ref = (3 * V_at[0] + V_at[8]) / 4
+    W5, f5 = propagate(W, w_V, net, mode=2, visits=visits)
+    assert np.array_equal(f5, V_at < ref) and np.array_equal(W5[:, f5], -W[:, f5])
+    assert f5.sum() != flipped.sum()  # a different reference from mode 0's
+    _, f6 = propagate(W, w_V, net, mode=2, visits=np.zeros(net.K))  # nothing visited: centre mean
+    assert np.array_equal(f6, V_at < V_at.mean())
 
 
 def test_pretraining_fits_the_teacher_then_switches_and_propagates():

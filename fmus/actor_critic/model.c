@@ -64,6 +64,13 @@ static double dot(const double *a, const double *b, int n) {
     return s;
 }
 
+static double sum(const double *a, int n) {
+    double s = 0.0;
+    int i;
+    for (i = 0; i < n; i++) s += a[i];
+    return s;
+}
+
 static double output_function(double u, int kind) {
     return kind == 0 ? tanh(u) : (2.0 / 3.141592653589793) * atan(0.5 * 3.141592653589793 * u);
 }
@@ -79,6 +86,7 @@ void model_initialize(Variables *v, ModelState *s) {
     for (i = 0; i < M * K; i++) v->W_A[i] = v->actor_init * normal(&s->rng);
     memset(v->w_V, 0, sizeof v->w_V);
     memset(v->e, 0, sizeof v->e);
+    memset(v->visits, 0, sizeof v->visits);
     memset(v->n, 0, sizeof v->n);
     memset(v->y, 0, sizeof v->y);
     v->V = v->delta = v->fit_error = v->flipped = 0.0;
@@ -89,14 +97,16 @@ void model_initialize(Variables *v, ModelState *s) {
 
 /* The propagation (homeo.actor_critic.propagate): negate column k of W_A where V(c_k) < ref. */
 static void switch_to_rl(Variables *v, ModelState *s, ModelScratch *w, uint64_t k) {
-    double Vc[K], c[N], ref = 0.0;
+    double Vc[K], c[N], ref = 0.0, nu;
     int i, j, l, flipped = 0;
     for (l = 0; l < K; l++) {
         for (j = 0; j < N; j++) c[j] = centre(v, l, j);
         basis(v, c, w->bc);
         Vc[l] = dot(w->bc, v->w_V, K);
     }
-    if (v->propagate_mode == 1) {
+    if (v->propagate_mode == 2 && (nu = sum(v->visits, K)) > 0.0) {
+        ref = dot(v->visits, Vc, K) / nu;
+    } else if (v->propagate_mode >= 1) {
         for (l = 0; l < K; l++) ref += Vc[l];
         ref /= (double)K;
     }
@@ -160,6 +170,7 @@ int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *w
     /* the probe's share g after a switch (ActorCritic.probe_gain) */
     g = (v->switch_ramp <= 0.0 || s->switched_at < 0) ? 1.0 : fmin(1.0, (double)((int64_t)k - s->switched_at) * dt / v->switch_ramp);
     if (v->phase == 0) {
+        for (l = 0; l < K; l++) v->visits[l] += w->b[l]; /* nu_k (propagate_mode 2) */
         if (k >= 1) { /* fit A(x_{t-1}) to the driver's command y_{t-1} */
             double E = 0.0, err[M];
             for (i = 0; i < M; i++) {

@@ -38,7 +38,7 @@ EQUATIONS = {
     "switch_threshold": "switch rule: Ē < threshold",
     "switch_hold": "switch rule: for switch_hold s",
     "auto_switch": "switch rule sets phase = 1 itself",
-    "propagate_mode": "flip where V(c_k) < 0 (0) or < mean V (1)",
+    "propagate_mode": "flip where V(c_k) < 0 (0), < mean V over centres (1) or visited states (2)",
     "switch_ramp": "u = u_max s(A + g σ n), g = min(1, (t − t_s)/ramp) after the switch",
     "seed": "SplitMix64 seed of W_A and the probe noise",
 }
@@ -100,6 +100,14 @@ def declare(name, n, m, grid):
         ),
         Variable("W_A", "local", "discrete", "actor weights (m × K)", shape=(m, K), equation="Eq. 2, Eq. 3"),
         Variable("e", "local", "discrete", "eligibility trace (κ > 0)", shape=(K,), equation="ė = −e/κ + b"),
+        Variable(
+            "visits",
+            "local",
+            "discrete",
+            "pre-training visits per basis function ν_k = Σ_t b_k(x_t)",
+            shape=(K,),
+            equation="propagate_mode 2",
+        ),
         Variable(
             "n",
             "local",

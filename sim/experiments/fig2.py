@@ -6,7 +6,8 @@ sensor, "related to the vertical position of one leg"), one of the walking rewar
 Both start from the same random actor (same seed). Four maps over the leg's (swing, lift) plane per
 reward: (a) the random initial actor, (b) the homeokinetically learned actor, (c) the value
 function V, (d) the propagated actor (kept where V > 0, negated where V < 0; with the actor-critic's
-propagate_mode 1, above or below the mean of V over the centres, `homeo.actor_critic.propagate`).
+propagate_mode 1 or 2, above or below the mean of V over the centres or over the visited states,
+`homeo.actor_critic.propagate`).
 
 `fig2(config)` returns a `Fig2Result`; `plot_fig2(result, path)` draws it; `write_fig2` writes
 summary.json and fig2.png.
@@ -102,7 +103,7 @@ def fig2(config=None):
 def _critic_map(ac, W_init, net, mode):
     """What one observer learned: its actor, critic, the propagated actor and the fit error."""
     W_A, w_V = ac.W_A.copy(), ac.w_V.copy()
-    W_prop, flipped = propagate(W_A, w_V, net, mode)
+    W_prop, flipped = propagate(W_A, w_V, net, mode, np.array(ac.visits))
     return {
         "W_init": W_init,
         "W_learned": W_A,

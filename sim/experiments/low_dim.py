@@ -155,6 +155,10 @@ class ActorCriticFmu(FmuUnit):
         return self.read_local("w_V")
 
     @property
+    def visits(self):
+        return self.read_local("visits")
+
+    @property
     def flipped(self):
         return int(self.read_local_scalar("flipped"))
 
