@@ -21,6 +21,7 @@ One control step t, after x_t and the reward r_t earned over (t−1, t] are obse
     u_t = u_max s(W_A b(x_t) + g σ n_t)                    the command (Eq. 1), RL phase; g = 1, or
                                                            min(1, (t − t_s)/switch_ramp) after a switch at t_s
     u_t = u_max s(W_A b(x_t))                              pre-training: what the actor would do
+    W_A ← κ_A P(W_A)                                       the switch: propagation P, then the gain κ_A
 
 In pre-training another controller (the homeokinetic one) drives and this one observes: at step t it
 is given the command y_{t−1} that the driver sent after seeing x_{t−1} (the master's observer
@@ -215,6 +216,13 @@ PARAMS = (
         integer=True,
     ),
     Param(
+        "switch_gain",
+        1.0,
+        0.0,
+        100.0,
+        "at the switch the propagated actor is scaled by this gain κ_A: W_A ← κ_A W_A (1: as fitted)",
+    ),
+    Param(
         "switch_ramp",
         0.0,
         0.0,
@@ -407,6 +415,7 @@ class ActorCritic:
         self.W_A, flipped = propagate(
             self.W_A, self.w_V, self.net, self.params["propagate_mode"], self.visits
         )
+        self.W_A = self.params["switch_gain"] * self.W_A
         self.flipped = int(np.sum(flipped))
         self.switched_at = self.k
         self.noise_prev = np.zeros(self.m)  # no probe was applied in pre-training: nothing to credit

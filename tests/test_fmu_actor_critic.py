@@ -41,7 +41,9 @@ def inputs(steps, seed=0):
 CASES = {
     "prototype": dict(width=1.0, seed=12345),
     "doya": dict(kappa=0.1, schedule=1, output=1, u_max=2.0, propagate_mode=1, tau_n=1.0, seed=7),
-    "ramp": dict(width=1.0, seed=3, switch_ramp=5.0),  # the probe ramps in over 5 of the 15 s of RL
+    "ramp": dict(
+        width=1.0, seed=3, switch_ramp=5.0, switch_gain=1.3
+    ),  # the probe ramps in over 5 of the 15 s of RL
     "visited": dict(width=1.0, seed=11, propagate_mode=2),  # V against its mean over visited states
 }
 

@@ -115,6 +115,7 @@ static void switch_to_rl(Variables *v, ModelState *s, ModelScratch *w, uint64_t 
             flipped++;
             for (i = 0; i < M; i++) v->W_A[i * K + l] = -v->W_A[i * K + l];
         }
+    for (i = 0; i < M * K; i++) v->W_A[i] = v->switch_gain * v->W_A[i];
     v->flipped = (double)flipped;
     s->switched_at = (int32_t)k;
     memset(s->noise_prev, 0, sizeof s->noise_prev);
