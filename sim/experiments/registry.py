@@ -60,6 +60,13 @@ EXPERIMENTS = {
             "fig2", "sim.experiments.fig2", "low_dim", "pre-training's actor and critic", units=LOW_DIM
         ),
         Experiment("fig3", "sim.experiments.fig3", "low_dim", "RL from random vs pre-trained", units=LOW_DIM),
+        Experiment(
+            "pretraining",
+            "sim.experiments.pretraining",
+            "low_dim",
+            "how the switch from pre-training to RL is made",
+            units=LOW_DIM,
+        ),
         Experiment("fig4", "sim.experiments.fig4", "correlation", "designed, learned, variant", units=ALL),
         Experiment("fig5", "sim.experiments.fig5_7", "correlation", "gait trajectories", "plot", ALL),
         Experiment("fig6", "sim.experiments.fig5_7", "correlation", "gait joint angles", "plot_fig6", ALL),

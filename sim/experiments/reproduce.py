@@ -9,6 +9,7 @@ figure. `fast=True` (or HOMEO_FAST=1) runs the short version of the same code.
 
 import dataclasses
 import datetime
+import json
 import time
 from pathlib import Path
 
@@ -142,7 +143,32 @@ def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
-LOW_DIM = {"fig2": reproduce_fig2, "fig3": reproduce_fig3}
+def reproduce_pretraining(out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=()):
+    """The pre-training study (sim.experiments.pretraining): R once, H per candidate, one table."""
+    from sim.experiments.pretraining import PretrainingConfig, describe, run, summarise_study
+
+    if scheduler:
+        raise HomeoError(f"--scheduler {scheduler}: the pre-training study runs on local workers only")
+    kw = {"workers": workers}
+    if seeds is not None:
+        kw["seeds"] = seeds
+    config = PretrainingConfig.fast(**kw) if (fast or fast_env()) else PretrainingConfig(**kw)
+    figure = dataclasses.replace(config.figure, task=with_settings(config.figure.task, settings))
+    config = dataclasses.replace(config, figure=figure).check()
+    start = time.perf_counter()
+    config, runs = run(config)
+    summary = summarise_study(config, runs)
+    folder = _folder(out, "pretraining")
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    task = config.figure.task
+    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
+    write_config_and_meta(
+        folder, "pretraining", config, task.root_seed, experiment("pretraining").units, backends
+    )
+    return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; summary {folder / 'summary.json'}"
+
+
+LOW_DIM = {"fig2": reproduce_fig2, "fig3": reproduce_fig3, "pretraining": reproduce_pretraining}
 
 
 def experiment_settings(exp, fast, config=None, seed=None, seeds=None, workers=1, settings=()):
@@ -191,7 +217,7 @@ def reproduce(name, out="runs", fast=False, seeds=None, workers=2, scheduler=Non
         raise HomeoError(f"--config {config}: {name} takes no experiment file (fig4 … fig9 and direction do)")
     if exp.family == "low_dim":
         kw = {"out": out, "fast": fast, "settings": settings}
-        if name == "fig3":
+        if name in ("fig3", "pretraining"):
             kw.update(seeds=seeds, workers=workers, scheduler=scheduler)
         return LOW_DIM[name](**kw)
     folder, summary, path = reproduce_correlation(

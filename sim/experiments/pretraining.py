@@ -1,0 +1,159 @@
+"""The pre-training study (`homeo reproduce pretraining`): which switch from homeokinetic
+pre-training to RL makes pre-training pay in every seed (seed Fig. 3's low-dimensional task).
+
+Every candidate is one setting of the ActorCritic unit's switch (`homeo.actor_critic`): how the
+pre-trained actor is propagated (`propagate_mode`), scaled (`switch_gain`) and how the probe comes
+in (`switch_ramp`). They change condition H only, so one set of R runs serves them all: the same
+seeds, the same sensor noise and the same initial actor per seed as in Fig. 3
+(`sim.experiments.low_dim.component_seeds`).
+
+The metrics were fixed before the study ran (issue 17's criteria), per candidate over the seeds:
+
+- Fig. 3's statistics (`sim.experiments.fig3.summarise`): the common threshold (90 % of R's final
+  mean), how many H seeds reach it, the median time to it from t = 0 (a never counts as the run's
+  length), the ratio of the medians H / R, a Mann–Whitney test and Cliff's δ on those times, and the
+  final speeds with their test;
+- the same counted from the switch (RL's own time);
+- the drop at the switch: mean |v5| over the `span` seconds after the switch minus over the `span`
+  seconds before it;
+- the centres the propagation negated, per seed.
+"""
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from homeo.errors import HomeoError
+from homeo.fast import fast
+from sim.experiments.fig3 import Fig3Config, Fig3Result, summarise
+from sim.experiments.low_dim import config_dict, run_task
+from sim.sweep import run_sweep
+
+# name → (what it changes, the ActorCritic settings of condition H)
+CANDIDATES = {
+    "printed": ("the seed's rule: negate where V < 0, then RL at full probe", {}),
+    "mean_V": ("negate where V < its mean over the centres", {"propagate_mode": 1}),
+    "visited_V": ("negate where V < its mean over the visited states", {"propagate_mode": 2}),
+    "ramp": ("printed rule, the probe ramped in over 60 s", {"switch_ramp": 60.0}),
+    "gain": ("printed rule, the actor's gain × 1.3 at the switch", {"switch_gain": 1.3}),
+    "gain_visited_V": (
+        "visited-state reference and gain × 1.3",
+        {"propagate_mode": 2, "switch_gain": 1.3},
+    ),
+}
+
+
+@dataclass
+class PretrainingConfig:
+    """The study: `seeds` seeds of R once and of H for every candidate in `candidates`."""
+
+    seeds: int = 10
+    candidates: tuple = tuple(CANDIDATES)
+    figure: Fig3Config = field(default_factory=Fig3Config)
+    span: float = 60.0
+    workers: int = 2
+
+    @classmethod
+    def fast(cls, **kw):
+        """The pipeline in seconds: 2 seeds, Fig. 3's fast runs, two candidates."""
+        return cls(
+            **{"seeds": 2, "figure": Fig3Config.fast(), "span": 10.0, "candidates": ("printed", "gain"), **kw}
+        )
+
+    def check(self):
+        unknown = [c for c in self.candidates if c not in CANDIDATES]
+        if unknown:
+            raise HomeoError(f"candidates: unknown {unknown}; expected some of {', '.join(CANDIDATES)}")
+        if self.seeds < 2:
+            raise HomeoError(f"seeds: expected at least 2 seeds, got {self.seeds}")
+        return self
+
+
+def candidate_task(task, name):
+    """The low-dimensional task of condition H under candidate `name`."""
+    return dataclasses.replace(task, actor_critic={**task.actor_critic, **CANDIDATES[name][1]})
+
+
+def switch_drop(run, span):
+    """Mean |v5| over `span` s after the switch minus over `span` s before it (m/s)."""
+    t, v, s = run.t, np.abs(run.v5), run.switch_time
+    before = v[(t > s - span + 1e-9) & (t <= s + 1e-9)]
+    after = v[(t > s + 1e-9) & (t <= s + span + 1e-9)]
+    return float(np.mean(after) - np.mean(before))
+
+
+def run(config=None, progress=None):
+    """Run the study; returns {"R": [RunOutcome], candidate: [RunOutcome], ...} and the config."""
+    config = (config or (PretrainingConfig.fast() if fast() else PretrainingConfig())).check()
+    base = config.figure.task
+    tasks = [(config_dict(base), s, "R") for s in range(config.seeds)]
+    labels = [f"R seed {s}" for s in range(config.seeds)]
+    for name in config.candidates:
+        tasks += [(config_dict(candidate_task(base, name)), s, "H") for s in range(config.seeds)]
+        labels += [f"H {name} seed {s}" for s in range(config.seeds)]
+    out = run_sweep(run_task, tasks, workers=config.workers, progress=progress, labels=labels)
+    n = config.seeds
+    runs = {"R": out[:n], **{c: out[n * (i + 1) : n * (i + 2)] for i, c in enumerate(config.candidates)}}
+    return config, runs
+
+
+def summarise_study(config, runs):
+    """Per candidate: Fig. 3's summary of R against that candidate's H, plus the drop at the switch."""
+    rows = {}
+    for name in config.candidates:
+        fig = dataclasses.replace(
+            config.figure, seeds=config.seeds, task=candidate_task(config.figure.task, name)
+        )
+        s = summarise(Fig3Result(fig, {"R": runs["R"], "H": runs[name]}))
+        after = [r["time_to_threshold_after_switch"] for r in s["per_seed"]["H"]]
+        rows[name] = {
+            "what": CANDIDATES[name][0],
+            "settings": CANDIDATES[name][1],
+            "threshold": s["threshold"],
+            "H_reached": s["reached_threshold"]["H"],
+            "R_reached": s["reached_threshold"]["R"],
+            "time_median": s["time_to_threshold_median"],
+            "time_ratio_H_R": s["time_to_threshold_ratio_H_R"],
+            "time_p": s["time_mann_whitney_p"],
+            "time_cliffs_delta": s["time_cliffs_delta"],
+            "H_reached_after_switch": sum(a is not None for a in after),
+            "after_switch_median": float(
+                np.median([config.figure.task.duration if a is None else a for a in after])
+            ),
+            "final_mean": s["final_speed_mean"],
+            "final_p": s["mann_whitney_p"],
+            "final_cliffs_delta": s["cliffs_delta"],
+            "switch_drop": [switch_drop(r, config.span) for r in runs[name]],
+            "flipped": s["propagation_flipped_centres"],
+            "per_seed": s["per_seed"]["H"],
+        }
+    return {
+        "study": "pre-training: how the switch to RL is made (issue 17)",
+        "seeds": config.seeds,
+        "span": config.span,
+        "R_per_seed": [
+            r["final_speed"]
+            for r in summarise(Fig3Result(config.figure, {"R": runs["R"], "H": runs["R"]}))["per_seed"]["R"]
+        ],
+        "candidates": rows,
+    }
+
+
+def describe(summary):
+    """The study's table for the terminal."""
+    lines = [
+        f"{summary['seeds']} seeds; threshold = 90 % of R's final mean; times from t = 0, never = run length; "
+        f"drop = mean |v5| {summary['span']:g} s after − before the switch",
+        f"{'candidate':16} {'H reached':>9} {'med H':>6} {'med R':>6} {'H/R':>5} {'p(t)':>7} {'δ(t)':>6} "
+        f"{'after sw':>8} {'final H':>7} {'final R':>7} {'drop':>6}  flipped",
+    ]
+    for name, c in summary["candidates"].items():
+        lines.append(
+            f"{name:16} {c['H_reached']:>6}/{summary['seeds']:<2} {c['time_median']['H']:>6.0f} "
+            f"{c['time_median']['R']:>6.0f} {c['time_ratio_H_R']:>5.2f} {c['time_p']:>7.2g} "
+            f"{c['time_cliffs_delta']:>6.2f} {c['after_switch_median']:>8.0f} {c['final_mean']['H']:>7.3f} "
+            f"{c['final_mean']['R']:>7.3f} {np.mean(c['switch_drop']):>+6.3f}  "
+            f"{min(c['flipped'])}–{max(c['flipped'])}"
+        )
+    return "\n".join(lines)

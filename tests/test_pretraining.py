@@ -1,0 +1,49 @@
+"""The pre-training study (sim.experiments.pretraining): its drop metric on known curves, that its
+'printed' candidate is exactly Fig. 3's condition H, and one-line errors for bad settings."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from homeo.errors import HomeoError
+from sim.experiments import fig3 as fig3_mod
+from sim.experiments import pretraining as study
+
+pytestmark = pytest.mark.usefixtures("built_units")
+
+
+def test_switch_drop_on_a_known_curve():
+    class Run:
+        t = np.arange(1, 21) * 5.0  # windows ending at 5 … 100 s
+        v5 = np.r_[np.full(10, -0.4), np.full(10, 0.1)]  # |v5| 0.4 before the switch at 50 s, 0.1 after
+        switch_time = 50.0
+
+    assert study.switch_drop(Run, 20.0) == pytest.approx(0.1 - 0.4)
+
+
+def test_candidates_change_only_the_actor_critic_settings_of_H():
+    task = fig3_mod.Fig3Config().task
+    gain = study.candidate_task(task, "gain_visited_V")
+    assert gain.actor_critic == {"propagate_mode": 2, "switch_gain": 1.3}
+    assert dataclasses.replace(gain, actor_critic={}) == task
+
+
+def test_bad_candidate_is_one_line():
+    with pytest.raises(HomeoError, match="candidates: unknown \\['nope'\\]"):
+        study.PretrainingConfig(candidates=("printed", "nope")).check()
+
+
+def test_printed_candidate_is_fig3s_condition_H():
+    config = study.PretrainingConfig.fast(candidates=("printed",))
+    config, runs = study.run(config)
+    figure = fig3_mod.fig3(fig3_mod.Fig3Config.fast())
+    for ours, theirs in zip(runs["printed"], figure.runs["H"]):
+        np.testing.assert_array_equal(ours.v5, theirs.v5)
+    for ours, theirs in zip(runs["R"], figure.runs["R"]):
+        np.testing.assert_array_equal(ours.v5, theirs.v5)
+    summary = study.summarise_study(config, runs)
+    row = summary["candidates"]["printed"]
+    assert row["final_mean"] == fig3_mod.summarise(figure)["final_speed_mean"]
+    assert len(row["switch_drop"]) == 2 and all(np.isfinite(row["switch_drop"]))
+    assert "printed" in study.describe(summary)
