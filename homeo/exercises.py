@@ -231,6 +231,31 @@ def _eq11_variants(C, c, D, x, eta):
             -2 * rho,
         )
     )
+    # g′ = 1 − g instead of 1 − g²
+    zeta = eta / (1.0 - g)
+    nu = np.linalg.solve(R, zeta)
+    chi = np.linalg.solve(R.T, nu)
+    rho = chi * g * zeta
+    out.append(
+        (
+            "g′ is 1 − g² for g = tanh (the derivative of tanh z is 1 − tanh² z), not 1 − g",
+            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
+            -2 * rho,
+        )
+    )
+    # the bias c dropped from z
+    g0 = np.tanh(C @ x)
+    zeta = eta / (1.0 - g0 * g0)
+    nu = np.linalg.solve(R, zeta)
+    chi = np.linalg.solve(R.T, nu)
+    rho = chi * g0 * zeta
+    out.append(
+        (
+            "z = Cx + c: the bias c is missing inside tanh",
+            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
+            -2 * rho,
+        )
+    )
     # R = DC instead of CD is caught by shape when m < n; for m = n this catches it by value
     if C.shape[0] == C.shape[1]:
         R2 = D @ C
@@ -361,7 +386,7 @@ def _terms_message(w):
 
 def check_time_loop_error(fn, trials=6, seed=1):
     """Check `fn(C, c, D, x, eta) -> E` against E = νᵀν, ν = (CD)⁻¹(η ⊘ g′(Cx + c)) (Eq. 10)."""
-    got, ref, no_gp, times_gp = [], [], [], []
+    got, ref, no_gp, times_gp, one_minus_g, no_c = [], [], [], [], [], []
     for C, c, D, x, eta in _draws(trials, seed):
         out, msg = _call(fn, (C, c, D, x, eta))
         if msg:
@@ -374,6 +399,9 @@ def check_time_loop_error(fn, trials=6, seed=1):
         g = np.tanh(C @ x + c)
         R = C @ D
         no_gp.append(float(np.sum(np.linalg.solve(R, eta) ** 2)))
+        one_minus_g.append(float(np.sum(np.linalg.solve(R, eta / (1 - g)) ** 2)))
+        g0 = np.tanh(C @ x)
+        no_c.append(float(np.sum(np.linalg.solve(R, eta / (1 - g0 * g0)) ** 2)))
         times_gp.append(float(np.sum(np.linalg.solve(R, eta * (1 - g * g)) ** 2)))
     got, ref = np.array(got), np.array(ref)
     if np.allclose(got, ref, rtol=RTOL, atol=0):
@@ -384,6 +412,10 @@ def check_time_loop_error(fn, trials=6, seed=1):
         return Check(False, "E: g′ is missing — ν = R⁻¹ζ with ζ = η ⊘ g′, not R⁻¹η\n" + numbers, **failed)
     if np.allclose(got, times_gp, rtol=1e-10, atol=0):
         return Check(False, "E: ζ is η divided by g′ element-wise, not multiplied\n" + numbers, **failed)
+    if np.allclose(got, one_minus_g, rtol=1e-10, atol=0):
+        return Check(False, "E: g′ is 1 − g² for g = tanh, not 1 − g\n" + numbers, **failed)
+    if np.allclose(got, no_c, rtol=1e-10, atol=0):
+        return Check(False, "E: z = Cx + c: the bias c is missing inside tanh\n" + numbers, **failed)
     if np.allclose(got, np.sqrt(ref), rtol=1e-10, atol=0):
         return Check(False, "E: this is ‖ν‖; the error is its square νᵀν\n" + numbers, **failed)
     alpha, exact = _fit_factor([got], [ref])
@@ -416,6 +448,9 @@ def check_td_error(fn, trials=200, seed=2):
         ),
         "this is the discrete TD error r + γV − V_prev without the 1/Δt: divide the value terms by Δt": lambda r, V, Vp, dt, tau: (
             r + (1 - dt / tau) * V - Vp
+        ),
+        "this is the discrete TD error r·Δt + γV − V_prev (γ = 1 − Δt/τ): δ is that divided by Δt": lambda r, V, Vp, dt, tau: (
+            r * dt + (1 - dt / tau) * V - Vp
         ),
         "the discount uses V_prev; by backward Euler it is −V/τ at the new state": lambda r, V, Vp, dt, tau: (
             r - Vp / tau + (V - Vp) / dt

@@ -71,6 +71,16 @@ def _zeta_rule(rule):
     return fn
 
 
+def _one_minus_g(C, c, D, x, eta):
+    g = np.tanh(C @ x + c)
+    zeta = eta / (1 - g)
+    R = C @ D
+    nu = np.linalg.solve(R, zeta)
+    chi = np.linalg.solve(R.T, nu)
+    rho = chi * g * zeta
+    return np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho
+
+
 WRONG = [
     (_scaled(-1, -1), "dC: the sign is flipped"),
     (_scaled(2, 2), "dC: twice the reference"),
@@ -94,6 +104,7 @@ WRONG = [
     (_chi_untransposed, "χ must be R⁻ᵀν"),
     (_zeta_rule(lambda eta, gp: eta * gp), "ζ is η divided by g′ element-wise"),
     (_zeta_rule(lambda eta, gp: eta), "ζ = η ⊘ g′ is missing"),
+    (_one_minus_g, "g′ is 1 − g²"),
     (lambda *a: 1 / 0, "your function raised ZeroDivisionError"),
     (lambda *a: tuple(np.full_like(v, np.nan) for v in written_out(*a)), "NaN or Inf"),
 ]
@@ -106,6 +117,14 @@ def test_wrong_solutions_are_caught_with_the_right_message(wrong, expected):
     assert expected in result.message, result.message
     with pytest.raises(AssertionError, match="FAILED"):
         result.raise_if_failed()
+
+
+def test_a_dropped_bias_is_named():
+    def no_bias(C, c, D, x, eta):
+        return written_out(C, 0 * c, D, x, eta)
+
+    result = ex.check_closed_form_update(no_bias)
+    assert not result.passed and "the bias c is missing" in result.message, result.message
 
 
 def test_square_transposition_is_caught_by_value():
@@ -153,6 +172,13 @@ def test_time_loop_error_check():
         (lambda *a: -ref(*a), "the sign is flipped"),
         (lambda *a: 2 * ref(*a), "off by a constant factor 2"),
         (lambda *a: _parts(*a)[3], "expected a scalar"),
+        (
+            lambda C, c, D, x, eta: float(
+                np.sum(np.linalg.solve(C @ D, eta / (1 - np.tanh(C @ x + c))) ** 2)
+            ),
+            "not 1 − g",
+        ),
+        (lambda C, c, D, x, eta: ref(C, 0 * c, D, x, eta), "the bias c is missing"),
     ]
     for fn, expected in cases:
         result = ex.check_time_loop_error(fn)
@@ -176,6 +202,10 @@ def test_td_error_check():
             "the discount term has the wrong sign",
         ),
         (lambda r, V, Vp, dt, tau: r - Vp / tau + (V - Vp) / dt, "the discount uses V_prev"),
+        (
+            lambda r, V, Vp, dt, tau: r * dt + (1 - dt / tau) * V - Vp,
+            "the discrete TD error r·Δt + γV − V_prev",
+        ),
         (lambda r, V, Vp, dt, tau: 2 * written_out(r, V, Vp, dt, tau), "off by a constant factor 2"),
         (lambda r, V, Vp, dt, tau: [written_out(r, V, Vp, dt, tau)] * 2, "expected a scalar"),
     ]
