@@ -24,9 +24,11 @@ def test_switch_drop_on_a_known_curve():
 
 def test_candidates_change_only_the_actor_critic_settings_of_H():
     task = fig3_mod.Fig3Config().task
-    gain = study.candidate_task(task, "gain_visited_V")
-    assert gain.actor_critic == {"propagate_mode": 2, "switch_gain": 1.3}
+    gain = study.candidate_task(task, "gain")
+    assert gain.actor_critic == {"switch_gain": 1.3}
     assert dataclasses.replace(gain, actor_critic={}) == task
+    early = study.candidate_task(task, "early")
+    assert early.pretrain == 300.0 and dataclasses.replace(early, pretrain=task.pretrain) == task
 
 
 def test_bad_candidate_is_one_line():
@@ -34,7 +36,7 @@ def test_bad_candidate_is_one_line():
         study.PretrainingConfig(candidates=("printed", "nope")).check()
 
 
-def test_printed_candidate_is_fig3s_condition_H():
+def test_printed_candidate_is_fig3s_condition_H(tmp_path):
     config = study.PretrainingConfig.fast(candidates=("printed",))
     config, runs = study.run(config)
     figure = fig3_mod.fig3(fig3_mod.Fig3Config.fast())
@@ -42,7 +44,8 @@ def test_printed_candidate_is_fig3s_condition_H():
         np.testing.assert_array_equal(ours.v5, theirs.v5)
     for ours, theirs in zip(runs["R"], figure.runs["R"]):
         np.testing.assert_array_equal(ours.v5, theirs.v5)
-    summary = study.summarise_study(config, runs)
+    summary = study.summarise_study(config, runs, tmp_path)
+    assert (tmp_path / "fig3_printed.png").is_file()
     row = summary["candidates"]["printed"]
     assert row["final_mean"] == fig3_mod.summarise(figure)["final_speed_mean"]
     assert len(row["switch_drop"]) == 2 and all(np.isfinite(row["switch_drop"]))

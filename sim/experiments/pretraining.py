@@ -21,26 +21,28 @@ The metrics were fixed before the study ran (issue 17's criteria), per candidate
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from homeo.errors import HomeoError
 from homeo.fast import fast
-from sim.experiments.fig3 import Fig3Config, Fig3Result, summarise
+from sim.experiments.fig3 import Fig3Config, Fig3Result, plot_fig3, summarise
 from sim.experiments.low_dim import config_dict, run_task
 from sim.sweep import run_sweep
 
-# name → (what it changes, the ActorCritic settings of condition H)
+# name → (what it changes, changes of the task of condition H: under "actor_critic" the ActorCritic
+# unit's parameters; "pretrain_scale" multiplies the pre-training time)
 CANDIDATES = {
     "printed": ("the seed's rule: negate where V < 0, then RL at full probe", {}),
-    "mean_V": ("negate where V < its mean over the centres", {"propagate_mode": 1}),
-    "visited_V": ("negate where V < its mean over the visited states", {"propagate_mode": 2}),
-    "ramp": ("printed rule, the probe ramped in over 60 s", {"switch_ramp": 60.0}),
-    "gain": ("printed rule, the actor's gain × 1.3 at the switch", {"switch_gain": 1.3}),
-    "gain_visited_V": (
-        "visited-state reference and gain × 1.3",
-        {"propagate_mode": 2, "switch_gain": 1.3},
+    "mean_V": ("negate where V < its mean over the centres", {"actor_critic": {"propagate_mode": 1}}),
+    "visited_V": (
+        "negate where V < its mean over the visited states",
+        {"actor_critic": {"propagate_mode": 2}},
     ),
+    "ramp": ("printed rule, the probe ramped in over 60 s", {"actor_critic": {"switch_ramp": 60.0}}),
+    "gain": ("printed rule, the actor's gain × 1.3 at the switch", {"actor_critic": {"switch_gain": 1.3}}),
+    "early": ("printed rule, the switch after half the pre-training (300 s of 600)", {"pretrain_scale": 0.5}),
 }
 
 
@@ -72,7 +74,12 @@ class PretrainingConfig:
 
 def candidate_task(task, name):
     """The low-dimensional task of condition H under candidate `name`."""
-    return dataclasses.replace(task, actor_critic={**task.actor_critic, **CANDIDATES[name][1]})
+    changes = CANDIDATES[name][1]
+    return dataclasses.replace(
+        task,
+        pretrain=task.pretrain * changes.get("pretrain_scale", 1.0),
+        actor_critic={**task.actor_critic, **changes.get("actor_critic", {})},
+    )
 
 
 def switch_drop(run, span):
@@ -98,8 +105,9 @@ def run(config=None, progress=None):
     return config, runs
 
 
-def summarise_study(config, runs):
-    """Per candidate: Fig. 3's summary of R against that candidate's H, plus the drop at the switch."""
+def summarise_study(config, runs, folder=None):
+    """Per candidate: Fig. 3's summary of R against that candidate's H, plus the drop at the switch;
+    with `folder`, each candidate's Fig. 3 (R against that H) is drawn there as fig3_<name>.png."""
     rows = {}
     for name in config.candidates:
         fig = dataclasses.replace(
@@ -107,6 +115,10 @@ def summarise_study(config, runs):
         )
         s = summarise(Fig3Result(fig, {"R": runs["R"], "H": runs[name]}))
         after = [r["time_to_threshold_after_switch"] for r in s["per_seed"]["H"]]
+        if folder is not None:
+            plot_fig3(
+                Fig3Result(fig, {"R": runs["R"], "H": runs[name]}), Path(folder) / f"fig3_{name}.png", s
+            )
         rows[name] = {
             "what": CANDIDATES[name][0],
             "settings": CANDIDATES[name][1],

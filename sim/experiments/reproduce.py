@@ -157,8 +157,8 @@ def reproduce_pretraining(out="runs", fast=False, seeds=None, workers=2, schedul
     config = dataclasses.replace(config, figure=figure).check()
     start = time.perf_counter()
     config, runs = run(config)
-    summary = summarise_study(config, runs)
     folder = _folder(out, "pretraining")
+    summary = summarise_study(config, runs, folder)
     (folder / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
     task = config.figure.task
     backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
