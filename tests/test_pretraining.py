@@ -50,3 +50,11 @@ def test_printed_candidate_is_fig3s_condition_H(tmp_path):
     assert row["final_mean"] == fig3_mod.summarise(figure)["final_speed_mean"]
     assert len(row["switch_drop"]) == 2 and all(np.isfinite(row["switch_drop"]))
     assert "printed" in study.describe(summary)
+
+
+def test_candidates_are_chosen_with_set_and_a_wrong_one_is_one_line(tmp_path):
+    from sim.experiments.reproduce import reproduce
+
+    with pytest.raises(HomeoError, match="candidates: unknown \\['nope'\\]"):
+        reproduce("pretraining", out=tmp_path, fast=True, settings=["candidates=static,nope"])
+    assert not any(tmp_path.rglob("summary.json"))  # refused before anything ran

@@ -42,6 +42,24 @@ CANDIDATES = {
     ),
     "ramp": ("printed rule, the probe ramped in over 60 s", {"actor_critic": {"switch_ramp": 60.0}}),
     "gain": ("printed rule, the actor's gain × 1.3 at the switch", {"actor_critic": {"switch_gain": 1.3}}),
+    # diagnostics (not in the default set): the fitted actor driving without the probe and/or
+    # without learning, to see what the switch itself does (run them with duration=720)
+    "static": (
+        "diagnostic: the fitted actor alone, no probe, no learning",
+        {"actor_critic": {"sigma0": 0.0, "eta_A": 0.0}},
+    ),
+    "static_probe": (
+        "diagnostic: the fitted actor with the probe, no learning",
+        {"actor_critic": {"eta_A": 0.0}},
+    ),
+    "static_gain13": (
+        "diagnostic: as static, the actor's gain × 1.3",
+        {"actor_critic": {"sigma0": 0.0, "eta_A": 0.0, "switch_gain": 1.3}},
+    ),
+    "static_gain08": (
+        "diagnostic: as static, the actor's gain × 0.8",
+        {"actor_critic": {"sigma0": 0.0, "eta_A": 0.0, "switch_gain": 0.8}},
+    ),
     "early": ("printed rule, the switch after half the pre-training (300 s of 600)", {"pretrain_scale": 0.5}),
 }
 
@@ -51,7 +69,7 @@ class PretrainingConfig:
     """The study: `seeds` seeds of R once and of H for every candidate in `candidates`."""
 
     seeds: int = 10
-    candidates: tuple = tuple(CANDIDATES)
+    candidates: tuple = ("printed", "mean_V", "visited_V", "ramp", "gain", "early")
     figure: Fig3Config = field(default_factory=Fig3Config)
     span: float = 60.0
     workers: int = 2

@@ -152,6 +152,10 @@ def reproduce_pretraining(out="runs", fast=False, seeds=None, workers=2, schedul
     kw = {"workers": workers}
     if seeds is not None:
         kw["seeds"] = seeds
+    chosen = [item for item in settings or () if item.partition("=")[0].strip() == "candidates"]
+    settings = [item for item in settings or () if item not in chosen]
+    if chosen:  # --set candidates=a,b,...: the candidates to run (sim.experiments.pretraining.CANDIDATES)
+        kw["candidates"] = tuple(c.strip() for c in chosen[-1].partition("=")[2].split(",") if c.strip())
     config = PretrainingConfig.fast(**kw) if (fast or fast_env()) else PretrainingConfig(**kw)
     figure = dataclasses.replace(config.figure, task=with_settings(config.figure.task, settings))
     config = dataclasses.replace(config, figure=figure).check()
