@@ -83,3 +83,12 @@ def test_an_unknown_candidate_is_a_one_line_error():
     with pytest.raises(HomeoError) as e:
         selected(make_config(candidates="hk_stiff,dep_soft"))
     assert "unknown 'dep_soft'" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_full_mode_runs_ten_minutes_on_seeds_0_to_5():
+    from sim.experiments.registry import EXPERIMENTS
+    from sim.experiments.reproduce import experiment_settings
+
+    full = experiment_settings(EXPERIMENTS["exploration"], False)
+    assert full["seeds"] == 6 and full["explore_seconds"] >= 600.0 and full["eval_seconds"] == 140.0
+    assert "seeds" not in experiment_settings(EXPERIMENTS["exploration"], True)
