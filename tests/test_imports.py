@@ -18,6 +18,7 @@ LEAVES = {
     "sim.experiments.fig9",
     "sim.experiments.direction",
     "sim.experiments.exploration",
+    "sim.experiments.pretraining",
     "sim.experiments.story",
 }
 REGISTRY = {"sim.experiments.registry", "sim.experiments.reproduce", CLI}

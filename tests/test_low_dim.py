@@ -208,5 +208,5 @@ def test_actor_critic_settings_reach_the_run_and_the_panel(tmp_path):
     assert np.array_equal(walk["flipped_mask"], mask) and 0 < walk["flipped"] == mask.sum() < res.net.K
     with pytest.raises(HomeoError, match="expected actor_critic.NAME with NAME one of"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.nope=1"])
-    with pytest.raises(HomeoError, match=r"propagate_mode: expected a finite value in \[0, 1\], got 3"):
+    with pytest.raises(HomeoError, match=r"propagate_mode: expected a finite value in \[0, 2\], got 3"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.propagate_mode=3"])

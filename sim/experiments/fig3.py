@@ -1,59 +1,28 @@
 """Seed Fig. 3: learning curves of actor-critic RL from a random actor (R) and after homeokinetic
 pre-training (H), on the same time axis, over several seeds.
 
-`fig3(config)` runs the sweep and returns a `Fig3Result`; `summarise(result)` computes the
-statistics (a dict, written as summary.json); `plot_fig3(result, path)` draws the figure;
-`write_fig3(result, folder)` writes both. Definitions (also in docs/theory/actor_critic.md):
-
-- speed curve: net forward speed over 5 s windows, |Δx| / 5 s, per seed (`v5`);
-- final speed: mean |v5| over the last `final` seconds;
-- threshold: `threshold_frac` × the mean final speed of R;
-- time to threshold: the end t of the first `smooth`-second span [t − smooth, t] whose mean |v5|
-  reaches the threshold — counted from t = 0, and counted from the switch to RL (only spans that
-  start at or after the switch; for R the switch is t = 0); None if never reached;
-- statistics on the final speeds: Mann–Whitney U (two-sided), Cliff's δ = 2U_H/(n_H n_R) − 1 and
-  Cohen's d with the pooled standard deviation;
-- statistics on the times to threshold from t = 0 (a run that never reaches it counts as the run's
-  length): medians, their ratio H / R, Mann–Whitney U (two-sided) and Cliff's δ (negative: H sooner);
-- flipped: basis centres the propagation negated, per H seed.
+`fig3(config)` runs the sweep and returns a `Fig3Result`; `write_fig3(result, folder)` writes the
+statistics (summary.json) and the figure; `describe(summary)` gives the lines to print. The
+statistics and the figure are `sim.experiments.curves` (their definitions are there).
 """
 
 import json
-import math
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from homeo.fast import fast
-from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
+from sim.experiments.curves import (  # noqa: F401 — re-exported: the figure's API in one place
+    Fig3Config,
+    Fig3Result,
+    band,
+    final_speed,
+    plot_fig3,
+    summarise,
+    time_to_threshold,
+)
+from sim.experiments.low_dim import config_dict, run_task
 from sim.sweep import run_sweep
-
-
-@dataclass
-class Fig3Config:
-    """The sweep: `seeds` seeds × both conditions of the low-dimensional task `task`."""
-
-    seeds: int = 10
-    task: LowDimConfig = field(default_factory=LowDimConfig)
-    final: float = 300.0
-    smooth: float = 60.0
-    threshold_frac: float = 0.9
-    workers: int = 2
-    scheduler: str | None = None
-
-    @classmethod
-    def fast(cls, **kw):
-        """The whole pipeline in seconds: 2 seeds, 60 s runs with 20 s of pre-training."""
-        task = LowDimConfig(duration=60.0, pretrain=20.0)
-        return cls(**{"seeds": 2, "task": task, "final": 20.0, "smooth": 10.0, **kw})
-
-
-@dataclass
-class Fig3Result:
-    config: Fig3Config
-    runs: dict  # condition → list of RunOutcome, in seed order
 
 
 def fig3(config=None, progress=None):
@@ -69,191 +38,6 @@ def fig3(config=None, progress=None):
     )
     n = config.seeds
     return Fig3Result(config, {"R": out[:n], "H": out[n:]})
-
-
-# ---------------------------------------------------------------------------------------------
-# Statistics
-# ---------------------------------------------------------------------------------------------
-
-
-def final_speed(run, seconds):
-    """Mean |v5| over the last `seconds` of a run."""
-    return float(np.mean(np.abs(run.v5[run.t > run.t[-1] - seconds + 1e-9])))
-
-
-def time_to_threshold(run, threshold, smooth, window, after=0.0):
-    """End time of the first `smooth`-second span starting at or after `after` whose mean |v5| ≥
-    threshold, or None."""
-    k = int(round(smooth / window))
-    speed = np.abs(run.v5)
-    mean = np.convolve(speed, np.ones(k) / k, mode="valid")  # span ending at window i + k − 1
-    ends = run.t[k - 1 :]
-    ok = (mean >= threshold) & (ends - smooth >= after - 1e-9)
-    return float(ends[np.argmax(ok)]) if ok.any() else None
-
-
-def band(matrix, level=0.95):
-    """(mean, lower, upper) over seeds (rows): mean ± t_{(1+level)/2, n−1}·sd/√n."""
-    matrix = np.asarray(matrix)
-    n = matrix.shape[0]
-    mean = matrix.mean(axis=0)
-    if n < 2:
-        return mean, mean, mean
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * matrix.std(axis=0, ddof=1) / math.sqrt(n)
-    return mean, mean - half, mean + half
-
-
-def summarise(result):
-    """The numbers of the figure as a plain dict (summary.json)."""
-    cfg = result.config
-    win = cfg.task.window
-    fin = {c: [final_speed(r, cfg.final) for r in runs] for c, runs in result.runs.items()}
-    threshold = cfg.threshold_frac * float(np.mean(fin["R"]))
-    per_seed = {}
-    for c, runs in result.runs.items():
-        rows = []
-        for run, f in zip(runs, fin[c]):
-            t0 = time_to_threshold(run, threshold, cfg.smooth, win)
-            ts = time_to_threshold(run, threshold, cfg.smooth, win, after=run.switch_time)
-            rows.append(
-                {
-                    "seed": run.seed,
-                    "final_speed": f,
-                    "direction": int(np.sign(np.sum(run.v5))),
-                    "switch_time": run.switch_time,
-                    "time_to_threshold": t0,
-                    "time_to_threshold_after_switch": None if ts is None else ts - run.switch_time,
-                    "flipped_centres": run.flipped if c == "H" else None,
-                    "fit_error_at_switch": None if c == "R" else run.fit_error,
-                    "tipped_over": bool(np.min(run.up_min) < 0),
-                    "resets": list(getattr(run, "resets", ())),
-                }
-            )
-        per_seed[c] = rows
-    u = stats.mannwhitneyu(fin["H"], fin["R"], alternative="two-sided")
-    nH, nR = len(fin["H"]), len(fin["R"])
-    pooled = (
-        math.sqrt(((nH - 1) * np.var(fin["H"], ddof=1) + (nR - 1) * np.var(fin["R"], ddof=1)) / (nH + nR - 2))
-        if nH + nR > 2
-        else math.nan
-    )
-    never = float(cfg.task.duration)
-    times = {
-        c: [never if r["time_to_threshold"] is None else r["time_to_threshold"] for r in rows]
-        for c, rows in per_seed.items()
-    }
-    ut = stats.mannwhitneyu(times["H"], times["R"], alternative="two-sided")
-    bands = {}
-    edges = np.arange(
-        0.0, cfg.task.duration + 1e-9, 600.0 if cfg.task.duration >= 1200 else cfg.task.duration / 2
-    )
-    for c, runs in result.runs.items():
-        S = np.abs(np.array([r.v5 for r in runs]))
-        t = runs[0].t
-        bands[c] = [
-            {"from": float(a), "to": float(b), "mean_speed": float(S[:, (t > a) & (t <= b + 1e-9)].mean())}
-            for a, b in zip(edges[:-1], edges[1:])
-        ]
-    return {
-        "figure": "seed Fig. 3: actor-critic RL from a random actor (R) vs after homeokinetic pre-training (H)",
-        "config": {**{k: v for k, v in asdict(cfg).items() if k != "task"}, "task": config_dict(cfg.task)},
-        "threshold": threshold,
-        "final_speed_mean": {c: float(np.mean(v)) for c, v in fin.items()},
-        "final_speed_median": {c: float(np.median(v)) for c, v in fin.items()},
-        "mann_whitney_U_H_vs_R": float(u.statistic),
-        "mann_whitney_p": float(u.pvalue),
-        "cliffs_delta": float(2 * u.statistic / (nH * nR) - 1),
-        "cohens_d": float((np.mean(fin["H"]) - np.mean(fin["R"])) / pooled) if pooled > 0 else None,
-        "time_to_threshold_median": {c: float(np.median(v)) for c, v in times.items()},
-        "time_to_threshold_ratio_H_R": float(np.median(times["H"]) / np.median(times["R"])),
-        "time_mann_whitney_U_H_vs_R": float(ut.statistic),
-        "time_mann_whitney_p": float(ut.pvalue),
-        "time_cliffs_delta": float(2 * ut.statistic / (nH * nR) - 1),
-        "reached_threshold": {
-            c: sum(r["time_to_threshold"] is not None for r in rows) for c, rows in per_seed.items()
-        },
-        "speed_by_period": bands,
-        "propagation_flipped_centres": [r["flipped_centres"] for r in per_seed["H"]],
-        "resets_after_tipping": {c: [len(r["resets"]) for r in rows] for c, rows in per_seed.items()},
-        "per_seed": per_seed,
-    }
-
-
-# ---------------------------------------------------------------------------------------------
-# Figure and files
-# ---------------------------------------------------------------------------------------------
-
-COLOURS = {"R": "tab:blue", "H": "tab:red"}
-LABELS = {"R": "RL from a random actor (R)", "H": "homeokinetic pre-training, then RL (H)"}
-
-
-def plot_fig3(result, path, summary=None):
-    """Learning curves (mean and 95 % band, thin lines per seed), final speeds, times to threshold."""
-    import matplotlib.pyplot as plt
-
-    summary = summary or summarise(result)
-    cfg = result.config
-    fig = plt.figure(figsize=(11, 7.5))
-    ax = fig.add_subplot(2, 1, 1)
-    for c, runs in result.runs.items():
-        t = runs[0].t
-        S = np.abs(np.array([r.v5 for r in runs]))
-        k = max(1, int(round(cfg.smooth / cfg.task.window)))
-        smooth = np.array([np.convolve(s, np.ones(k) / k, mode="same") for s in S])
-        mean, lo, hi = band(smooth)
-        for s in smooth:
-            ax.plot(t, s, color=COLOURS[c], lw=0.4, alpha=0.35)
-        ax.fill_between(t, lo, hi, color=COLOURS[c], alpha=0.2)
-        ax.plot(t, mean, color=COLOURS[c], lw=2, label=LABELS[c])
-    switch = np.median([r.switch_time for r in result.runs["H"]])
-    ax.axvline(switch, color="k", ls=":", lw=1)
-    ax.text(switch, ax.get_ylim()[1] * 0.95, "  switch to RL (H)", va="top", fontsize=8)
-    ax.axhline(summary["threshold"], color="grey", ls="--", lw=0.8)
-    ax.set_ylim(bottom=0.0)
-    ax.set(
-        xlabel="time (s)",
-        ylabel=f"net speed |Δx|/{cfg.task.window:g} s (m/s), {cfg.smooth:g} s mean",
-        title=f"Fig. 3: {cfg.seeds} seeds per condition, mean and 95 % band",
-    )
-    ax.legend(loc="upper left", fontsize=8)
-
-    ax = fig.add_subplot(2, 2, 3)
-    for i, c in enumerate(("R", "H")):
-        f = [r["final_speed"] for r in summary["per_seed"][c]]
-        ax.scatter(np.full(len(f), i) + np.linspace(-0.12, 0.12, len(f)), f, color=COLOURS[c])
-        ax.plot([i - 0.25, i + 0.25], [np.mean(f)] * 2, color="k")
-    ax.set_xticks([0, 1], ["R", "H"])
-    ax.set(
-        ylabel=f"final speed, last {cfg.final:g} s (m/s)",
-        title=f"Mann–Whitney p = {summary['mann_whitney_p']:.3g}, Cliff's δ = {summary['cliffs_delta']:.2f}",
-    )
-
-    ax = fig.add_subplot(2, 2, 4)
-    never = cfg.task.duration * 1.05
-    for i, (c, key) in enumerate(
-        (("R", "time_to_threshold"), ("H", "time_to_threshold"), ("H", "time_to_threshold_after_switch"))
-    ):
-        vals = [r[key] for r in summary["per_seed"][c]]
-        ys = np.full(len(vals), i) + np.linspace(-0.15, 0.15, len(vals))
-        got = [(v, y) for v, y in zip(vals, ys) if v is not None]
-        miss = [y for v, y in zip(vals, ys) if v is None]
-        if got:
-            ax.scatter(*zip(*got), color=COLOURS[c])
-        if miss:
-            ax.scatter([never] * len(miss), miss, marker="x", color=COLOURS[c])
-    ax.axvline(cfg.task.duration, color="grey", lw=0.8)
-    ax.set_xlim(0.0, never * 1.04)
-    ax.set_ylim(-0.5, 2.6)
-    ax.text(never, -0.4, "never", ha="center", fontsize=8)
-    ax.set_yticks([0, 1, 2], ["R from 0", "H from 0", "H from switch"])
-    ax.set(
-        xlabel="time to threshold (s)",
-        title=f"threshold {summary['threshold']:.3f} m/s ({cfg.threshold_frac:.0%} of R's final mean)",
-    )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def write_fig3(result, folder):

@@ -9,7 +9,7 @@ seeds, the same sensor noise and the same initial actor per seed as in Fig. 3
 
 The metrics were fixed before the study ran (issue 17's criteria), per candidate over the seeds:
 
-- Fig. 3's statistics (`sim.experiments.fig3.summarise`): the common threshold (90 % of R's final
+- Fig. 3's statistics (`sim.experiments.curves.summarise`): the common threshold (90 % of R's final
   mean), how many H seeds reach it, the median time to it from t = 0 (a never counts as the run's
   length), the ratio of the medians H / R, a Mann–Whitney test and Cliff's δ on those times, and the
   final speeds with their test;
@@ -27,7 +27,7 @@ import numpy as np
 
 from homeo.errors import HomeoError
 from homeo.fast import fast
-from sim.experiments.fig3 import Fig3Config, Fig3Result, plot_fig3, summarise
+from sim.experiments.curves import Fig3Config, Fig3Result, plot_fig3, summarise
 from sim.experiments.low_dim import config_dict, run_task
 from sim.sweep import run_sweep
 
