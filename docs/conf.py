@@ -41,6 +41,10 @@ nb_execution_raise_on_error = True
 nb_execution_in_temp = True
 nb_merge_streams = True
 nb_render_markdown_format = "myst"  # Markdown outputs (the unit tables) are tables, as in JupyterLab
+# The lessons' sliders (sim.explore) need a live kernel: a page shows the figure of the first run,
+# an ordinary output. Executed notebooks do carry widget state, and myst-nb would then load
+# require.js and the widget manager from CDNs on those pages; none of it: the site stays offline.
+nb_ipywidgets_js = {}
 
 # API reference
 autodoc_default_options = {"member-order": "bysource"}

@@ -163,6 +163,22 @@ def test_site_has_every_notebook_as_a_tutorial_with_its_figures(site):
     assert "<table" in html  # the unit's variables, a Markdown output, render as a table
 
 
+REMOTE = re.compile(r"<(?:script|link)\b[^>]*\b(?:src|href)=\"(?:https?:)?//[^\"]*\"")
+
+
+def test_site_loads_nothing_from_the_network(site):
+    # MathJax is served from _static, and the executed notebooks' widget state (the sliders of
+    # sim.explore, which need a live kernel) must not bring myst-nb's require.js and widget manager
+    # from CDNs (nb_ipywidgets_js = {} in docs/conf.py). Links to other sites are fine.
+    loads = {}
+    for page in site.rglob("*.html"):
+        for tag in REMOTE.findall(page.read_text(encoding="utf-8")):
+            if "<link" not in tag or "stylesheet" in tag or "preload" in tag:
+                loads.setdefault(str(page.relative_to(site)), []).append(tag)
+    assert not loads, loads
+    assert "widget-state+json" in (site / "tutorials" / "02_hexapod.html").read_text(encoding="utf-8")
+
+
 def test_site_has_every_theory_page(site):
     for page in (ROOT / "docs" / "theory").glob("*.md"):
         assert (site / "theory" / (page.stem + ".html")).exists(), page.name
