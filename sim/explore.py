@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from homeo.homeokinetic import Homeokinetic
 from homeo.linear_controller import LinearController, normalise
-from sim import metrics
+from sim import metrics, progress
 from sim.hexapod import N_LEGS, TRIPODS, Hexapod, swing_index
 from sim.lag_plant import LagPlant, close_loop
 from sim.master import COLUMNS, Master
@@ -99,7 +99,8 @@ def designed_loop(P, gain=2.0, noise=0.05, seconds=4.0, h=0.02, seed=0):
         master = Master(
             bot, [(NumpyUnit(ctrl), "direct")], h, noise_std=noise, noise_rng=np.random.default_rng(seed)
         )
-        rows = master.run(int(round(seconds / h)))
+        with progress.forced(False):  # a few seconds: a progress bar would only flicker
+            rows = master.run(int(round(seconds / h)))
     t, px = rows[:, 0], rows[:, COLUMNS.index("px")]
     q = rows[:, [COLUMNS.index(f"q{i}") for i in range(1, 13)]]
     late = t >= t[-1] / 2
