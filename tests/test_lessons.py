@@ -12,9 +12,6 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 LINK = re.compile(r"\]\(([^)\s]+)\)")
-# Lessons 00-10 link both neighbours; 11 (written separately) is held to the docs link and to links
-# that resolve, until it links back to 10.
-LINKED = [p for p in NOTEBOOKS if int(p.name[:2]) <= 10]
 
 
 def _cells(path, kind=None):
@@ -49,7 +46,7 @@ def _links(path):
 def test_every_lesson_links_its_neighbours_and_a_docs_page(path):
     links = _links(path)
     i = NOTEBOOKS.index(path)
-    if i > 0 and path in LINKED:
+    if i > 0:
         assert NOTEBOOKS[i - 1].name in links, f"{path.name}: no link to the previous lesson"
     if i + 1 < len(NOTEBOOKS):
         assert NOTEBOOKS[i + 1].name in links, f"{path.name}: no link to the next lesson"
