@@ -58,3 +58,20 @@ def test_candidates_are_chosen_with_set_and_a_wrong_one_is_one_line(tmp_path):
     with pytest.raises(HomeoError, match="candidates: unknown \\['nope'\\]"):
         reproduce("pretraining", out=tmp_path, fast=True, settings=["candidates=static,nope"])
     assert not any(tmp_path.rglob("summary.json"))  # refused before anything ran
+
+
+def test_frozen_actor_tells_a_resting_leg_from_a_circling_one():
+    """A zero actor holds the leg at rest (stuck); a rotating field, z(c) = 2 R(60°) c at every
+    centre c (the shape homeokinesis fits), makes it circle with a clear sense of rotation."""
+    from sim.experiments.low_dim import LowDimConfig, actor_net, config_dict
+
+    task = LowDimConfig()
+    rest = study.frozen_actor((config_dict(task), np.zeros((2, 49))))
+    assert rest["stuck"] and max(rest["amplitude"]) < 0.01 and abs(rest["speed"]) < 0.05
+    a = np.radians(60.0)
+    R = 2.0 * np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    W = (actor_net(task).centres @ R.T).T  # command (lift, swing) at each centre (lift, swing)
+    turning = study.frozen_actor((config_dict(task), W))
+    assert not turning["stuck"] and min(turning["amplitude"]) > 0.1 and abs(turning["sense"]) > 0.5
+    mirrored = study.frozen_actor((config_dict(task), (actor_net(task).centres @ R).T))  # R(−60°)
+    assert np.sign(mirrored["sense"]) == -np.sign(turning["sense"])

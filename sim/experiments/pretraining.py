@@ -16,10 +16,15 @@ The metrics were fixed before the study ran (issue 17's criteria), per candidate
 - the same counted from the switch (RL's own time);
 - the drop at the switch: mean |v5| over the `span` seconds after the switch minus over the `span`
   seconds before it;
-- the centres the propagation negated, per seed.
+- the centres the propagation negated, per seed;
+- what each run's final actor does on its own (`frozen_actor`): the actor drives the robot from rest
+  for 20 s without probe or learning (the numpy rule); over the last 10 s, the speed, the leg's
+  amplitude (standard deviation of the virtual lift and swing) and mean posture, and its sense of
+  rotation; amplitude below 0.05 on both axes counts as "stuck" (a latched posture).
 """
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,6 +113,54 @@ def switch_drop(run, span):
     return float(np.mean(after) - np.mean(before))
 
 
+STUCK = 0.05  # leg amplitude (std of the virtual lift and swing) below which the leg is stuck
+
+
+def frozen_actor(task_W):
+    """What an actor does on its own: task_W = (LowDimConfig as dict, W_A). The numpy rule with
+    that actor, no probe, no learning, drives the robot from rest for 20 s; returns speed (m/s, net
+    over the last 10 s), amplitude [lift, swing], mean posture [lift, swing], the signed area rate of
+    the (swing, lift) path (its sense of rotation) and `stuck` (both amplitudes below STUCK)."""
+    from homeo.actor_critic import ActorCritic
+    from sim.experiments.low_dim import ACTOR_CRITIC, LowDimConfig, reward_function
+    from sim.hexapod import Hexapod, PhysicsParams, RobotParams
+    from sim.master import COLUMNS, Master
+    from sim.units import NumpyUnit
+    from sim.wiring import wiring_matrices
+
+    task, W = task_W
+    task = LowDimConfig(**task)
+    h = task.control_interval
+    params = {**ACTOR_CRITIC, **task.actor_critic, "sigma0": 0.0, "eta_A": 0.0, "eta_V": 0.0, "dt": h}
+    ac = ActorCritic(2, 2, **params)
+    ac.W_A = np.array(W, dtype=float)
+    noise = task.virtual_noise * math.sqrt(6.0)
+    S, _ = wiring_matrices("virtual_leg", 2, 2)
+    half = int(round(10.0 / h))
+    with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:
+        master = Master(
+            hexapod,
+            [(NumpyUnit(ac, "actor", reward=reward_function("speed")), "virtual_leg")],
+            h,
+            noise,
+            np.random.default_rng(0),
+        )
+        master.run(half)
+        x0 = hexapod.trunk_position()[0]
+        rows = master.run(half)
+        x1 = hexapod.trunk_position()[0]
+    q = rows[:, COLUMNS.index("q1") : COLUMNS.index("q12") + 1] @ S.T  # (lift, swing), noise-free
+    lift, swing = q[:, 0] - q[:, 0].mean(), q[:, 1] - q[:, 1].mean()
+    amplitude = q.std(axis=0)
+    return {
+        "speed": float((x1 - x0) / (half * h)),
+        "amplitude": [float(a) for a in amplitude],
+        "posture": [float(m) for m in q.mean(axis=0)],
+        "sense": float(0.5 * np.mean(swing[:-1] * lift[1:] - swing[1:] * lift[:-1]) / h),
+        "stuck": bool(np.all(amplitude < STUCK)),
+    }
+
+
 def run(config=None, progress=None):
     """Run the study; returns {"R": [RunOutcome], candidate: [RunOutcome], ...} and the config."""
     config = (config or (PretrainingConfig.fast() if fast() else PretrainingConfig())).check()
@@ -120,6 +173,15 @@ def run(config=None, progress=None):
     out = run_sweep(run_task, tasks, workers=config.workers, progress=progress, labels=labels)
     n = config.seeds
     runs = {"R": out[:n], **{c: out[n * (i + 1) : n * (i + 2)] for i, c in enumerate(config.candidates)}}
+    probes = run_sweep(
+        frozen_actor,
+        [(task, r.W_A_final) for (task, _, _), r in zip(tasks, out)],
+        workers=config.workers,
+        progress=progress,
+        labels=[f"final actor of {label}" for label in labels],
+    )
+    for r, probe in zip(out, probes):
+        r.frozen = probe
     return config, runs
 
 
@@ -157,6 +219,8 @@ def summarise_study(config, runs, folder=None):
             "switch_drop": [switch_drop(r, config.span) for r in runs[name]],
             "flipped": s["propagation_flipped_centres"],
             "per_seed": s["per_seed"]["H"],
+            "final_actor": [getattr(r, "frozen", None) for r in runs[name]],
+            "stuck": sum(bool(getattr(r, "frozen", {}).get("stuck")) for r in runs[name]),
         }
     return {
         "study": "pre-training: how the switch to RL is made (issue 17)",
@@ -166,6 +230,8 @@ def summarise_study(config, runs, folder=None):
             r["final_speed"]
             for r in summarise(Fig3Result(config.figure, {"R": runs["R"], "H": runs["R"]}))["per_seed"]["R"]
         ],
+        "R_final_actor": [getattr(r, "frozen", None) for r in runs["R"]],
+        "R_stuck": sum(bool(getattr(r, "frozen", {}).get("stuck")) for r in runs["R"]),
         "candidates": rows,
     }
 
@@ -174,16 +240,17 @@ def describe(summary):
     """The study's table for the terminal."""
     lines = [
         f"{summary['seeds']} seeds; threshold = 90 % of R's final mean; times from t = 0, never = run length; "
-        f"drop = mean |v5| {summary['span']:g} s after − before the switch",
+        f"drop = mean |v5| {summary['span']:g} s after − before the switch; stuck = final actors whose leg "
+        f"stays in one posture (R: {summary['R_stuck']} of {summary['seeds']})",
         f"{'candidate':16} {'H reached':>9} {'med H':>6} {'med R':>6} {'H/R':>5} {'p(t)':>7} {'δ(t)':>6} "
-        f"{'after sw':>8} {'final H':>7} {'final R':>7} {'drop':>6}  flipped",
+        f"{'after sw':>8} {'final H':>7} {'final R':>7} {'drop':>6} {'stuck':>5}  flipped",
     ]
     for name, c in summary["candidates"].items():
         lines.append(
             f"{name:16} {c['H_reached']:>6}/{summary['seeds']:<2} {c['time_median']['H']:>6.0f} "
             f"{c['time_median']['R']:>6.0f} {c['time_ratio_H_R']:>5.2f} {c['time_p']:>7.2g} "
             f"{c['time_cliffs_delta']:>6.2f} {c['after_switch_median']:>8.0f} {c['final_mean']['H']:>7.3f} "
-            f"{c['final_mean']['R']:>7.3f} {np.mean(c['switch_drop']):>+6.3f}  "
+            f"{c['final_mean']['R']:>7.3f} {np.mean(c['switch_drop']):>+6.3f} {c['stuck']:>5}  "
             f"{min(c['flipped'])}–{max(c['flipped'])}"
         )
     return "\n".join(lines)
