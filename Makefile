@@ -32,10 +32,16 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/nbstripout --keep-id --verify notebooks/*.ipynb
 
-# JupyterLab on the tutorial series (LAB_ARGS=--no-browser on a headless machine). Jupyter refuses
-# to run as root unless told: in a root container (CI, docker) it is told.
+# JupyterLab on the reader's copy of the tutorial series, lab/ (ignored by git): filled from
+# notebooks/ on the first run; later runs copy only a lesson missing from lab/ (delete yours to get
+# it afresh) and never overwrite one. The exercises, the edits and the files the lessons write stay
+# in lab/; the tracked notebooks stay as they are. The server's root is the repository (so that the
+# lessons' links to ../docs/ open) and it starts in lab/. LAB_ARGS=--no-browser on a headless machine.
+# Jupyter refuses to run as root unless told: in a root container (CI, docker) it is told.
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
+	@mkdir -p lab
+	@for nb in notebooks/*.ipynb; do test -e "lab/$${nb#notebooks/}" || cp -v "$$nb" lab/; done
+	$(VENV)/bin/jupyter lab --notebook-dir=. --FileContentsManager.preferred_dir=lab $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
 # The site, warnings as errors. The tutorials are executed through myst-nb's cache (a notebook runs
 # again only when it changed), in fast mode unless HOMEO_FAST=0. No MPLBACKEND here: the notebooks'
