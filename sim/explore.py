@@ -130,8 +130,9 @@ def draw_designed(run):
 
 
 def describe_designed(run):
+    """One line: the run's numbers over its second half."""
     return (
-        f"g = {run.gain:g}, noise {run.noise:g}: over the second half, speed {run.speed:+.2f} m/s, "
+        f"g = {run.gain:g}, noise {run.noise:g} → speed {run.speed:+.2f} m/s, "
         f"tripod index {run.tripod_index:+.2f}, joint std {run.joint_std:.3f}"
     )
 
@@ -195,9 +196,10 @@ def draw_homeokinetic(run):
 
 
 def describe_homeokinetic(run):
+    """One line: C at the end, and the sensors' spread over the second half."""
     return (
-        f"ε_C = {run.eps_C:g}, noise {run.noise:g}: C at the end {np.round(run.C[-1], 2).tolist()}, "
-        f"sensor std over the second half {run.sensor_std:.3f} ({run.sensor_std / run.noise:.1f} × the noise)"
+        f"ε_C = {run.eps_C:g}, noise {run.noise:g} → C {np.round(run.C[-1], 2).tolist()}, "
+        f"sensor std {run.sensor_std:.3f} ({run.sensor_std / run.noise:.1f} × the noise)"
     )
 
 
