@@ -21,6 +21,11 @@ The metrics were fixed before the study ran (issue 17's criteria), per candidate
   for 20 s without probe or learning (the numpy rule); over the last 10 s, the speed, the leg's
   amplitude (standard deviation of the virtual lift and swing) and mean posture, and its sense of
   rotation; amplitude below 0.05 on both axes counts as "stuck" (a latched posture).
+
+How the default is chosen (written down before the first full study printed anything): among the
+candidates with every H seed reaching the threshold, a median-time ratio H / R ≤ 0.5 and p < 0.01
+on the times, the one whose propagation changes the actor in every H seed; of several, the one
+with the highest mean final H speed. If no candidate meets the first three, the printed rule stays.
 """
 
 import dataclasses
