@@ -24,8 +24,9 @@ The metrics were fixed before the study ran (issue 17's criteria), per candidate
 
 How the default is chosen (written down before the first full study printed anything): among the
 candidates with every H seed reaching the threshold, a median-time ratio H / R ≤ 0.5 and p < 0.01
-on the times, the one whose propagation changes the actor in every H seed; of several, the one
-with the highest mean final H speed. If no candidate meets the first three, the printed rule stays.
+on the times, the one whose propagation changes the actor in every H seed; of several (or of
+none such, among all that qualify), the one with the highest mean final H speed. If no candidate
+meets the first three, the printed rule stays.
 """
 
 import dataclasses
