@@ -1,8 +1,10 @@
 """The faster CasADi templates of fmus/glue/casadi_kernels.c (issue 15) give the same bits as
 CasADi's own: the homeokinetic step generated both ways, compiled with the units' flags, driven
 through the same chained steps (ordinary ones, zero clip bounds, NaN and infinite sensors), prints
-the same outputs; a template CasADi changed is refused at generation."""
+the same outputs; a template CasADi changed is refused at generation. The fast code also factorises
+a matrix solved twice once (`generate.share_factorisations`), so the bits compared cover it too."""
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -56,3 +58,24 @@ def test_a_changed_template_is_refused():
     assert changed != text
     with pytest.raises(HomeoError, match="template of casadi_mtimes_dense has sha256"):
         generate.fast_kernels(changed, "homeokinetic_step.c")
+
+
+def test_a_matrix_solved_twice_is_factorised_once():
+    """The step solves with RRᵀ + λI forward and in the adjoint (and with DᵀD + λI once): three
+    solves, two factorisations after `share_factorisations`; the bits are compared above."""
+    f = controller_step(12, 12, "MX", linsol="ldl")
+    plain, fast = (generate.casadi_code(f, fast=b)["homeokinetic_step.c"] for b in (False, True))
+    assert plain.count("casadi_ldl(casadi_s") == 3
+    assert fast.count("casadi_ldl(casadi_s") == 2 and fast.count("casadi_ldl_solve(rr") == 3
+
+
+def test_a_solve_after_a_write_to_its_matrix_factorises_again():
+    text = generate.casadi_code(controller_step(3, 3, "MX", linsol="ldl"))["homeokinetic_step.c"]
+    first = text.index("lt_shared1[")
+    matrix = text[text.rindex("ss = ", 0, first) + 5 : text.index(";", text.rindex("ss = ", 0, first))]
+    plain = generate.casadi_code(controller_step(3, 3, "MX", linsol="ldl"), fast=False)["homeokinetic_step.c"]
+    solves = [m.start() for m in re.finditer(rf"  ss = {matrix};\n", plain)]
+    assert len(solves) == 2
+    written = plain[: solves[1]] + f"  {matrix}[0] = 1.;\n" + plain[solves[1] :]
+    assert generate.share_factorisations(written).count("casadi_ldl(casadi_s") == 3
+    assert generate.share_factorisations(plain).count("casadi_ldl(casadi_s") == 2

@@ -355,7 +355,9 @@ def casadi_code(f, fast=True):
         cg.generate(tmp + "/")
         for path in sorted(Path(tmp).iterdir()):
             text = path.read_text()
-            files[path.name] = fast_kernels(text, path.name) if fast and path.suffix == ".c" else text
+            if fast and path.suffix == ".c":
+                text = share_factorisations(fast_kernels(text, path.name))
+            files[path.name] = text
     return files
 
 
@@ -403,3 +405,59 @@ def fast_kernels(text, where="generated code"):
             )
         text = text[: span[0]] + replacement + text[span[1] :]
     return text
+
+
+# One LDL solve as CasADi generates it: the factorisation of `ss` into block-local lt, d and the solve.
+_LDL_BLOCK = re.compile(
+    r"  rr = (?P<rr>w\d+);\n"
+    r"  ss = (?P<ss>w\d+);\n"
+    r"  \{\n"
+    r"    /\* FIXME\(@jaeandersson\): Memory allocation can be avoided \*/\n"
+    r"    casadi_real lt\[(?P<nlt>\d+)\], d\[(?P<n>\d+)\], w\[(?P=n)\];\n"
+    r"    casadi_ldl\((?P<sp>casadi_s\d+, ss, casadi_s\d+), lt, d, (?P<p>casadi_s\d+), w\);\n"
+    r"    casadi_ldl_solve\(rr, (?P<nrhs>\d+), (?P<splt>casadi_s\d+), lt, d, (?P=p), w\);\n"
+    r"  \}\n"
+)
+
+
+def share_factorisations(text):
+    """CasADi-generated C `text` with a linear solve that factorises the same matrix as the solve
+    before it reusing that factorisation (the regularised step solves with RRᵀ + λI forward and in
+    the adjoint; CasADi factorises it for each solve node). The same factorisation of the same
+    values, so the same bits; done only when, between the two solves, nothing names the matrix (it
+    is neither written nor read: its values are those the first solve factorised) and no function
+    ends."""
+    out, pos, prev, shares = [], 0, None, 0
+    for m in _LDL_BLOCK.finditer(text):
+        between = text[prev.end() : m.start()] if prev is not None else None
+        shared = (
+            between is not None
+            and m["ss"] == prev["ss"]
+            and prev["rr"] != prev["ss"]
+            and all(m[k] == prev[k] for k in ("nlt", "n", "sp", "p", "splt"))
+            and re.search(rf"\b{prev['ss']}\b", between) is None
+            and "\n}" not in between
+        )
+        if not shared:
+            prev = m
+            continue
+        shares += 1
+        lt, d = f"lt_shared{shares}", f"d_shared{shares}"
+        out.append(text[pos : prev.start()])
+        out.append(
+            f"  rr = {prev['rr']};\n  ss = {prev['ss']};\n"
+            f"  /* factorised once for this solve and the next (homeo.fmu.generate.share_factorisations) */\n"
+            f"  casadi_real {lt}[{prev['nlt']}], {d}[{prev['n']}];\n"
+            f"  {{\n    casadi_real w[{prev['n']}];\n"
+            f"    casadi_ldl({prev['sp']}, {lt}, {d}, {prev['p']}, w);\n"
+            f"    casadi_ldl_solve(rr, {prev['nrhs']}, {prev['splt']}, {lt}, {d}, {prev['p']}, w);\n  }}\n"
+        )
+        out.append(between)
+        out.append(
+            f"  rr = {m['rr']};\n  ss = {m['ss']};\n"
+            f"  {{\n    casadi_real w[{m['n']}];\n"
+            f"    casadi_ldl_solve(rr, {m['nrhs']}, {m['splt']}, {lt}, {d}, {m['p']}, w);\n  }}\n"
+        )
+        pos, prev = m.end(), None  # a third solve of the same matrix factorises again
+    out.append(text[pos:])
+    return "".join(out)

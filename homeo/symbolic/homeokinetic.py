@@ -150,7 +150,10 @@ def controller_step(n, m, kind="MX", linsol=None):
         [Cs, cs, Ds, xs, etas, lams, zcs],
         [ca.reshape(g[: m * n], m, n), g[m * n :]],
     )
-    dC, dc = grad(C, c, D, x_prev, eta, p["lam"], p["z_clip"])
+    # Inlined (not a call node): the generated step is one function whose work vectors the
+    # gradient's temporaries share with the rest of the step (13 KB of work memory instead of 17,
+    # the same operations, bit for bit; docs/benchmarks.md).
+    dC, dc = grad.call([C, c, D, x_prev, eta, p["lam"], p["z_clip"]], True, False)
 
     C_new = C + clip(gate * p["eps_C"] * dC, p["dC_clip"])
     c_new = c + clip(gate * p["eps_C"] * dc, p["dc_clip"])
