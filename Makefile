@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint install units lab docs bench fuzz soak lock clean
+.PHONY: demo test lint install units lab docs docs-full bench fuzz soak lock clean
 
 # One virtual environment, installed from the exact versions in constraints.txt.
 $(STAMP): pyproject.toml constraints.txt
@@ -43,13 +43,22 @@ lab: $(STAMP)
 	@for nb in notebooks/*.ipynb; do test -e "lab/$${nb#notebooks/}" || cp -v "$$nb" lab/; done
 	$(VENV)/bin/jupyter lab --notebook-dir=. --FileContentsManager.preferred_dir=lab $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
-# The site, warnings as errors. The tutorials are executed through myst-nb's cache (a notebook runs
-# again only when it changed), in fast mode unless HOMEO_FAST=0. No MPLBACKEND here: the notebooks'
-# kernels must keep their inline backend so that the figures appear on the pages; no progress
-# widgets on the pages (HOMEO_PROGRESS=0).
+# The site, warnings as errors, into docs/_build/html: `make docs` from the tutorials' fast-mode runs
+# (what the test suite checks; minutes), `make docs-full` from their full-length runs (HOMEO_FAST=0:
+# what a reader gets in JupyterLab; 7 minutes the first time, under load). Each mode has its own
+# myst-nb execution cache (a notebook runs again only when it changed; docs/conf.py), and a build in
+# the other mode than the last one starts the pages afresh (docs/_build/html/.homeo-runs says which).
+# No MPLBACKEND here: the notebooks' kernels must keep their inline backend so that the figures
+# appear on the pages; no progress widgets on the pages (HOMEO_PROGRESS=0).
 HOMEO_FAST ?= 1
+SITE_RUNS = $(if $(filter 0,$(HOMEO_FAST)),full,fast)
 docs: units
+	@test "$$(cat docs/_build/html/.homeo-runs 2>/dev/null)" = "$(SITE_RUNS)" || rm -rf docs/_build/html
 	env -u MPLBACKEND HOMEO_FAST=$(HOMEO_FAST) HOMEO_PROGRESS=0 $(VENV)/bin/sphinx-build -W --keep-going -b html docs docs/_build/html
+	@echo $(SITE_RUNS) > docs/_build/html/.homeo-runs
+
+docs-full:
+	$(MAKE) docs HOMEO_FAST=0
 
 bench: units
 	$(VENV)/bin/homeo bench all

@@ -14,6 +14,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
 
 import homeo  # noqa: E402
+from homeo import fast  # noqa: E402
+
+FAST = fast.fast()  # make docs: the tutorials' fast-mode runs; make docs-full (HOMEO_FAST=0): full length
 
 project = "homeo"
 author = "The homeo developers"
@@ -30,12 +33,23 @@ root_doc = "index"
 # Markdown
 # dollarmath: $…$ inline and $$…$$ display maths (in the pages and in the notebooks' Markdown cells);
 # amsmath: \begin{align}… environments as display maths without $$ around them.
-myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
+# substitution: {{ site_runs }} says on the pages which runs the tutorials show.
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "substitution"]
+myst_substitutions = {
+    "site_runs": (
+        "the fast-mode runs (`make docs`, `HOMEO_FAST=1`): short runs, whose numbers and figures are not "
+        "those of a full-length run in JupyterLab — `make docs-full` builds this site from the full-length runs"
+        if FAST
+        else "the full-length runs (`make docs-full`): the numbers and figures a reader gets in JupyterLab"
+    )
+}
 myst_heading_anchors = 3
 
 # Notebooks
+# One execution cache per mode: jupyter-cache keys a notebook on its code alone, not on HOMEO_FAST,
+# so one cache would give `make docs-full` the fast runs of `make docs` (or the other way round).
 nb_execution_mode = os.environ.get("HOMEO_DOCS_EXECUTE", "cache")
-nb_execution_cache_path = str(HERE / "_build" / ".jupyter_cache")
+nb_execution_cache_path = str(HERE / "_build" / (".jupyter_cache" if FAST else ".jupyter_cache_full"))
 nb_execution_timeout = 900
 nb_execution_raise_on_error = True
 nb_execution_in_temp = True
