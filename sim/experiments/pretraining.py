@@ -45,7 +45,10 @@ from sim.sweep import run_sweep
 # name → (what it changes, changes of the task of condition H: under "actor_critic" the ActorCritic
 # unit's parameters; "pretrain_scale" multiplies the pre-training time)
 CANDIDATES = {
-    "printed": ("the seed's rule: negate where V < 0, then RL at full probe", {}),
+    "printed": (
+        "the seed's rule: negate where V < 0, then RL at full probe",
+        {"actor_critic": {"propagate_mode": 0}},
+    ),
     "mean_V": ("negate where V < its mean over the centres", {"actor_critic": {"propagate_mode": 1}}),
     "visited_V": (
         "negate where V < its mean over the visited states",
