@@ -8,7 +8,19 @@
  * doubles in one crossing (sim/cstep.py builds and loads it). Every value is the same bit for bit:
  * additions and comparisons only, each in the order numpy does them.
  * Returns 0, or which step failed: 1 set, 2 doStep, 3 get (status in `status`), 4 the unit asked to
- * terminate (FMI 3.0), 5 a non-finite output (the caller names it). */
+ * terminate (FMI 3.0), 5 a non-finite output (the caller names it).
+ *
+ * Built with HOMEO_CSTEP_PYTHON, the same file is also a Python extension module, homeo_cstep, whose
+ * `step` does the rest of the master's work around the call as well: q = θ / limit, and the row's t,
+ * x, q, y, r, pose and up written from C, so the master's step makes one call of a built-in function
+ * instead of a ctypes call, a numpy divide and three row assignments (sim/cstep.py; ctypes is the
+ * fallback where Python's headers are missing). */
+#ifdef HOMEO_CSTEP_PYTHON
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+#endif
 #include <stddef.h>
 #include <stdint.h>
 
@@ -44,6 +56,9 @@ typedef struct {
     int64_t status;          /* the failed call's status */
     _Bool event, terminate, early;
     double last;
+    double h;                /* the control interval (homeo_cstep.step) */
+    const double *limits;    /* the n joint limits: q = angle / limit (homeo_cstep.step) */
+    int64_t row_len;         /* 1 + 2n + m + 1 + 6 + 1: t, x, q, y, r, pose, up (homeo_cstep.step) */
 } Loop;
 
 static double clip1(double v) { /* np.minimum(v, 1.0) then np.maximum(v, -1.0), NaN kept */
@@ -87,3 +102,81 @@ EXPORT int homeo_control_step(Loop *L, double t, double h, double r, int64_t noi
     for (i = 0; i < m; i++) y[i] = clip1(L->out_values[i]);
     return 0;
 }
+
+#ifdef HOMEO_CSTEP_PYTHON
+/* A float64 ndarray of `len` values, aligned and in native byte order (writable when `write`):
+ * its data, else NULL. */
+static char *float_array(PyObject *a, npy_intp len, int write, npy_intp *stride) {
+    PyArrayObject *x = (PyArrayObject *)a;
+    if (!PyArray_Check(a) || PyArray_TYPE(x) != NPY_DOUBLE || PyArray_NDIM(x) != 1 || PyArray_DIM(x, 0) != len)
+        return NULL;
+    if (!PyArray_ISALIGNED(x) || PyArray_ISBYTESWAPPED(x) || (write && !PyArray_ISWRITEABLE(x))) return NULL;
+    *stride = PyArray_STRIDE(x, 0);
+    return PyArray_BYTES(x);
+}
+
+/* step(loop, row, angles, pose, up, t, r, noise_row, write_row) -> code
+ * loop: the address of a Loop; angles: the n joint angles (float64 array); pose: a tuple of 6
+ * floats; up, t, r: floats; noise_row: the noise block's row or -1. q = angles / limits, then
+ * homeo_control_step; when it returns 0 and write_row is true, the row (a float64 array of row_len)
+ * gets t, x, q, y, r, pose, up, and the code is 0; -1 when the row was not written because it is
+ * not such an array (the caller writes it). Any other code is homeo_control_step's. */
+static PyObject *py_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    Loop *L;
+    char *a, *row;
+    npy_intp sa, sr, i, n;
+    double t, r, up, pose[6];
+    long long noise_row;
+    int write, code;
+    (void)self;
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "step: expected 9 arguments");
+        return NULL;
+    }
+    L = (Loop *)PyLong_AsVoidPtr(args[0]);
+    if (L == NULL) {
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "step: null loop");
+        return NULL;
+    }
+    n = (npy_intp)L->n;
+    a = float_array(args[2], n, 0, &sa);
+    if (a == NULL) {
+        PyErr_SetString(PyExc_TypeError, "step: angles must be a float64 array of the sensors' length");
+        return NULL;
+    }
+    t = PyFloat_AsDouble(args[5]);
+    r = PyFloat_AsDouble(args[6]);
+    noise_row = PyLong_AsLongLong(args[7]);
+    write = PyObject_IsTrue(args[8]);
+    if (PyErr_Occurred()) return NULL;
+    for (i = 0; i < n; i++) L->xqy[n + i] = *(const double *)(a + i * sa) / L->limits[i];
+    code = homeo_control_step(L, t, L->h, r, (int64_t)noise_row);
+    if (code != 0 || !write) return PyLong_FromLong(code);
+    row = float_array(args[1], (npy_intp)L->row_len, 1, &sr);
+    if (row == NULL || !PyTuple_Check(args[3]) || PyTuple_GET_SIZE(args[3]) != 6) return PyLong_FromLong(-1);
+    up = PyFloat_AsDouble(args[4]);
+    for (i = 0; i < 6; i++) pose[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(args[3], i));
+    if (PyErr_Occurred()) return NULL;
+    {
+        npy_intp nxqy = 2 * n + (npy_intp)L->m;
+        *(double *)row = t;
+        for (i = 0; i < nxqy; i++) *(double *)(row + (1 + i) * sr) = L->xqy[i];
+        *(double *)(row + (1 + nxqy) * sr) = r;
+        for (i = 0; i < 6; i++) *(double *)(row + (2 + nxqy + i) * sr) = pose[i];
+        *(double *)(row + (8 + nxqy) * sr) = up;
+    }
+    return PyLong_FromLong(0);
+}
+
+static PyMethodDef methods[] = {
+    {"step", (PyCFunction)(void (*)(void))py_step, METH_FASTCALL, "The master's control step (sim/cstep.c)."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "homeo_cstep", NULL, -1, methods, NULL, NULL, NULL, NULL};
+
+EXPORT PyObject *PyInit_homeo_cstep(void) {
+    import_array();
+    return PyModule_Create(&module);
+}
+#endif

@@ -124,7 +124,8 @@ class Master:
         if compiled and type(self).step is Master.step and len(self.units) == 1 and self.units[0][1] is None:
             unit = self.units[0][0]
             noise = self._noise_block if self.noise_std > 0 else None
-            self._cstep = cstep.control_step(unit, noise) if unit is self.controller else None
+            if unit is self.controller:
+                self._cstep = cstep.control_step(unit, self._limits, noise, self.h)
         if self._cstep is not None:
             self._cs_call = self._cstep.call
 
@@ -190,12 +191,14 @@ class Master:
 
     def _step_compiled(self, row):
         """`step` with the work around the one FMU controller in one compiled call (sim/cstep.c):
-        the same operations on the same values as `step`, so the same row bit for bit."""
+        the same operations on the same values as `step`, so the same row bit for bit. The compiled
+        call also writes the row (before the physics steps: the values are those `step` writes
+        after them), except on the steps that check the learned locals, where the row is written
+        here after the check (a failing check leaves the row as `step` does)."""
         hx, h, cs = self.hexapod, self.h, self._cstep
         k = self.k
         t = self.t0 + k * h
         angles, pose, up = hx.state()
-        np.divide(angles, self._limits, out=cs.q)
         if self.noise_std > 0:
             i = self._noise_i
             if i == NOISE_BLOCK:
@@ -210,25 +213,27 @@ class Master:
             r = forward_reward(self._prev_pose, pose, h, self.reward)
             self._prev_pose = pose
         self._prev_x = pose[0]
-        code = self._cs_call(t, h, r, i)
-        if code:
+        check = k % self.check_every == 0
+        code = self._cs_call(row, angles, pose, up, t, r, i, not check)
+        if code > 0:
             row[_XQ] = cs.xqy[: 2 * cs.q.size]  # as `step` leaves the row when the unit fails
             self._compiled_failed(code, k, t)
-        if k % self.check_every == 0:
+        if check:
             try:
-                for check in self._learned_checks:
-                    check(k, t)
+                for c in self._learned_checks:
+                    c(k, t)
             except Exception:
                 row[_XQ] = cs.xqy[: 2 * cs.q.size]
                 raise
+        if check or code:  # code -1: the compiled call left the row to this method
+            row[_XQY] = cs.xqy
+            row[0] = t
+            row[_R:] = (r, *pose, up)  # r, px, py, pz, roll, pitch, yaw, up
         y = cs.y
         hx.set_motors(y)
         for _ in range(self.substeps):
             hx.step()
         self._motors = y
-        row[_XQY] = cs.xqy
-        row[0] = t
-        row[_R:] = (r, *pose, up)  # r, px, py, pz, roll, pitch, yaw, up
         self.k = k + 1
 
     def _compiled_failed(self, code, k, t):

@@ -1,6 +1,7 @@
 """The master's compiled step (sim/cstep.c, issue 15) against its Python step: the same rows bit for
-bit (FMI 2.0 and 3.0, with and without sensor noise, both rewards) and the same faults, with the
-same messages, when the unit fails."""
+bit (FMI 2.0 and 3.0, with and without sensor noise, both rewards; through the extension module and
+through ctypes; rows the compiled code writes and rows it leaves to the master) and the same faults,
+with the same messages, when the unit fails."""
 
 import sys
 from pathlib import Path
@@ -21,7 +22,17 @@ H = 0.02
 pytestmark = pytest.mark.skipif(cstep.library() is None, reason="the compiled step needs gcc")
 
 
-def _rows(fmu, compiled, steps=120, noise=0.05, reward="forward_x", **parameters):
+@pytest.fixture(params=["extension", "ctypes"])
+def path(request, monkeypatch):
+    """The compiled step through the extension module or through the ctypes library."""
+    if request.param == "extension" and cstep.extension() is None:
+        pytest.skip("the extension module needs Python's headers")
+    if request.param == "ctypes":
+        monkeypatch.setenv(cstep.ENV, "ctypes")
+    return request.param
+
+
+def _rows(fmu, compiled, steps=120, noise=0.05, reward="forward_x", stride=1, **parameters):
     hexapod = Hexapod()
     unit = FmuUnit("controller", fmu, parameters=parameters, seed=4, h=H)
     try:
@@ -29,7 +40,7 @@ def _rows(fmu, compiled, steps=120, noise=0.05, reward="forward_x", **parameters
             hexapod, [(unit, "direct")], H, noise, np.random.default_rng(7), reward=reward, compiled=compiled
         )
         assert (master._cstep is not None) == compiled
-        rows = np.full((steps, len(COLUMNS)), np.nan)
+        rows = np.full((steps, stride * len(COLUMNS)), np.nan)[:, ::stride]
         error = None
         try:
             for i in range(steps):
@@ -42,16 +53,55 @@ def _rows(fmu, compiled, steps=120, noise=0.05, reward="forward_x", **parameters
         hexapod.close()
 
 
-@pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("noise, reward", [(0.05, "forward_x"), (0.0, "heading")])
-def test_compiled_step_gives_the_same_rows(built_units, version, noise, reward):
-    fmu = next(
+def _homeokinetic(built_units, version):
+    return next(
         b.path for b in built_units if b.path.name == "Homeokinetic.fmu" and f"fmi{version}" in str(b.path)
     )
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("noise, reward", [(0.05, "forward_x"), (0.0, "heading")])
+def test_compiled_step_gives_the_same_rows(built_units, path, version, noise, reward):
+    fmu = _homeokinetic(built_units, version)
     a, ma, _ = _rows(fmu, True, noise=noise, reward=reward)
     b, mb, _ = _rows(fmu, False, noise=noise, reward=reward)
     assert np.array_equal(a.view(np.uint64), b.view(np.uint64))
     assert np.array_equal(ma._motors, mb._motors) and ma.k == mb.k and ma._noise_i == mb._noise_i
+    assert ma._prev_x == mb._prev_x and ma._prev_pose == mb._prev_pose
+
+
+def test_compiled_step_writes_a_strided_row_as_the_python_step(built_units, path):
+    fmu = _homeokinetic(built_units, 2)
+    a, _, _ = _rows(fmu, True, steps=60, stride=2)
+    b, _, _ = _rows(fmu, False, steps=60, stride=2)
+    assert np.array_equal(a.view(np.uint64), b.view(np.uint64)) and not np.isnan(a).any()
+
+
+def test_the_extension_checks_its_arguments(built_units):
+    ext = cstep.extension()
+    if ext is None:
+        pytest.skip("the extension module needs Python's headers")
+    hexapod = Hexapod()
+    unit = FmuUnit("controller", _homeokinetic(built_units, 2), seed=4, h=H)
+    try:
+        master = Master(hexapod, [(unit, "direct")], H, 0.0)
+        angles, pose, up = hexapod.state()
+        call = master._cs_call
+        with pytest.raises(TypeError, match="angles must be a float64 array"):
+            call(np.zeros(len(COLUMNS)), angles[:6], pose, up, 0.0, 0.0, -1, True)
+        with pytest.raises(TypeError, match="9 arguments"):
+            call(np.zeros(len(COLUMNS)), angles)
+        assert call(np.zeros(len(COLUMNS) - 1), angles, pose, up, 0.0, 0.0, -1, True) == -1
+        assert call(np.zeros(len(COLUMNS)), angles, pose[:5], up, H, 0.0, -1, True) == -1
+        # rows the compiled code does not write (-1): the master writes them
+        assert call(np.zeros(len(COLUMNS), np.float32), angles, pose, up, 2 * H, 0.0, -1, True) == -1
+        row = np.zeros(len(COLUMNS))
+        assert call(row, angles, pose, up, 3 * H, 0.5, -1, True) == 0
+        assert row[0] == 3 * H and row[37] == 0.5 and tuple(row[38:44]) == pose and row[44] == up
+        assert np.array_equal(row[1:37], master._cstep.xqy)
+    finally:
+        unit.close()
+        hexapod.close()
 
 
 @pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
@@ -68,7 +118,7 @@ def faulty(request, tmp_path_factory):
     ],
     ids=["nan", "diverging learning", "error status"],
 )
-def test_compiled_step_fails_as_the_python_step(faulty, parameters):
+def test_compiled_step_fails_as_the_python_step(faulty, path, parameters):
     a, _, error_a = _rows(faulty, True, steps=60, **parameters)
     b, _, error_b = _rows(faulty, False, steps=60, **parameters)
     assert error_a is not None and error_a == error_b
