@@ -30,8 +30,9 @@ TARGET = 0.95  # full / bare by CPU time, paired chunks
 def _interleaved(config, chunk_steps=CHUNK, line=None):
     """One full loop and one bare loop over `duration`, alternating every `chunk_steps` control
     steps (the bare loop replays the chunk the full loop just computed), so both see the same
-    machine load. Returns (wall, cpu, rows, same): wall and cpu map 'full' and 'bare' to the list
-    of seconds spent in each chunk; `same` tells whether both loops ended at the same pose.
+    machine load. Returns (wall, cpu, rows, same, kind): wall and cpu map 'full' and 'bare' to the
+    list of seconds spent in each chunk; `same` tells whether both loops ended at the same pose;
+    `kind` is how the master's step ran (Master.step_kind).
     `line` (a sim.progress bar in simulated seconds) advances after every pair of chunks, outside
     the timed sections."""
     h = config["control_interval"]
@@ -50,6 +51,7 @@ def _interleaved(config, chunk_steps=CHUNK, line=None):
             noise_std=config["robot"]["sensor_noise"],
             noise_rng=np.random.default_rng(noise_ss),
         )
+        kind = master.step_kind
         for a in range(0, steps, chunk_steps):
             b = min(steps, a + chunk_steps)
             w, c = time.perf_counter(), time.thread_time()
@@ -70,14 +72,14 @@ def _interleaved(config, chunk_steps=CHUNK, line=None):
         bare_hx.close()
         for unit, _ in units:
             unit.close()
-    return wall, cpu, rows, same
+    return wall, cpu, rows, same, kind
 
 
 def _one_repeat(config, line, wall, cpu, pairs):
     """One repeat of bench_cosim: the interleaved loops, then `homeo run`'s loop with the CSV;
     appends the real-time factors to `wall` and `cpu`, the paired ratios to `pairs`; returns
-    whether all loops followed the same trajectory."""
-    w, c, rows, same_pose = _interleaved(config, line=line)
+    whether all loops followed the same trajectory and how the master's step ran."""
+    w, c, rows, same_pose, kind = _interleaved(config, line=line)
     sim_time = rows.shape[0] * config["control_interval"]
     for k in ("full", "bare"):
         wall[k].append(sim_time / sum(w[k]))
@@ -89,7 +91,7 @@ def _one_repeat(config, line, wall, cpu, pairs):
         with_csv = run_environment(config, folder=tmp, progress=False)
     wall["full_csv"].append(sim_time / with_csv.summary["wall_time"])
     cpu["full_csv"].append(sim_time / with_csv.summary["cpu_time"])
-    return same_pose and np.array_equal(rows, with_csv.rows)
+    return same_pose and np.array_equal(rows, with_csv.rows), kind
 
 
 def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overrides=()):
@@ -110,10 +112,11 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
     keys = ("full", "bare", "full_csv")
     wall, cpu = {k: [] for k in keys}, {k: [] for k in keys}
     pairs = {"wall": [], "cpu": []}
-    same = True
+    same, kinds = True, set()
     with progress.bar("full and bare loops", total=repeats * duration, simulated=True) as line:
         for _ in range(repeats):
-            same = _one_repeat(config, line, wall, cpu, pairs) and same
+            same_here, kind = _one_repeat(config, line, wall, cpu, pairs)
+            same, kinds = same and same_here, kinds | {kind}
     med = {
         clock: {k: statistics.median(v) for k, v in d.items()} for clock, d in (("wall", wall), ("cpu", cpu))
     }
@@ -136,6 +139,7 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
         "load_average": os.getloadavg()[0],
         "cores": os.cpu_count(),
         "same_trajectory": same,
+        "master_step": ", ".join(sorted(kinds)),
     }
 
 
@@ -146,7 +150,7 @@ def format_cosim(r):
         f"co-simulation loop, {r['duration']:g} s simulated, dt {r['dt']:g} s, {r['solver_iterations']} "
         f"solver iterations, {r['control_rate']:g} Hz control, {r['repeats']} repeats, alternating every 1 s; "
         f"load average {r['load_average']:.1f} on {r['cores']} cores",
-        f"units: {units}",
+        f"units: {units}; the master's step: {r['master_step']}",
     ]
     for clock, label in (("cpu", "by CPU time"), ("wall", "by wall clock")):
         m, runs = r["median"][clock], r[clock]

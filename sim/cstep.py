@@ -186,6 +186,7 @@ class ControlStep:
         L.noise = noise.ctypes.data if noise is not None else None
         L.h, L.limits, L.row_len = h, self.limits.ctypes.data, 2 * n + m + 9
         self._keep = (group, unit.y, noise)  # the buffers the struct points into
+        self.kind = "extension module" if ext is not None else "ctypes"
         if ext is not None:
             self.call = functools.partial(ext.step, ctypes.addressof(L))
         else:

@@ -129,6 +129,11 @@ class Master:
         if self._cstep is not None:
             self._cs_call = self._cstep.call
 
+    @property
+    def step_kind(self):
+        """How `step` runs: 'compiled (extension module)', 'compiled (ctypes)' or 'Python'."""
+        return f"compiled ({self._cstep.kind})" if self._cstep is not None else "Python"
+
     def step(self, row):
         """One control step k; fills `row` (length len(COLUMNS)) and advances k.
 

@@ -57,3 +57,4 @@ def test_bench_cosim_prints_ratios_of_loops_on_the_same_trajectory():
     assert r.returncode == 0, r.stderr
     assert "ratio full / bare = " in r.stdout
     assert "same trajectory in all loops: yes" in r.stdout
+    assert "the master's step: compiled (" in r.stdout  # the one FMU controller, wired directly
