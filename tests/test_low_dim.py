@@ -117,7 +117,7 @@ def test_fast_pipeline_fig2_and_fig3(tmp_path):
     s3, p3 = fig3_mod.write_fig3(res3, tmp_path / "fig3")
     assert p3.is_file()
     saved = json.loads((tmp_path / "fig3" / "summary.json").read_text())
-    assert saved["per_seed"]["H"][0]["switch_time"] == 20.0
+    assert saved["per_seed"]["H"][0]["switch_time"] == 10.0  # Fig. 3 switches at half the seed's time
     assert 0.0 <= saved["mann_whitney_p"] <= 1.0 and -1.0 <= saved["cliffs_delta"] <= 1.0
 
 

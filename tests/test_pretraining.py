@@ -23,7 +23,8 @@ def test_switch_drop_on_a_known_curve():
 
 
 def test_candidates_change_only_the_actor_critic_settings_of_H():
-    task = fig3_mod.Fig3Config().task
+    task = study.PretrainingConfig().figure.task
+    assert task.pretrain == 600.0  # the study's base: the seed's set-up
     gain = study.candidate_task(task, "gain")
     assert gain.actor_critic == {"switch_gain": 1.3}
     assert dataclasses.replace(gain, actor_critic={}) == task
@@ -36,20 +37,25 @@ def test_bad_candidate_is_one_line():
         study.PretrainingConfig(candidates=("printed", "nope")).check()
 
 
-def test_printed_candidate_is_fig3s_condition_H(tmp_path):
-    config = study.PretrainingConfig.fast(candidates=("printed",))
-    config, runs = study.run(config)
+def test_the_early_candidate_is_fig3s_default_and_printed_is_the_seeds_setup(tmp_path):
+    """The study's 'early' H runs are Fig. 3's default H (switch at half the base pre-training), its
+    'printed' H runs are Fig. 3 with the seed's switch time; R is Fig. 3's R (fast mode)."""
+    config, runs = study.run(study.PretrainingConfig.fast())
     figure = fig3_mod.fig3(fig3_mod.Fig3Config.fast())
-    for ours, theirs in zip(runs["printed"], figure.runs["H"]):
-        np.testing.assert_array_equal(ours.v5, theirs.v5)
-    for ours, theirs in zip(runs["R"], figure.runs["R"]):
-        np.testing.assert_array_equal(ours.v5, theirs.v5)
+    seeds_setup = fig3_mod.fig3(fig3_mod.Fig3Config.fast(pretrain=20.0))
+    for name, other in (("early", figure), ("printed", seeds_setup)):
+        for ours, theirs in zip(runs[name], other.runs["H"]):
+            np.testing.assert_array_equal(ours.v5, theirs.v5)
+        for ours, theirs in zip(runs["R"], other.runs["R"]):
+            np.testing.assert_array_equal(ours.v5, theirs.v5)
+    assert runs["early"][0].switch_time == 10.0 and runs["printed"][0].switch_time == 20.0
     summary = study.summarise_study(config, runs, tmp_path)
-    assert (tmp_path / "fig3_printed.png").is_file()
-    row = summary["candidates"]["printed"]
+    assert (tmp_path / "fig3_early.png").is_file()
+    row = summary["candidates"]["early"]
     assert row["final_mean"] == fig3_mod.summarise(figure)["final_speed_mean"]
     assert len(row["switch_drop"]) == 2 and all(np.isfinite(row["switch_drop"]))
-    assert "printed" in study.describe(summary)
+    assert all(probe["amplitude"][0] >= 0 for probe in row["final_actor"])
+    assert "early" in study.describe(summary)
 
 
 def test_candidates_are_chosen_with_set_and_a_wrong_one_is_one_line(tmp_path):

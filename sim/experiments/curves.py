@@ -27,13 +27,22 @@ from scipy import stats
 
 from sim.experiments.low_dim import LowDimConfig, config_dict
 
+# Fig. 3's switch: after 300 s of pre-training, half of the seed's 600 s — the pre-training study's
+# winner (`homeo reproduce pretraining`, docs/results.md); `--set pretrain=600` is the seed's.
+FIG3_PRETRAIN = 300.0
+
+
+def fig3_task():
+    """The low-dimensional task of Fig. 3: LowDimConfig's defaults, the switch at FIG3_PRETRAIN."""
+    return LowDimConfig(pretrain=FIG3_PRETRAIN)
+
 
 @dataclass
 class Fig3Config:
     """The sweep: `seeds` seeds × both conditions of the low-dimensional task `task`."""
 
     seeds: int = 10
-    task: LowDimConfig = field(default_factory=LowDimConfig)
+    task: LowDimConfig = field(default_factory=fig3_task)
     final: float = 300.0
     smooth: float = 60.0
     threshold_frac: float = 0.9
@@ -42,8 +51,9 @@ class Fig3Config:
 
     @classmethod
     def fast(cls, **kw):
-        """The whole pipeline in seconds: 2 seeds, 60 s runs with 20 s of pre-training."""
-        task = LowDimConfig(duration=60.0, pretrain=20.0)
+        """The whole pipeline in seconds: 2 seeds, 60 s runs with 10 s of pre-training (`pretrain`
+        to override; the pre-training study's fast mode switches at 20 s and at 10 s)."""
+        task = LowDimConfig(duration=60.0, pretrain=kw.pop("pretrain", 10.0))
         return cls(**{"seeds": 2, "task": task, "final": 20.0, "smooth": 10.0, **kw})
 
 

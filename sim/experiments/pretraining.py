@@ -39,7 +39,7 @@ import numpy as np
 from homeo.errors import HomeoError
 from homeo.fast import fast
 from sim.experiments.curves import Fig3Config, Fig3Result, plot_fig3, summarise
-from sim.experiments.low_dim import config_dict, run_task
+from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
 from sim.sweep import run_sweep
 
 # name → (what it changes, changes of the task of condition H: under "actor_critic" the ActorCritic
@@ -84,16 +84,17 @@ class PretrainingConfig:
 
     seeds: int = 10
     candidates: tuple = ("printed", "mean_V", "visited_V", "ramp", "gain", "early")
-    figure: Fig3Config = field(default_factory=Fig3Config)
+    # the study's base is the seed's set-up (600 s of pre-training), whatever Fig. 3's default is now
+    figure: Fig3Config = field(default_factory=lambda: Fig3Config(task=LowDimConfig(pretrain=600.0)))
     span: float = 60.0
     workers: int = 2
 
     @classmethod
     def fast(cls, **kw):
-        """The pipeline in seconds: 2 seeds, Fig. 3's fast runs, two candidates."""
-        return cls(
-            **{"seeds": 2, "figure": Fig3Config.fast(), "span": 10.0, "candidates": ("printed", "gain"), **kw}
-        )
+        """The pipeline in seconds: 2 seeds, Fig. 3's fast runs switching at 20 s (the base; 'early'
+        switches at 10 s, as Fig. 3's fast mode now does), two candidates."""
+        figure = Fig3Config.fast(pretrain=20.0)
+        return cls(**{"seeds": 2, "figure": figure, "span": 10.0, "candidates": ("printed", "early"), **kw})
 
     def check(self):
         unknown = [c for c in self.candidates if c not in CANDIDATES]
