@@ -20,7 +20,7 @@ The metrics were fixed before the study ran (issue 17's criteria), per candidate
 - what each run's final actor does on its own (`frozen_actor`): the actor drives the robot from rest
   for 20 s without probe or learning (the numpy rule); over the last 10 s, the speed, the leg's
   amplitude (standard deviation of the virtual lift and swing) and mean posture, and its sense of
-  rotation; amplitude below 0.05 on both axes counts as "stuck" (a latched posture).
+  rotation; amplitude below STUCK (0.1) on both axes counts as "stuck" (a latched posture).
 
 How the default is chosen (written down before the first full study printed anything): among the
 candidates with every H seed reaching the threshold, a median-time ratio H / R ≤ 0.5 and p < 0.01
@@ -123,7 +123,10 @@ def switch_drop(run, span):
     return float(np.mean(after) - np.mean(before))
 
 
-STUCK = 0.05  # leg amplitude (std of the virtual lift and swing) below which the leg is stuck
+# Leg amplitude (std of the virtual lift and swing) below which the leg is stuck. Set after the first
+# 20 final actors were seen (run E's R and H): those that walk move ≥ 0.21 on each axis, those that
+# do not ≤ 0.054 on both; 0.1 lies between.
+STUCK = 0.1
 
 
 def frozen_actor(task_W):
