@@ -124,8 +124,8 @@ def switch_drop(run, span):
 
 
 # Leg amplitude (std of the virtual lift and swing) below which the leg is stuck. Set after the first
-# 20 final actors were seen (run E's R and H): those that walk move ≥ 0.21 on each axis, those that
-# do not ≤ 0.054 on both; 0.1 lies between.
+# 20 final actors were seen (run E's R and H): each moved either ≤ 0.054 on both axes or ≥ 0.21 on
+# both; 0.1 lies between.
 STUCK = 0.1
 
 
