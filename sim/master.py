@@ -145,22 +145,13 @@ class Master:
         angles, pose, up = hx.state()
         q, x, y = row[_Q], row[_X], row[_Y]
         np.divide(angles, self._limits, out=q)
-        if self.noise_std > 0:
-            i = self._noise_i
-            if i == NOISE_BLOCK:
-                self._refill_noise()
-                i = 0
-            self._noise_i = i + 1
+        i = self._next_noise_row()
+        if i >= 0:
             np.add(q, self._noise_rows[i], out=x)
         else:
             x[:] = q
         unit_clip(row[_XQ])  # x = clip(θ/limit + n), q = clip(θ/limit), in one pass
-        if self.reward == "forward_x":
-            r = (pose[0] - self._prev_x) / h
-        else:
-            r = forward_reward(self._prev_pose, pose, h, self.reward)
-            self._prev_pose = pose
-        self._prev_x = pose[0]
+        r = self._reward(pose)
         y_prev = self._motors
         try:
             for unit, S in self.units:
@@ -204,20 +195,8 @@ class Master:
         k = self.k
         t = self.t0 + k * h
         angles, pose, up = hx.state()
-        if self.noise_std > 0:
-            i = self._noise_i
-            if i == NOISE_BLOCK:
-                self._refill_noise()
-                i = 0
-            self._noise_i = i + 1
-        else:
-            i = -1
-        if self.reward == "forward_x":
-            r = (pose[0] - self._prev_x) / h
-        else:
-            r = forward_reward(self._prev_pose, pose, h, self.reward)
-            self._prev_pose = pose
-        self._prev_x = pose[0]
+        i = self._next_noise_row()
+        r = self._reward(pose)
         check = k % self.check_every == 0
         code = self._cs_call(row, angles, pose, up, t, r, i, not check)
         if code > 0:
@@ -254,6 +233,28 @@ class Master:
             )
         check_outputs(unit.name, k, t, unit.outputs)
         raise HomeoError(f"sim/cstep.c: unexpected code {code}")
+
+    def _next_noise_row(self):
+        """The row of the noise block for this step (refilled when used up), or −1 without noise."""
+        if self.noise_std <= 0:
+            return -1
+        i = self._noise_i
+        if i == NOISE_BLOCK:
+            self._refill_noise()
+            i = 0
+        self._noise_i = i + 1
+        return i
+
+    def _reward(self, pose):
+        """The master's r for the step that ended in `pose`: forward displacement / h along world x
+        or the trunk's heading (`forward_reward`); remembers the pose for the next step."""
+        if self.reward == "forward_x":
+            r = (pose[0] - self._prev_x) / self.h
+        else:
+            r = forward_reward(self._prev_pose, pose, self.h, self.reward)
+            self._prev_pose = pose
+        self._prev_x = pose[0]
+        return r
 
     def _refill_noise(self):
         """Draw the next NOISE_BLOCK × 12 sensor-noise values, N(0, noise_std²), in one call."""
