@@ -194,83 +194,35 @@ def _eq11_terms(C, c, D, x, eta):
     return np.outer(chi, D @ nu), -2.0 * np.outer(rho, x), -2.0 * rho
 
 
+def _eq11_slip(D, x, R, g, zeta, R_chi=None):
+    """Eq. 11's two terms (dC, dc) from the given R, g and ζ — the pieces a slip gets wrong; χ is
+    solved with R_chi (default Rᵀ, as Eq. 11 has it)."""
+    nu = np.linalg.solve(R, zeta)
+    chi = np.linalg.solve(R.T if R_chi is None else R_chi, nu)
+    rho = chi * g * zeta
+    return np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho
+
+
 def _eq11_variants(C, c, D, x, eta):
     """Known slips, each as (description, dC, dc)."""
     g = np.tanh(C @ x + c)
     gp = 1.0 - g * g
     R = C @ D
-    out = []
-    # χ = R⁻¹ν instead of R⁻ᵀν
-    zeta = eta / gp
-    nu = np.linalg.solve(R, zeta)
-    chi = np.linalg.solve(R, nu)
-    rho = chi * g * zeta
-    out.append(
-        ("χ must be R⁻ᵀν (transpose of R), not R⁻¹ν", np.outer(chi, D @ nu) - 2 * np.outer(rho, x), -2 * rho)
-    )
-    # ζ = η ∘ g′ instead of η ⊘ g′
-    zeta = eta * gp
-    nu = np.linalg.solve(R, zeta)
-    chi = np.linalg.solve(R.T, nu)
-    rho = chi * g * zeta
-    out.append(
-        (
-            "ζ is η divided by g′ element-wise (η ⊘ g′), not multiplied",
-            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
-            -2 * rho,
-        )
-    )
-    # ζ = η (g′ forgotten)
-    nu = np.linalg.solve(R, eta)
-    chi = np.linalg.solve(R.T, nu)
-    rho = chi * g * eta
-    out.append(
-        (
-            "ζ = η ⊘ g′ is missing: ν must be R⁻¹ζ, not R⁻¹η",
-            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
-            -2 * rho,
-        )
-    )
-    # g′ = 1 − g instead of 1 − g²
-    zeta = eta / (1.0 - g)
-    nu = np.linalg.solve(R, zeta)
-    chi = np.linalg.solve(R.T, nu)
-    rho = chi * g * zeta
-    out.append(
+    g0 = np.tanh(C @ x)
+    slips = [
+        ("χ must be R⁻ᵀν (transpose of R), not R⁻¹ν", _eq11_slip(D, x, R, g, eta / gp, R_chi=R)),
+        ("ζ is η divided by g′ element-wise (η ⊘ g′), not multiplied", _eq11_slip(D, x, R, g, eta * gp)),
+        ("ζ = η ⊘ g′ is missing: ν must be R⁻¹ζ, not R⁻¹η", _eq11_slip(D, x, R, g, eta)),
         (
             "g′ is 1 − g² for g = tanh (the derivative of tanh z is 1 − tanh² z), not 1 − g",
-            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
-            -2 * rho,
-        )
-    )
-    # the bias c dropped from z
-    g0 = np.tanh(C @ x)
-    zeta = eta / (1.0 - g0 * g0)
-    nu = np.linalg.solve(R, zeta)
-    chi = np.linalg.solve(R.T, nu)
-    rho = chi * g0 * zeta
-    out.append(
-        (
-            "z = Cx + c: the bias c is missing inside tanh",
-            np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
-            -2 * rho,
-        )
-    )
+            _eq11_slip(D, x, R, g, eta / (1.0 - g)),
+        ),
+        ("z = Cx + c: the bias c is missing inside tanh", _eq11_slip(D, x, R, g0, eta / (1.0 - g0 * g0))),
+    ]
     # R = DC instead of CD is caught by shape when m < n; for m = n this catches it by value
     if C.shape[0] == C.shape[1]:
-        R2 = D @ C
-        zeta = eta / gp
-        nu = np.linalg.solve(R2, zeta)
-        chi = np.linalg.solve(R2.T, nu)
-        rho = chi * g * zeta
-        out.append(
-            (
-                "R is C D (motors → sensors → motors), not D C",
-                np.outer(chi, D @ nu) - 2 * np.outer(rho, x),
-                -2 * rho,
-            )
-        )
-    return out
+        slips.append(("R is C D (motors → sensors → motors), not D C", _eq11_slip(D, x, D @ C, g, eta / gp)))
+    return [(text, dC, dc) for text, (dC, dc) in slips]
 
 
 def check_closed_form_update(fn, trials=6, seed=0):
