@@ -135,3 +135,18 @@ def test_unit_fault_mid_run_keeps_the_run_folder(tmp_path, fmu):
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["steps"] == 7 and summary["error"] in line
     assert len((folder / "timeseries.csv").read_text().splitlines()) == 1 + 7
+
+
+def test_a_failed_experiment_leaves_no_empty_folder(tmp_path, monkeypatch):
+    """A run that fails (here: fig4's run raising a HomeoError, as a failing unit does) writes nothing."""
+    from homeo.errors import HomeoError
+    from sim.experiments import fig4
+    from sim.experiments.reproduce import reproduce
+
+    def failing(cfg):
+        raise HomeoError("unit linear_controller: fmi2DoStep failed at step 3")
+
+    monkeypatch.setattr(fig4, "run", failing)
+    with pytest.raises(HomeoError, match="fmi2DoStep failed"):
+        reproduce("fig4", out=tmp_path, fast=True)
+    assert list(tmp_path.rglob("*")) == []

@@ -204,8 +204,8 @@ def reproduce_correlation(
     fast = fast or fast_env()
     changes = experiment_settings(exp, fast, config, seed, seeds, workers, settings)
     cfg = make_config(fast, **changes)
-    folder = _folder(out, name)
     result = exp.run(cfg)
+    folder = _folder(out, name)  # only once there is something to write: a failed run leaves no folder
     path = exp.plot(result, folder)
     write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
     backends = {rule: cfg.backend for rule, _ in exp.units}
