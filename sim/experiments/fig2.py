@@ -14,7 +14,6 @@ summary.json and fig2.png.
 """
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -71,7 +70,7 @@ def fig2(config=None):
     noise_ss, homeo_seed, ac_seed = component_seeds(task.root_seed, config.seed)
     h = task.control_interval
     steps = int(round(task.pretrain / h))
-    noise = task.virtual_noise * math.sqrt(6.0)
+    noise = task.joint_noise
     driver = homeokinetic_driver(task, homeo_seed)
     rewards = {r: reward_function(r) for r in ("lift", "speed")}
     critics = {

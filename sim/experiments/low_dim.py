@@ -96,6 +96,12 @@ class LowDimConfig:
     reset_up: float = 0.5
     root_seed: int = 0
 
+    @property
+    def joint_noise(self):
+        """The sensor-noise std the master adds to each of the 12 joints: virtual_noise·√6 (the
+        sign-corrected mean over six legs brings it back to virtual_noise)."""
+        return self.virtual_noise * math.sqrt(6.0)
+
     def check(self):
         """Refuse inconsistent settings with one line naming the key."""
         if self.driver not in ("fmu", "numpy"):
@@ -308,7 +314,7 @@ def run_condition(config, seed, condition):
     rows = np.zeros((window_steps, len(COLUMNS)))
     physics = PhysicsParams()
     out = []
-    noise = config.virtual_noise * math.sqrt(6.0)
+    noise = config.joint_noise
     resets = []
     with Hexapod(RobotParams(sensor_noise=noise), physics) as hexapod:
         snapshot = hexapod.client.saveState()

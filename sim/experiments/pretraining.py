@@ -30,7 +30,6 @@ meets the first three, the printed rule stays.
 """
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -147,7 +146,7 @@ def frozen_actor(task_W):
     params = {**ACTOR_CRITIC, **task.actor_critic, "sigma0": 0.0, "eta_A": 0.0, "eta_V": 0.0, "dt": h}
     ac = ActorCritic(2, 2, **params)
     ac.W_A = np.array(W, dtype=float)
-    noise = task.virtual_noise * math.sqrt(6.0)
+    noise = task.joint_noise
     S, _ = wiring_matrices("virtual_leg", 2, 2)
     half = int(round(10.0 / h))
     with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:

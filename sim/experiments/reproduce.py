@@ -108,6 +108,13 @@ def actor_critic_setting(item, key, value):
     return {name: number}
 
 
+def write_low_dim_meta(folder, name, config, task, seed):
+    """config.toml and meta.json of a low-dimensional experiment whose task is `task` (its driver
+    and learner backends name the units used)."""
+    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
+    write_config_and_meta(folder, name, config, seed, experiment(name).units, backends)
+
+
 def reproduce_fig2(out="runs", fast=False, seed=0, settings=()):
     from sim.experiments.fig2 import Fig2Config, describe, fig2, write_fig2
 
@@ -117,9 +124,7 @@ def reproduce_fig2(out="runs", fast=False, seed=0, settings=()):
     result = fig2(config)
     folder = _folder(out, "fig2")
     summary, path = write_fig2(result, folder)
-    task = config.task
-    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
-    write_config_and_meta(folder, "fig2", config, seed, experiment("fig2").units, backends)
+    write_low_dim_meta(folder, "fig2", config, config.task, seed)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
@@ -137,9 +142,7 @@ def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None
     result = fig3(config)
     folder = _folder(out, "fig3")
     summary, path = write_fig3(result, folder)
-    task = config.task
-    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
-    write_config_and_meta(folder, "fig3", config, task.root_seed, experiment("fig3").units, backends)
+    write_low_dim_meta(folder, "fig3", config, config.task, config.task.root_seed)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
@@ -164,11 +167,7 @@ def reproduce_pretraining(out="runs", fast=False, seeds=None, workers=2, schedul
     folder = _folder(out, "pretraining")
     summary = summarise_study(config, runs, folder)
     (folder / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
-    task = config.figure.task
-    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
-    write_config_and_meta(
-        folder, "pretraining", config, task.root_seed, experiment("pretraining").units, backends
-    )
+    write_low_dim_meta(folder, "pretraining", config, config.figure.task, config.figure.task.root_seed)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; summary {folder / 'summary.json'}"
 
 
