@@ -22,6 +22,8 @@ One control step t, after x_t and the reward r_t earned over (t−1, t] are obse
                                                            min(1, (t − t_s)/switch_ramp) after a switch at t_s
     u_t = u_max s(W_A b(x_t))                              pre-training: what the actor would do
     W_A ← κ_A P(W_A)                                       the switch: propagation P, then the gain κ_A
+                                                           (`propagate`: a flipped column k becomes
+                                                           −W_A[:, k], or `reflect`: s⁻¹((2c_k − u_k)/u_max))
 
 In pre-training another controller (the homeokinetic one) drives and this one observes: at step t it
 is given the command y_{t−1} that the driver sent after seeing x_{t−1} (the master's observer
@@ -112,20 +114,24 @@ def noise_amplitude(V, sigma0, V0, V1):
     return sigma0 * min(1.0, max(0.0, (V1 - V) / (V1 - V0)))
 
 
-def propagate(W_A, w_V, net, mode=0, visits=None):
+def propagate(W_A, w_V, net, mode=0, visits=None, opposite=0, u_max=1.0, output=0):
     """The seed's propagation of a pre-trained actor (Fig. 2 d): returns (W_A', flipped mask).
 
     At each basis centre c_k the actor keeps its (homeokinetic) command where V(c_k) > ref and
-    takes the opposite where V(c_k) < ref: column k of W_A is multiplied by −1. The reference:
+    takes the opposite where V(c_k) < ref. The reference:
 
     - mode 0: ref = 0 (the seed's rule);
     - mode 1: ref = the mean of V over the centres;
     - mode 2: ref = the mean of V over the states visited in pre-training,
       Σ_k ν_k V(c_k) / Σ_k ν_k with ν_k = Σ_t b_k(x_t) (`visits`; the centre mean if nothing was visited).
 
-    Modes 1 and 2 are variants for rewards that never go negative, where mode 0 changes nothing. The
-    column flip is "the command at the centre" in the NGnet's own coordinates: A(c_k) ≈ W_A[:, k] to
-    the extent b(c_k) is concentrated on k.
+    Modes 1 and 2 are variants for rewards that never go negative, where mode 0 changes nothing.
+    "The opposite" of column k (`opposite`; the command at the centre is read in the NGnet's own
+    coordinates, A(c_k) ≈ W_A[:, k] to the extent b(c_k) is concentrated on k):
+
+    - opposite 0: the opposite command, W_A[:, k] ← −W_A[:, k] (the seed's rule);
+    - opposite 1: the opposite motion, `reflect`: the command reflected about the state c_k where it
+      is given (needs as many motors as sensors; `u_max`, `output` are the controller's).
     """
     V = net.basis(net.centres) @ w_V
     if mode == 0:
@@ -135,7 +141,36 @@ def propagate(W_A, w_V, net, mode=0, visits=None):
     else:
         ref = float(np.mean(V))
     flipped = V < ref
-    return W_A * np.where(flipped, -1.0, 1.0), flipped
+    if opposite == 0:
+        return W_A * np.where(flipped, -1.0, 1.0), flipped
+    return np.where(flipped, reflect(W_A, net.centres, u_max, output), W_A), flipped
+
+
+def reflect(W_A, centres, u_max=1.0, output=0):
+    """Every column of W_A (m × K) reflected about its centre (`centres`, K × n, n = m):
+
+        W_A'[:, k] = s⁻¹(clip((2 c_k − u_k)/u_max, ±(1 − 10⁻⁶))),   u_k = u_max s(W_A[:, k]).
+
+    Under position servos a command is where the leg is sent, so the behaviour at state c is the
+    displacement u − c the command asks for; its opposite is c − (u − c) = 2c − u: the leg moves the
+    other way from where it is, instead of being sent to the mirror posture −u. This needs the state
+    and the command in one set of units, the command that holds the leg at c being y = c. It holds
+    for the virtual leg (sim/wiring.py, sim/hexapod.py): sensor = joint angle / limit, and a command
+    y gives the set-point y · limit, so a leg held by y = c reads x = c (per joint, and for the
+    sign-corrected mean leg, (1/6) Σ_l σ_l σ_l c = c). Linearised, where the fitted field asks for
+    u − x ∝ (C − I) x (spiralling out) the reflected one asks for −(C − I) x (spiralling in). The clip
+    keeps s⁻¹ finite, as in `ActorCritic.teacher`: at the edge of the grid, c = ±1, 2c − u lies
+    beyond the range for any |u| < 1 and becomes the saturated command toward that edge.
+    """
+    W_A, centres = np.asarray(W_A, dtype=float), np.asarray(centres, dtype=float)
+    if W_A.shape[0] != centres.shape[1] or W_A.shape[1] != centres.shape[0] or not u_max > 0:
+        raise HomeoError(
+            f"propagate_opposite 1 (reflect): expected as many motors as sensors and u_max > 0, got "
+            f"{W_A.shape[0]} motors, {centres.shape[1]} sensors, u_max = {u_max}"
+        )
+    u = u_max * output_function(W_A, output)
+    v = np.clip((2.0 * centres.T - u) / u_max, -1.0 + 1e-6, 1.0 - 1e-6)
+    return output_inverse(v, output)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -216,6 +251,14 @@ PARAMS = (
         integer=True,
     ),
     Param(
+        "propagate_opposite",
+        0,
+        0,
+        1,
+        "the opposite at a flipped centre: 0 the command negated (the seed), 1 the motion reflected, 2c − u",
+        integer=True,
+    ),
+    Param(
         "switch_gain",
         1.0,
         0.0,
@@ -292,6 +335,11 @@ class ActorCritic:
             )
         if p["schedule"] and not p["V1"] > p["V0"]:
             raise HomeoError(f"ActorCritic parameters V0, V1: expected V1 > V0, got {p['V0']}, {p['V1']}")
+        if p["propagate_opposite"] == 1 and not (self.n == self.m and p["u_max"] > 0):
+            raise HomeoError(
+                f"ActorCritic parameter propagate_opposite: 1 (reflect about the state) needs as many "
+                f"motors as sensors and u_max > 0, got {self.n} sensors, {self.m} motors, u_max {p['u_max']}"
+            )
         return p
 
     def set_param(self, name, value):
@@ -412,8 +460,16 @@ class ActorCritic:
         return self.flipped
 
     def _switch(self):
+        p = self.params
         self.W_A, flipped = propagate(
-            self.W_A, self.w_V, self.net, self.params["propagate_mode"], self.visits
+            self.W_A,
+            self.w_V,
+            self.net,
+            p["propagate_mode"],
+            self.visits,
+            p["propagate_opposite"],
+            p["u_max"],
+            p["output"],
         )
         self.W_A = self.params["switch_gain"] * self.W_A
         self.flipped = int(np.sum(flipped))

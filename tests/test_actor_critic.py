@@ -1,5 +1,6 @@
 """The actor-critic in numpy: NGnet basics, the TD error's fixed point, critic convergence on a
-Markov chain against the exact value, the propagation rule, the probe noise, state round trips."""
+Markov chain against the exact value, the propagation rule (negated or reflected), the probe noise,
+state round trips."""
 
 import math
 
@@ -127,6 +128,59 @@ def test_propagation_keeps_where_V_positive_and_negates_where_negative():
     assert f5.sum() != flipped.sum()  # a different reference from mode 0's
     _, f6 = propagate(W, w_V, net, mode=2, visits=np.zeros(net.K))  # nothing visited: centre mean
     assert np.array_equal(f6, V_at < V_at.mean())
+
+
+def test_reflection_sends_the_leg_the_other_way_from_where_it_is():
+    """propagate_opposite 1 against a hand computation on a 5 × 5 grid over [−1, 1]²: at a flipped
+    centre c the command u = tanh(w) becomes 2c − u (w' = artanh(2c − u)), clipped at 1 − 10⁻⁶;
+    kept centres are unchanged. V is set at the centres through B w_V = V (B = b at the centres)."""
+    net = NGnet(2, grid=5)
+    k_in, k_edge, k_kept = 5 * 3 + 1, 5 * 4 + 3, 5 * 0 + 3  # centres (0.5, −0.5), (1, 0.5), (−1, 0.5)
+    assert np.allclose(net.centres[[k_in, k_edge, k_kept]], [[0.5, -0.5], [1.0, 0.5], [-1.0, 0.5]])
+    V_at = np.ones(net.K)
+    V_at[[k_in, k_edge]] = -1.0
+    w_V = np.linalg.solve(net.basis(net.centres), V_at)
+    W = np.random.default_rng(4).standard_normal((2, net.K))
+    W[:, k_in], W[:, k_edge] = [0.2, -0.3], [-0.4, 0.1]
+    W2, flipped = propagate(W, w_V, net, opposite=1)
+    assert np.flatnonzero(flipped).tolist() == [k_in, k_edge]
+    # by hand: (0.5, −0.5) → (1 − tanh 0.2, −1 + tanh 0.3); (1, 0.5) → (2 + tanh 0.4 → clip, 1 − tanh 0.1)
+    expected_in = [math.atanh(1.0 - math.tanh(0.2)), math.atanh(-1.0 + math.tanh(0.3))]
+    expected_edge = [math.atanh(1.0 - 1e-6), math.atanh(1.0 - math.tanh(0.1))]
+    np.testing.assert_allclose(W2[:, k_in], expected_in, rtol=1e-12)
+    np.testing.assert_allclose(W2[:, k_edge], expected_edge, rtol=1e-12)
+    assert expected_edge[0] == pytest.approx(7.254, abs=1e-3)  # the clip keeps it finite
+    keep = ~flipped
+    assert np.array_equal(W2[:, keep], W[:, keep])  # bit-identical where V ≥ ref
+    # it is not the seed's negation (which sends the leg to −u, the mirror posture)
+    W0, _ = propagate(W, w_V, net, opposite=0)
+    assert np.allclose(W0[:, k_in], [-0.2, 0.3]) and not np.allclose(W0[:, k_in], W2[:, k_in])
+    # Doya's output and u_max = 2: u = 2 s(w), w' = s⁻¹((2c − u)/2), s = (2/π) arctan(πv/2)
+    s = lambda v: (2 / math.pi) * math.atan(math.pi * v / 2)  # noqa: E731
+    s_inv = lambda v: (2 / math.pi) * math.tan(math.pi * v / 2)  # noqa: E731
+    W3, _ = propagate(W, w_V, net, opposite=1, u_max=2.0, output=1)
+    expected = [s_inv((1.0 - 2 * s(0.2)) / 2), s_inv((-1.0 - 2 * s(-0.3)) / 2)]
+    np.testing.assert_allclose(W3[:, k_in], expected, rtol=1e-12)
+
+
+def test_reflection_needs_a_command_per_sensor():
+    with pytest.raises(HomeoError, match="propagate_opposite: 1 .* got 1 sensors, 2 motors"):
+        ActorCritic(1, 2, propagate_opposite=1)
+    with pytest.raises(HomeoError, match="propagate_opposite: expected a finite value in \\[0, 1\\], got 2"):
+        ActorCritic(2, 2, propagate_opposite=2)
+    with pytest.raises(HomeoError, match="expected as many motors as sensors"):
+        propagate(np.zeros((2, 9)), -np.ones(9), NGnet(1, grid=9), opposite=1)
+
+
+def test_the_switch_reflects_with_the_controllers_settings():
+    """ActorCritic's switch applies propagate(…, opposite=1, u_max, output) to its own weights."""
+    ac = ActorCritic(2, 2, phase=0, propagate_mode=1, propagate_opposite=1, u_max=1.5, output=1, seed=5)
+    ac.w_V = np.random.default_rng(6).standard_normal(ac.net.K)
+    W_before = ac.W_A.copy()
+    flipped = ac.switch_to_rl()
+    expected, mask = propagate(W_before, ac.w_V, ac.net, 1, ac.visits, 1, 1.5, 1)
+    assert flipped == mask.sum() > 0 and np.array_equal(ac.W_A, expected)
+    assert not np.allclose(ac.W_A[:, mask], -W_before[:, mask])
 
 
 def test_pretraining_fits_the_teacher_then_switches_and_propagates():

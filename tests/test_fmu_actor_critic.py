@@ -1,13 +1,15 @@
 """The ActorCritic unit against the numpy controller, step for step, through pre-training, the
-switch (the phase parameter set from 0 to 1) and RL; FMI 2.0 and 3.0; its FMU state."""
+switch (the phase parameter set from 0 to 1; the flipped commands negated or reflected) and RL;
+FMI 2.0 and 3.0; its FMU state."""
 
 import math
+import shutil
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from homeo.actor_critic import ActorCritic
+from homeo.actor_critic import ActorCritic, propagate
 from homeo.fmu.build import DIST
 from homeo.fmu.run import Session
 
@@ -45,6 +47,11 @@ CASES = {
         width=1.0, seed=3, switch_ramp=5.0, switch_gain=1.3
     ),  # the probe ramps in over 5 of the 15 s of RL
     "visited": dict(width=1.0, seed=11, propagate_mode=2),  # V against its mean over visited states
+    # the opposite motion: the flipped commands reflected about their centres (propagate_opposite 1)
+    "reflect": dict(width=1.0, seed=11, propagate_mode=2, propagate_opposite=1),
+    "reflect_doya": dict(
+        kappa=0.1, schedule=1, output=1, u_max=2.0, propagate_mode=1, propagate_opposite=1, tau_n=1.0, seed=7
+    ),
 }
 
 
@@ -61,9 +68,24 @@ def test_unit_equals_numpy_through_pretraining_switch_and_rl(version, case):
         if k == STEPS:
             ctrl.set_param("phase", 1)
             unit.set("phase", 1)
+            p = ctrl.params
+            propagated, mask = propagate(
+                ctrl.W_A,
+                ctrl.w_V,
+                ctrl.net,
+                p["propagate_mode"],
+                ctrl.visits,
+                p["propagate_opposite"],
+                p["u_max"],
+                p["output"],
+            )
         unit.set("r", r[k])
         unit.set("y_teacher", y_prev[k])
         worst = max(worst, rel_err(unit.step(x[k]), ctrl.step(x[k], y_prev[k], r[k])))
+        if k == STEPS:  # the switch step's actor update credits no probe: W_A is the propagated actor
+            expected = ctrl.params["switch_gain"] * propagated
+            assert rel_err(unit.get("W_A").reshape(2, -1), expected) <= 1e-13
+            assert np.array_equal(ctrl.W_A, expected) and 0 < mask.sum() < 49
     assert worst <= 1e-13  # measured: ~1.5e-15 (rounding; the noise itself is bit-identical)
     for name, ours in ctrl.inspect().items():
         assert rel_err(np.reshape(unit.get(name), np.shape(ours)), ours) <= 1e-13, name
@@ -104,3 +126,12 @@ def test_unit_refuses_inconsistent_kappa():
         unit.step([0.0, 0.0])
     assert any("kappa" in text for _, _, text in unit.messages)
     assert math.isfinite(unit.get("V"))
+
+
+def test_unit_refuses_propagate_opposite_out_of_range():
+    unit = Session(path(2))
+    with pytest.raises(FMICallException):
+        unit.set("propagate_opposite", 2)
+    assert any("propagate_opposite" in text for _, _, text in unit.messages), unit.messages
+    unit.fmu.freeInstance()  # in the error state: free only
+    shutil.rmtree(unit.unzipdir, ignore_errors=True)

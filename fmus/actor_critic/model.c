@@ -95,7 +95,10 @@ void model_initialize(Variables *v, ModelState *s) {
     s->last_phase = v->phase;
 }
 
-/* The propagation (homeo.actor_critic.propagate): negate column k of W_A where V(c_k) < ref. */
+/* The propagation (homeo.actor_critic.propagate): where V(c_k) < ref, column k of W_A becomes its
+ * opposite: negated (propagate_opposite 0), or reflected about c_k (1, homeo.actor_critic.reflect):
+ * W_A[i][k] = s^-1(clip((2 c_ki - u_ki)/u_max, +-(1 - 1e-6))), u_ki = u_max s(W_A[i][k]); N == M then
+ * (check). */
 static void switch_to_rl(Variables *v, ModelState *s, ModelScratch *w, uint64_t k) {
     double Vc[K], c[N], ref = 0.0, nu;
     int i, j, l, flipped = 0;
@@ -113,7 +116,17 @@ static void switch_to_rl(Variables *v, ModelState *s, ModelScratch *w, uint64_t 
     for (l = 0; l < K; l++)
         if (Vc[l] < ref) {
             flipped++;
-            for (i = 0; i < M; i++) v->W_A[i * K + l] = -v->W_A[i * K + l];
+            for (j = 0; j < N; j++) c[j] = centre(v, l, j);
+            for (i = 0; i < M; i++) {
+                double u, z;
+                if (v->propagate_opposite == 0) {
+                    v->W_A[i * K + l] = -v->W_A[i * K + l];
+                    continue;
+                }
+                u = v->u_max * output_function(v->W_A[i * K + l], v->output);
+                z = fmin(fmax((2.0 * c[i % N] - u) / v->u_max, -1.0 + 1e-6), 1.0 - 1e-6);
+                v->W_A[i * K + l] = output_inverse(z, v->output);
+            }
         }
     for (i = 0; i < M * K; i++) v->W_A[i] = v->switch_gain * v->W_A[i];
     v->flipped = (double)flipped;
@@ -133,6 +146,13 @@ static int check(const Variables *v, char *why, size_t why_len) {
     }
     if (v->schedule && !(v->V1 > v->V0)) {
         snprintf(why, why_len, "V1 = %g must be greater than V0 = %g", v->V1, v->V0);
+        return 1;
+    }
+    if (v->propagate_opposite == 1 && !(N == M && v->u_max > 0.0)) {
+        snprintf(why, why_len,
+                 "propagate_opposite = 1 (reflect about the state) needs as many motors as sensors and u_max > 0, "
+                 "got %d sensors, %d motors, u_max = %g",
+                 N, M, v->u_max);
         return 1;
     }
     return 0;

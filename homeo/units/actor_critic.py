@@ -39,6 +39,7 @@ EQUATIONS = {
     "switch_hold": "switch rule: for switch_hold s",
     "auto_switch": "switch rule sets phase = 1 itself",
     "propagate_mode": "flip where V(c_k) < 0 (0), < mean V over centres (1) or visited states (2)",
+    "propagate_opposite": "flipped column k: −W_A[:, k] (0) or s⁻¹(clip((2c_k − u_k)/u_max)), u_k = u_max s(W_A[:, k]) (1)",
     "switch_gain": "at the switch: W_A ← κ_A W_A after the propagation",
     "switch_ramp": "u = u_max s(A + g σ n), g = min(1, (t − t_s)/ramp) after the switch",
     "seed": "SplitMix64 seed of W_A and the probe noise",
