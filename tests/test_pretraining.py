@@ -20,6 +20,10 @@ def test_switch_drop_on_a_known_curve():
         switch_time = 50.0
 
     assert study.switch_drop(Run, 20.0) == pytest.approx(0.1 - 0.4)
+    assert study.switch_speeds(Run, 20.0) == pytest.approx((0.4, 0.1))  # before, after
+    Run.v5 = np.r_[np.full(10, -0.4), np.full(5, 0.1), np.full(5, -0.3)]  # 0.1 over 50–75 s, 0.3 over 75–100
+    assert study.switch_speeds(Run, 50.0) == pytest.approx((0.4, 0.2))
+    assert study.switch_speeds(Run, 25.0) == pytest.approx((0.4, 0.1))
 
 
 def test_candidates_change_only_the_actor_critic_settings_of_H():
@@ -30,6 +34,17 @@ def test_candidates_change_only_the_actor_critic_settings_of_H():
     assert dataclasses.replace(gain, actor_critic={}) == task
     early = study.candidate_task(task, "early")
     assert early.pretrain == 300.0 and dataclasses.replace(early, pretrain=task.pretrain) == task
+    # round 2: the propagation against a baseline, negated or reflected, all switched at 300 s
+    for name, mode, opposite in (
+        ("early_mean_V", 1, 0),
+        ("early_visited_V", 2, 0),
+        ("reflect_mean", 1, 1),
+        ("reflect_visited", 2, 1),
+    ):
+        c = study.candidate_task(task, name)
+        assert c.pretrain == 300.0
+        assert c.actor_critic == {"propagate_mode": mode, **({"propagate_opposite": 1} if opposite else {})}
+        assert dataclasses.replace(c, actor_critic={}) == early
 
 
 def test_bad_candidate_is_one_line():

@@ -2,7 +2,8 @@
 pre-training to RL makes pre-training pay in every seed (seed Fig. 3's low-dimensional task).
 
 Every candidate is one setting of the ActorCritic unit's switch (`homeo.actor_critic`): how the
-pre-trained actor is propagated (`propagate_mode`), scaled (`switch_gain`) and how the probe comes
+pre-trained actor is propagated (`propagate_mode`; `propagate_opposite`: the flipped commands negated
+or reflected about their centres), scaled (`switch_gain`) and how the probe comes
 in (`switch_ramp`). They change condition H only, so one set of R runs serves them all: the same
 seeds, the same sensor noise and the same initial actor per seed as in Fig. 3
 (`sim.experiments.low_dim.component_seeds`).
@@ -14,9 +15,9 @@ The metrics were fixed before the study ran (issue 17's criteria), per candidate
   length), the ratio of the medians H / R, a Mann–Whitney test and Cliff's δ on those times, and the
   final speeds with their test;
 - the same counted from the switch (RL's own time);
-- the drop at the switch: mean |v5| over the `span` seconds after the switch minus over the `span`
-  seconds before it;
-- the centres the propagation negated, per seed;
+- the speed after the switch, mean |v5| over the `span` seconds after it, and the drop at the switch:
+  that minus the mean over the `span` seconds before it;
+- the centres the propagation negated (or reflected), per seed;
 - what each run's final actor does on its own (`frozen_actor`): the actor drives the robot from rest
   for 20 s without probe or learning (the numpy rule); over the last 10 s, the speed, the leg's
   amplitude (standard deviation of the virtual lift and swing) and mean posture, and its sense of
@@ -27,6 +28,12 @@ candidates with every H seed reaching the threshold, a median-time ratio H / R �
 on the times, the one whose propagation changes the actor in every H seed; of several (or of
 none such, among all that qualify), the one with the highest mean final H speed. If no candidate
 meets the first three, the printed rule stays.
+
+Round 2 (the propagation candidates early_mean_V, early_visited_V, reflect_mean, reflect_visited,
+against early): a propagation candidate replaces `early` as the default only if it meets the first
+three criteria, negates or reflects at least one centre in every H seed, and its mean final H speed
+is at least R's and at least 0.9 × early's on the same seeds; of several, the highest mean final H
+speed.
 """
 
 import dataclasses
@@ -74,6 +81,24 @@ CANDIDATES = {
         {"actor_critic": {"sigma0": 0.0, "eta_A": 0.0, "switch_gain": 0.8}},
     ),
     "early": ("printed rule, the switch after half the pre-training (300 s of 600)", {"pretrain_scale": 0.5}),
+    # round 2: the propagation against a baseline, switched at 300 s like `early`; negated (the
+    # seed's opposite, −W_A[:, k]) or reflected about the centre (the opposite motion, 2c − u)
+    "early_mean_V": (
+        "switch at 300 s, negate where V < its mean over the centres",
+        {"pretrain_scale": 0.5, "actor_critic": {"propagate_mode": 1}},
+    ),
+    "early_visited_V": (
+        "switch at 300 s, negate where V < its mean over the visited states",
+        {"pretrain_scale": 0.5, "actor_critic": {"propagate_mode": 2}},
+    ),
+    "reflect_mean": (
+        "switch at 300 s, reflect (2c − u) where V < its mean over the centres",
+        {"pretrain_scale": 0.5, "actor_critic": {"propagate_mode": 1, "propagate_opposite": 1}},
+    ),
+    "reflect_visited": (
+        "switch at 300 s, reflect (2c − u) where V < its mean over the visited states",
+        {"pretrain_scale": 0.5, "actor_critic": {"propagate_mode": 2, "propagate_opposite": 1}},
+    ),
 }
 
 
@@ -114,12 +139,18 @@ def candidate_task(task, name):
     )
 
 
-def switch_drop(run, span):
-    """Mean |v5| over `span` s after the switch minus over `span` s before it (m/s)."""
+def switch_speeds(run, span):
+    """(mean |v5| over the `span` s before the switch, over the `span` s after it), m/s."""
     t, v, s = run.t, np.abs(run.v5), run.switch_time
     before = v[(t > s - span + 1e-9) & (t <= s + 1e-9)]
     after = v[(t > s + 1e-9) & (t <= s + span + 1e-9)]
-    return float(np.mean(after) - np.mean(before))
+    return float(np.mean(before)), float(np.mean(after))
+
+
+def switch_drop(run, span):
+    """Mean |v5| over `span` s after the switch minus over `span` s before it (m/s)."""
+    before, after = switch_speeds(run, span)
+    return after - before
 
 
 # Leg amplitude (std of the virtual lift and swing) below which the leg is stuck. Set after the first
@@ -228,6 +259,7 @@ def summarise_study(config, runs, folder=None):
             "final_mean": s["final_speed_mean"],
             "final_p": s["mann_whitney_p"],
             "final_cliffs_delta": s["cliffs_delta"],
+            "speed_after_switch": [switch_speeds(r, config.span)[1] for r in runs[name]],
             "switch_drop": [switch_drop(r, config.span) for r in runs[name]],
             "flipped": s["propagation_flipped_centres"],
             "per_seed": s["per_seed"]["H"],
@@ -252,17 +284,18 @@ def describe(summary):
     """The study's table for the terminal."""
     lines = [
         f"{summary['seeds']} seeds; threshold = 90 % of R's final mean; times from t = 0, never = run length; "
-        f"drop = mean |v5| {summary['span']:g} s after − before the switch; stuck = final actors whose leg "
-        f"stays in one posture (R: {summary['R_stuck']} of {summary['seeds']})",
+        f"v after = mean |v5| over {summary['span']:g} s after the switch, drop = that − the same before it; "
+        f"stuck = final actors whose leg stays in one posture (R: {summary['R_stuck']} of {summary['seeds']})",
         f"{'candidate':16} {'H reached':>9} {'med H':>6} {'med R':>6} {'H/R':>5} {'p(t)':>7} {'δ(t)':>6} "
-        f"{'after sw':>8} {'final H':>7} {'final R':>7} {'drop':>6} {'stuck':>5}  flipped",
+        f"{'after sw':>8} {'final H':>7} {'final R':>7} {'v after':>7} {'drop':>6} {'stuck':>5}  flipped",
     ]
     for name, c in summary["candidates"].items():
         lines.append(
             f"{name:16} {c['H_reached']:>6}/{summary['seeds']:<2} {c['time_median']['H']:>6.0f} "
             f"{c['time_median']['R']:>6.0f} {c['time_ratio_H_R']:>5.2f} {c['time_p']:>7.2g} "
             f"{c['time_cliffs_delta']:>6.2f} {c['after_switch_median']:>8.0f} {c['final_mean']['H']:>7.3f} "
-            f"{c['final_mean']['R']:>7.3f} {np.mean(c['switch_drop']):>+6.3f} {c['stuck']:>5}  "
+            f"{c['final_mean']['R']:>7.3f} {np.mean(c['speed_after_switch']):>7.3f} "
+            f"{np.mean(c['switch_drop']):>+6.3f} {c['stuck']:>5}  "
             f"{min(c['flipped'])}–{max(c['flipped'])}"
         )
     return "\n".join(lines)
