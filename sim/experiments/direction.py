@@ -23,7 +23,6 @@ between H's antisymmetric part and the designed matrix P's (+: P's sense, lift l
 forward); it is in every matrix report.
 """
 
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -43,6 +42,7 @@ from sim.experiments.correlation import (
     variant,
 )
 from sim.rollout import rewards
+from sim.sweep import map_tasks
 from sim.wiring import wiring_matrices
 
 # Each weighting: (key, label, CorrelationLearner options besides the lag, matrix used) ...
@@ -135,13 +135,10 @@ def one_seed(cfg):
 
 
 def run(cfg):
-    """`cfg.seeds` seeds from `cfg.seed` on `cfg.workers` processes; the table over seeds."""
+    """`cfg.seeds` seeds from `cfg.seed` on `cfg.workers` processes (`sim.sweep.map_tasks`; every
+    seed's configuration carries its seed, so the table does not depend on the workers)."""
     cfgs = [replace(cfg, seed=cfg.seed + i) for i in range(cfg.seeds)]
-    if cfg.workers > 1:
-        with ProcessPoolExecutor(cfg.workers) as pool:
-            per_seed = list(pool.map(one_seed, cfgs))
-    else:
-        per_seed = [one_seed(c) for c in cfgs]
+    per_seed = map_tasks(one_seed, cfgs, cfg.workers, labels=[f"seed {c.seed}" for c in cfgs])
     seeds = [c.seed for c in cfgs]
     keys = [c[0] for c in CANDIDATES] + ["faster_of_H_HT"]
     table = {key: _over_seeds([r[key] for r in per_seed], [r["designed"] for r in per_seed]) for key in keys}
