@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from homeo.errors import HomeoError
+from homeo.fmu.instance import Instance
 
 ROLLOUT_STEPS = 200
 DEFAULT_STEP = 0.01  # when the FMU's DefaultExperiment gives no step size
@@ -87,18 +88,14 @@ class StepFailed(Exception):
     """A call into the FMU failed: the message names the call, the step and the FMU's reason."""
 
 
-class _Instance:
-    """One initialised instance of any co-simulation FMU, driven through FMPy's FMI calls.
+class _Instance(Instance):
+    """One initialised instance of any co-simulation FMU (`homeo.fmu.instance.Instance`).
 
     Reads every Float64 (FMI 2.0: Real) output; `step(u)` sets every Float64 input (u: their values
-    in declaration order, or None for the defaults) and takes one doStep of h."""
+    in declaration order, or None for the defaults) and takes one doStep of h. A refused call is a
+    StepFailed naming it and the FMU's last message."""
 
     def __init__(self, folder, md):
-        from fmpy.fmi2 import FMU2Slave
-        from fmpy.fmi3 import FMU3Slave
-
-        self.version = int(md.fmiVersion[0])
-        self.fmi = f"fmi{self.version}"
         ex = md.defaultExperiment
         self.t0 = float(ex.startTime) if ex is not None and ex.startTime is not None else 0.0
         self.h = float(ex.stepSize) if ex is not None and ex.stepSize else DEFAULT_STEP
@@ -109,125 +106,59 @@ class _Instance:
         self.out_refs, self.n_out = [v.valueReference for v in outs], sum(_size(v) for v in outs)
         self.low = np.concatenate([[_bound(v.min, -np.inf)] * _size(v) for v in ins]) if ins else np.zeros(0)
         self.high = np.concatenate([[_bound(v.max, np.inf)] * _size(v) for v in ins]) if ins else np.zeros(0)
-        token = md.guid if self.version == 2 else md.instantiationToken
-        cls = FMU2Slave if self.version == 2 else FMU3Slave
-        self.fmu = cls(
-            guid=token,
-            unzipDirectory=folder,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName="check",
-        )
         self.messages = []
         log = lambda status, category, text: self.messages.append(text)  # noqa: E731
-        self._live = False
-        self._call("instantiate", self._instantiate, log)
-        self._live = True
-        if self.version == 2:
-            self._call("fmi2SetupExperiment", self.fmu.setupExperiment, startTime=self.t0)
-            self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
-        else:
-            self._call("fmi3EnterInitializationMode", self.fmu.enterInitializationMode, startTime=self.t0)
-        self._call(f"{self.fmi}ExitInitializationMode", self.fmu.exitInitializationMode)
-
-    def _instantiate(self, log):
-        from homeo.fmu.access import fmi2_callbacks, fmi3_logger
-
-        if self.version == 2:
-            self._callbacks = fmi2_callbacks(log)
-            self.fmu.instantiate(callbacks=self._callbacks)
-        else:
-            self.fmu.instantiate(logMessage=fmi3_logger(log))
-
-    def _call(self, name, function, *args, **kwargs):
-        """Call an FMI function; a failure becomes StepFailed naming it and the FMU's last message."""
         try:
-            return function(*args, **kwargs)
-        except Exception as e:
-            reason = self.messages[-1] if self.messages else str(e) or type(e).__name__
+            super().__init__(folder, md, "check", log)
+        except HomeoError:
+            reason = self.messages[-1] if self.messages else self.refusal
+            raise StepFailed(f"instantiate failed: {reason}") from None
+        try:
+            self.initialize(self.t0)
+        except BaseException:
+            self.close()
+            raise
+
+    def gate(self, function, status):
+        """The status gate, with the checker's verdicts: a failure becomes StepFailed naming the call
+        (and the step of a doStep) and the FMU's last message; FMI 2.0's fmi2Discard with the
+        status fmi2Terminated is the FMU asking to stop."""
+        from fmpy.fmi1 import FMICallException
+
+        if function == "fmi2DoStep" and status == 2 and self.asks_to_stop():
+            self.terminated_at = self.k + 1
+            return
+        try:
+            super().gate(function, status)
+        except FMICallException as e:
+            reason = self.messages[-1] if self.messages else str(e)
             where = (
-                f" at step {self.k} (t = {self.t0 + self.k * self.h:.17g})" if name.endswith("DoStep") else ""
+                f" at step {self.k} (t = {self.t0 + self.k * self.h:.17g})"
+                if function.endswith("DoStep")
+                else ""
             )
-            raise StepFailed(f"{name}{where} failed: {reason}") from None
+            raise StepFailed(f"{function}{where} failed: {reason}") from None
 
     def step(self, u=None):
         """Set the Float64 inputs to u (unless None), take doStep(t_k, h), return the Float64 outputs."""
-        f, t = self.fmu, self.t0 + self.k * self.h
         if u is not None and self.in_refs:
-            u = np.clip(u, self.low, self.high)
-            if self.version == 2:
-                self._call("fmi2SetReal", f.setReal, self.in_refs, list(u))
-            else:
-                self._call("fmi3SetFloat64", f.setFloat64, self.in_refs, list(u))
-        if self.version == 2:
-            self._step2(t)
-        else:
-            result = self._call(
-                "fmi3DoStep", f.doStep, currentCommunicationPoint=t, communicationStepSize=self.h
-            )
-            if result[1]:  # terminateSimulation
-                self.terminated_at = self.k + 1
+            self.set_real(self.in_refs, np.clip(u, self.low, self.high))
+        if self.do_step(self.t0 + self.k * self.h, self.h):  # FMI 3.0's terminateSimulation
+            self.terminated_at = self.k + 1
         self.k += 1
         return self.outputs()
-
-    def _step2(self, t):
-        """FMI 2.0 doStep; fmi2Discard with the status fmi2Terminated is the FMU asking to stop."""
-        from fmpy.fmi1 import FMICallException
-
-        try:
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=self.h)
-        except FMICallException as e:
-            if e.status == 2 and self._call("fmi2GetBooleanStatus", self.fmu.getBooleanStatus, 3):
-                self.terminated_at = self.k + 1  # 3 = fmi2Terminated
-                return
-            self._call("fmi2DoStep", _raise, e)
 
     def outputs(self):
         """Every Float64 output, as one array."""
         if not self.out_refs:
             return np.zeros(0)
-        if self.version == 2:
-            return np.array(self._call("fmi2GetReal", self.fmu.getReal, self.out_refs))
-        return np.array(self._call("fmi3GetFloat64", self.fmu.getFloat64, self.out_refs, self.n_out))
-
-    def get_state(self):
-        f = self.fmu
-        return self._call(f"{self.fmi}GetFMUState", f.getFMUstate if self.version == 2 else f.getFMUState)
-
-    def set_state(self, state):
-        f = self.fmu
-        self._call(f"{self.fmi}SetFMUState", f.setFMUstate if self.version == 2 else f.setFMUState, state)
+        return np.array(self.get_real(self.out_refs, self.n_out))
 
     def reserialize(self, state):
         """The state through bytes: serialize, free, deserialize."""
-        f = self.fmu
-        if self.version == 2:
-            raw = self._call("fmi2SerializeFMUstate", f.serializeFMUstate, state)
-            f.freeFMUstate(state)
-            return self._call("fmi2DeSerializeFMUstate", f.deSerializeFMUstate, raw)
-        raw = self._call("fmi3SerializeFMUState", f.serializeFMUState, state)
-        f.freeFMUState(state)
-        return self._call("fmi3DeserializeFMUState", f.deserializeFMUState, raw)
-
-    def free_state(self, state):
-        f = self.fmu
-        f.freeFMUstate(state) if self.version == 2 else f.freeFMUState(state)
-
-    def close(self, strict=False):
-        """Terminate (checked when `strict`) and free the instance."""
-        if not self._live:
-            return
-        self._live = False
-        try:
-            self._call(f"{self.fmi}Terminate", self.fmu.terminate)
-        except StepFailed:
-            if strict:
-                raise
-        finally:
-            self.fmu.freeInstance()
-
-
-def _raise(e):
-    raise e
+        raw = self.serialize_state(state)
+        self.free_state(state)
+        return self.deserialize_state(raw)
 
 
 def _bound(value, default):

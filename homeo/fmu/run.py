@@ -9,22 +9,23 @@ import shutil
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
 
 from homeo.errors import HomeoError
-from homeo.fmu.access import find_matrix, find_port, fmi2_callbacks, fmi3_logger
+from homeo.fmu.access import find_matrix, find_port
+from homeo.fmu.instance import Instance
 
 
 def _variables_by_name(md):
     return {v.name: v for v in md.modelVariables}
 
 
-class Session:
-    """One instance of a unit at `path` (a .fmu file or an extracted folder).
+class Session(Instance):
+    """One instance of a unit at `path` (a .fmu file or an extracted folder), a
+    `homeo.fmu.instance.Instance` that knows its variables by name.
 
     The unit's log messages are collected in `messages` as (status, category, text); `guid`
-    overrides the token passed to instantiate (to test refusals).
+    overrides the token passed to instantiate (to test refusals); `call_log(function, status)`
+    sees every FMI call (e.g. `call_log=print`).
     """
 
     def __init__(
@@ -38,43 +39,29 @@ class Session:
         model_description=None,
         guid=None,
         logging_on=False,
+        call_log=None,
     ):
-        self.md = model_description or read_model_description(str(path))
-        self.version = int(self.md.fmiVersion[0])
+        md = model_description or read_model_description(str(path))
         self._own_dir = unzipdir is None
         self.unzipdir = unzipdir or extract(str(path))
-        cls = FMU2Slave if self.version == 2 else FMU3Slave
-        token = guid or (self.md.guid if self.version == 2 else self.md.instantiationToken)
-        self.fmu = cls(
-            guid=token,
-            unzipDirectory=self.unzipdir,
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
-        self.vars = _variables_by_name(self.md)
+        self.vars = _variables_by_name(md)
         self.messages = []
+        self.component = None
         log = lambda status, category, text: self.messages.append((status, category, text))  # noqa: E731
         try:
-            if self.version == 2:
-                self._callbacks = fmi2_callbacks(log)
-                self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
-            else:
-                self.fmu.instantiate(logMessage=fmi3_logger(log), loggingOn=logging_on)
-        except Exception:
-            reason = self.messages[-1][2] if self.messages else "no reason logged"
-            raise HomeoError(f"{self.md.modelName}: instantiate refused: {reason}") from None
-        self.h, self.t0, self.k = h, t0, 0
-        # the ports x, y of the port convention, when the unit has them
-        self.x_refs, self.n_x = self.refs("x") if self.has("x") else ([], 0)
-        self.y_refs, self.n_y = self.refs("y") if self.has("y") else ([], 0)
-        if self.version == 2:
-            self.fmu.setupExperiment(startTime=t0)
-            self.fmu.enterInitializationMode()
-        else:
-            self.fmu.enterInitializationMode(startTime=t0)
-        for name, value in (params or {}).items():
-            self.set(name, value)
-        self.fmu.exitInitializationMode()
+            super().__init__(self.unzipdir, md, instance_name, log, call_log, logging_on, token=guid)
+            self.h, self.k = h, 0
+            # the ports x, y of the port convention, when the unit has them
+            self.x_refs, self.n_x = self.refs("x") if self.has("x") else ([], 0)
+            self.y_refs, self.n_y = self.refs("y") if self.has("y") else ([], 0)
+            self.setup(t0)
+            self.enter_initialization()
+            for name, value in (params or {}).items():
+                self.set(name, value)
+            self.exit_initialization()
+        except BaseException:
+            self._release()
+            raise
 
     def has(self, name):
         """Whether the unit has a variable `name` (FMI 2.0: or its elements `name[1]`, …)."""
@@ -98,27 +85,20 @@ class Session:
         """Set a variable (scalar or array, row-major) by name."""
         refs, count = self.refs(name)
         values = np.ravel(np.asarray(value, dtype=float))
-        integer = self._type(name) in ("Integer", "Int32")
-        if self.version == 2:
-            if integer:
-                self.fmu.setInteger(refs, [int(v) for v in values])
-            else:
-                self.fmu.setReal(refs, list(values))
-        elif integer:
-            self.fmu.setInt32(refs, [int(v) for v in values])
+        kind = self._type(name)
+        if kind in ("Integer", "Int32"):
+            self.set_values(kind, refs, [int(v) for v in values])
         else:
-            self.fmu.setFloat64(refs, list(values))
+            self.set_real(refs, values)
 
     def get(self, name):
         """The value of a variable by name: float for a scalar, else a flat numpy array."""
         refs, count = self.refs(name)
-        integer = self._type(name) in ("Integer", "Int32")
-        if self.version == 2:
-            values = self.fmu.getInteger(refs) if integer else self.fmu.getReal(refs)
-        elif integer:
-            values = self.fmu.getInt32(refs, nValues=count)
+        kind = self._type(name)
+        if kind in ("Integer", "Int32"):
+            values = self.get_values(kind, refs, count)
         else:
-            values = self.fmu.getFloat64(refs, nValues=count)
+            values = self.get_real(refs, count)
         a = np.array(values, dtype=float)
         scalar = name in self.vars and not getattr(self.vars[name], "dimensions", None)
         return float(a[0]) if scalar else a
@@ -127,13 +107,19 @@ class Session:
         """Set inputs x, doStep(t_k, h), return the outputs (the values at t_k + h)."""
         if self.n_x:
             self.set("x", x)
-        self.fmu.doStep(currentCommunicationPoint=self.t0 + self.k * self.h, communicationStepSize=self.h)
+        self.do_step(self.t0 + self.k * self.h, self.h)
         self.k += 1
         return self.get("y")
 
     def close(self):
-        """Terminate and free the instance."""
-        self.fmu.terminate()
-        self.fmu.freeInstance()
+        """Terminate and free the instance (a refused terminate is raised after freeing)."""
+        try:
+            super().close(strict=True)
+        finally:
+            self._release()
+
+    def _release(self):
+        """Close the instance (a refused terminate ignored) and remove the folder this session made."""
+        Instance.close(self)
         if self._own_dir:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
