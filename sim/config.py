@@ -19,6 +19,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from homeo.errors import HomeoError
+from sim.hexapod import PhysicsParams, RobotParams
+
+# The one home of the robot's and the physics' defaults: the dataclasses `sim.hexapod`
+# builds the robot from. `SCHEMA` reads them; environment.toml restates them for the reader
+# (tests/test_config.py checks that it says the same).
+_PHYSICS = PhysicsParams()
+_ROBOT = RobotParams()
 
 
 @dataclass(frozen=True)
@@ -46,36 +53,46 @@ SCHEMA = {
         open_low=True,
         description="h (s) between control steps; a whole multiple of physics.dt",
     ),
-    "physics.dt": Key(float, 0.01, 0.0, 0.05, open_low=True, description="physics step (s)"),
-    "physics.solver_iterations": Key(int, 50, 1, 1000, description="Bullet solver iterations per step"),
-    "physics.gravity": Key(float, -9.81, -50.0, 0.0, description="gravity along z (m/s²)"),
-    "physics.friction": Key(float, 1.0, 0.0, 10.0, description="lateral friction of the robot's links"),
+    "physics.dt": Key(float, _PHYSICS.dt, 0.0, 0.05, open_low=True, description="physics step (s)"),
+    "physics.solver_iterations": Key(
+        int, _PHYSICS.solver_iterations, 1, 1000, description="Bullet solver iterations per step"
+    ),
+    "physics.gravity": Key(float, _PHYSICS.gravity, -50.0, 0.0, description="gravity along z (m/s²)"),
+    "physics.friction": Key(
+        float, _PHYSICS.friction, 0.0, 10.0, description="lateral friction of the robot's links"
+    ),
     "physics.settle_time": Key(
-        float, 1.0, 0.0, 10.0, description="time (s) the robot settles with zero commands before t0"
+        float,
+        _PHYSICS.settle_time,
+        0.0,
+        10.0,
+        description="time (s) the robot settles with zero commands before t0",
     ),
     "robot.lift_limit": Key(
         float,
-        math.pi / 8,
+        _ROBOT.lift_limit,
         0.0,
         math.pi / 2,
         open_low=True,
         description="lift range ±limit (rad); y = ±1 sets θ* = ±limit",
     ),
     "robot.swing_limit": Key(
-        float, math.pi / 4, 0.0, math.pi / 2, open_low=True, description="swing range ±limit (rad)"
+        float, _ROBOT.swing_limit, 0.0, math.pi / 2, open_low=True, description="swing range ±limit (rad)"
     ),
     "robot.servo_rate": Key(
         float,
-        15.0,
+        _ROBOT.servo_rate,
         0.0,
         200.0,
         open_low=True,
         description="servo rate (1/s): joint velocity = rate·(θ* − θ), kp = rate·dt",
     ),
-    "robot.max_torque": Key(float, 3.0, 0.0, 100.0, open_low=True, description="servo torque cap (N·m)"),
+    "robot.max_torque": Key(
+        float, _ROBOT.max_torque, 0.0, 100.0, open_low=True, description="servo torque cap (N·m)"
+    ),
     "robot.servo": Key(
         str,
-        "position",
+        _ROBOT.servo,
         choices=("position", "lpz", "pd"),
         description="servo law: position (Bullet's stiff position motor), lpz (LpzRobots' velocity "
         "servo, torque cap max_torque·tanh(|θ*−θ|/limit + servo_damp)) or pd (torque "
@@ -83,19 +100,31 @@ SCHEMA = {
     ),
     "robot.servo_damp": Key(
         float,
-        0.0,
+        _ROBOT.servo_damp,
         0.0,
         1.0,
         description="lpz servo: torque cap at the set-point, as a fraction (tanh) of max_torque",
     ),
-    "robot.servo_kp": Key(float, 8.0, 0.0, 1000.0, description="pd servo: stiffness (N·m/rad)"),
-    "robot.servo_kd": Key(float, 0.2, 0.0, 100.0, description="pd servo: damping (N·m·s/rad)"),
-    "robot.knee": Key(str, "rigid", choices=("rigid", "spring"), description="knee: rigid or passive spring"),
-    "robot.knee_stiffness": Key(float, 1.2, 0.0, 100.0, description="passive knee spring (N·m/rad)"),
-    "robot.knee_damping": Key(float, 0.01, 0.0, 10.0, description="passive knee damping (N·m·s/rad)"),
-    "robot.back_box": Key(bool, True, description="collision-only box on the back (keeps it off its back)"),
+    "robot.servo_kp": Key(float, _ROBOT.servo_kp, 0.0, 1000.0, description="pd servo: stiffness (N·m/rad)"),
+    "robot.servo_kd": Key(float, _ROBOT.servo_kd, 0.0, 100.0, description="pd servo: damping (N·m·s/rad)"),
+    "robot.knee": Key(
+        str, _ROBOT.knee, choices=("rigid", "spring"), description="knee: rigid or passive spring"
+    ),
+    "robot.knee_stiffness": Key(
+        float, _ROBOT.knee_stiffness, 0.0, 100.0, description="passive knee spring (N·m/rad)"
+    ),
+    "robot.knee_damping": Key(
+        float, _ROBOT.knee_damping, 0.0, 10.0, description="passive knee damping (N·m·s/rad)"
+    ),
+    "robot.back_box": Key(
+        bool, _ROBOT.back_box, description="collision-only box on the back (keeps it off its back)"
+    ),
     "robot.sensor_noise": Key(
-        float, 0.05, 0.0, 1.0, description="std of Gaussian noise added to each normalised sensor"
+        float,
+        _ROBOT.sensor_noise,
+        0.0,
+        1.0,
+        description="std of Gaussian noise added to each normalised sensor",
     ),
     "output.dir": Key(str, "runs", description="folder for run folders (relative to the working directory)"),
     "output.plots": Key(bool, True, description="write figures into the run folder"),

@@ -19,7 +19,7 @@ Seeds flow from one root: `streams(seed)` spawns one numpy `SeedSequence` per na
 """
 
 import json
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -28,18 +28,26 @@ from homeo.correlation import describe, leading_angle, sign_agreement
 from homeo.errors import HomeoError
 from homeo.linear_controller import closed_loop_matrix, designed_matrix, normalise
 from sim.backends import make_unit
+from sim.experiment_file import Keys, check_interval, defaults, section
+from sim.hexapod import PhysicsParams, RobotParams
 from sim.master import REWARDS
 from sim.rollout import FEET, rollout
 
 
 @dataclass(frozen=True)
 class Config:
-    """Every number of the experiment (times in simulated seconds unless `_steps`)."""
+    """Every number of the experiment (times in simulated seconds unless `_steps`).
+
+    `seed`, `control_interval`, `robot` and `physics` are the experiment file's shared keys (the
+    environment schema's; `robot` and `physics` hold every `robot.*` / `physics.*` key, defaults
+    filled); the others are its `[experiment]` table, and `fmu_<unit>` its `[units.<unit>] fmu`."""
 
     seed: int = 0  # root seed (one SeedSequence per component)
     seeds: int = 1  # how many seeds (seed, seed + 1, …) the multi-seed figures run
     workers: int = 1  # worker processes for multi-seed figures (results do not depend on it)
-    control_every: int = 2  # physics steps (dt 0.01 s) per control step: 50 Hz
+    control_interval: float = 0.02  # h (s): 50 Hz control, a whole multiple of physics.dt
+    robot: dict = field(default_factory=lambda: defaults("robot"))  # the robot every phase runs on
+    physics: dict = field(default_factory=lambda: defaults("physics"))
     gain: float = 2.0  # closed-loop gain g: spectral radius of every H and of P/ρ(P)·g
     theta: float = 0.8  # designed P: rotation per step of each leg's (lift, swing)
     c: float = 0.5  # designed P: strength of the tripod couplings
@@ -73,6 +81,20 @@ class Config:
     gamma0: float = 0.05  # fig9: γ at the start of the ramp
     candidates: str = ""  # exploration study: comma-separated candidate keys ("" = all)
 
+    @property
+    def control_every(self):
+        """Physics steps per control step: control_interval / physics.dt."""
+        return check_interval("experiment config", self.control_interval, self.physics["dt"])
+
+    def robot_params(self, sensor_noise):
+        """The `RobotParams` of `robot`, its sensor noise that of the phase (hk_noise, vl_noise,
+        eval_noise: the phase's own setting wins over robot.sensor_noise)."""
+        return RobotParams(**{**self.robot, "sensor_noise": sensor_noise})
+
+    def physics_params(self):
+        """The `PhysicsParams` of `physics`."""
+        return PhysicsParams(**self.physics)
+
 
 def fast_config(**changes):
     """The same pipeline in seconds, for the test suite: short records, one seed."""
@@ -90,8 +112,12 @@ def fast_config(**changes):
 
 
 def make_config(fast=False, **changes):
-    """`Config` with `changes`; unknown names are a `HomeoError` naming them."""
+    """`Config` (the fast one with `fast`) with `changes`; `robot` and `physics` changes are merged
+    into the defaults; unknown names are a `HomeoError` naming them."""
     known = {f.name for f in fields(Config)}
+    for table in ("robot", "physics"):
+        if table in changes:
+            changes[table] = {**defaults(table), **changes[table]}
     unknown = sorted(set(changes) - known)
     if unknown:
         raise HomeoError(f"experiment config: unknown key {unknown[0]!r}; expected one of {sorted(known)}")
@@ -101,7 +127,9 @@ def make_config(fast=False, **changes):
         raise HomeoError(
             f"experiment config: reward {changes['reward']!r}; expected one of {', '.join(REWARDS)}"
         )
-    return fast_config(**changes) if fast else replace(Config(), **changes)
+    cfg = fast_config(**changes) if fast else replace(Config(), **changes)
+    check_interval("experiment config", cfg.control_interval, cfg.physics["dt"])  # else one line
+    return cfg
 
 
 PRINTED = dict(lag=0, reward_weighted=1, rectify=1, centre_reward=0)
@@ -163,14 +191,25 @@ def config_unit(cfg, rule, size, params, role="controller"):
     return make_unit(rule, size, size, params, cfg.backend, role=role, fmu=unit_fmu(cfg, rule, size))
 
 
-def run_unit(cfg, rule, size, params, seed, seconds, **kw):
+def run_unit(cfg, rule, size, params, seed, seconds, noise, robot=None, **kw):
     """`rollout` of `rule` (n = m = `size`) with `params`, as a unit of `cfg.backend`: its FMU
-    (default) or its numpy rule (`config_unit`); the unit is closed afterwards."""
+    (default) or its numpy rule (`config_unit`), on `cfg`'s robot (or `robot`, a dict of changes
+    to it) and physics with sensor noise `noise`; the unit is closed afterwards."""
     unit = config_unit(cfg, rule, size, params)
     try:
-        return rollout(unit, seconds, seed, control_every=cfg.control_every, **kw)
+        return rollout(unit, seconds, seed, noise=noise, **rollout_world(cfg, noise, robot), **kw)
     finally:
         unit.close()
+
+
+def rollout_world(cfg, noise, robot=None):
+    """The keywords of `sim.rollout.rollout` that `cfg` fixes: the control step, the robot (the
+    phase's sensor noise `noise`, `robot` changes on top of `cfg.robot`) and the physics."""
+    return {
+        "control_every": cfg.control_every,
+        "robot": replace(cfg.robot_params(noise), **(robot or {})),
+        "physics": cfg.physics_params(),
+    }
 
 
 def run_designed(cfg, seed, seconds, **kw):
@@ -365,60 +404,61 @@ def write_summary(out_dir, name, cfg, summary):
 # ---------------------------------------------------------------------------------------------
 
 
-def parse_settings(settings):
-    """`["eps_W=1e-5", "lag=4"]` → {"eps_W": 1e-05, "lag": 4}, typed like the `Config` fields."""
-    types = {f.name: type(getattr(Config(), f.name)) for f in fields(Config)}
-    out = {}
-    for item in settings or ():
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or key not in types:
-            raise HomeoError(f"--set {item!r}: expected KEY=VALUE with KEY one of {sorted(types)}")
-        kind = types[key]
-        try:
-            out[key] = tuple(int(v) for v in value.split(",")) if kind is tuple else kind(value)
-        except ValueError:
-            raise HomeoError(f"--set {item!r}: expected a {kind.__name__} for {key}") from None
+# The keys of an experiment file of this family (sim.experiment_file): the shared keys, the units'
+# FMUs and [experiment] = every other Config field; a flat `--set KEY=VALUE` shorthand (gain=2.5,
+# fmu_correlation=…) stands for its canonical key (experiment.gain, units.correlation.fmu).
+SHARED_FIELDS = ("seed", "control_interval", "robot", "physics")
+UNIT_NAMES = tuple(FMU_KEYS.values())
+
+
+def _field_type(f):
+    return type(getattr(Config(), f.name))
+
+
+KEYS = Keys(
+    experiment={
+        f.name: _field_type(f)
+        for f in fields(Config)
+        if f.name not in SHARED_FIELDS and not f.name.startswith("fmu_")
+    },
+    units=tuple(name.removeprefix("fmu_") for name in UNIT_NAMES),
+    aliases={name: f"units.{name.removeprefix('fmu_')}.fmu" for name in UNIT_NAMES},
+)
+
+
+def config_changes(settings):
+    """The `Config` changes (for `make_config`) of canonical settings (`sim.experiment_file`):
+    'seed' → seed, 'robot.servo' → robot['servo'], 'units.correlation.fmu' → fmu_correlation,
+    'experiment.gain' → gain."""
+    out = {k: settings[k] for k in ("seed", "control_interval") if k in settings}
+    for table in ("robot", "physics"):
+        if section(settings, table + "."):
+            out[table] = section(settings, table + ".")
+    out.update({f"fmu_{k.removesuffix('.fmu')}": v for k, v in section(settings, "units.").items()})
+    out.update(section(settings, "experiment."))
     return out
 
 
-def read_settings(path, fast):
-    """The `Config` changes an experiment file at `path` sets (TOML, the keys of `Config` — the
-    same as `--set`; a `[full]` table applies only outside fast mode). Read by the environment
-    files' reader (`sim.config.read_toml`); a bad key or value is one line naming the file and the
-    key; relative `fmu_*` paths are taken from the file's folder."""
-    from sim.config import read_toml
+def experiment_file(cfg, units):
+    """`cfg` as an experiment file's tables (written as the result folder's config.toml, which
+    `--config` reads back): the shared keys, `[units.<unit>] fmu` for every FMU of the (rule, size)
+    `units` run (homeo's own or the one `cfg` names; none for the numpy backend) and `[experiment]`."""
+    from sim.backends import fmu_path
 
-    path = Path(path)
-    raw = read_toml(path, "experiment file")
-    full = raw.pop("full", {})
-    if not isinstance(full, dict):
-        raise HomeoError(f"{path}: full: expected a table of settings for full mode, got {full!r}")
-    out = {}
-    for table, prefix in ((raw, ""), ({} if fast else full, "full.")):
-        for key, value in table.items():
-            out[key] = _setting(path, prefix + key, key, value)
+    d = asdict(cfg)
+    out = {k: d.pop(k) for k in SHARED_FIELDS}
+    for name in UNIT_NAMES:
+        d.pop(name)
+    d.pop("workers")  # how it ran, not what: --workers
+    if cfg.backend == "fmu":
+        out["units"] = {
+            FMU_KEYS[(rule, size)].removeprefix("fmu_"): {
+                "fmu": unit_fmu(cfg, rule, size) or str(fmu_path(rule, size, size))
+            }
+            for rule, size in units
+        }
+    out["experiment"] = d
     return out
-
-
-def _setting(path, full_key, key, value):
-    """One setting of an experiment file, typed like its `Config` field."""
-    types = {f.name: type(getattr(Config(), f.name)) for f in fields(Config)}
-    if key not in types:
-        raise HomeoError(f"{path}: unknown key {full_key!r}; expected one of {', '.join(sorted(types))}")
-    kind = types[key]
-    if kind is tuple and isinstance(value, list) and all(isinstance(v, int) for v in value):
-        return tuple(value)
-    if kind is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if type(value) is not kind:
-        raise HomeoError(f"{path}: {full_key}: expected a {kind.__name__}, got {value!r}")
-    if key.startswith("fmu_") and value:
-        fmu = (path.parent / value).resolve()
-        if not fmu.is_file():
-            raise HomeoError(f"{path}: {full_key}: file not found: {fmu}")
-        return str(fmu)
-    return value
 
 
 def describe_condition(label, d):

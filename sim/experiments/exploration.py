@@ -41,10 +41,10 @@ from sim.experiments.correlation import (
     learn,
     matrix_report,
     measure,
+    rollout_world,
     streams,
     variant,
 )
-from sim.hexapod import RobotParams
 from sim.master import _Q
 from sim.metrics import dominant_frequency, leg_cycle_sense, pc1_share, tripod_index
 from sim.rollout import rollout
@@ -54,7 +54,7 @@ from sim.sweep import map_tasks
 @dataclass(frozen=True)
 class Candidate:
     """One exploration: `rule` ('homeokinetic' or 'dep') with `params`, sensor noise `noise`
-    (None: the config's hk_noise), on the robot `RobotParams(**robot)`."""
+    (None: the config's hk_noise), on the config's robot with the changes `robot`."""
 
     key: str
     label: str
@@ -100,8 +100,8 @@ def selected(cfg):
 
 
 def explore(cfg, cand, seed):
-    """The candidate's exploration for `explore_seconds` (heading reward, the master's rows kept)."""
-    robot = RobotParams(**cand.robot)
+    """The candidate's exploration for `explore_seconds` (heading reward, the master's rows kept),
+    on the config's robot with the candidate's changes and the config's physics."""
     if cand.rule == "homeokinetic":
         unit = config_unit(cfg, "homeokinetic", 12, {"eps_C": cfg.hk_eps_C, **cand.params})
     else:
@@ -112,28 +112,27 @@ def explore(cfg, cand, seed):
             unit,
             cfg.explore_seconds,
             seed,
-            control_every=cfg.control_every,
             noise=noise,
             reward="heading",
-            robot=robot,
             keep_rows=True,
+            **rollout_world(cfg, noise, cand.robot),
         )
     finally:
         unit.close()
 
 
 def closed_loop(cfg, H, robot, seed):
-    """y = tanh(Hx) on `robot` for `eval_seconds` from rest, heading reward: the record."""
+    """y = tanh(Hx) for `eval_seconds` from rest, heading reward, on the config's robot with the
+    changes `robot` (a dict): the record."""
     unit = config_unit(cfg, "linear_controller", 12, {"H": H})
     try:
         return rollout(
             unit,
             cfg.eval_seconds,
             seed,
-            control_every=cfg.control_every,
             noise=cfg.eval_noise,
             reward="heading",
-            robot=robot,
+            **rollout_world(cfg, cfg.eval_noise, robot),
         )
     finally:
         unit.close()
@@ -191,18 +190,19 @@ def one_task(task):
     cfg, key = task
     cand = BY_KEY[key]
     st = streams(cfg.seed)
-    robot = RobotParams(**cand.robot)
+    robot = cand.robot
     rec = explore(cfg, cand, st["homeokinetic"])
     out = {"exploration": coordination_report(rec, np.random.default_rng(st["spare"]))}
     P = designed(cfg)
     design = walk_report(cfg, closed_loop(cfg, P, robot, st["eval_variant"]))
     out["designed"] = design
-    # The yardstick: P's heading speed on this robot, or on the default robot when that is faster
-    # (a robot on which P hardly walks would make any learned gait look fast).
+    # The yardstick: P's heading speed on this robot, or on the config's robot (the default
+    # robot unless the file changes it) when that is faster (a robot on which P hardly walks would
+    # make any learned gait look fast).
     stiff = (
         design
-        if robot == RobotParams()
-        else walk_report(cfg, closed_loop(cfg, P, RobotParams(), st["eval_variant"]))
+        if {**cfg.robot, **robot} == cfg.robot
+        else walk_report(cfg, closed_loop(cfg, P, {}, st["eval_variant"]))
     )
     out["designed_default_robot"] = stiff
     reference = max(design["heading_speed"], stiff["heading_speed"])

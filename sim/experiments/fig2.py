@@ -32,7 +32,7 @@ from sim.experiments.low_dim import (
     learner,
     reward_function,
 )
-from sim.hexapod import Hexapod, PhysicsParams, RobotParams
+from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
 from sim.wiring import wiring_matrices
 
@@ -85,7 +85,7 @@ def fig2(config=None):
     ]
     net, mode = actor_net(task), actor_critic_params(task)["propagate_mode"]
     try:
-        with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:
+        with Hexapod(task.robot_params(), task.physics_params()) as hexapod:
             master = Master(hexapod, units, h, noise, np.random.default_rng(noise_ss))
             rows = master.run(steps)
         C = driver.read_local("C")

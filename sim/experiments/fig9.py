@@ -21,11 +21,11 @@ from sim.experiments.correlation import (
     describe_condition,
     designed,
     matrix_report,
+    rollout_world,
     speed_ci,
     streams,
     tripod_phase,
 )
-from sim.hexapod import PhysicsParams
 from sim.rollout import rollout
 
 
@@ -47,7 +47,7 @@ def blend_run(cfg, continue_learning):
     before each step; the learner unit observes each (x_k, y_k, r_k) once r_k is known."""
     P = designed(cfg)
     E = cfg.blend_end_steps
-    h = cfg.control_every * PhysicsParams().dt
+    h = cfg.control_every * cfg.physics["dt"]
     ctrl = config_unit(cfg, "linear_controller", 12, {"P": P, "gamma": 0.0})
     learner = config_unit(
         cfg, "correlation", 12, {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **PRINTED}, role="observer"
@@ -74,7 +74,7 @@ def blend_run(cfg, continue_learning):
             (E + cfg.blend_after_steps) * h,
             streams(cfg.seed)["blend"],
             noise=cfg.eval_noise,
-            control_every=cfg.control_every,
+            **rollout_world(cfg, cfg.eval_noise),
             hooks=[hook],
             observers=[observe],
             reward=cfg.reward,

@@ -20,7 +20,8 @@ per-step |v| also pays for shuffling in place.
 """
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -29,8 +30,10 @@ from homeo.actor_critic import ActorCritic, NGnet
 from homeo.errors import HomeoError
 from homeo.fmu.access import find_port
 from homeo.fmu.build import DIST
+from homeo.homeokinetic import PARAMS as HK_PARAMS
 from homeo.homeokinetic import Homeokinetic
 from homeo.params import resolve_params
+from sim.experiment_file import check_interval, defaults
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
 from sim.units import FmuUnit, NumpyUnit
@@ -77,6 +80,11 @@ class LowDimConfig:
     reference); `learner` likewise for the actor-critic: 'fmu' (the ActorCritic2 unit) or 'numpy'
     (homeo.actor_critic).
 
+    `robot` and `physics` (every `robot.*` / `physics.*` key of the environment schema, defaults
+    filled) are the hexapod the runs build; its sensor noise is always `joint_noise` (the task's
+    own setting wins over robot.sensor_noise). `homeokinetic_fmu`, `actor_critic_fmu` ("" = homeo's
+    units of fmus/dist) are the experiment file's `[units.<unit>] fmu`.
+
     `reset_up`: when the trunk's up axis has a world z component below this at the end of a window
     (0.5: tilted more than 60°, on its side or back), the robot is put back to its settled rest
     posture at the origin (a PyBullet snapshot taken after settling) and the run continues — the
@@ -95,12 +103,24 @@ class LowDimConfig:
     learner: str = "fmu"
     reset_up: float = 0.5
     root_seed: int = 0
+    robot: dict = field(default_factory=lambda: defaults("robot"))
+    physics: dict = field(default_factory=lambda: defaults("physics"))
+    homeokinetic_fmu: str = ""  # another FMU with the port convention for the driver ("" = homeo's)
+    actor_critic_fmu: str = ""  # … for the actor-critic (its ports and parameters as ActorCritic2's)
 
     @property
     def joint_noise(self):
         """The sensor-noise std the master adds to each of the 12 joints: virtual_noise·√6 (the
         sign-corrected mean over six legs brings it back to virtual_noise)."""
         return self.virtual_noise * math.sqrt(6.0)
+
+    def robot_params(self):
+        """The hexapod's `RobotParams`: `robot`, its sensor noise `joint_noise`."""
+        return RobotParams(**{**self.robot, "sensor_noise": self.joint_noise})
+
+    def physics_params(self):
+        """The hexapod's `PhysicsParams`."""
+        return PhysicsParams(**self.physics)
 
     def check(self):
         """Refuse inconsistent settings with one line naming the key."""
@@ -118,6 +138,7 @@ class LowDimConfig:
             raise HomeoError(
                 f"pretrain: expected 0 ≤ pretrain < duration ({self.duration}), got {self.pretrain}"
             )
+        check_interval("low-dimensional task", self.control_interval, self.physics["dt"])
         steps = self.window / self.control_interval
         if abs(steps - round(steps)) > 1e-9:
             raise HomeoError(
@@ -138,8 +159,8 @@ class ActorCriticFmu(FmuUnit):
     observers; `switch()` sets the tunable parameter phase to 1 (the unit propagates and starts RL).
     """
 
-    def __init__(self, params, reward, role, name="actor_critic"):
-        super().__init__(name, ACTOR_CRITIC2_FMU, parameters=params, role="controller")
+    def __init__(self, params, reward, role, name="actor_critic", path=ACTOR_CRITIC2_FMU):
+        super().__init__(name, path, parameters=params, role="controller")
         self.role, self.reward = role, reward
         self.teacher = self.port(*find_port(self.md, "y_teacher", "input"))
 
@@ -197,8 +218,8 @@ def homeokinetic_driver(config, seed):
     params = {**HOMEOKINETIC, **config.homeokinetic, "seed": seed % 2**31}
     if config.driver == "numpy":
         return NumpyUnit(Homeokinetic(2, 2, **params), "homeokinetic")
-    path = HOMEOKINETIC2_FMU
-    if not path.is_file():
+    path = config.homeokinetic_fmu or HOMEOKINETIC2_FMU
+    if not Path(path).is_file():
         raise HomeoError(
             f"{path}: the Homeokinetic2 unit is not built; run `homeo fmu build` (or use driver 'numpy')"
         )
@@ -209,8 +230,9 @@ def learner(config, seed, phase, reward, role, name="actor_critic"):
     """The actor-critic for a run: a numpy ActorCritic (wrapped later) or the ActorCritic2 unit."""
     if config.learner == "numpy":
         return _actor_critic(config, seed, phase=phase)
-    if not ACTOR_CRITIC2_FMU.is_file():
-        raise HomeoError(f"{ACTOR_CRITIC2_FMU}: the ActorCritic2 unit is not built; run `homeo fmu build`")
+    path = config.actor_critic_fmu or ACTOR_CRITIC2_FMU
+    if not Path(path).is_file():
+        raise HomeoError(f"{path}: the ActorCritic2 unit is not built; run `homeo fmu build`")
     params = {
         **ACTOR_CRITIC,
         **config.actor_critic,
@@ -222,7 +244,7 @@ def learner(config, seed, phase, reward, role, name="actor_critic"):
         raise HomeoError(
             f"actor_critic.grid: the ActorCritic2 unit is built for a 7 × 7 grid, got {config.actor_critic['grid']}"
         )
-    return ActorCriticFmu(params, reward, role, name)
+    return ActorCriticFmu(params, reward, role, name, path)
 
 
 def as_unit(config, ac, reward, role, name="actor_critic"):
@@ -312,11 +334,10 @@ def run_condition(config, seed, condition):
     rng = np.random.default_rng(noise_ss)
     reward = reward_function(config.reward)
     rows = np.zeros((window_steps, len(COLUMNS)))
-    physics = PhysicsParams()
     out = []
     noise = config.joint_noise
     resets = []
-    with Hexapod(RobotParams(sensor_noise=noise), physics) as hexapod:
+    with Hexapod(config.robot_params(), config.physics_params()) as hexapod:
         snapshot = hexapod.client.saveState()
 
         def reset(t):
@@ -425,3 +446,90 @@ def run_task(task):
 def config_dict(config):
     """A LowDimConfig as a plain dict (for sweeps and summary.json)."""
     return asdict(config)
+
+
+# ---------------------------------------------------------------------------------------------
+# Experiment files (sim.experiment_file): the task's keys
+# ---------------------------------------------------------------------------------------------
+
+# LowDimConfig fields an experiment file holds elsewhere than in [experiment]: the shared keys and
+# the units' tables.
+UNIT_FIELDS = {
+    "homeokinetic_fmu": "units.homeokinetic.fmu",
+    "actor_critic_fmu": "units.actor_critic.fmu",
+    "homeokinetic": "units.homeokinetic.parameters.",
+    "actor_critic": "units.actor_critic.parameters.",
+}
+NOT_EXPERIMENT = ("control_interval", "robot", "physics", *UNIT_FIELDS)
+
+
+def task_keys():
+    """The [experiment] keys of the task: every LowDimConfig field but the shared and unit ones."""
+    return {f.name: type(f.default) for f in fields(LowDimConfig) if f.name not in NOT_EXPERIMENT}
+
+
+def parameter_check(specs, owner):
+    """A `sim.experiment_file.Keys` parameter check for the unit whose parameters are `specs`:
+    the name known, the value a number (an integer where the parameter is) in range."""
+
+    def check(where, key, name, value):
+        by_name = {p.name: p for p in specs}
+        if name not in by_name:
+            raise HomeoError(f"{where}: unknown key {key!r}; expected a parameter of {', '.join(by_name)}")
+        p = by_name[name]
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or (p.integer and value != int(value))
+        ):
+            kind = "an integer" if p.integer else "a number"
+            raise HomeoError(f"{where}: {key}: expected {kind}, got {value!r}")
+        value = int(value) if p.integer else float(value)
+        resolve_params(specs, {name: value}, f"{where}: {owner}")  # the range check, one line
+        return value
+
+    return check
+
+
+PARAMETERS = {
+    "homeokinetic": parameter_check(HK_PARAMS, "Homeokinetic"),
+    "actor_critic": parameter_check(AC_PARAMS, "ActorCritic"),
+}
+
+
+def with_task_settings(task, settings):
+    """`task` with the canonical settings (`sim.experiment_file`) that concern it: control_interval,
+    robot.*, physics.* (merged into the task's), the units' FMUs and parameters (merged into the
+    task's parameter dicts) and the `[experiment]` keys that are task fields."""
+    from sim.experiment_file import section
+
+    changes = {k: settings[k] for k in ("control_interval",) if k in settings}
+    for table in ("robot", "physics", "homeokinetic", "actor_critic"):
+        prefix = UNIT_FIELDS.get(table, table + ".")
+        if section(settings, prefix):
+            changes[table] = {**getattr(task, table), **section(settings, prefix)}
+    for name in ("homeokinetic_fmu", "actor_critic_fmu"):
+        if UNIT_FIELDS[name] in settings:
+            changes[name] = settings[UNIT_FIELDS[name]]
+    keys = task_keys()
+    changes.update({k: v for k, v in section(settings, "experiment.").items() if k in keys})
+    return replace(task, **changes)
+
+
+def task_tables(task):
+    """The task's parts of an experiment file: (shared keys, [units] tables, [experiment] keys) —
+    the units' parameters as the task sets them over the defaults (HOMEOKINETIC, ACTOR_CRITIC)."""
+    d = asdict(task)
+    shared = {
+        "control_interval": d.pop("control_interval"),
+        "physics": d.pop("physics"),
+        "robot": d.pop("robot"),
+    }
+    units = {}
+    for unit, backend in (("homeokinetic", task.driver), ("actor_critic", task.learner)):
+        fmu = d.pop(f"{unit}_fmu")
+        table = {"parameters": d.pop(unit)}
+        if backend == "fmu":
+            table["fmu"] = fmu or str(HOMEOKINETIC2_FMU if unit == "homeokinetic" else ACTOR_CRITIC2_FMU)
+        units[unit] = table
+    return shared, units, d

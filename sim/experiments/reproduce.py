@@ -49,95 +49,118 @@ def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None
     write_experiment_meta(folder, seed, used, experiment=name, backends=backends)
 
 
-def task_settings(settings):
-    """`--set` strings for fig2, fig3: `backend=fmu|numpy` (the driver and the learner), `driver=`,
-    `learner=`, the task's other numbers (`LowDimConfig` fields), typed like the fields, and
-    `actor_critic.NAME` for one of the actor-critic's parameters."""
-    from sim.experiments.low_dim import LowDimConfig
+# ---------------------------------------------------------------------------------------------
+# Settings: the experiment's file, the user's file, --seed/--seeds, --set (sim.experiment_file)
+# ---------------------------------------------------------------------------------------------
 
-    types = {
-        f.name: type(f.default)
-        for f in dataclasses.fields(LowDimConfig)
-        if type(f.default) in (str, int, float)
-    }
+
+def canonical_settings(exp, keys, fast, config=None, seeds=None, settings=(), seed=None):
+    """The canonical settings of a run of `exp`, later ones winning: the experiment's own file
+    (`exp.settings_file`), the user's experiment file `config`, `seed`, `seeds`, then the `--set`
+    strings `settings` (canonical keys or the family's shorthands)."""
+    from sim.experiment_file import read_file, read_sets
+
     out = {}
-    for item in settings or ():
-        key, sep, value = (s.strip() for s in item.partition("="))
-        if sep and key.startswith("actor_critic."):
-            out.setdefault("actor_critic", {}).update(actor_critic_setting(item, key, value))
-            continue
-        if not sep or key not in (*types, "backend"):
-            raise HomeoError(
-                f"--set {item!r}: expected KEY=VALUE with KEY one of {', '.join(['backend', *types])}"
-            )
-        if key == "backend":
-            out.update(driver=value, learner=value)
-            continue
-        try:
-            out[key] = types[key](value)
-        except ValueError:
-            raise HomeoError(f"--set {item!r}: expected a {types[key].__name__} for {key}") from None
+    for path in (exp.settings_file, config):
+        if path is not None:
+            out.update(read_file(path, keys, fast))
+    out.update({k: v for k, v in (("seed", seed), ("experiment.seeds", seeds)) if v is not None})
+    out.update(read_sets(settings, keys))
     return out
 
 
-def with_settings(task, settings):
-    """The task `task` (a `LowDimConfig`) with the `--set` strings applied (`task_settings`); an
-    `actor_critic.NAME` setting changes that parameter and keeps the task's others."""
-    changes = task_settings(settings)
-    if "actor_critic" in changes:
-        changes["actor_critic"] = {**task.actor_critic, **changes["actor_critic"]}
-    return dataclasses.replace(task, **changes)
+# The low-dimensional experiments: [experiment] holds the task's keys (LowDimConfig's) and the
+# figure's own; `seed` is Fig. 2's run seed and the root seed of Fig. 3 and of the study.
+LOW_DIM_FIGURE_KEYS = {
+    "fig2": {"grid": int, "trail": float},
+    "fig3": {"seeds": int, "final": float, "smooth": float, "threshold_frac": float},
+    "pretraining": {"seeds": int, "candidates": tuple, "span": float},
+}
 
 
-def actor_critic_setting(item, key, value):
-    """`actor_critic.NAME=VALUE`: one ActorCritic parameter (`homeo.actor_critic.PARAMS`), typed
-    and range-checked like the rule's own parameters, e.g. `actor_critic.propagate_mode=1`."""
-    from homeo.actor_critic import PARAMS
-    from homeo.params import resolve_params
+def low_dim_keys(name):
+    """The experiment-file keys of low-dimensional experiment `name` (`sim.experiment_file.Keys`)."""
+    from sim.experiment_file import Keys
+    from sim.experiments.low_dim import PARAMETERS, task_keys
 
-    name = key.removeprefix("actor_critic.")
-    params = {p.name: p for p in PARAMS}
-    if name not in params:
-        raise HomeoError(f"--set {item!r}: expected actor_critic.NAME with NAME one of {', '.join(params)}")
-    try:
-        number = int(value) if params[name].integer else float(value)
-    except ValueError:
-        kind = "an integer" if params[name].integer else "a number"
-        raise HomeoError(f"--set {item!r}: expected {kind} for {key}") from None
-    resolve_params(PARAMS, {name: number}, f"--set {item!r}")  # the range check, one line
-    return {name: number}
+    experiment = {**task_keys(), **LOW_DIM_FIGURE_KEYS[name]}
+    aliases = {"backend": ("experiment.driver", "experiment.learner")}
+    if name != "fig2":
+        experiment.pop("root_seed")
+        aliases["root_seed"] = "seed"
+    return Keys(experiment, ("homeokinetic", "actor_critic"), PARAMETERS, aliases)
+
+
+def low_dim_config(name, fast, settings):
+    """The figure config of low-dimensional experiment `name` (Fig2Config, Fig3Config or
+    PretrainingConfig: the fast or the full one) with the canonical `settings` applied."""
+    from sim.experiment_file import section
+    from sim.experiments.low_dim import with_task_settings
+
+    if name == "fig2":
+        from sim.experiments.fig2 import Fig2Config as Figure
+    elif name == "fig3":
+        from sim.experiments.fig3 import Fig3Config as Figure
+    else:
+        from sim.experiments.pretraining import PretrainingConfig as Figure
+    config = Figure.fast() if fast else Figure()
+    own = {k: v for k, v in section(settings, "experiment.").items() if k in LOW_DIM_FIGURE_KEYS[name]}
+    if "seed" in settings:
+        own["seed" if name == "fig2" else "root_seed"] = settings["seed"]
+    root = own.pop("root_seed", None)
+    task = with_task_settings(config.figure.task if name == "pretraining" else config.task, settings)
+    if root is not None:
+        task = dataclasses.replace(task, root_seed=root)
+    if name == "pretraining":
+        return dataclasses.replace(config, figure=dataclasses.replace(config.figure, task=task), **own)
+    return dataclasses.replace(config, task=task, **own)
+
+
+def low_dim_file(name, config):
+    """The resolved experiment file (tables for config.toml) of low-dimensional `config`: what
+    `--config` reads back to run the same experiment."""
+    from sim.experiments.low_dim import task_tables
+
+    task = config.figure.task if name == "pretraining" else config.task
+    shared, units, experiment = task_tables(task)
+    root = experiment.pop("root_seed")
+    seed = config.seed if name == "fig2" else root
+    if name == "fig2":
+        experiment["root_seed"] = root
+    for key in LOW_DIM_FIGURE_KEYS[name]:
+        experiment[key] = getattr(config, key)
+    return {"seed": seed, **shared, "units": units, "experiment": experiment}
 
 
 def write_low_dim_meta(folder, name, config, task, seed):
-    """config.toml and meta.json of a low-dimensional experiment whose task is `task` (its driver
-    and learner backends name the units used)."""
+    """config.toml (the resolved experiment file) and meta.json of a low-dimensional experiment
+    whose task is `task` (its driver and learner backends name the units used)."""
     backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
-    write_config_and_meta(folder, name, config, seed, experiment(name).units, backends)
+    fmus = {("homeokinetic", 2): task.homeokinetic_fmu, ("actor_critic", 2): task.actor_critic_fmu}
+    write_config_and_meta(
+        folder, name, low_dim_file(name, config), seed, experiment(name).units, backends, fmus
+    )
 
 
-def reproduce_fig2(out="runs", fast=False, seed=0, settings=()):
-    from sim.experiments.fig2 import Fig2Config, describe, fig2, write_fig2
+def reproduce_fig2(out="runs", fast=False, settings=None):
+    from sim.experiments.fig2 import describe, fig2, write_fig2
 
-    config = Fig2Config.fast(seed=seed) if (fast or fast_env()) else Fig2Config(seed=seed)
-    config = dataclasses.replace(config, task=with_settings(config.task, settings))
+    config = low_dim_config("fig2", fast, settings)
     start = time.perf_counter()
     result = fig2(config)
     folder = _folder(out, "fig2")
     summary, path = write_fig2(result, folder)
-    write_low_dim_meta(folder, "fig2", config, config.task, seed)
+    write_low_dim_meta(folder, "fig2", config, config.task, config.seed)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
-def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=()):
-    from sim.experiments.fig3 import Fig3Config, describe, fig3, write_fig3
+def reproduce_fig3(out="runs", fast=False, settings=None, workers=2, scheduler=None):
+    from sim.experiments.fig3 import describe, fig3, write_fig3
 
-    kw = {"workers": workers, "scheduler": scheduler}
-    if seeds is not None:
-        if seeds < 2:
-            raise HomeoError(f"--seeds: expected at least 2 seeds per condition, got {seeds}")
-        kw["seeds"] = seeds
-    config = Fig3Config.fast(**kw) if (fast or fast_env()) else Fig3Config(**kw)
-    config = dataclasses.replace(config, task=with_settings(config.task, settings))
+    config = low_dim_config("fig3", fast, settings)
+    if config.seeds < 2:
+        raise HomeoError(f"--seeds: expected at least 2 seeds per condition, got {config.seeds}")
+    config = dataclasses.replace(config, workers=workers, scheduler=scheduler)
     start = time.perf_counter()
     result = fig3(config)
     folder = _folder(out, "fig3")
@@ -146,22 +169,13 @@ def reproduce_fig3(out="runs", fast=False, seeds=None, workers=2, scheduler=None
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
 
 
-def reproduce_pretraining(out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=()):
+def reproduce_pretraining(out="runs", fast=False, settings=None, workers=2, scheduler=None):
     """The pre-training study (sim.experiments.pretraining): R once, H per candidate, one table."""
-    from sim.experiments.pretraining import PretrainingConfig, describe, run, summarise_study
+    from sim.experiments.pretraining import describe, run, summarise_study
 
     if scheduler:
         raise HomeoError(f"--scheduler {scheduler}: the pre-training study runs on local workers only")
-    kw = {"workers": workers}
-    if seeds is not None:
-        kw["seeds"] = seeds
-    chosen = [item for item in settings or () if item.partition("=")[0].strip() == "candidates"]
-    settings = [item for item in settings or () if item not in chosen]
-    if chosen:  # --set candidates=a,b,...: the candidates to run (sim.experiments.pretraining.CANDIDATES)
-        kw["candidates"] = tuple(c.strip() for c in chosen[-1].partition("=")[2].split(",") if c.strip())
-    config = PretrainingConfig.fast(**kw) if (fast or fast_env()) else PretrainingConfig(**kw)
-    figure = dataclasses.replace(config.figure, task=with_settings(config.figure.task, settings))
-    config = dataclasses.replace(config, figure=figure).check()
+    config = dataclasses.replace(low_dim_config("pretraining", fast, settings), workers=workers).check()
     start = time.perf_counter()
     config, runs = run(config)
     folder = _folder(out, "pretraining")
@@ -175,29 +189,25 @@ LOW_DIM = {"fig2": reproduce_fig2, "fig3": reproduce_fig3, "pretraining": reprod
 
 
 def experiment_settings(exp, fast, config=None, seed=None, seeds=None, workers=1, settings=()):
-    """The `Config` changes of a run of `exp`, later ones winning: `workers`, the experiment's own
-    file (`exp.settings_file`), the user's experiment file `config`, `seed`, `seeds`, then the
-    `--set` strings `settings`."""
-    from sim.experiments.correlation import parse_settings, read_settings
+    """The `Config` changes (`sim.experiments.correlation.make_config`) of a run of correlation
+    experiment `exp`: `workers`, then the canonical settings of `canonical_settings`."""
+    from sim.experiments.correlation import KEYS, config_changes
 
     if seeds is not None and seeds < 1:
         raise HomeoError(f"--seeds: expected at least 1, got {seeds}")
-    changes = {"workers": workers}
-    for path in (exp.settings_file, config):
-        if path is not None:
-            changes.update(read_settings(path, fast))
-    changes.update({k: v for k, v in (("seed", seed), ("seeds", seeds)) if v is not None})
-    return {**changes, **parse_settings(settings)}
+    found = canonical_settings(exp, KEYS, fast, config, seeds, settings, seed)
+    return {"workers": workers, **config_changes(found)}
 
 
 def reproduce_correlation(
     name, out="runs", fast=False, seed=None, seeds=None, workers=1, settings=(), config=None
 ):
     """Run figure `name` (fig4 … fig9, direction), write `<out>/<name>/<stamp>/` with the figure,
-    config.toml, meta.json and summary.json; return (folder, summary dict, figure path).
-    The settings come from the experiment's file, the user's experiment file `config`, `seed`,
-    `seeds` and `settings` ("key=value" strings), in that order (`experiment_settings`)."""
-    from sim.experiments.correlation import make_config, unit_fmu, write_summary
+    config.toml (the resolved experiment file), meta.json and summary.json; return (folder, summary
+    dict, figure path). The settings come from the experiment's file, the user's experiment file
+    `config`, `seed`, `seeds` and `settings` ("key=value" strings), in that order
+    (`experiment_settings`)."""
+    from sim.experiments.correlation import experiment_file, make_config, unit_fmu, write_summary
 
     exp = experiment(name)
     fast = fast or fast_env()
@@ -209,19 +219,25 @@ def reproduce_correlation(
     write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
     backends = {rule: cfg.backend for rule, _ in exp.units}
     fmus = {(rule, size): unit_fmu(cfg, rule, size) for rule, size in exp.units}
-    write_config_and_meta(folder, name, cfg, cfg.seed, exp.units, backends, fmus)
+    write_config_and_meta(folder, name, experiment_file(cfg, exp.units), cfg.seed, exp.units, backends, fmus)
     return folder, result["summary"], path
 
 
 def reproduce(name, out="runs", fast=False, seeds=None, workers=2, scheduler=None, settings=(), config=None):
-    """`homeo reproduce NAME`: run the registered experiment, write its folder; the text to print."""
+    """`homeo reproduce NAME`: run the registered experiment, write its folder; the text to print.
+    Every experiment reads its own file, then `config` (an experiment file), `seeds`, then the
+    `--set` strings `settings` (`canonical_settings`)."""
     exp = experiment(name)
-    if exp.family == "low_dim" and config is not None:
-        raise HomeoError(f"--config {config}: {name} takes no experiment file (fig4 … fig9 and direction do)")
     if exp.family == "low_dim":
-        kw = {"out": out, "fast": fast, "settings": settings}
+        fast = fast or fast_env()
+        if seeds is not None and seeds < 2:
+            raise HomeoError(f"--seeds: expected at least 2 seeds per condition, got {seeds}")
+        found = canonical_settings(
+            exp, low_dim_keys(name), fast, config, seeds if name != "fig2" else None, settings
+        )
+        kw = {"out": out, "fast": fast, "settings": found}
         if name in ("fig3", "pretraining"):
-            kw.update(seeds=seeds, workers=workers, scheduler=scheduler)
+            kw.update(workers=workers, scheduler=scheduler)
         return LOW_DIM[name](**kw)
     folder, summary, path = reproduce_correlation(
         name, out=out, fast=fast, seeds=seeds, workers=workers, settings=settings, config=config

@@ -12,8 +12,8 @@ hexapod.gif (the closed-loop walk), summary.json, and as every result folder con
 and meta.json (versions, the sha256 of every FMU it ran).
 """
 
+import dataclasses
 import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +21,10 @@ import numpy as np
 from homeo.fast import fast as fast_env
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
+    KEYS,
     _jsonable,
+    config_changes,
+    experiment_file,
     learn_variant,
     make_config,
     matrix_report,
@@ -29,21 +32,44 @@ from sim.experiments.correlation import (
     run_unit,
     run_virtual_leg,
     streams,
+    unit_fmu,
     walk_verdict,
 )
 from sim.experiments.reproduce import write_config_and_meta
 
 # the units the story runs (sim.backends), recorded in meta.json
 UNITS = (("homeokinetic", 2), ("correlation", 12), ("linear_controller", 12))
+# The story's experiment file and its keys: correlation.Config's, and walk_seconds
+STORY_FILE = Path(__file__).with_name("story.toml")
+STORY_KEYS = dataclasses.replace(KEYS, experiment={**KEYS.experiment, "walk_seconds": float})
 
 
-def story(out, seed=0, fast=False, walk_seconds=30.0):
-    """Run the three steps for `seed`; write the folder `out`; return the summary dict.
+def story_config(fast, seed=None, config=None, settings=()):
+    """(`Config`, walk seconds) of the story: story.toml, the experiment file `config`, `seed`,
+    then the `--set` strings `settings` (sim.experiment_file)."""
+    from sim.experiment_file import read_file, read_sets
+
+    found = {}
+    for path in (STORY_FILE, config):
+        if path is not None:
+            found.update(read_file(path, STORY_KEYS, fast))
+    if seed is not None:
+        found["seed"] = seed
+    found.update(read_sets(settings, STORY_KEYS))
+    walk = found.pop("experiment.walk_seconds", 30.0)
+    return make_config(fast, **config_changes(found)), walk
+
+
+def story(out, seed=0, fast=False, walk_seconds=None, config=None, settings=()):
+    """Run the three steps for `seed`; write the folder `out`; return the summary dict. The
+    settings are story.toml's, then those of the experiment file `config`, `seed`, `walk_seconds`
+    and the `--set` strings `settings` (`story_config`).
 
     `fast` (or HOMEO_FAST=1) runs the short version of the same code (seconds, for the tests)."""
     from sim.animation import frames_from_rows, gif_bytes
 
-    cfg = make_config(fast or fast_env(), seed=seed)
+    cfg, walk = story_config(fast or fast_env(), seed, config, settings)
+    seed, walk_seconds = cfg.seed, walk if walk_seconds is None else walk_seconds
     st = streams(seed)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
@@ -74,8 +100,12 @@ def story(out, seed=0, fast=False, walk_seconds=30.0):
     (folder / "hexapod.gif").write_bytes(gif_bytes(frames, walk_seconds / len(frames)))
     _plot(explore, walk, W_bar, summary, folder / "story.png")
     (folder / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    resolved = {**asdict(cfg), "walk_seconds": walk_seconds}
-    write_config_and_meta(folder, "story", resolved, seed, UNITS, {rule: cfg.backend for rule, _ in UNITS})
+    resolved = experiment_file(cfg, UNITS)
+    resolved["experiment"]["walk_seconds"] = walk_seconds
+    fmus = {(rule, size): unit_fmu(cfg, rule, size) for rule, size in UNITS}
+    write_config_and_meta(
+        folder, "story", resolved, seed, UNITS, {rule: cfg.backend for rule, _ in UNITS}, fmus
+    )
     return summary
 
 
