@@ -12,7 +12,6 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
-from homeo.fmu.access import fmi2_callbacks, fmi3_logger
 
 # A learned variable larger than this in magnitude counts as diverged (homeokinetic C, A stay O(1)).
 DIVERGENCE_BOUND = 1e6
@@ -29,36 +28,16 @@ class UnitFault(HomeoError):
 
 
 class UnitLog:
-    """Keeps a unit's last log messages (status, category, text) from its FMI logger callback.
-
-    `fmi2_callbacks()` gives FMPy's callback structure (with FMPy's native proxy that formats the
-    variadic FMI 2 arguments), `fmi3_logger()` the FMI 3 log function; both must stay referenced
-    while the instance lives (this object holds them).
-    """
+    """Keeps a unit's last log messages (status, category, text): `record` is the `log` of its
+    `homeo.fmu.instance.Instance`, which hands it the decoded messages of the FMI logger."""
 
     STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
     def __init__(self, keep=20):
         self.messages = collections.deque(maxlen=keep)
-        self._keep_alive = []
 
-    def _record(self, status, category, message):
-        def text(s):
-            return s.decode("utf-8", "replace") if isinstance(s, bytes) else str(s or "")
-
-        self.messages.append((int(status), text(category), text(message)))
-
-    def fmi2_callbacks(self):
-        """FMI 2.0 callbacks recording into this log (`homeo.fmu.access.fmi2_callbacks`)."""
-        cb = fmi2_callbacks(self._record)
-        self._keep_alive.append(cb)
-        return cb
-
-    def fmi3_logger(self):
-        """The FMI 3.0 log function recording into this log (`homeo.fmu.access.fmi3_logger`)."""
-        logger = fmi3_logger(self._record)
-        self._keep_alive.append(logger)
-        return logger
+    def record(self, status, category, text):
+        self.messages.append((int(status), category, text))
 
     def last_error(self):
         """The most recent message with status warning or worse, as 'status: text', or ''."""
@@ -149,21 +128,15 @@ class LearnedCheck:
         self.refs = [vr for _, vr, _, _ in self.variables]
         self.count = sum(n for _, _, n, _ in self.variables)
         # one raw get call into a buffer prepared once (FMPy's getReal builds lists every call)
-        self._port = unit.port(self.refs, self.count) if self.variables and hasattr(unit, "port") else None
+        self._port = unit.port(self.refs, self.count) if self.variables else None
         self._names = [v[0] for v in self.variables]  # made once: 312 names for the 12 × 12 unit
         self._shapes = [v[3] for v in self.variables] if getattr(unit, "fmi3", False) else None
 
     def __call__(self, step, t):
-        if not self.variables or getattr(self.unit, "fmu", None) is None:
+        if self._port is None or getattr(self.unit, "fmu", None) is None:
             return
-        f = self.unit.fmu
         try:
-            if self._port is not None:
-                values = self.unit.read(self._port)
-            elif self.unit.fmi3:
-                values = f.getFloat64(self.refs, nValues=self.count)
-            else:
-                values = f.getReal(self.refs)
+            values = self.unit.read(self._port)
         except FMICallException as e:
             raise call_failed(self.unit.name, step, t, e, getattr(self.unit, "log", None)) from None
         check_learning(self.unit.name, step, t, self._names, values, self._shapes, self.bound)

@@ -13,13 +13,13 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
+from fmpy.fmi3 import fmi3Boolean, fmi3Float64
 
 from homeo.errors import HomeoError
 from homeo.fmu.access import FLOAT_TYPES as _FLOAT_TYPES
 from homeo.fmu.access import check_status, find_matrix, find_port, read_description
 from homeo.fmu.archive import safe_extract
+from homeo.fmu.instance import Instance
 from sim.faults import UnitLog
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
@@ -71,7 +71,7 @@ class FmuUnit:
         self.name, self.path, self.role = name, Path(path), role
         self.where = where or str(path)
         self._dir = Path(tempfile.mkdtemp(prefix=f"homeo_{name}_"))
-        self.fmu = None
+        self.fmu = self.instance = None
         try:
             self.info = safe_extract(path, self._dir, require_ports=(role == "controller"))
             self.md = read_description(self._dir, self.path)
@@ -85,7 +85,7 @@ class FmuUnit:
             if role == "controller" and self.y is None:
                 raise HomeoError(f"{self.path}: unit {name!r} has no outputs y[1..m] (port convention)")
             self.parameters = self._check_parameters(dict(parameters or {}), seed, h)
-            self._instantiate(t0)
+            self._open(t0)
         except Exception:
             self.close()
             raise
@@ -138,40 +138,21 @@ class FmuUnit:
         return out
 
     def _set_parameter(self, var, value):
-        vr = [var.valueReference]
-        f = self.fmu
-        if var.type == "Boolean":
-            f.setBoolean(vr, [value])
-        elif var.type in _INT_TYPES and self.fmi3:  # setInt32, setUInt64, …; enumerations are Int64
-            getattr(f, "setInt64" if var.type == "Enumeration" else "set" + var.type)(vr, [value])
-        elif var.type in _INT_TYPES:
-            f.setInteger(vr, [value])
-        else:
-            (f.setFloat64 if self.fmi3 else f.setReal)(vr, [value])
+        """Set one scalar parameter (any FMI type) through the instance's status gate."""
+        self.instance.set_values(var.type, [var.valueReference], [value])
 
     # -- life cycle ---------------------------------------------------------------------------
 
-    def _instantiate(self, t0):
-        ident = self.md.coSimulation.modelIdentifier
-        kw = dict(
-            guid=self.md.guid, unzipDirectory=str(self._dir), modelIdentifier=ident, instanceName=self.name
-        )
+    def _open(self, t0):
+        """Instantiate and initialise (`homeo.fmu.instance.Instance`: the parameters set before
+        initialization mode), then prepare the raw calls of the loop."""
         self.log = UnitLog()  # the unit's last log messages, quoted when it fails
-        if self.fmi3:
-            self.fmu = FMU3Slave(**kw)
-            self.fmu.instantiate(logMessage=self.log.fmi3_logger())
-        else:
-            self.fmu = FMU2Slave(**kw)
-            self.fmu.instantiate(callbacks=self.log.fmi2_callbacks())
-            self.fmu.setupExperiment(startTime=t0)
+        self.instance = Instance(
+            self._dir, self.md, self.name, log=self.log.record, where=f"{self.path}: unit {self.name!r}"
+        )
+        self.fmu = self.instance.fmu
         params = self.tunable_parameters()
-        for key, value in self.parameters.items():
-            self._set_parameter(params[key], value)
-        if self.fmi3:
-            self.fmu.enterInitializationMode(startTime=t0)
-        else:
-            self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
+        self.instance.initialize(t0, [(params[key], value) for key, value in self.parameters.items()])
         c = self.fmu.component
         for p in (self.x, self.y, self.y_in, self.r):
             if p is not None:
@@ -309,10 +290,7 @@ class FmuUnit:
             raise HomeoError(
                 f"{self.path}: unit {self.name!r}: parameter {name!r} has shape {shape}, got {np.shape(value)}"
             )
-        if self.fmi3:
-            self.fmu.setFloat64(refs, list(values))
-        else:
-            self.fmu.setReal(refs, list(values))
+        self.instance.set_real(refs, values)
 
     def _locals(self, name):
         """`homeo.fmu.access.find_matrix` of `name`, looked up once per unit."""
@@ -327,24 +305,14 @@ class FmuUnit:
         if found is None:
             return None
         refs, shape, is_array = found
-        n = int(np.prod(shape))
-        if self.fmi3:
-            values = self.fmu.getFloat64(refs, nValues=n)
-        else:
-            values = self.fmu.getReal(refs)
+        values = self.instance.get_real(refs, int(np.prod(shape)))
         return np.asarray(values, dtype=float).reshape(shape)
 
     def close(self):
-        if self.fmu is not None:
-            try:
-                self.fmu.terminate()
-            except Exception:
-                pass
-            try:
-                self.fmu.freeInstance()
-            except Exception:
-                pass
-            self.fmu = None
+        """Terminate and free the instance (a refused terminate ignored), remove the extracted unit."""
+        if self.instance is not None:
+            self.instance.close()
+        self.fmu = self.instance = None
         shutil.rmtree(self._dir, ignore_errors=True)
 
 
