@@ -195,7 +195,7 @@ class ActorCriticFmu(FmuUnit):
 
     def read_local_scalar(self, name):
         v = {v.name: v for v in self.md.modelVariables}[name]
-        return float(self.fmu.getReal([v.valueReference])[0])
+        return float(self.instance.get_real([v.valueReference])[0])
 
 
 def reward_function(kind):
