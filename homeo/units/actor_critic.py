@@ -125,7 +125,11 @@ def declare(name, n, m, grid):
             "fit_error", "local", "discrete", "low-passed fit error ½‖z − A‖²/m", equation="switch rule"
         ),
         Variable(
-            "flipped", "local", "discrete", "basis centres negated by the propagation", equation="propagation"
+            "flipped",
+            "local",
+            "discrete",
+            "basis centres negated (or reflected) by the propagation",
+            equation="propagation",
         ),
     )
     return Unit(
