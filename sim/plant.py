@@ -20,12 +20,11 @@ from pathlib import Path
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
 
 from homeo.errors import HomeoError
 from homeo.fmu.access import read_description
 from homeo.fmu.archive import safe_extract
+from homeo.fmu.instance import Instance
 from sim.faults import UnitLog, call_failed
 from sim.master import NOISE_BLOCK, Master, unit_clip
 
@@ -66,7 +65,7 @@ class PlantWorld:
     def __init__(self, path, parameters=None, t0=0.0, where="environment.toml"):
         self.path, self.where = Path(path), where
         self._dir = Path(tempfile.mkdtemp(prefix="homeo_world_"))
-        self.fmu = None
+        self.fmu = self.instance = None
         try:
             self.info = safe_extract(path, self._dir, require_ports=False)
             self.md = read_description(self._dir, self.path)
@@ -76,7 +75,7 @@ class PlantWorld:
             self.motor_names = [n for v in self.motors for n in _element_names(v)]
             self.n_sensors, self.n_motors = len(self.sensor_names), len(self.motor_names)
             self.parameters = self._check_parameters(dict(parameters or {}))
-            self._instantiate(t0)
+            self._open(t0)
         except Exception:
             self.close()
             raise
@@ -103,68 +102,40 @@ class PlantWorld:
             out[key] = float(value) if v.type in _FLOATS else int(value)
         return out
 
-    def _instantiate(self, t0):
-        kw = dict(
-            guid=self.md.guid,
-            unzipDirectory=str(self._dir),
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName="world",
-        )
+    def _open(self, t0):
+        """Instantiate and initialise the plant (`homeo.fmu.instance.Instance`), its parameters set
+        before initialization mode."""
         self.log = UnitLog()
-        if self.fmi3:
-            self.fmu = FMU3Slave(**kw)
-            self.fmu.instantiate(logMessage=self.log.fmi3_logger())
-        else:
-            self.fmu = FMU2Slave(**kw)
-            self.fmu.instantiate(callbacks=self.log.fmi2_callbacks())
-            self.fmu.setupExperiment(startTime=t0)
+        self.instance = Instance(
+            self._dir, self.md, "world", log=self.log.record, where=f"{self.path}: world"
+        )
+        self.fmu = self.instance.fmu
         by_name = {v.name: v for v in self.md.modelVariables}
-        for key, value in self.parameters.items():
-            v = by_name[key]
-            if v.type in _FLOATS:
-                (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)([v.valueReference], [value])
-            else:
-                (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)([v.valueReference], [value])
-        if self.fmi3:
-            self.fmu.enterInitializationMode(startTime=t0)
-        else:
-            self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
+        self.instance.initialize(t0, [(by_name[key], value) for key, value in self.parameters.items()])
         self._x_refs = [v.valueReference for v in self.sensors]
         self._y_refs = [v.valueReference for v in self.motors]
 
-    def _get(self, refs, n):
-        if self.fmi3:
-            return np.asarray(self.fmu.getFloat64(refs, nValues=n), dtype=float)
-        return np.asarray(self.fmu.getReal(refs), dtype=float)
-
     def sense(self):
         """The sensors x: every Float64 output but the reward, in order."""
-        return self._get(self._x_refs, self.n_sensors)
+        return np.asarray(self.instance.get_real(self._x_refs, self.n_sensors), dtype=float)
 
     def reward(self):
         """The reward output `r`, or 0 when the plant has none."""
-        return float(self._get([self.reward_var.valueReference], 1)[0]) if self.reward_var else 0.0
-
-    def set_motors(self, y):
-        if self.fmi3:
-            self.fmu.setFloat64(self._y_refs, list(y))
-        else:
-            self.fmu.setReal(self._y_refs, list(y))
-
-    def do_step(self, t, h):
-        self.fmu.doStep(t, h) if self.fmi3 else self.fmu.doStep(
-            currentCommunicationPoint=t, communicationStepSize=h
+        return (
+            float(self.instance.get_real([self.reward_var.valueReference], 1)[0]) if self.reward_var else 0.0
         )
 
+    def set_motors(self, y):
+        self.instance.set_real(self._y_refs, y)
+
+    def do_step(self, t, h):
+        self.instance.do_step(t, h)
+
     def close(self):
-        if self.fmu is not None:
-            for call in (self.fmu.terminate, self.fmu.freeInstance):
-                try:
-                    call()
-                except Exception:
-                    pass
-            self.fmu = None
+        """Terminate and free the plant (a refused terminate ignored), remove the extracted FMU."""
+        if self.instance is not None:
+            self.instance.close()
+        self.fmu = self.instance = None
         shutil.rmtree(self._dir, ignore_errors=True)
 
 
@@ -344,37 +315,19 @@ def plot_plant_run(result, folder):
 
 
 def run_world(config, folder=None, progress=None, where="environment.toml", resume=None):
-    """sim.run.run_environment for a config with `[world] fmu`: the same run folder (config.toml,
-    meta.json, timeseries.csv streamed, summary.json, learned.npz, figures; error.txt on a fault;
-    a checkpoint on SIGINT/SIGTERM, resumed exactly from the plant's FMU state), no GIF."""
-    import json
-    import time
-
-    from sim.checkpoint import (
-        CHECKPOINT,
-        RunInterrupted,
-        StopSignals,
-        load_checkpoint,
-        restore,
-        write_checkpoint,
-    )
-    from sim.config import to_toml
-    from sim.run import (
-        CSV_FORMAT,
-        RunResult,
-        _reopen_csv,
-        component_seeds,
-        finish_summary,
-        load_units,
-        write_meta,
-    )
+    """sim.run.run_environment for a config with `[world] fmu`: the same loop (`sim.run.run_loop`)
+    and run folder (`sim.run.RunFolder`: config.toml, meta.json, timeseries.csv streamed,
+    summary.json, learned.npz, figures; error.txt on a fault; a checkpoint on SIGINT/SIGTERM,
+    resumed exactly from the plant's FMU state), with the plant's columns and summary, no GIF."""
+    from sim.checkpoint import load_checkpoint, restore
+    from sim.run import RunFolder, RunResult, component_seeds, load_units, run_folder, run_loop
 
     h = config["control_interval"]
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
     w = config["world"]
     world = PlantWorld(w["fmu"], w["parameters"], where=where)
-    units, csv = [], None
+    units, files = [], RunFolder(None)
     try:
         units = load_units(config, unit_seeds, where)
         master = PlantMaster(
@@ -385,72 +338,28 @@ def run_world(config, folder=None, progress=None, where="environment.toml", resu
             noise_rng=np.random.default_rng(noise_ss),
             coupling=w["coupling"],
         )
-        columns = master.columns
-        rows = np.zeros((steps, len(columns)))
-        k0 = 0
+        folder = run_folder(folder)  # everything is accepted: now the run folder may exist
+        files = RunFolder(folder, master.columns)
+        k0, before = 0, None
         if resume is not None:
-            folder = Path(folder)
             before = restore(folder, load_checkpoint(folder), master, units)
             k0 = before.shape[0]
-            rows[:k0] = before
-            csv = _reopen_csv(folder / "timeseries.csv", k0)
-        elif folder is not None:
-            folder = Path(folder)
-            folder.mkdir(parents=True, exist_ok=True)
-            (folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
-            write_meta(folder, config, units, noise_ss, unit_seeds, world=world)
-            csv = open(folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
-            csv.write(",".join(columns) + "\n")
-        row_format = ",".join([CSV_FORMAT] * len(columns)) + "\n"
+        files.start(config, units, noise_ss, unit_seeds, k0, world=world)
 
-        def write_block(block):
-            csv.write("".join(row_format % tuple(r) for r in block.tolist()))
-            csv.flush()
+        def summarise(done, wall, cpu):
+            return summarise_plant(config, done, master.columns, wall, steps)
 
-        start, error = time.perf_counter(), None
-        try:
-            with StopSignals() as stop:
-                master.run(
-                    steps - k0,
-                    rows[k0:],
-                    on_block=write_block if csv else None,
-                    block=max(1, int(round(1.0 / h))),
-                    should_stop=stop.requested,
-                )
-            if stop.signum is not None and master.k < steps:
-                if csv is not None:
-                    csv.flush()
-                    write_checkpoint(folder, master, units)
-                raise RunInterrupted(stop.signum, master.k, master.t0 + master.k * h, folder)
-        except BaseException as e:
-            error = e
-            raise
-        finally:
-            done = rows[: k0 + master.completed]
-            summary = summarise_plant(config, done, columns, time.perf_counter() - start, steps)
-            learned = finish_summary(summary, units, k0, error)
-            if folder is not None:
-                (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-                if error is not None:
-                    (folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
-        result = RunResult(
-            config=config, rows=done, summary=summary, learned=learned, folder=folder, columns=columns
+        done, summary, learned = run_loop(
+            master, units, steps, files, summarise, k0, before, progress=progress
         )
-        if resume is not None:
-            shutil.rmtree(Path(folder) / CHECKPOINT, ignore_errors=True)
-            (Path(folder) / "error.txt").unlink(missing_ok=True)
-        if folder is not None:
-            if learned:
-                np.savez(
-                    folder / "learned.npz",
-                    **{f"{u}.{k}": v for u, m in learned.items() for k, v in m.items()},
-                )
-            if config["output"]["plots"]:
-                plot_plant_run(result, folder)
+        result = RunResult(
+            config=config, rows=done, summary=summary, learned=learned, folder=folder, columns=master.columns
+        )
+        plot = plot_plant_run if config["output"]["plots"] else None
+        files.write_results(result, plot, resumed=resume is not None)
         return result
     finally:
-        if csv is not None:
-            csv.close()
+        files.close()
         for unit, _ in units:
             unit.close()
         world.close()
@@ -478,18 +387,3 @@ def describe_plant(result):
     if result.folder:
         lines.append(f"  files: {', '.join(sorted(p.name for p in Path(result.folder).iterdir()))}")
     return "\n".join(lines)
-
-
-def check_world(config, where="environment.toml"):
-    """Load the world and the units of `config` once and couple them (ports, sizes); raise HomeoError."""
-    from sim.run import component_seeds, load_units
-
-    world = PlantWorld(config["world"]["fmu"], config["world"]["parameters"], where=where)
-    units = []
-    try:
-        units = load_units(config, component_seeds(config)[1], where)
-        PlantMaster(world, units, config["control_interval"])
-    finally:
-        for unit, _ in units:
-            unit.close()
-        world.close()

@@ -289,21 +289,23 @@ def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
 class RunFolder:
     """The files of a run folder, written beside the loop through the master's hooks.
 
-    `start` writes config.toml and meta.json and opens timeseries.csv (or, resuming at step k0,
-    reopens it after its first k0 rows); `write_block` is the master's `on_block` (the rows of
-    every simulated second, streamed); `checkpoint` saves the loop's state on a signal; `finish`
-    writes summary.json, error.txt and learned.npz however the loop ended; `write_results` the
-    learned matrices, the plots and the GIF of a completed run. `RunFolder(None)` writes nothing.
+    `start` writes config.toml and meta.json and opens timeseries.csv with the header `columns`
+    (or, resuming at step k0, reopens it after its first k0 rows); `write_block` is the master's
+    `on_block` (the rows of every simulated second, streamed); `checkpoint` saves the loop's state
+    on a signal; `finish` writes summary.json, error.txt and learned.npz however the loop ended;
+    `write_results` the learned matrices, the plots and the GIF of a completed run.
+    `RunFolder(None)` writes nothing.
     """
 
-    ROW = ",".join([CSV_FORMAT] * len(COLUMNS)) + "\n"
-
-    def __init__(self, folder):
+    def __init__(self, folder, columns=COLUMNS):
         self.folder = None if folder is None else Path(folder)
+        self.columns = tuple(columns)
+        self.row = ",".join([CSV_FORMAT] * len(self.columns)) + "\n"
         self.csv = None
 
-    def start(self, config, units, noise_ss, unit_seeds, k0=0):
-        """config.toml, meta.json and the time series' header (a new run) or its first k0 rows."""
+    def start(self, config, units, noise_ss, unit_seeds, k0=0, world=None):
+        """config.toml, meta.json (with the plant FMU of a `world`) and the time series' header
+        (a new run) or its first k0 rows."""
         if self.folder is None:
             return
         if k0:
@@ -311,9 +313,9 @@ class RunFolder:
             return
         self.folder.mkdir(parents=True, exist_ok=True)
         (self.folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
-        write_meta(self.folder, config, units, noise_ss, unit_seeds)
+        write_meta(self.folder, config, units, noise_ss, unit_seeds, world=world)
         self.csv = open(self.folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
-        self.csv.write(",".join(COLUMNS) + "\n")
+        self.csv.write(",".join(self.columns) + "\n")
 
     @property
     def on_block(self):
@@ -322,7 +324,7 @@ class RunFolder:
 
     def write_block(self, block):
         """Append the rows of `block` to timeseries.csv (17 significant digits) and flush."""
-        self.csv.write("".join(self.ROW % tuple(r) for r in block.tolist()))
+        self.csv.write("".join(self.row % tuple(r) for r in block.tolist()))
         self.csv.flush()
 
     def checkpoint(self, master, units):
@@ -343,17 +345,16 @@ class RunFolder:
         (self.folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
         self._save_learned(learned)
 
-    def write_results(self, result, plots, frames, frame_seconds, resumed):
-        """After a completed run: learned.npz, the plots, hexapod.gif; a resume's checkpoint goes."""
+    def write_results(self, result, plot=None, frames=(), frame_seconds=0.0, resumed=False):
+        """After a completed run: learned.npz, `plot(result, folder)` (unless None), hexapod.gif of
+        `frames`; a resume's checkpoint goes."""
         if resumed:
             shutil.rmtree(self.folder / CHECKPOINT, ignore_errors=True)  # used up: the run is complete
         if self.folder is None:
             return
         self._save_learned(result.learned)
-        if plots:
-            from sim.plots import plot_run
-
-            plot_run(result, self.folder)
+        if plot is not None:
+            plot(result, self.folder)
         if frames:
             write_gif(frames, self.folder / "hexapod.gif", frame_seconds)
 
@@ -369,6 +370,61 @@ class RunFolder:
             self.csv.close()
 
 
+def run_folder(folder):
+    """The run folder a run writes: `folder` (a Path or None), or what `folder()` makes and returns
+    (called once the units and the world accepted the configuration)."""
+    if callable(folder):
+        folder = folder()
+    return None if folder is None else Path(folder)
+
+
+def run_loop(master, units, steps, files, summarise, k0=0, before=None, on_step=None, progress=None):
+    """The loop of a run: control steps k0 … steps − 1 of `master` (the rows `before` restored by a
+    resume), the run folder `files` (a `RunFolder`) attached through the master's hooks, a progress
+    line in simulated seconds. Returns (rows, summary, learned).
+
+    However the loop ends, `summarise(rows, wall, cpu)` gives the summary (wall and CPU seconds of
+    the loop's thread, CSV streaming included), completed by `finish_summary` and written by
+    `files.finish`, before an exception propagates. On SIGINT/SIGTERM the loop stops at a step
+    boundary, `files` writes a checkpoint and `RunInterrupted` is raised. `progress`: True / False
+    force the line on / off, None leaves the choice of sim.progress.configure."""
+    h = master.h
+    lines = contextlib.ExitStack()
+    lines.enter_context(progress_lines.forced(progress))
+    name = files.folder.name if files.folder else "run"
+    line = lines.enter_context(progress_lines.bar(name, total=steps * h, simulated=True))
+    rows = np.zeros((steps, len(files.columns)))
+    if k0:
+        rows[:k0] = before
+        line.advance(k0 * h)
+    start, cpu_start = time.perf_counter(), time.thread_time()
+    error = None
+    try:
+        with StopSignals() as stop:
+            master.run(
+                steps - k0,
+                rows[k0:],
+                on_block=files.on_block,
+                block=max(1, int(round(1.0 / h))),
+                on_step=on_step,
+                should_stop=stop.requested,
+            )
+        if stop.signum is not None and master.k < steps:  # a signal after the last step changes nothing
+            files.checkpoint(master, units)
+            raise RunInterrupted(stop.signum, master.k, master.t0 + master.k * h, files.folder)
+    except BaseException as e:  # a unit fault, Ctrl-C, …: keep what was computed, record why
+        error = e
+        raise
+    finally:
+        wall, cpu = time.perf_counter() - start, time.thread_time() - cpu_start
+        lines.close()
+        done = rows[: k0 + master.completed]
+        summary = summarise(done, wall, cpu)
+        learned = finish_summary(summary, units, k0, error)
+        files.finish(summary, learned, error)
+    return done, summary, learned
+
+
 def run_environment(config, folder=None, progress=None, where="environment.toml", resume=None):
     """Run the resolved `config`; write the run folder `folder` (a Path, a function that makes and
     returns it — called only once the units and the master accepted the configuration, so that a
@@ -379,6 +435,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
     `"complete": false` before the exception propagates. On SIGINT/SIGTERM the loop stops at a
     step boundary, a checkpoint is written into the folder and `RunInterrupted` is raised;
     `resume` ("replay" or "snapshot", see sim.checkpoint) continues such a run in `folder`.
+    A config with `[world] fmu` runs on a plant FMU (`sim.plant.run_world`, the same loop).
     """
     if "world" in config:  # a plant FMU as the world (sim.plant)
         from sim.plant import run_world
@@ -404,11 +461,9 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             noise_std=config["robot"]["sensor_noise"],
             noise_rng=np.random.default_rng(noise_ss),
         )
-        if callable(folder):  # everything is accepted: now the run folder may exist
-            folder = folder()
-        folder = None if folder is None else Path(folder)
+        folder = run_folder(folder)  # everything is accepted: now the run folder may exist
         files = RunFolder(folder)
-        k0 = 0
+        k0, before = 0, None
         frames = []
         if resume is not None:
 
@@ -422,15 +477,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             k0 = before.shape[0]
         files.start(config, units, noise_ss, unit_seeds, k0)
 
-        # the progress line, in simulated seconds (the master's loop advances it); `progress`:
-        # True / False force it on / off, None leaves the choice of sim.progress.configure
-        lines = contextlib.ExitStack()
-        lines.enter_context(progress_lines.forced(progress))
-        line = lines.enter_context(
-            progress_lines.bar(folder.name if folder else "run", total=steps * h, simulated=True)
-        )
-
-        render_time = [0.0, 0.0]  # wall, CPU
+        render_time = [0.0, 0.0]  # wall, CPU: the GIF frames' rendering, not counted as the loop's
 
         def on_step(i):
             i += k0
@@ -440,43 +487,23 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 render_time[0] += time.perf_counter() - t_render
                 render_time[1] += time.thread_time() - c_render
 
-        rows = np.zeros((steps, len(COLUMNS)))
-        if k0:
-            rows[:k0] = before
-            line.advance(k0 * h)
-        start, cpu_start = time.perf_counter(), time.thread_time()
-        error = None
-        try:
-            with StopSignals() as stop:
-                master.run(
-                    steps - k0,
-                    rows[k0:],
-                    on_block=files.on_block,
-                    block=max(1, int(round(1.0 / h))),
-                    on_step=on_step,
-                    should_stop=stop.requested,
-                )
-            if stop.signum is not None and master.k < steps:  # a signal after the last step changes nothing
-                files.checkpoint(master, units)
-                raise RunInterrupted(stop.signum, master.k, master.t0 + master.k * h, folder)
-        except BaseException as e:  # a unit fault, Ctrl-C, …: keep what was computed, record why
-            error = e
-            raise
-        finally:
-            wall = time.perf_counter() - start - render_time[0]
-            cpu = time.thread_time() - cpu_start - render_time[1]
-            lines.close()
-            done = rows[: k0 + master.completed]
+        def summarise_run(done, wall, cpu):
             final = (*hexapod.pose(), hexapod.up_z())
-            summary = summarise(config, done, final, wall, steps)
+            summary = summarise(config, done, final, wall - render_time[0], steps)
             summary["render_time"] = render_time[0]
-            summary["cpu_time"] = cpu  # CPU time of the loop's thread: robust on a shared machine
-            learned = finish_summary(summary, units, k0, error)
-            files.finish(summary, learned, error)
+            summary["cpu_time"] = (
+                cpu - render_time[1]
+            )  # CPU time of the loop's thread: robust on a shared machine
+            return summary
+
+        done, summary, learned = run_loop(
+            master, units, steps, files, summarise_run, k0, before, on_step=on_step, progress=progress
+        )
         result = RunResult(
             config=config, rows=done, summary=summary, learned=learned, frames=frames, folder=folder
         )
-        files.write_results(result, out["plots"], frames, frame_every * h, resumed=resume is not None)
+        plot = _plot_run if out["plots"] else None
+        files.write_results(result, plot, frames, frame_every * h, resumed=resume is not None)
         return result
     finally:
         files.close()
@@ -484,6 +511,12 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             hexapod.close()
         for unit, _ in units:
             unit.close()
+
+
+def _plot_run(result, folder):
+    from sim.plots import plot_run
+
+    return plot_run(result, folder)
 
 
 def _reopen_csv(path, k):
@@ -532,8 +565,8 @@ def run(config, out=None, progress=None, where="environment.toml", on_start=None
     """`homeo run`: make a new run folder under `out` (or output.dir), run, return the RunResult.
 
     `on_start(folder)` is called once the folder exists (the CLI prints it, so that a user who
-    stops the run knows where its rows are). The folder is made only after the units were accepted:
-    a refused FMU or parameter leaves nothing behind."""
+    stops the run knows where its rows are). The folder is made only after the units (and a plant
+    world) were accepted: a refused FMU or parameter leaves nothing behind."""
 
     def make_folder():
         folder = new_run_folder(config, out)
@@ -541,17 +574,6 @@ def run(config, out=None, progress=None, where="environment.toml", on_start=None
             on_start(folder)
         return folder
 
-    if "world" in config:  # refuse a plant world (its ports, the units' sizes) before any folder exists
-        from sim.plant import check_world
-
-        check_world(config, where)
-        folder = make_folder()
-        try:
-            return run_environment(config, folder, progress=progress, where=where)
-        except HomeoError:
-            if not any(folder.iterdir()):  # refused before anything was written: leave no empty folder
-                folder.rmdir()
-            raise
     return run_environment(config, make_folder, progress=progress, where=where)
 
 
