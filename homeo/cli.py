@@ -334,14 +334,16 @@ def build_parser():
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override an experiment setting, e.g. eps_W=1e-5 or backend=numpy (repeatable); "
-        "fig2, fig3: backend, driver, learner and the task's numbers",
+        help="override a key of the experiment file (repeatable): the environment's keys "
+        "(robot.servo=pd, physics.dt=0.005, seed=3, units.correlation.fmu=PATH, "
+        "units.actor_critic.parameters.propagate_mode=1) and experiment.KEY=VALUE, or a shorthand "
+        "(gain=2.5, backend=numpy, fmu_correlation=PATH, actor_critic.propagate_mode=1; docs/cli.md)",
     )
     p.add_argument(
         "--config",
         metavar="FILE",
-        help="fig4–fig9, direction: an experiment file (TOML, the keys of --set) read over the "
-        "experiment's own sim/experiments/<name>.toml",
+        help="an experiment file (TOML, docs/environment.md; e.g. a result folder's config.toml) "
+        "read over the experiment's own sim/experiments/<name>.toml",
     )
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the figure folders")
     _progress_options(p)

@@ -159,7 +159,7 @@ def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
     for name in ("story.png", "hexapod.gif", "summary.json"):
         assert (tmp_path / name).stat().st_size > 500
     config, meta = assert_result_folder(tmp_path, "story", backend="fmu")
-    assert config["walk_seconds"] == 8.0 and config["backend"] == "fmu"
+    assert config["experiment"]["walk_seconds"] == 8.0 and config["experiment"]["backend"] == "fmu"
     assert json.loads((tmp_path / "summary.json").read_text())["lag"] == summary["lag"]
     assert "closed loop" in describe_story(summary, tmp_path)
 
@@ -189,17 +189,19 @@ def test_same_config_same_figure_result():
 
 def test_settings_are_typed_and_bad_ones_named(capsys):
     from homeo.cli import main
-    from sim.experiments.correlation import parse_settings
+    from sim.experiment_file import read_sets
+    from sim.experiments.correlation import KEYS
 
-    assert parse_settings(["eps_W=1e-5", "lag=4", "lag_candidates=2,3"]) == {
-        "eps_W": 1e-5,
-        "lag": 4,
-        "lag_candidates": (2, 3),
+    assert read_sets(["eps_W=1e-5", "lag=4", "lag_candidates=2,3", "experiment.gain=2"], KEYS) == {
+        "experiment.eps_W": 1e-5,
+        "experiment.lag": 4,
+        "experiment.lag_candidates": (2, 3),
+        "experiment.gain": 2.0,
     }
     assert main(["reproduce", "fig4", "--fast", "--set", "eps_w=1"]) == 2
     assert "eps_w" in capsys.readouterr().err
     assert main(["reproduce", "fig4", "--fast", "--set", "lag=1.5"]) == 2
-    assert "expected a int for lag" in capsys.readouterr().err
+    assert "lag: expected an integer, got 1.5" in capsys.readouterr().err
 
 
 def test_every_experiment_file_loads_and_says_what_full_mode_changes():
@@ -215,35 +217,42 @@ def test_every_experiment_file_loads_and_says_what_full_mode_changes():
     assert "seeds" not in experiment_settings(EXPERIMENTS["direction"], True)
 
 
-def test_a_user_experiment_file_is_read_like_an_environment_file(tmp_path, capsys):
-    """Keys of --set, typed; [full] only outside --fast; relative FMU paths from the file's folder;
-    --set wins over the file; every mistake is one line naming the file and the key."""
+def test_a_user_experiment_file_is_read_like_an_environment_file(tmp_path):
+    """[experiment] keys typed; [full] only outside --fast; relative FMU paths from the file's
+    folder; --set wins over the file; every mistake is one line naming the file and the key."""
     from homeo.cli import main
     from homeo.errors import HomeoError
-    from sim.experiments.correlation import read_settings
+    from sim.experiment_file import read_file
+    from sim.experiments.correlation import KEYS
 
     good = tmp_path / "mine.toml"
-    good.write_text("blend_after_steps = 100\neps_W = 1\nlag_candidates = [2, 3]\n[full]\nseeds = 3\n")
-    assert read_settings(good, fast=True) == {
-        "blend_after_steps": 100,
-        "eps_W": 1.0,
-        "lag_candidates": (2, 3),
+    good.write_text(
+        "[experiment]\nblend_after_steps = 100\neps_W = 1\nlag_candidates = [2, 3]\n"
+        "[full.experiment]\nseeds = 3\n"
+    )
+    assert read_file(good, KEYS, fast=True) == {
+        "experiment.blend_after_steps": 100,
+        "experiment.eps_W": 1.0,
+        "experiment.lag_candidates": (2, 3),
     }
-    assert read_settings(good, fast=False)["seeds"] == 3
+    assert read_file(good, KEYS, fast=False)["experiment.seeds"] == 3
     bad = tmp_path / "bad.toml"
     for text, message in (
-        ("eps_w = 1e-5", "unknown key 'eps_w'"),
-        ('lag = "four"', "lag: expected a int, got 'four'"),
-        ("[full]\nseed = 1.5", "full.seed: expected a int, got 1.5"),
-        ('fmu_correlation = "Mine.fmu"', f"fmu_correlation: file not found: {tmp_path / 'Mine.fmu'}"),
+        ("[experiment]\neps_w = 1e-5", "unknown key 'experiment.eps_w'"),
+        ('[experiment]\nlag = "four"', "experiment.lag: expected an integer, got 'four'"),
+        ("[full]\nseed = 1.5", "full.seed: expected an integer, got 1.5"),
+        (
+            '[units.correlation]\nfmu = "Mine.fmu"',
+            f"units.correlation.fmu: file not found: {tmp_path / 'Mine.fmu'}",
+        ),
         ("lag = ", "TOML syntax error"),
     ):
         bad.write_text(text)
         with pytest.raises(HomeoError) as e:
-            read_settings(bad, fast=False)
+            read_file(bad, KEYS, fast=False)
         assert str(e.value).startswith(f"{bad}: ") and message in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(HomeoError, match="experiment file not found"):
-        read_settings(tmp_path / "none.toml", fast=True)
+        read_file(tmp_path / "none.toml", KEYS, fast=True)
     assert (
         main(
             [
@@ -263,5 +272,3 @@ def test_a_user_experiment_file_is_read_like_an_environment_file(tmp_path, capsy
     (folder,) = (tmp_path / "fig9").iterdir()
     config = json.loads((folder / "summary.json").read_text())["config"]
     assert config["blend_after_steps"] == 100 and config["eps_W"] == 1e-4 and config["seeds"] == 1
-    assert main(["reproduce", "fig2", "--fast", "--config", str(good)]) == 2
-    assert "fig2 takes no experiment file" in capsys.readouterr().err

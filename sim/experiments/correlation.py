@@ -434,17 +434,25 @@ def config_changes(settings):
     for table in ("robot", "physics"):
         if section(settings, table + "."):
             out[table] = section(settings, table + ".")
-    out.update({f"fmu_{k.removesuffix('.fmu')}": v for k, v in section(settings, "units.").items()})
+    for key, path in section(settings, "units.").items():
+        name = f"fmu_{key.removesuffix('.fmu')}"
+        out[name] = "" if path == homeo_fmu(name) else path  # homeo's own unit: ""
     out.update(section(settings, "experiment."))
     return out
+
+
+def homeo_fmu(name):
+    """The resolved path of homeo's own FMU for the `fmu_<unit>` field `name` (built or not)."""
+    from sim.backends import fmu_path
+
+    rule, size = next(k for k, v in FMU_KEYS.items() if v == name)
+    return str(fmu_path(rule, size, size).resolve())
 
 
 def experiment_file(cfg, units):
     """`cfg` as an experiment file's tables (written as the result folder's config.toml, which
     `--config` reads back): the shared keys, `[units.<unit>] fmu` for every FMU of the (rule, size)
     `units` run (homeo's own or the one `cfg` names; none for the numpy backend) and `[experiment]`."""
-    from sim.backends import fmu_path
-
     d = asdict(cfg)
     out = {k: d.pop(k) for k in SHARED_FIELDS}
     for name in UNIT_NAMES:
@@ -453,7 +461,7 @@ def experiment_file(cfg, units):
     if cfg.backend == "fmu":
         out["units"] = {
             FMU_KEYS[(rule, size)].removeprefix("fmu_"): {
-                "fmu": unit_fmu(cfg, rule, size) or str(fmu_path(rule, size, size))
+                "fmu": unit_fmu(cfg, rule, size) or homeo_fmu(FMU_KEYS[(rule, size)])
             }
             for rule, size in units
         }

@@ -508,9 +508,10 @@ def with_task_settings(task, settings):
         prefix = UNIT_FIELDS.get(table, table + ".")
         if section(settings, prefix):
             changes[table] = {**getattr(task, table), **section(settings, prefix)}
-    for name in ("homeokinetic_fmu", "actor_critic_fmu"):
+    for name, own in (("homeokinetic_fmu", HOMEOKINETIC2_FMU), ("actor_critic_fmu", ACTOR_CRITIC2_FMU)):
         if UNIT_FIELDS[name] in settings:
-            changes[name] = settings[UNIT_FIELDS[name]]
+            path = settings[UNIT_FIELDS[name]]
+            changes[name] = "" if path == str(own.resolve()) else path  # homeo's own unit: ""
     keys = task_keys()
     changes.update({k: v for k, v in section(settings, "experiment.").items() if k in keys})
     return replace(task, **changes)
@@ -530,6 +531,8 @@ def task_tables(task):
         fmu = d.pop(f"{unit}_fmu")
         table = {"parameters": d.pop(unit)}
         if backend == "fmu":
-            table["fmu"] = fmu or str(HOMEOKINETIC2_FMU if unit == "homeokinetic" else ACTOR_CRITIC2_FMU)
+            table["fmu"] = fmu or str(
+                (HOMEOKINETIC2_FMU if unit == "homeokinetic" else ACTOR_CRITIC2_FMU).resolve()
+            )
         units[unit] = table
     return shared, units, d
