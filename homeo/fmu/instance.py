@@ -27,19 +27,13 @@ _FMI2_TYPES = {
     "Enumeration": ("Integer", ctypes.c_int),
     "Boolean": ("Boolean", ctypes.c_int),
 }
+_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
 _FMI3_TYPES = {
     "Float64": ("Float64", ctypes.c_double),
     "Float32": ("Float32", ctypes.c_float),
-    "Int8": ("Int8", ctypes.c_int8),
-    "UInt8": ("UInt8", ctypes.c_uint8),
-    "Int16": ("Int16", ctypes.c_int16),
-    "UInt16": ("UInt16", ctypes.c_uint16),
-    "Int32": ("Int32", ctypes.c_int32),
-    "UInt32": ("UInt32", ctypes.c_uint32),
-    "Int64": ("Int64", ctypes.c_int64),
-    "UInt64": ("UInt64", ctypes.c_uint64),
-    "Enumeration": ("Int64", ctypes.c_int64),
     "Boolean": ("Boolean", ctypes.c_bool),
+    "Enumeration": ("Int64", ctypes.c_int64),
+    **{name: (name, getattr(ctypes, f"c_{name.lower()}")) for name in _INTEGERS},
 }
 _TERMINATED = 3  # fmi2Terminated, the fmi2StatusKind of fmi2GetBooleanStatus
 
