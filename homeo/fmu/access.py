@@ -1,6 +1,7 @@
 """The one FMU access layer: reading a modelDescription, resolving ports, the FMI callbacks, the
-status gate. Everything in homeo and sim that opens an FMU goes through these functions; the
-master's hot path (`sim.units.FmuUnit`) keeps its raw pointers but resolves its ports here.
+status gate. Everything in homeo and sim that opens an FMU goes through these functions and the
+one instance class built on them, `homeo.fmu.instance.Instance`; the master's hot path
+(`sim.units.FmuUnit`) keeps its raw pointers but resolves its ports and gates its statuses here.
 
 - `read_description(folder, path)`: FMPy's read of an extracted unit, its refusal as one line.
 - `find_port(md, name, causality)`: the value references and element count of a variable `name`
