@@ -35,7 +35,7 @@ def test_every_call_of_the_life_cycle_passes_the_gate_in_the_standards_order(bui
         (f"{f}SetReal", f"{f}GetReal") if version == 2 else (f"{f}SetFloat64", f"{f}GetFloat64")
     )
     expected = [
-        f"{f}Instantiate",
+        "fmi2Instantiate" if version == 2 else "fmi3InstantiateCoSimulation",
         *init,
         f"{f}EnterInitializationMode",
         set_real,

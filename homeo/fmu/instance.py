@@ -57,7 +57,7 @@ class Instance:
         self.fmi = f"fmi{self.version}"
         self.types = _FMI2_TYPES if self.version == 2 else _FMI3_TYPES
         self.component, self.initialized = None, False
-        self.last_message = ""
+        self.last_message, self.refusal = "", ""
         self._log = log
         cls = FMU2Slave if self.version == 2 else FMU3Slave
         self.fmu = cls(
@@ -77,22 +77,22 @@ class Instance:
     def _instantiate(self, logging_on, where):
         """fmi2Instantiate / fmi3InstantiateCoSimulation (FMPy's, which forms the resource path);
         the callbacks stay referenced by FMPy's object while the instance lives."""
+        function = "fmi2Instantiate" if self.version == 2 else "fmi3InstantiateCoSimulation"
         try:
             if self.version == 2:
                 self.fmu.instantiate(callbacks=fmi2_callbacks(self._record), loggingOn=logging_on)
             else:
                 self.fmu.instantiate(logMessage=fmi3_logger(self._record), loggingOn=logging_on)
-        except Exception as e:  # FMPy's "Failed to instantiate …": the component is NULL
+        except Exception as e:  # FMPy's "Failed to instantiate …": the instance pointer is NULL
             self.refusal = str(e)
             if self.call_log is not None:
-                self.call_log(f"{self.fmi}Instantiate", 3)
+                self.call_log(function, 3)
             self.fmu.freeLibrary()
             raise HomeoError(
                 f"{where}: instantiate refused: {self.last_message or 'no reason logged'}"
             ) from None
         self.component = self.fmu.component
-        if self.call_log is not None:
-            self.call_log(f"{self.fmi}Instantiate", 0)
+        self.gate(function, 0)
 
     def _call(self, function, *args):
         """Call the FMI function `function` (its C name) with `args` after the instance pointer;
@@ -244,9 +244,9 @@ class Instance:
             refused = e
         finally:
             component, self.component = self.component, None
-            self._functions[f"{self.fmi}FreeInstance"](component)
+            self._functions[f"{self.fmi}FreeInstance"](component)  # returns nothing: no status
+            self.fmu.freeLibrary()
             if self.call_log is not None:
                 self.call_log(f"{self.fmi}FreeInstance", 0)
-            self.fmu.freeLibrary()
         if strict and refused is not None:
             raise refused
