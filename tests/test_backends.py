@@ -290,7 +290,7 @@ def test_a_foreign_fmu_swapped_into_an_experiment_runs_it(foreign_fmu, tmp_path)
 def test_a_missing_foreign_fmu_is_one_line(tmp_path):
     from sim.experiments.reproduce import reproduce_correlation
 
-    with pytest.raises(HomeoError, match=r"Mine.fmu: no such FMU file \(the linear_controller unit"):
+    with pytest.raises(HomeoError, match=r"fmu_linear_controller: file not found: .*Mine.fmu$"):
         reproduce_correlation(
             "fig9", out=tmp_path, fast=True, settings=[f"fmu_linear_controller={tmp_path}/Mine.fmu"]
         )

@@ -1,7 +1,6 @@
 """The low-dimensional task through the master, the Fig. 2/3 pipeline in fast mode, and sweeps that
 give the same results with 1 and 2 worker processes and through a Dask LocalCluster."""
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -167,7 +166,7 @@ def test_reproduce_fig2_writes_config_meta_and_summary(tmp_path):
     assert "propagation negated" in text
     config = tomllib.loads((folder / "config.toml").read_text())
     meta = json.loads((folder / "meta.json").read_text())
-    assert config["task"]["learner"] == "fmu" and config["task"]["pretrain"] == 20.0
+    assert config["experiment"]["learner"] == "fmu" and config["experiment"]["pretrain"] == 20.0
     assert set(meta["units"]) == {"homeokinetic2", "actor_critic2"}
     assert all(len(u["sha256"]) == 64 for u in meta["units"].values())
     assert json.loads((folder / "summary.json").read_text())["rewards"]
@@ -182,9 +181,10 @@ def test_reproduce_fig2_on_the_numpy_backend_and_bad_settings(tmp_path):
     (folder,) = (tmp_path / "fig2").iterdir()
     config = tomllib.loads((folder / "config.toml").read_text())
     meta = json.loads((folder / "meta.json").read_text())
-    assert (config["task"]["driver"], config["task"]["learner"]) == ("numpy", "numpy")
+    assert (config["experiment"]["driver"], config["experiment"]["learner"]) == ("numpy", "numpy")
+    assert "fmu" not in config["units"]["actor_critic"]  # the numpy backend runs no FMU
     assert meta["units"] == {} and set(meta["backends"].values()) == {"numpy"}
-    with pytest.raises(HomeoError, match="expected KEY=VALUE with KEY one of backend, duration, pretrain"):
+    with pytest.raises(HomeoError, match="unknown key 'eps_W'; expected one of seed, control_interval"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["eps_W=1"])
     with pytest.raises(HomeoError, match="driver: expected 'fmu' or 'numpy', got 'c'"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["backend=c"])
@@ -195,18 +195,20 @@ def test_actor_critic_settings_reach_the_run_and_the_panel(tmp_path):
     reward (V > 0 everywhere) it negates centres where the printed rule negates none, and panel (d)
     marks exactly the centres `propagate` negated. Unknown names and values out of range: one line."""
     from homeo.actor_critic import propagate
-    from sim.experiments.reproduce import reproduce, with_settings
+    from sim.experiment_file import read_sets
+    from sim.experiments.reproduce import low_dim_config, low_dim_keys, reproduce
+
+    def configured(*settings):
+        return low_dim_config("fig2", True, read_sets(settings, low_dim_keys("fig2")))
 
     base = fig2_mod.Fig2Config.fast()
-    task = with_settings(base.task, ["actor_critic.propagate_mode=1", "actor_critic.eta_V=0.5"])
+    task = configured("actor_critic.propagate_mode=1", "units.actor_critic.parameters.eta_V=0.5").task
     assert task.actor_critic == {**base.task.actor_critic, "propagate_mode": 1, "eta_V": 0.5}
-    res = fig2_mod.fig2(
-        dataclasses.replace(base, task=with_settings(base.task, ["actor_critic.propagate_mode=1"]))
-    )
+    res = fig2_mod.fig2(configured("actor_critic.propagate_mode=1"))
     walk = res.maps["speed"]
     _, mask = propagate(walk["W_learned"], walk["w_V"], res.net, 1)
     assert np.array_equal(walk["flipped_mask"], mask) and 0 < walk["flipped"] == mask.sum() < res.net.K
-    with pytest.raises(HomeoError, match="expected actor_critic.NAME with NAME one of"):
+    with pytest.raises(HomeoError, match="unknown key 'actor_critic.nope'; expected a parameter of"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.nope=1"])
     with pytest.raises(HomeoError, match=r"propagate_mode: expected a finite value in \[0, 2\], got 3"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.propagate_mode=3"])
