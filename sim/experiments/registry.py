@@ -29,7 +29,8 @@ class Experiment:
 
     @property
     def settings_file(self):
-        """The experiment's own settings (`sim/experiments/<module>.toml`), or None."""
+        """The experiment's own experiment file (`sim/experiments/<module>.toml`, read by
+        `sim.experiment_file`), or None."""
         path = Path(__file__).parent / f"{self.module.rpartition('.')[2]}.toml"
         return path if path.is_file() else None
 

@@ -1,8 +1,11 @@
 """`homeo reproduce NAME`: run one registered experiment (`sim.experiments.registry`), write its
 folder, describe it.
 
-Each figure folder is `<out>/<name>/<stamp>/` with, like a run folder, `config.toml` (the resolved
-configuration), `meta.json` (versions, the root seed, the backend and the sha256 of every FMU the
+Every experiment's settings are an experiment file (`sim/experiments/<name>.toml`, read by
+`sim.experiment_file`: the environment schema's shared keys, `[units.<unit>]`, `[experiment]`,
+`[full]`), then `--config FILE`, `--seeds` and `--set KEY=VALUE` (canonical dotted keys or the
+family's shorthands). Each figure folder is `<out>/<name>/<stamp>/` with, like a run folder,
+`config.toml` (the resolved experiment file, which `--config` reads back), `meta.json` (versions, the root seed, the backend and the sha256 of every FMU the
 experiment ran, `sim.run.write_experiment_meta`) and `summary.json` (the numbers), plus the
 figure. `fast=True` (or HOMEO_FAST=1) runs the short version of the same code.
 """
