@@ -314,12 +314,15 @@ def test_ports_not_required_for_a_plain_check(tmp_path):
 
 @pytest.mark.parametrize("case", ["not a zip", "escaping entry", "model exchange only"])
 def test_the_run_loader_refuses_before_any_importer_sees_the_file(tmp_path, monkeypatch, case):
+    import fmpy.fmi2
+    import fmpy.fmi3
+
     import sim.units
 
     seen = []
     monkeypatch.setattr(sim.units, "read_description", lambda *a, **k: seen.append(a))
-    monkeypatch.setattr(sim.units, "FMU2Slave", lambda *a, **k: seen.append(a))
-    monkeypatch.setattr(sim.units, "FMU3Slave", lambda *a, **k: seen.append(a))
+    monkeypatch.setattr(fmpy.fmi2, "FMU2Slave", lambda *a, **k: seen.append(a))  # homeo.fmu.instance's
+    monkeypatch.setattr(fmpy.fmi3, "FMU3Slave", lambda *a, **k: seen.append(a))
     p = tmp_path / "unit.fmu"
     if case == "not a zip":
         p.write_bytes(b"garbage")
