@@ -157,3 +157,27 @@ def test_a_result_folders_config_toml_runs_the_same_experiment(tmp_path, name):
     (again,) = (tmp_path / "again" / name).iterdir()
     assert summary_without_walls(again) == summary_without_walls(first)
     assert (again / "config.toml").read_text() == (first / "config.toml").read_text()
+
+
+def test_a_low_dim_unit_is_swapped_by_its_fmu_key(tmp_path):
+    """`[units.actor_critic] fmu` (relative to the file's folder) runs fig2 on that file: a copy of
+    homeo's ActorCritic2 under another name gives the same numbers, and meta.json records it."""
+    import shutil
+
+    from sim.experiments.low_dim import ACTOR_CRITIC2_FMU
+
+    shutil.copy(ACTOR_CRITIC2_FMU, tmp_path / "Mine.fmu")
+    mine = tmp_path / "mine.toml"
+    mine.write_text('[units.actor_critic]\nfmu = "Mine.fmu"\n')
+    reproduce("fig2", out=tmp_path / "ours", fast=True)
+    reproduce("fig2", out=tmp_path / "theirs", fast=True, config=mine)
+    (ours,), (theirs,) = ((tmp_path / k / "fig2").iterdir() for k in ("ours", "theirs"))
+    meta = json.loads((theirs / "meta.json").read_text())
+    assert meta["units"]["actor_critic2"]["fmu"] == str(tmp_path / "Mine.fmu")
+    assert tomllib.loads((theirs / "config.toml").read_text())["units"]["actor_critic"]["fmu"] == str(
+        tmp_path / "Mine.fmu"
+    )
+    a, b = (json.loads((f / "summary.json").read_text()) for f in (ours, theirs))
+    assert a["config"]["task"].pop("actor_critic_fmu") == ""
+    assert b["config"]["task"].pop("actor_critic_fmu") == str(tmp_path / "Mine.fmu")
+    assert a == b
