@@ -212,3 +212,22 @@ def test_actor_critic_settings_reach_the_run_and_the_panel(tmp_path):
         reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.nope=1"])
     with pytest.raises(HomeoError, match=r"propagate_mode: expected a finite value in \[0, 2\], got 3"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.propagate_mode=3"])
+
+
+def test_reflected_propagation_reaches_panel_d():
+    """`--set actor_critic.propagate_opposite=1`: panel (d) holds, at the centres below the
+    reference, the columns `homeo.actor_critic.reflect` gives (2c − u about each centre, computed
+    here from the learned actor alone), and the learned columns everywhere else."""
+    from homeo.actor_critic import propagate, reflect
+    from sim.experiment_file import read_sets
+    from sim.experiments.reproduce import low_dim_config, low_dim_keys
+
+    sets = ("actor_critic.propagate_mode=1", "actor_critic.propagate_opposite=1")
+    res = fig2_mod.fig2(low_dim_config("fig2", True, read_sets(sets, low_dim_keys("fig2"))))
+    walk = res.maps["speed"]
+    _, mask = propagate(walk["W_learned"], walk["w_V"], res.net, 1)
+    assert 0 < mask.sum() < res.net.K and walk["opposite"] == "reflected"
+    want = reflect(walk["W_learned"], res.net.centres)
+    assert np.array_equal(walk["W_propagated"][:, mask], want[:, mask])
+    assert np.array_equal(walk["W_propagated"][:, ~mask], walk["W_learned"][:, ~mask])
+    assert not np.allclose(want[:, mask], -walk["W_learned"][:, mask])  # not the negation

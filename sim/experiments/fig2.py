@@ -6,7 +6,8 @@ sensor, "related to the vertical position of one leg"), one of the walking rewar
 Both start from the same random actor (same seed). Four maps over the leg's (swing, lift) plane per
 reward: (a) the random initial actor, (b) the homeokinetically learned actor, (c) the value
 function V, (d) the propagated actor (kept where V > 0, negated where V < 0; with the actor-critic's
-propagate_mode 1 or 2, above or below the mean of V over the centres or over the visited states,
+propagate_mode 1 or 2, above or below the mean of V over the centres or over the visited states;
+with propagate_opposite 1 reflected about the centre, 2c − u, instead of negated;
 `homeo.actor_critic.propagate`).
 
 `fig2(config)` returns a `Fig2Result`; `plot_fig2(result, path)` draws it; `write_fig2` writes
@@ -83,13 +84,13 @@ def fig2(config=None):
         (as_unit(task, ac, rewards[r], "observer", f"actor_critic_{r}"), "virtual_leg")
         for r, ac in critics.items()
     ]
-    net, mode = actor_net(task), actor_critic_params(task)["propagate_mode"]
+    net, params = actor_net(task), actor_critic_params(task)
     try:
         with Hexapod(task.robot_params(), task.physics_params()) as hexapod:
             master = Master(hexapod, units, h, noise, np.random.default_rng(noise_ss))
             rows = master.run(steps)
         C = driver.read_local("C")
-        maps = {r: _critic_map(ac, W_init, net, mode) for r, ac in critics.items()}
+        maps = {r: _critic_map(ac, W_init, net, params) for r, ac in critics.items()}
     finally:
         for unit, _ in units:
             unit.close()
@@ -99,10 +100,20 @@ def fig2(config=None):
     return Fig2Result(config, net, maps, trail, C)
 
 
-def _critic_map(ac, W_init, net, mode):
-    """What one observer learned: its actor, critic, the propagated actor and the fit error."""
+def _critic_map(ac, W_init, net, p):
+    """What one observer learned: its actor, critic, the propagated actor (with the ActorCritic
+    parameters `p`: propagate_mode, propagate_opposite, u_max, output) and the fit error."""
     W_A, w_V = ac.W_A.copy(), ac.w_V.copy()
-    W_prop, flipped = propagate(W_A, w_V, net, mode, np.array(ac.visits))
+    W_prop, flipped = propagate(
+        W_A,
+        w_V,
+        net,
+        p["propagate_mode"],
+        np.array(ac.visits),
+        p["propagate_opposite"],
+        p["u_max"],
+        p["output"],
+    )
     return {
         "W_init": W_init,
         "W_learned": W_A,
@@ -110,6 +121,7 @@ def _critic_map(ac, W_init, net, mode):
         "W_propagated": W_prop,
         "flipped": int(flipped.sum()),
         "flipped_mask": flipped,
+        "opposite": "reflected" if p["propagate_opposite"] else "negated",
         "fit_error": float(ac.fit_error),
     }
 
@@ -123,6 +135,7 @@ def summarise(result):
         "rewards": {
             r: {
                 "flipped_centres": m["flipped"],
+                "opposite": m["opposite"],
                 "of_centres": result.net.K,
                 "fit_error": m["fit_error"],
                 "V_range": [float(np.min(m["w_V"])), float(np.max(m["w_V"]))],
@@ -176,14 +189,14 @@ def plot_fig2(result, path):
                 )
                 if key == "W_learned":
                     ax.plot(result.trail[:, 1], result.trail[:, 0], color="tab:orange", lw=0.6, alpha=0.8)
-                if key == "W_propagated":  # the centres `propagate` negated, in the run's mode
+                if key == "W_propagated":  # the centres `propagate` negated or reflected, in the run's mode
                     neg = np.asarray(m["flipped_mask"], dtype=bool)
                     ax.scatter(
                         net.centres[neg, 1],
                         net.centres[neg, 0],
                         s=12,
                         color="tab:red",
-                        label=f"negated ({int(neg.sum())}/{net.K})",
+                        label=f"{m['opposite']} ({int(neg.sum())}/{net.K})",
                     )
                     ax.legend(loc="lower right", fontsize=7)
             ax.set(xlim=(lo - 0.15, hi + 0.15), ylim=(lo - 0.15, hi + 0.15), aspect="equal")
@@ -218,7 +231,7 @@ def describe(summary):
     for r, s in summary["rewards"].items():
         lines.append(
             f"  {REWARD_TITLES[r]}: V in [{s['V_range'][0]:.3f}, {s['V_range'][1]:.3f}], "
-            f"propagation negated {s['flipped_centres']} of {s['of_centres']} centres, "
+            f"propagation {s['opposite']} {s['flipped_centres']} of {s['of_centres']} centres, "
             f"fit error {s['fit_error']:.4f}"
         )
     return "\n".join(lines)
