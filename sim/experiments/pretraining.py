@@ -166,7 +166,7 @@ def frozen_actor(task_W):
     the (swing, lift) path (its sense of rotation) and `stuck` (both amplitudes below STUCK)."""
     from homeo.actor_critic import ActorCritic
     from sim.experiments.low_dim import ACTOR_CRITIC, LowDimConfig, reward_function
-    from sim.hexapod import Hexapod, PhysicsParams, RobotParams
+    from sim.hexapod import Hexapod
     from sim.master import COLUMNS, Master
     from sim.units import NumpyUnit
     from sim.wiring import wiring_matrices
@@ -180,7 +180,7 @@ def frozen_actor(task_W):
     noise = task.joint_noise
     S, _ = wiring_matrices("virtual_leg", 2, 2)
     half = int(round(10.0 / h))
-    with Hexapod(RobotParams(sensor_noise=noise), PhysicsParams()) as hexapod:
+    with Hexapod(task.robot_params(), task.physics_params()) as hexapod:
         master = Master(
             hexapod,
             [(NumpyUnit(ac, "actor", reward=reward_function("speed")), "virtual_leg")],
