@@ -117,34 +117,24 @@ def set_master_state(master, d):
 
 
 def _serialize_unit(unit):
-    f = unit.fmu
-    if unit.fmi3:
-        state = f.getFMUState()
-        try:
-            return f.serializeFMUState(state)
-        finally:
-            f.freeFMUState(state)
-    state = f.getFMUstate()
+    """The bytes of the FMU state of `unit` (an FmuUnit or the plant world), through its
+    `homeo.fmu.instance.Instance`: every state call passes the one status gate."""
+    inst = unit.instance
+    state = inst.get_state()
     try:
-        return f.serializeFMUstate(state)
+        return inst.serialize_state(state)
     finally:
-        f.freeFMUstate(state)
+        inst.free_state(state)
 
 
 def _restore_unit(unit, data):
-    f = unit.fmu
-    if unit.fmi3:
-        state = f.deserializeFMUState(data)
-        try:
-            f.setFMUState(state)
-        finally:
-            f.freeFMUState(state)
-    else:
-        state = f.deSerializeFMUstate(data)
-        try:
-            f.setFMUstate(state)
-        finally:
-            f.freeFMUstate(state)
+    """Set `unit`'s FMU state to the serialized `data` (`_serialize_unit`'s bytes)."""
+    inst = unit.instance
+    state = inst.deserialize_state(data)
+    try:
+        inst.set_state(state)
+    finally:
+        inst.free_state(state)
 
 
 def write_checkpoint(folder, master, units):
