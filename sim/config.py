@@ -297,6 +297,29 @@ def _check_world(where, world, base_dir):
     return out
 
 
+def check_interval(where, control_interval, dt):
+    """control_interval must be a whole multiple of physics.dt; returns the physics steps per
+    control step (environment files and experiment files)."""
+    ratio = control_interval / dt
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise HomeoError(
+            f"{where}: control_interval: expected a whole multiple of physics.dt ({dt!r}), got {control_interval!r}"
+        )
+    return int(round(ratio))
+
+
+def nested(flat):
+    """Dotted keys as nested tables ({'robot.servo': 'pd'} → {'robot': {'servo': 'pd'}})."""
+    out = {}
+    for key, value in flat.items():
+        node = out
+        *parents, leaf = key.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return out
+
+
 def validate(raw, where, base_dir):
     """Check a parsed environment table; return the resolved config (nested dicts, defaults filled)."""
     flat = _flatten(raw)
@@ -308,24 +331,13 @@ def validate(raw, where, base_dir):
             near = sorted(k for k in SCHEMA if k.startswith(section)) or sorted(SCHEMA)
             raise HomeoError(f"{where}: unknown key {key!r}; expected one of {', '.join(near)}")
     values = {k: check_value(where, k, spec, flat.get(k, spec.default)) for k, spec in SCHEMA.items()}
-    ratio = values["control_interval"] / values["physics.dt"]
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise HomeoError(
-            f"{where}: control_interval: expected a whole multiple of physics.dt "
-            f"({values['physics.dt']!r}), got {values['control_interval']!r}"
-        )
+    check_interval(where, values["control_interval"], values["physics.dt"])
     if values["duration"] < values["control_interval"]:
         raise HomeoError(
             f"{where}: duration: expected at least one control interval "
             f"({values['control_interval']!r} s), got {values['duration']!r}"
         )
-    config = {}
-    for k, v in values.items():
-        node = config
-        *parents, leaf = k.split(".")
-        for p in parents:
-            node = node.setdefault(p, {})
-        node[leaf] = v
+    config = nested(values)
     config["units"] = _check_units(where, units if units is not None else {}, base_dir)
     if world is not None:
         config["world"] = _check_world(where, world, base_dir)

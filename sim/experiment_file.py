@@ -167,33 +167,10 @@ def read_sets(items, keys):
     return out
 
 
-def nested(settings):
-    """Canonical settings as nested tables ({'robot.servo': 'pd'} → {'robot': {'servo': 'pd'}})."""
-    out = {}
-    for key, value in settings.items():
-        node = out
-        *parents, leaf = key.split(".")
-        for p in parents:
-            node = node.setdefault(p, {})
-        node[leaf] = value
-    return out
-
-
 def section(settings, prefix):
     """The settings under `prefix` ('robot.', 'experiment.', 'units.actor_critic.parameters.') with
     the prefix taken off."""
     return {k.removeprefix(prefix): v for k, v in settings.items() if k.startswith(prefix)}
-
-
-def check_interval(where, control_interval, dt):
-    """control_interval must be a whole multiple of physics.dt (as for environment files); returns
-    the physics steps per control step."""
-    ratio = control_interval / dt
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise HomeoError(
-            f"{where}: control_interval: expected a whole multiple of physics.dt ({dt!r}), got {control_interval!r}"
-        )
-    return int(round(ratio))
 
 
 def defaults(table):

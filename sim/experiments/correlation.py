@@ -28,7 +28,8 @@ from homeo.correlation import describe, leading_angle, sign_agreement
 from homeo.errors import HomeoError
 from homeo.linear_controller import closed_loop_matrix, designed_matrix, normalise
 from sim.backends import make_unit
-from sim.experiment_file import Keys, check_interval, defaults, section
+from sim.config import check_interval
+from sim.experiment_file import Keys, defaults, section
 from sim.hexapod import PhysicsParams, RobotParams
 from sim.master import REWARDS
 from sim.rollout import FEET, rollout

@@ -33,7 +33,8 @@ from homeo.fmu.build import DIST
 from homeo.homeokinetic import PARAMS as HK_PARAMS
 from homeo.homeokinetic import Homeokinetic
 from homeo.params import resolve_params
-from sim.experiment_file import check_interval, defaults
+from sim.config import check_interval
+from sim.experiment_file import defaults
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
 from sim.units import FmuUnit, NumpyUnit
