@@ -16,7 +16,7 @@ def study(built_units, tmp_path_factory):
 
     out = tmp_path_factory.mktemp("runs")
     folder, summary, figure = reproduce_correlation(
-        "exploration", out=out, fast=True, workers=1, settings=["candidates=hk_stiff,dep_lpz"]
+        "exploration", out=out, fast=True, workers=1, settings=["candidates=hk_stiff,dep_lpz,dep_lpz_1nm"]
     )
     return folder, summary, figure
 
@@ -25,7 +25,7 @@ def test_the_summary_has_every_number_per_candidate(study):
     folder, s, figure = study
     assert figure.is_file() and (folder / "config.toml").is_file() and (folder / "meta.json").is_file()
     on_disk = json.loads((folder / "summary.json").read_text())
-    assert on_disk["fast"] is True and list(on_disk["table"]) == ["hk_stiff", "dep_lpz"]
+    assert on_disk["fast"] is True and list(on_disk["table"]) == ["hk_stiff", "dep_lpz", "dep_lpz_1nm"]
     for key in ("hk_stiff", "dep_lpz"):
         run = s["per_seed"][key]["0"]
         ex = run["exploration"]
@@ -53,6 +53,11 @@ def test_counts_follow_from_the_per_seed_numbers(study):
         assert t["coordinated"] == int(coordinated) == int(ex["coordinated"])
         ref = max(run["designed"]["heading_speed"], run["designed_default_robot"]["heading_speed"])
         walks = chosen.get("heading_speed", 0.0) > 0.1 and chosen.get("heading_speed", 0.0) >= 0.5 * ref
+        assert t["walks_own_robot"] == int(walks)
+        if run["weak_robot"]:  # the weak-robot rule: H judged on the default robot too
+            there = chosen["on_default_robot"]["heading_speed"]
+            p_there = run["designed_default_robot"]["heading_speed"]
+            walks = walks or (there > 0.1 and there >= 0.5 * p_there)
         assert t["walks"] == int(walks)
         assert t["meets_done_when"] == (coordinated and walks)
         assert t["median"]["pc1_share"] == ex["pc1_share"]
@@ -92,3 +97,76 @@ def test_full_mode_runs_ten_minutes_on_seeds_0_to_5():
     full = experiment_settings(EXPERIMENTS["exploration"], False)
     assert full["seeds"] == 6 and full["explore_seconds"] >= 600.0 and full["eval_seconds"] == 140.0
     assert "seeds" not in experiment_settings(EXPERIMENTS["exploration"], True)
+
+
+def test_the_weak_robot_rule_runs_H_on_the_default_robot_only_where_P_does_not_walk(study):
+    _, s, _ = study
+    weak = s["per_seed"]["dep_lpz_1nm"]["0"]
+    assert weak["designed"]["heading_speed"] < 0.1  # P does not walk on LpzRobots' own 1 N·m
+    assert weak["weak_robot"] and s["table"]["dep_lpz_1nm"]["weak_robot"] == 1
+    for name in ("chosen", "printed"):
+        there = weak[name]["on_default_robot"]
+        p_there = weak["designed_default_robot"]["heading_speed"]
+        assert there["over_designed"] == pytest.approx(there["heading_speed"] / p_there)
+        assert weak[name]["walks"] == (weak[name]["walks_own_robot"] or there["walks"])
+    for key in ("hk_stiff", "dep_lpz"):  # P walks on these: no extra closed loop
+        run = s["per_seed"][key]["0"]
+        assert not run["weak_robot"] and "on_default_robot" not in run["chosen"]
+
+
+def test_the_fast_exploration_is_one_slice_of_the_per_minute_course(study):
+    _, s, _ = study
+    for key, runs in s["per_seed"].items():
+        pm = runs["0"]["per_minute"]
+        assert pm["spans"] == [[0.0, 30.0]] and len(pm["pc1_share"]) == 1
+        assert s["table"][key]["per_minute_median"]["pc1_share"] == pm["pc1_share"]
+
+
+def test_per_minute_sees_a_shared_sine_fade_into_independent_noise():
+    """Four minutes at 50 Hz: in the first two every joint is one 0.5 Hz sine (with its own gain)
+    plus a little noise — PC1 share near 1, far above its shifted-joints baseline; in the last two
+    the joints are independent white noise — PC1 share near 1/12 (the largest eigenvalue of a
+    12-variable sample covariance of 3000 rows: ≈ (1 + √(12/3000))² / 12 ≈ 0.094)."""
+    from sim.experiments.exploration import per_minute
+
+    h, rng = 0.02, np.random.default_rng(0)
+    t = np.arange(int(round(240 / h))) * h
+    gains = np.linspace(0.5, 1.5, 12)
+    q = 0.05 * rng.standard_normal((len(t), 12))
+    half = len(t) // 2
+    q[:half] += np.sin(2 * np.pi * 0.5 * t[:half])[:, None] * gains
+    pm = per_minute(q, h, np.random.default_rng(1))
+    assert pm["spans"] == [[0.0, 60.0], [60.0, 120.0], [120.0, 180.0], [180.0, 240.0]]
+    pc1, shifted = pm["pc1_share"], pm["pc1_shifted_baseline"]
+    assert min(pc1[:2]) > 0.95 and max(pc1[2:]) < 0.11
+    # shifted apart, twelve equal-frequency sines span two dimensions (sin, cos): about half
+    assert all(0.4 < b < 0.75 for b in shifted[:2])
+    assert all(abs(b - p) < 0.02 for b, p in zip(shifted[2:], pc1[2:]))  # noise has no relation to lose
+
+
+def test_windows_keep_a_remainder_of_at_least_half_a_minute():
+    from sim.experiments.exploration import windows
+
+    assert [(w.start, w.stop) for w in windows(3000 * 4 + 1400, 0.02)] == [
+        (0, 3000),
+        (3000, 6000),
+        (6000, 9000),
+        (9000, 12000),
+    ]
+    assert len(windows(3000 * 4 + 1500, 0.02)) == 5
+    assert [(w.start, w.stop) for w in windows(1000, 0.02)] == [(0, 1000)]  # shorter than a minute
+
+
+def test_the_plain_command_runs_the_seven_candidates_and_1nm_runs_when_named():
+    from sim.experiments.correlation import make_config
+    from sim.experiments.exploration import BY_KEY, selected
+    from sim.experiments.registry import EXPERIMENTS
+    from sim.experiments.reproduce import experiment_settings
+
+    exp = EXPERIMENTS["exploration"]
+    for fast in (False, True):
+        keys = [c.key for c in selected(make_config(fast, **experiment_settings(exp, fast)))]
+        assert keys == ["hk_stiff", "hk_spring", "hk_lpz", "hk_pd", "dep_stiff", "dep_lpz", "dep_pd"]
+    new, old = BY_KEY["dep_lpz_1nm"], BY_KEY["dep_lpz"]
+    assert new.robot == {**old.robot, "max_torque": 1.0} and old.robot["max_torque"] == 3.0
+    assert (new.rule, new.params, new.noise) == (old.rule, old.params, old.noise)

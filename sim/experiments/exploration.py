@@ -21,6 +21,17 @@ same seeds, from the same root streams (`sim.experiments.correlation.streams`), 
    noise: speed along the heading (mean heading reward after `eval_skip`), net speed along world x,
    tripod phases, H's diagnostics. *Walks*: H's heading speed > 0.1 m/s and ≥ 0.5 × P's — P's on
    the candidate's robot or on the default robot, whichever is faster.
+4. **The weak-robot rule** (written before `dep_lpz_1nm` ran): on a robot where the designed matrix
+   P does not walk (heading speed < 0.1 m/s), Eq. 14's matrix is also run on the default robot,
+   and it counts as walking if it walks there by the same ratio against P on the default robot:
+   the exploration's embodiment is then a training body, the gait is judged on the body P walks
+   on. Decided per seed (P's own closed loop on that seed); both verdicts are reported, and the
+   extra closed loop runs only for such seeds.
+5. **Coordination minute by minute**: the PC1 share and the shifted-joints baseline of item 1 over
+   each 60-s slice of the exploration (from t = 0; a remainder shorter than half a minute is
+   dropped, a record shorter than a minute is one slice), so that the time-course shows whether a
+   shared mode fades with time. The baselines draw from the same generator after item 1's, so
+   item 1's numbers do not depend on them.
 
 The issue's "done when": coordinated in ≥ 4 of 6 seeds and walks in ≥ 4 of 6 seeds.
 """
@@ -78,10 +89,20 @@ CANDIDATES = (
     Candidate("dep_stiff", "DEP, stiff position servo", "dep", DEP_PARAMS, noise=0.02),
     Candidate("dep_lpz", "DEP, LpzRobots servo + spring knees", "dep", DEP_PARAMS, LPZ_HEXAPOD, 0.02),
     Candidate("dep_pd", "DEP, PD torque servo", "dep", DEP_PARAMS, PD, 0.02),
+    # LpzRobots' hexapod at its own coxaPower: does DEP's shared mode of the seed-100 pilot last?
+    Candidate(
+        "dep_lpz_1nm",
+        "DEP, LpzRobots servo at its own 1 N·m",
+        "dep",
+        DEP_PARAMS,
+        {**LPZ_HEXAPOD, "max_torque": 1.0},
+        0.02,
+    ),
 )
 BY_KEY = {c.key: c for c in CANDIDATES}
 COORDINATED_TRIPOD, COORDINATED_PC1 = 1.0, 0.3  # issue 14's thresholds
 WALK_RATIO = 0.5  # of the designed matrix's heading speed
+MINUTE = 60.0  # s: the slices of the per-minute coordination
 ENOUGH = 4  # seeds of 6
 
 
@@ -176,6 +197,26 @@ def coordination_report(rec, rng):
     }
 
 
+def windows(n_rows, h, seconds=MINUTE):
+    """Row slices of consecutive `seconds`-long windows from row 0: a remainder shorter than half a
+    window is dropped; a record shorter than one window is one slice."""
+    n = int(round(seconds / h))
+    starts = range(0, n_rows, n)
+    out = [slice(k, min(k + n, n_rows)) for k in starts if min(k + n, n_rows) - k >= n / 2]
+    return out or [slice(0, n_rows)]
+
+
+def per_minute(q, h, rng, seconds=MINUTE):
+    """Item 5 of the module docstring: per window of `windows`, its span (s), the PC1 share and the
+    shifted-joints baseline of the joint angles q (rows are control steps of h seconds)."""
+    spans, pc1, shifted = [], [], []
+    for w in windows(len(q), h, seconds):
+        spans.append([w.start * h, w.stop * h])
+        pc1.append(pc1_share(q[w]))
+        shifted.append(shifted_pc1(q[w], rng))
+    return {"window_seconds": seconds, "spans": spans, "pc1_share": pc1, "pc1_shifted_baseline": shifted}
+
+
 def learned_table(rec, cfg):
     """{lag: (W̄, leading angle of H)} for lag 0 and every lag of `lag_candidates` (r⁺, heading)."""
     table = {}
@@ -192,7 +233,9 @@ def one_task(task):
     st = streams(cfg.seed)
     robot = cand.robot
     rec = explore(cfg, cand, st["homeokinetic"])
-    out = {"exploration": coordination_report(rec, np.random.default_rng(st["spare"]))}
+    rng = np.random.default_rng(st["spare"])
+    out = {"exploration": coordination_report(rec, rng)}
+    out["per_minute"] = per_minute(rec.rows[:, _Q], rec.h, rng)  # after item 1's draws
     P = designed(cfg)
     design = walk_report(cfg, closed_loop(cfg, P, robot, st["eval_variant"]))
     out["designed"] = design
@@ -207,25 +250,35 @@ def one_task(task):
     out["designed_default_robot"] = stiff
     reference = max(design["heading_speed"], stiff["heading_speed"])
     out["reference_speed"] = reference
+    # The weak-robot rule (item 4): P does not walk on this robot, so H is also judged on the default one.
+    weak = design["heading_speed"] < WALKS and {**cfg.robot, **robot} != cfg.robot
+    out["weak_robot"] = bool(weak)
     table = learned_table(rec, cfg)
     chosen = min((k for k in table if k != 0), key=lambda k: abs(table[k][1] - cfg.target_angle))
     for name, lag in (("chosen", chosen), ("printed", 0)):
         W = table[lag][0]
         if not np.any(W):
-            out[name] = {"learned": False, "lag": lag, "walks": False}
+            out[name] = {"learned": False, "lag": lag, "walks": False, "walks_own_robot": False}
             continue
         H = closed_loop_matrix(W, cfg.gain)
         rep = {**matrix_report(H, cfg, P), **walk_report(cfg, closed_loop(cfg, H, robot, st["eval_variant"]))}
-        ratio = rep["heading_speed"] / reference if reference > 0 else float("nan")
-        rep.update(
-            learned=True,
-            lag=lag,
-            over_designed=ratio,
-            walks=bool(rep["heading_speed"] > WALKS and ratio >= WALK_RATIO),
-        )
+        rep.update(learned=True, lag=lag, **verdict(rep["heading_speed"], reference))
+        rep["walks_own_robot"] = rep["walks"]
+        if weak:
+            default = walk_report(cfg, closed_loop(cfg, H, {}, st["eval_variant"]))
+            default.update(verdict(default["heading_speed"], stiff["heading_speed"]))
+            rep["on_default_robot"] = default
+            rep["walks"] = bool(rep["walks"] or default["walks"])
         out[name] = rep
     out["lag_angles"] = {k: v[1] for k, v in table.items()}
     return out
+
+
+def verdict(speed, reference):
+    """The walk verdict of a heading speed against the designed matrix's `reference`: the ratio,
+    and whether it walks (> 0.1 m/s and ≥ 0.5 × the reference)."""
+    ratio = speed / reference if reference > 0 else float("nan")
+    return {"over_designed": ratio, "walks": bool(speed > WALKS and ratio >= WALK_RATIO)}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -254,6 +307,8 @@ def run(cfg):
             "walks": f"heading speed > {WALKS:g} m/s and ≥ {WALK_RATIO:g} × the designed matrix's "
             "(on this robot or the default one, the faster)",
             "enough": f"≥ {ENOUGH} of 6 seeds",
+            "weak_robot": f"where P's heading speed < {WALKS:g} m/s, H also runs on the default robot and "
+            f"walks if it walks there against P there",
         },
         "table": table,
         "meets_done_when": [k for k, t in table.items() if t["meets_done_when"]],
@@ -298,6 +353,20 @@ def over_seeds(runs):
         "chosen_over_designed_median": med([r["chosen"] for r in runs], "over_designed"),
         "printed_heading_median": med([r["printed"] for r in runs], "heading_speed"),
         "chosen_heading_speeds": [r["chosen"].get("heading_speed", 0.0) for r in runs],
+        "weak_robot": int(sum(r["weak_robot"] for r in runs)),
+        "walks_own_robot": int(sum(r["chosen"]["walks_own_robot"] for r in runs)),
+        "walks_default_robot": int(
+            sum(r["chosen"].get("on_default_robot", {}).get("walks", False) for r in runs)
+        ),
+        "chosen_default_robot_heading_speeds": [
+            r["chosen"]["on_default_robot"]["heading_speed"]
+            for r in runs
+            if "on_default_robot" in r["chosen"]
+        ],
+        "per_minute_median": {
+            k: np.median([r["per_minute"][k] for r in runs], axis=0).tolist()
+            for k in ("pc1_share", "pc1_shifted_baseline")
+        },
         "meets_done_when": bool(coordinated >= need and walks["chosen"] >= need),
     }
 
@@ -316,6 +385,19 @@ def describe(s):
             f"{t['walks']}/{len(s['seeds'])} (lag 0: {t['walks_printed']}), heading {t['chosen_heading_median']:+.3f} "
             f"vs designed {t['designed_heading_median']:+.3f} m/s"
         )
+        pm = t["per_minute_median"]
+        lines.append(
+            "    PC1 per minute (median): "
+            + " ".join(f"{v:.2f}" for v in pm["pc1_share"])
+            + "; shifted: "
+            + " ".join(f"{v:.2f}" for v in pm["pc1_shifted_baseline"])
+        )
+        if t["weak_robot"]:
+            speeds = " ".join(f"{v:+.3f}" for v in t["chosen_default_robot_heading_speeds"])
+            lines.append(
+                f"    P does not walk here in {t['weak_robot']} seeds: H on the default robot {speeds} m/s, "
+                f"walks there {t['walks_default_robot']}, on its own robot {t['walks_own_robot']}"
+            )
     met = s["meets_done_when"]
     lines.append("  meets issue 14's done-when: " + (", ".join(met) if met else "none"))
     return "\n".join(lines)
