@@ -268,19 +268,25 @@ def foreign_fmu(tmp_path_factory):
 
 
 def test_a_foreign_fmu_swapped_into_an_experiment_runs_it(foreign_fmu, tmp_path):
-    """`--set fmu_linear_controller=<path>` runs fig5 (fast) with a hand-written FMU in place of
-    homeo's LinearController: every closed loop of the figure goes through it, meta.json records
-    its sha256, and since it sums H x in the same order as homeo's unit the numbers are the same."""
+    """An experiment file naming a hand-written FMU in `[units.linear_controller] fmu` (a path
+    relative to the file) runs fig5 (fast) with it in place of homeo's LinearController: every
+    closed loop of the figure goes through it, meta.json records it, and since it sums H x in the
+    same order as homeo's unit the numbers are the same."""
     import json
+    import shutil
 
     from sim.experiments.reproduce import reproduce_correlation
 
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    shutil.copy(foreign_fmu, mine / "Foreign.fmu")
+    (mine / "fig5_foreign.toml").write_text('[units.linear_controller]\nfmu = "Foreign.fmu"\n')
     ours = reproduce_correlation("fig5", out=tmp_path / "ours", fast=True)[1]
     folder, theirs, _ = reproduce_correlation(
-        "fig5", out=tmp_path / "theirs", fast=True, settings=[f"fmu_linear_controller={foreign_fmu}"]
+        "fig5", out=tmp_path / "theirs", fast=True, config=mine / "fig5_foreign.toml"
     )
     meta = json.loads((folder / "meta.json").read_text())
-    assert meta["units"]["linear_controller12"]["fmu"] == str(foreign_fmu)
+    assert meta["units"]["linear_controller12"]["fmu"] == str((mine / "Foreign.fmu").resolve())
     assert meta["units"]["linear_controller12"]["model_identifier"] == "ForeignLinear"
     assert meta["units"]["homeokinetic12"]["model_identifier"] == "Homeokinetic"
     assert theirs["designed"]["mean_speed"] > 0.5  # the designed P walks on the foreign unit
