@@ -17,6 +17,7 @@ One control step t, after x_t and the reward r_t earned over (t−1, t] are obse
         or  e = (1 − Δt/κ) e + Δt b(x_{t−1}),  w_V += η_V Δt δ_t e     eligibility trace, κ > 0
     W_A += η_A Δt δ_t g_{t−1} n_{t−1} b(x_{t−1})ᵀ           actor (Eq. 3), RL phase (g below)
     W_A += ε_H (z_{t−1} − W_A b(x_{t−1})) b(x_{t−1})ᵀ         actor fitted to a teacher, pre-training
+    a += (Δt/τ_a) b(x_{t−1}) ⊙ (δ_t − a)                      pre-training: advantage per centre (mode 3)
     n_t = a n_{t−1} + √(1 − a²) ξ_t,  a = e^{−Δt/τ_n}       probe noise: exact OU step, unit variance
     u_t = u_max s(W_A b(x_t) + g σ n_t)                    the command (Eq. 1), RL phase; g = 1, or
                                                            min(1, (t − t_s)/switch_ramp) after a switch at t_s
@@ -114,10 +115,10 @@ def noise_amplitude(V, sigma0, V0, V1):
     return sigma0 * min(1.0, max(0.0, (V1 - V) / (V1 - V0)))
 
 
-def propagate(W_A, w_V, net, mode=0, visits=None, opposite=0, u_max=1.0, output=0):
+def propagate(W_A, w_V, net, mode=0, visits=None, opposite=0, u_max=1.0, output=0, advantage=None):
     """The seed's propagation of a pre-trained actor (Fig. 2 d): returns (W_A', flipped mask).
 
-    At each basis centre c_k the actor keeps its (homeokinetic) command where V(c_k) > ref and
+    At each basis centre c_k the actor keeps its (homeokinetic) command where V(c_k) ≥ ref and
     takes the opposite where V(c_k) < ref. The reference:
 
     - mode 0: ref = 0 (the seed's rule);
@@ -125,7 +126,12 @@ def propagate(W_A, w_V, net, mode=0, visits=None, opposite=0, u_max=1.0, output=
     - mode 2: ref = the mean of V over the states visited in pre-training,
       Σ_k ν_k V(c_k) / Σ_k ν_k with ν_k = Σ_t b_k(x_t) (`visits`; the centre mean if nothing was visited).
 
-    Modes 1 and 2 are variants for rewards that never go negative, where mode 0 changes nothing.
+    Mode 3 asks about the behaviour instead of the state: column k is flipped where a_k < 0, the
+    advantage along the pre-training trajectory (`advantage`, `advantage_step`: the activation-weighted
+    mean of the TD error δ, Eq. 4, at that centre), i.e. where the driver's behaviour earned less
+    than the critic expected; a centre never visited has a_k = 0 and keeps its command.
+
+    Modes 1–3 are variants for rewards that never go negative, where mode 0 changes nothing.
     "The opposite" of column k (`opposite`; the command at the centre is read in the NGnet's own
     coordinates, A(c_k) ≈ W_A[:, k] to the extent b(c_k) is concentrated on k):
 
@@ -133,17 +139,30 @@ def propagate(W_A, w_V, net, mode=0, visits=None, opposite=0, u_max=1.0, output=
     - opposite 1: the opposite motion, `reflect`: the command reflected about the state c_k where it
       is given (needs as many motors as sensors; `u_max`, `output` are the controller's).
     """
-    V = net.basis(net.centres) @ w_V
-    if mode == 0:
-        ref = 0.0
-    elif mode == 2 and visits is not None and float(np.sum(visits)) > 0:
-        ref = float(np.dot(visits, V) / np.sum(visits))
+    if mode == 3:
+        if advantage is None:
+            raise HomeoError("propagate: propagate_mode 3 needs the advantage a (one per centre), got None")
+        flipped = check_array("advantage", advantage, (net.K,)) < 0.0
     else:
-        ref = float(np.mean(V))
-    flipped = V < ref
+        V = net.basis(net.centres) @ w_V
+        if mode == 0:
+            ref = 0.0
+        elif mode == 2 and visits is not None and float(np.sum(visits)) > 0:
+            ref = float(np.dot(visits, V) / np.sum(visits))
+        else:
+            ref = float(np.mean(V))
+        flipped = V < ref
     if opposite == 0:
         return W_A * np.where(flipped, -1.0, 1.0), flipped
     return np.where(flipped, reflect(W_A, net.centres, u_max, output), W_A), flipped
+
+
+def advantage_step(a, b_prev, delta, dt, tau_a):
+    """One step of the advantage per centre, a_k ← a_k + (Δt/τ_a) b_k(x_{t−1}) (δ_t − a_k): the
+    exponential mean of the TD error δ_t (Eq. 4), weighted by how much centre k is credited with it
+    (b(x_{t−1}), the basis the critic's own step uses, Eq. 5). a_k < 0: the behaviour near c_k earned
+    less than V predicted (propagate_mode 3)."""
+    return a + (dt / tau_a) * b_prev * (delta - a)
 
 
 def reflect(W_A, centres, u_max=1.0, output=0):
@@ -227,6 +246,13 @@ PARAMS = (
     ),
     Param("fit_tau", 1.0, 1e-6, 1e4, "pre-training: time constant (s) of the low-passed fit error"),
     Param(
+        "advantage_tau",
+        60.0,
+        1e-6,
+        1e4,
+        "pre-training: time constant τ_a of the advantage a, the mean TD error per centre (mode 3)",
+    ),
+    Param(
         "switch_threshold",
         0.05,
         0.0,
@@ -246,8 +272,9 @@ PARAMS = (
         "propagate_mode",
         0,
         0,
-        2,
-        "propagation reference: 0 V = 0 (the seed), 1 mean of V over the centres, 2 over the visited states",
+        3,
+        "propagation: flip where 0 V < 0 (the seed), 1 V < its mean over the centres, 2 over the "
+        "visited states, 3 the advantage a < 0",
         integer=True,
     ),
     Param(
@@ -308,6 +335,7 @@ class ActorCritic:
         self.w_V = np.zeros(K)
         self.e = np.zeros(K)
         self.visits = np.zeros(K)
+        self.advantage = np.zeros(K)
         self.noise = np.zeros(self.m)
         self.b_prev = np.zeros(K)
         self.noise_prev = np.zeros(self.m)
@@ -393,6 +421,9 @@ class ActorCritic:
             self.visits = self.visits + b  # ν_k = Σ_t b_k(x_t) over pre-training (propagate_mode 2)
             if self.k >= 1:
                 self._fit_actor(self.b_prev, self.teacher(y_prev))
+                self.advantage = advantage_step(
+                    self.advantage, self.b_prev, self.delta, p["dt"], p["advantage_tau"]
+                )
             u = p["u_max"] * output_function(self.W_A @ b, p["output"])
         else:
             u = p["u_max"] * output_function(self.W_A @ b + g * self.sigma * self.noise, p["output"])
@@ -470,6 +501,7 @@ class ActorCritic:
             p["propagate_opposite"],
             p["u_max"],
             p["output"],
+            self.advantage,
         )
         self.W_A = self.params["switch_gain"] * self.W_A
         self.flipped = int(np.sum(flipped))
@@ -486,6 +518,7 @@ class ActorCritic:
             "W_A": self.W_A.copy(),
             "e": self.e.copy(),
             "visits": self.visits.copy(),
+            "advantage": self.advantage.copy(),
             "n": self.noise.copy(),
             "V": np.array(self.V_prev),
             "delta": np.array(self.delta),
@@ -493,7 +526,7 @@ class ActorCritic:
             "fit_error": np.array(self.fit_error),
         }
 
-    _ARRAYS = ("W_A", "w_V", "e", "visits", "noise", "b_prev", "noise_prev")
+    _ARRAYS = ("W_A", "w_V", "e", "visits", "advantage", "noise", "b_prev", "noise_prev")
     _SCALARS = ("V_prev", "delta", "sigma", "fit_error", "below_time")
     _INTEGERS = ("switched_at", "flipped", "last_phase", "k")
 
@@ -514,6 +547,7 @@ class ActorCritic:
             "w_V": (K,),
             "e": (K,),
             "visits": (K,),
+            "advantage": (K,),
             "noise": (m,),
             "b_prev": (K,),
             "noise_prev": (m,),

@@ -1,13 +1,22 @@
 """The actor-critic in numpy: NGnet basics, the TD error's fixed point, critic convergence on a
-Markov chain against the exact value, the propagation rule (negated or reflected), the probe noise,
-state round trips."""
+Markov chain against the exact value, the propagation rule (negated or reflected; against V or the
+advantage), the probe noise, state round trips."""
 
 import math
 
 import numpy as np
 import pytest
 
-from homeo.actor_critic import ActorCritic, NGnet, output_function, output_inverse, propagate, td_error
+from homeo.actor_critic import (
+    ActorCritic,
+    NGnet,
+    advantage_step,
+    output_function,
+    output_inverse,
+    propagate,
+    reflect,
+    td_error,
+)
 from homeo.errors import HomeoError
 from homeo.rng import SplitMix64
 
@@ -204,6 +213,110 @@ def test_pretraining_fits_the_teacher_then_switches_and_propagates():
     sign = np.where(V < 0, -1.0, 1.0)
     W_unflipped = before * sign
     assert np.allclose(ac.net.basis(x) @ W_unflipped.T, M @ x, atol=0.1)
+
+
+def _basis_by_hand(x, width):
+    """b(x) of a 3 × 3 grid over [−1, 1]² written out: centres (c1, c2), c2 fastest, ρ = width · 1."""
+    centres = [(c1, c2) for c1 in (-1.0, 0.0, 1.0) for c2 in (-1.0, 0.0, 1.0)]
+    a = [math.exp(-((x[0] - c1) ** 2 + (x[1] - c2) ** 2) / (2 * width**2)) for c1, c2 in centres]
+    return np.array(a) / sum(a)
+
+
+def test_advantage_is_the_weighted_mean_td_error_by_hand():
+    """propagate_mode 3's advantage over four pre-training steps on a 3 × 3 net with a fixed critic
+    (η_V = 0, w_V given): δ_t = r_t + [(1 − Δt/τ) V_t − V_{t−1}]/Δt with V_t = w_V · b(x_t), and
+    a ← a + (Δt/τ_a) b(x_{t−1}) (δ_t − a), computed here from the written-out basis. The switch then
+    negates exactly the columns with a_k < 0; in RL the advantage stays as it was."""
+    dt, tau, tau_a, width = 0.01, 1.0, 0.05, 0.5
+    xs = [(-0.4, 0.6), (0.2, -0.3), (0.5, 0.1), (0.0, -0.9)]
+    rs = [0.3, -0.5, 1.2, 0.1]
+    w_V = np.array([0.4, -0.2, 0.1, 0.8, -0.6, 0.3, -0.1, 0.5, -0.7])
+    params = dict(grid=3, width=width, phase=0, eta_V=0.0, dt=dt, tau=tau, advantage_tau=tau_a, seed=3)
+    ac = ActorCritic(2, 2, **params)
+    ac.w_V = w_V.copy()
+    a = np.zeros(9)
+    for t, (x, r) in enumerate(zip(xs, rs)):
+        ac.step(np.array(x), np.array([0.1, -0.2]), r)
+        if t >= 1:
+            V, V_prev = w_V @ _basis_by_hand(x, width), w_V @ _basis_by_hand(xs[t - 1], width)
+            delta = r + ((1 - dt / tau) * V - V_prev) / dt
+            a = a + (dt / tau_a) * _basis_by_hand(xs[t - 1], width) * (delta - a)
+            assert ac.delta == pytest.approx(delta, rel=1e-12)
+        np.testing.assert_allclose(ac.advantage, a, rtol=1e-12, atol=1e-300)
+    assert (a < 0).any() and (a > 0).any() and np.all(a != 0)  # both signs: the switch has work
+    np.testing.assert_array_equal(ac.inspect()["advantage"], ac.advantage)
+    W_before = ac.W_A.copy()
+    ac.set_param("propagate_mode", 3)
+    assert ac.switch_to_rl() == int(np.sum(a < 0))
+    assert np.array_equal(ac.W_A[:, a < 0], -W_before[:, a < 0])
+    assert np.array_equal(ac.W_A[:, a >= 0], W_before[:, a >= 0])
+    frozen = ac.advantage.copy()
+    for x, r in zip(xs, rs):
+        ac.step(np.array(x), None, r)
+    assert np.array_equal(ac.advantage, frozen)
+
+
+def test_advantage_credits_the_critics_delta_to_the_state_left():
+    """With a learning critic: every pre-training step moves a by (Δt/τ_a) b(x_{t−1}) (δ_t − a), δ_t
+    the TD error the critic learned from (w_V changed by η_V Δt δ_t b(x_{t−1})); crediting b(x_t)
+    instead would not match. The first step (no x_{−1}) leaves a at 0."""
+    rng = np.random.default_rng(8)
+    ac = ActorCritic(2, 2, grid=3, width=0.5, phase=0, eta_V=1.0, advantage_tau=0.2, seed=4)
+    xs, rs = rng.uniform(-1, 1, (40, 2)), rng.uniform(-1, 1, 40)
+    ac.step(xs[0], np.zeros(2), rs[0])
+    assert not ac.advantage.any()
+    wrong = 0.0
+    for t in range(1, 40):
+        a_old, w_old = ac.advantage.copy(), ac.w_V.copy()
+        ac.step(xs[t], rng.uniform(-0.5, 0.5, 2), rs[t])
+        b_left, b_entered = _basis_by_hand(xs[t - 1], 0.5), _basis_by_hand(xs[t], 0.5)
+        delta = float(np.mean((ac.w_V - w_old) / (0.01 * b_left)))  # from the critic's own step
+        np.testing.assert_allclose(ac.w_V - w_old, 0.01 * delta * b_left, rtol=1e-9, atol=1e-15)
+        assert delta == pytest.approx(ac.delta, rel=1e-9)
+        want = a_old + 0.05 * b_left * (delta - a_old)
+        np.testing.assert_allclose(ac.advantage, want, rtol=1e-9, atol=1e-15)
+        wrong = max(wrong, float(np.max(np.abs(ac.advantage - (a_old + 0.05 * b_entered * (delta - a_old))))))
+    assert wrong > 1e-3
+
+
+def test_propagation_against_the_advantage():
+    """Mode 3 flips where a_k < 0, whatever V; a_k = 0 (a centre never visited) keeps its command;
+    with opposite 1 the flipped columns are reflected; without the advantage it is one line."""
+    net = NGnet(2, grid=3)
+    W = np.random.default_rng(5).standard_normal((2, net.K))
+    a = np.array([0.2, -0.1, 0.0, -3.0, 1e-9, 0.0, -1e-12, 0.5, 0.0])
+    for w_V in (np.ones(net.K), -np.ones(net.K)):  # V all positive, all negative: no difference
+        W2, flipped = propagate(W, w_V, net, mode=3, advantage=a)
+        assert np.flatnonzero(flipped).tolist() == [1, 3, 6]
+        assert np.array_equal(W2[:, flipped], -W[:, flipped])
+        assert np.array_equal(W2[:, ~flipped], W[:, ~flipped])
+    W3, f3 = propagate(W, np.ones(net.K), net, mode=3, opposite=1, advantage=a)
+    assert np.array_equal(f3, flipped)
+    assert np.array_equal(W3[:, f3], reflect(W, net.centres)[:, f3]) and np.array_equal(W3[:, ~f3], W[:, ~f3])
+    with pytest.raises(HomeoError, match="propagate_mode 3 needs the advantage"):
+        propagate(W, np.ones(net.K), net, mode=3)
+    with pytest.raises(HomeoError, match="advantage: expected shape"):
+        propagate(W, np.ones(net.K), net, mode=3, advantage=np.zeros(4))
+    assert np.array_equal(advantage_step(a, np.zeros(net.K), 5.0, 0.01, 1.0), a)  # no activation, no change
+
+
+def test_with_td0_the_advantage_is_a_leaky_sum_of_the_critics_own_steps():
+    """With κ = 0 the critic moves by Δw_k = η_V Δt δ_t b_k(x_{t−1}), so the advantage obeys, to
+    rounding, a_k ← (1 − (Δt/τ_a) b_k(x_{t−1})) a_k + Δw_k/(η_V τ_a): it is the critic's recent
+    change at c_k. For r ≥ 0 and w_V rising from 0 it stays positive: mode 3 flips nothing here."""
+    rng = np.random.default_rng(0)
+    ac = ActorCritic(2, 2, grid=7, width=1.0, phase=0, eta_V=2.0, advantage_tau=30.0, seed=1)
+    t = np.arange(6000) * 0.01
+    x = np.stack([0.7 * np.sin(1.3 * t), 0.7 * np.cos(0.9 * t)], 1) + 0.05 * rng.standard_normal((6000, 2))
+    leaky, worst = np.zeros(ac.net.K), 0.0
+    for k in range(len(t)):
+        w_old, b_left = ac.w_V.copy(), ac.b_prev.copy()
+        ac.step(x[k], np.tanh(x[k]), abs(x[k, 0]))
+        if k >= 1:
+            leaky = (1 - 0.01 / 30.0 * b_left) * leaky + (ac.w_V - w_old) / (2.0 * 30.0)
+            worst = max(worst, float(np.max(np.abs(leaky - ac.advantage))))
+    assert worst < 1e-14 and np.max(np.abs(ac.advantage)) > 1e-3
+    assert np.all(ac.advantage > 0) and np.all(ac.w_V > 0)
 
 
 def test_probe_noise_is_a_unit_variance_ou_process():

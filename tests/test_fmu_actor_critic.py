@@ -1,6 +1,6 @@
 """The ActorCritic unit against the numpy controller, step for step, through pre-training, the
-switch (the phase parameter set from 0 to 1; the flipped commands negated or reflected) and RL;
-FMI 2.0 and 3.0; its FMU state."""
+switch (the phase parameter set from 0 to 1; the flipped commands negated or reflected, against V
+or the pre-training advantage) and RL; FMI 2.0 and 3.0; its FMU state."""
 
 import math
 import shutil
@@ -49,6 +49,9 @@ CASES = {
     "visited": dict(width=1.0, seed=11, propagate_mode=2),  # V against its mean over visited states
     # the opposite motion: the flipped commands reflected about their centres (propagate_opposite 1)
     "reflect": dict(width=1.0, seed=11, propagate_mode=2, propagate_opposite=1),
+    # the advantage along the pre-training trajectory (propagate_mode 3), negated or reflected
+    "advantage": dict(width=1.0, seed=11, propagate_mode=3, advantage_tau=5.0),
+    "advantage_reflect": dict(kappa=0.1, output=1, u_max=2.0, propagate_mode=3, propagate_opposite=1, seed=7),
     "reflect_doya": dict(
         kappa=0.1, schedule=1, output=1, u_max=2.0, propagate_mode=1, propagate_opposite=1, tau_n=1.0, seed=7
     ),
@@ -78,7 +81,9 @@ def test_unit_equals_numpy_through_pretraining_switch_and_rl(version, case):
                 p["propagate_opposite"],
                 p["u_max"],
                 p["output"],
+                ctrl.advantage,
             )
+            assert rel_err(unit.get("advantage"), ctrl.advantage) <= 1e-13  # what the switch reads
         unit.set("r", r[k])
         unit.set("y_teacher", y_prev[k])
         worst = max(worst, rel_err(unit.step(x[k]), ctrl.step(x[k], y_prev[k], r[k])))
@@ -86,12 +91,15 @@ def test_unit_equals_numpy_through_pretraining_switch_and_rl(version, case):
             expected = ctrl.params["switch_gain"] * propagated
             assert rel_err(unit.get("W_A").reshape(2, -1), expected) <= 1e-13
             assert np.array_equal(ctrl.W_A, expected) and 0 < mask.sum() < 49
+            if p["propagate_mode"] == 3:  # the unit flipped where its own advantage is negative
+                assert np.array_equal(mask, ctrl.advantage < 0) and unit.get("flipped") == mask.sum()
     assert worst <= 1e-13  # measured: ~1.5e-15 (rounding; the noise itself is bit-identical)
     for name, ours in ctrl.inspect().items():
         assert rel_err(np.reshape(unit.get(name), np.shape(ours)), ours) <= 1e-13, name
     assert unit.get("flipped") == ctrl.flipped and 0 < ctrl.flipped < 49  # the propagation acted
     np.testing.assert_array_equal(unit.get("n"), ctrl.noise)  # the probe noise is bit-identical
     assert np.max(np.abs(ctrl.w_V)) > 0.05 and ctrl.switched_at == STEPS  # it learned, it switched
+    assert (ctrl.advantage < 0).any() and (ctrl.advantage > 0).any()  # pre-training left both signs
     unit.close()
 
 
@@ -128,10 +136,13 @@ def test_unit_refuses_inconsistent_kappa():
     assert math.isfinite(unit.get("V"))
 
 
-def test_unit_refuses_propagate_opposite_out_of_range():
+@pytest.mark.parametrize(
+    "name, value", [("propagate_opposite", 2), ("propagate_mode", 4), ("advantage_tau", 0.0)]
+)
+def test_unit_refuses_switch_settings_out_of_range(name, value):
     unit = Session(path(2))
     with pytest.raises(FMICallException):
-        unit.set("propagate_opposite", 2)
-    assert any("propagate_opposite" in text for _, _, text in unit.messages), unit.messages
+        unit.set(name, value)
+    assert any(name in text for _, _, text in unit.messages), unit.messages
     unit.fmu.freeInstance()  # in the error state: free only
     shutil.rmtree(unit.unzipdir, ignore_errors=True)

@@ -210,8 +210,41 @@ def test_actor_critic_settings_reach_the_run_and_the_panel(tmp_path):
     assert np.array_equal(walk["flipped_mask"], mask) and 0 < walk["flipped"] == mask.sum() < res.net.K
     with pytest.raises(HomeoError, match="unknown key 'actor_critic.nope'; expected a parameter of"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.nope=1"])
-    with pytest.raises(HomeoError, match=r"propagate_mode: expected a finite value in \[0, 2\], got 3"):
-        reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.propagate_mode=3"])
+    with pytest.raises(HomeoError, match=r"propagate_mode: expected a finite value in \[0, 3\], got 4"):
+        reproduce("fig2", out=tmp_path, fast=True, settings=["actor_critic.propagate_mode=4"])
+
+
+def test_panel_d_under_mode_3_flips_where_the_observers_advantage_is_negative():
+    """Fig. 2's map of one observer with propagate_mode 3: the numpy rule and the ActorCritic2 unit,
+    fed the same 20 s of pre-training inputs, mark the same centres, those where the advantage each
+    one accumulated (its attribute or the unit's local `advantage`) is negative."""
+    from sim.experiments.low_dim import actor_critic_params, actor_net, learner, reward_function
+
+    rng = np.random.default_rng(1)
+    t = np.arange(2000) * 0.01
+    x = np.stack([0.7 * np.sin(1.3 * t), 0.7 * np.cos(0.9 * t)], 1) + 0.05 * rng.standard_normal((2000, 2))
+    y_prev = np.vstack([np.zeros(2), np.tanh(1.2 * x[:-1])])
+    reward = reward_function("lift")
+    maps, advantages = {}, {}
+    for backend in ("numpy", "fmu"):
+        task = LowDimConfig(learner=backend, actor_critic={"propagate_mode": 3, "advantage_tau": 5.0})
+        ac = learner(task, 7, 0, reward, "observer")
+        W_init = np.array(ac.W_A)
+        for k in range(len(t)):
+            if backend == "numpy":
+                ac.step(x[k], y_prev[k], reward(x[k], 0.0))
+            else:
+                ac.set_inputs(x[k], y_prev[k], 0.0)
+                ac.do_step(t[k], 0.01)
+        advantages[backend] = np.array(ac.advantage if backend == "numpy" else ac.read_local("advantage"))
+        maps[backend] = fig2_mod._critic_map(ac, W_init, actor_net(task), actor_critic_params(task))
+        if backend == "fmu":
+            ac.close()
+    np.testing.assert_allclose(advantages["fmu"], advantages["numpy"], rtol=1e-12, atol=1e-15)
+    for backend, m in maps.items():
+        assert np.array_equal(m["flipped_mask"], advantages[backend] < 0), backend
+        assert 0 < m["flipped"] < 49
+    assert np.array_equal(maps["fmu"]["flipped_mask"], maps["numpy"]["flipped_mask"])
 
 
 def test_reflected_propagation_reaches_panel_d():

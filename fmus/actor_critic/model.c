@@ -87,6 +87,7 @@ void model_initialize(Variables *v, ModelState *s) {
     memset(v->w_V, 0, sizeof v->w_V);
     memset(v->e, 0, sizeof v->e);
     memset(v->visits, 0, sizeof v->visits);
+    memset(v->advantage, 0, sizeof v->advantage);
     memset(v->n, 0, sizeof v->n);
     memset(v->y, 0, sizeof v->y);
     v->V = v->delta = v->fit_error = v->flipped = 0.0;
@@ -95,8 +96,9 @@ void model_initialize(Variables *v, ModelState *s) {
     s->last_phase = v->phase;
 }
 
-/* The propagation (homeo.actor_critic.propagate): where V(c_k) < ref, column k of W_A becomes its
- * opposite: negated (propagate_opposite 0), or reflected about c_k (1, homeo.actor_critic.reflect):
+/* The propagation (homeo.actor_critic.propagate): where V(c_k) < ref (propagate_mode 0-2), or where
+ * the advantage a_k < 0 (propagate_mode 3), column k of W_A becomes its opposite: negated
+ * (propagate_opposite 0), or reflected about c_k (1, homeo.actor_critic.reflect):
  * W_A[i][k] = s^-1(clip((2 c_ki - u_ki)/u_max, +-(1 - 1e-6))), u_ki = u_max s(W_A[i][k]); N == M then
  * (check). */
 static void switch_to_rl(Variables *v, ModelState *s, ModelScratch *w, uint64_t k) {
@@ -114,7 +116,7 @@ static void switch_to_rl(Variables *v, ModelState *s, ModelScratch *w, uint64_t 
         ref /= (double)K;
     }
     for (l = 0; l < K; l++)
-        if (Vc[l] < ref) {
+        if (v->propagate_mode == 3 ? v->advantage[l] < 0.0 : Vc[l] < ref) {
             flipped++;
             for (j = 0; j < N; j++) c[j] = centre(v, l, j);
             for (i = 0; i < M; i++) {
@@ -207,6 +209,10 @@ int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *w
             E = 0.5 * dot(err, err, M) / (double)M;
             v->fit_error = (k < 2) ? E : v->fit_error + (dt / v->fit_tau) * (E - v->fit_error);
             s->below_time = (v->fit_error < v->switch_threshold) ? s->below_time + dt : 0.0;
+            /* the advantage per centre, a_k += (dt/tau_a) b_k(x_{t-1}) (delta_t - a_k) (propagate_mode 3) */
+            for (l = 0; l < K; l++)
+                v->advantage[l] =
+                    v->advantage[l] + (dt / v->advantage_tau) * s->b_prev[l] * (v->delta - v->advantage[l]);
         }
         for (i = 0; i < M; i++) v->y[i] = v->u_max * output_function(dot(&v->W_A[i * K], w->b, K), v->output);
     } else {
