@@ -34,12 +34,13 @@ def test_candidates_change_only_the_actor_critic_settings_of_H():
     assert dataclasses.replace(gain, actor_critic={}) == task
     early = study.candidate_task(task, "early")
     assert early.pretrain == 300.0 and dataclasses.replace(early, pretrain=task.pretrain) == task
-    # round 2: the propagation against a baseline, negated or reflected, all switched at 300 s
+    # rounds 2 and 3: the propagation against a baseline, negated or reflected, all switched at 300 s
     for name, mode, opposite in (
         ("early_mean_V", 1, 0),
         ("early_visited_V", 2, 0),
         ("reflect_mean", 1, 1),
         ("reflect_visited", 2, 1),
+        ("early_advantage", 3, 0),  # round 3: the advantage along the pre-training trajectory
     ):
         c = study.candidate_task(task, name)
         assert c.pretrain == 300.0

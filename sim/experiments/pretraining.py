@@ -2,9 +2,9 @@
 pre-training to RL makes pre-training pay in every seed (seed Fig. 3's low-dimensional task).
 
 Every candidate is one setting of the ActorCritic unit's switch (`homeo.actor_critic`): how the
-pre-trained actor is propagated (`propagate_mode`; `propagate_opposite`: the flipped commands negated
-or reflected about their centres), scaled (`switch_gain`) and how the probe comes
-in (`switch_ramp`). They change condition H only, so one set of R runs serves them all: the same
+pre-trained actor is propagated (`propagate_mode`: against V, or mode 3 against the advantage along
+the pre-training trajectory; `propagate_opposite`: the flipped commands negated or reflected about
+their centres), scaled (`switch_gain`) and how the probe comes in (`switch_ramp`). They change condition H only, so one set of R runs serves them all: the same
 seeds, the same sensor noise and the same initial actor per seed as in Fig. 3
 (`sim.experiments.low_dim.component_seeds`).
 
@@ -34,6 +34,8 @@ against early): a propagation candidate replaces `early` as the default only if 
 three criteria, negates or reflects at least one centre in every H seed, and its mean final H speed
 is at least R's and at least 0.9 × early's on the same seeds; of several, the highest mean final H
 speed.
+
+Round 3 (early_advantage, against early): judged by the Round 2 rule.
 """
 
 import dataclasses
@@ -98,6 +100,11 @@ CANDIDATES = {
     "reflect_visited": (
         "switch at 300 s, reflect (2c − u) where V < its mean over the visited states",
         {"pretrain_scale": 0.5, "actor_critic": {"propagate_mode": 2, "propagate_opposite": 1}},
+    ),
+    # round 3: the advantage along the pre-training trajectory (the mean TD error per centre)
+    "early_advantage": (
+        "switch at 300 s, negate where the pre-training advantage a < 0",
+        {"pretrain_scale": 0.5, "actor_critic": {"propagate_mode": 3}},
     ),
 }
 
