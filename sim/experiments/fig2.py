@@ -7,6 +7,7 @@ Both start from the same random actor (same seed). Four maps over the leg's (swi
 reward: (a) the random initial actor, (b) the homeokinetically learned actor, (c) the value
 function V, (d) the propagated actor (kept where V > 0, negated where V < 0; with the actor-critic's
 propagate_mode 1 or 2, above or below the mean of V over the centres or over the visited states;
+with propagate_mode 3 where the advantage of pre-training (the mean TD error per centre) is negative;
 with propagate_opposite 1 reflected about the centre, 2c − u, instead of negated;
 `homeo.actor_critic.propagate`).
 
