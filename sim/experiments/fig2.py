@@ -114,7 +114,7 @@ def _critic_map(ac, W_init, net, p):
         p["propagate_opposite"],
         p["u_max"],
         p["output"],
-        np.array(ac.read_local("advantage") if hasattr(ac, "read_local") else ac.advantage),
+        np.array(ac.advantage),
     )
     return {
         "W_init": W_init,

@@ -187,6 +187,10 @@ class ActorCriticFmu(FmuUnit):
         return self.read_local("visits")
 
     @property
+    def advantage(self):
+        return self.read_local("advantage")
+
+    @property
     def flipped(self):
         return int(self.read_local_scalar("flipped"))
 
