@@ -183,14 +183,22 @@ def _reproduce(args):
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse without prefix matching: `--seed 3` is an error, not silently `--seeds 3`."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="homeo",
         description="Guided self-organisation for robot learning: homeokinetic, actor-critic "
         "and correlation learners as FMI units on a PyBullet hexapod.",
         epilog="A user mistake (a bad file, key or value) is reported in one line on stderr, exit status 2.",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("gradcheck", help="verify the homeokinetic gradient (closed form, CasADi, FD)")
     p.add_argument("--seed", type=int, default=0)
@@ -228,7 +236,7 @@ def build_parser():
     p.set_defaults(func=_run)
 
     p = sub.add_parser("fmu", help="build, check and document the FMI co-simulation units")
-    fmu = p.add_subparsers(dest="fmu_command", required=True)
+    fmu = p.add_subparsers(dest="fmu_command", required=True, parser_class=_Parser)
     q = fmu.add_parser("build", help="build every unit into fmus/dist/fmi2 and fmus/dist/fmi3 (when changed)")
     q.add_argument("--quiet", action="store_true", help="print only the units that were rebuilt")
     q.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
@@ -281,7 +289,7 @@ def build_parser():
     q.set_defaults(func=_fmu_docs)
 
     p = sub.add_parser("ssp", help="the co-simulation system as an SSP file (a plant world and its units)")
-    ssp = p.add_subparsers(dest="ssp_command", required=True)
+    ssp = p.add_subparsers(dest="ssp_command", required=True, parser_class=_Parser)
     q = ssp.add_parser(
         "export", help="write the environment's plant, units, connections and parameters as .ssp"
     )

@@ -150,3 +150,14 @@ def test_a_failed_experiment_leaves_no_empty_folder(tmp_path, monkeypatch):
     with pytest.raises(HomeoError, match="fmi2DoStep failed"):
         reproduce("fig4", out=tmp_path, fast=True)
     assert list(tmp_path.rglob("*")) == []
+
+
+def test_an_abbreviated_option_is_refused_not_guessed(tmp_path):
+    """`homeo reproduce fig3 --seed 3` is an error naming `--seed` (argparse's prefix matching would
+    have run `--seeds 3` silently), exit status 2, and nothing is run or written."""
+    from homeo.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["reproduce", "fig3", "--fast", "--seed", "3", "--out", str(tmp_path / "runs")])
+    assert e.value.code == 2
+    assert not (tmp_path / "runs").exists()
