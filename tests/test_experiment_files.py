@@ -46,7 +46,7 @@ def test_the_same_errors_from_set_and_for_the_low_dimensional_units():
         read_sets(["robot.servo=hydraulic"], KEYS)
     one_line(e, "--set 'robot.servo=hydraulic'", "robot.servo: expected one of")
     with pytest.raises(HomeoError) as e:
-        read_sets(["units.actor_critic.parameters.propagate_mode=3"], low_dim_keys("fig2"))
+        read_sets(["units.actor_critic.parameters.propagate_mode=4"], low_dim_keys("fig2"))
     one_line(e, "propagate_mode")
     with pytest.raises(HomeoError) as e:
         read_sets(["units.actor_critic.parameters.nope=1"], low_dim_keys("fig3"))
