@@ -161,7 +161,9 @@ def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
     config, meta = assert_result_folder(tmp_path, "story", backend="fmu")
     assert config["experiment"]["walk_seconds"] == 8.0 and config["experiment"]["backend"] == "fmu"
     assert json.loads((tmp_path / "summary.json").read_text())["lag"] == summary["lag"]
-    assert "closed loop" in describe_story(summary, tmp_path)
+    text = describe_story(summary, tmp_path)
+    assert "closed loop" in text
+    assert text.endswith("config.toml, hexapod.gif, meta.json, story.png, summary.json")  # what is there
 
 
 def test_demo_with_story_prints_both_folders(tmp_path, monkeypatch, capsys):

@@ -149,7 +149,7 @@ def describe_story(summary, folder):
             f"→ closed loop {walk_verdict(w['mean_speed'])} at {w['mean_speed']:+.2f} m/s "
             f"[{w['ci95'][0]:+.2f}, {w['ci95'][1]:+.2f}] (rotation sense of H {summary['H']['rotation_sense']:+.2f}), "
             f"FR–FL foot correlation {w['corr_FR_FL']:+.2f}",
-            f"  folder {Path(folder).resolve()}: story.png, hexapod.gif, summary.json",
+            f"  folder {Path(folder).resolve()}: {', '.join(sorted(p.name for p in Path(folder).iterdir()))}",
         ]
     )
 
