@@ -155,7 +155,7 @@ UNIT_KEYS = {
 # ---------------------------------------------------------------------------------------------
 
 
-def _type_name(t):
+def type_name(t):
     return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}[t]
 
 
@@ -172,7 +172,7 @@ def check_value(where, key, spec, value):
         else isinstance(value, (int, float)) and not isinstance(value, bool)
     )
     if not ok:
-        raise HomeoError(f"{where}: {key}: expected {_type_name(t)}, got {value!r}")
+        raise HomeoError(f"{where}: {key}: expected {type_name(t)}, got {value!r}")
     if t is float:
         value = float(value)
         if not math.isfinite(value):
@@ -191,13 +191,14 @@ def check_value(where, key, spec, value):
     return value
 
 
-def _flatten(table, prefix=""):
-    """{'physics': {'dt': 0.01}} → {'physics.dt': 0.01}; the `units` table is kept whole."""
+def flatten(table, prefix="", keep=()):
+    """{'physics': {'dt': 0.01}} → {'physics.dt': 0.01}; the tables named in `keep` (dotted, e.g.
+    'units') stay whole (environment files and experiment files)."""
     out = {}
     for k, v in table.items():
         key = f"{prefix}{k}"
-        if isinstance(v, dict) and key not in ("units", "world"):
-            out.update(_flatten(v, key + "."))
+        if isinstance(v, dict) and key not in keep:
+            out.update(flatten(v, key + ".", keep))
         else:
             out[key] = v
     return out
@@ -322,7 +323,7 @@ def nested(flat):
 
 def validate(raw, where, base_dir):
     """Check a parsed environment table; return the resolved config (nested dicts, defaults filled)."""
-    flat = _flatten(raw)
+    flat = flatten(raw, keep=("units", "world"))
     units = flat.pop("units", None)
     world = flat.pop("world", None)
     for key in flat:

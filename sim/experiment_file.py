@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from homeo.errors import HomeoError
-from sim.config import SCHEMA, check_value, parse_override, read_toml
+from sim.config import SCHEMA, check_value, flatten, parse_override, read_toml, type_name
 
 SHARED = {
     k: spec
@@ -91,8 +91,7 @@ def _typed(where, key, kind, value):
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if type(value) is not kind:
-        name = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}[kind]
-        raise HomeoError(f"{where}: {key}: expected {name}, got {value!r}")
+        raise HomeoError(f"{where}: {key}: expected {type_name(kind)}, got {value!r}")
     return value
 
 
@@ -126,17 +125,6 @@ def check_setting(where, key, value, keys, base_dir, shown=None):
     raise HomeoError(f"{where}: unknown key {shown!r}; expected one of {_expected(keys, key)}")
 
 
-def _flatten(table, prefix=""):
-    """{'robot': {'servo': 'pd'}} → {'robot.servo': 'pd'} (every table down to its values)."""
-    out = {}
-    for k, v in table.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def read_file(path, keys, fast):
     """The canonical settings of the experiment file at `path` (its top level; `[full]` too unless
     `fast`), each checked; relative FMU paths are taken from the file's folder."""
@@ -148,9 +136,9 @@ def read_file(path, keys, fast):
         raise HomeoError(f"{where}: full: expected a table of settings for full mode, got {full!r}")
     if "full" in full:
         raise HomeoError(f"{where}: unknown key 'full.full'; expected the tables of the top level")
-    out = {key: check_setting(where, key, v, keys, base_dir) for key, v in _flatten(raw).items()}
+    out = {key: check_setting(where, key, v, keys, base_dir) for key, v in flatten(raw).items()}
     if not fast:
-        for key, v in _flatten(full).items():
+        for key, v in flatten(full).items():
             out[key] = check_setting(where, key, v, keys, base_dir, shown=f"full.{key}")
     return out
 
