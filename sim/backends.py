@@ -18,6 +18,7 @@ from homeo.dep import DEP
 from homeo.errors import HomeoError
 from homeo.fmu.build import DIST
 from homeo.homeokinetic import Homeokinetic
+from homeo.homeokinetic_legs import HomeokineticLegs
 from homeo.linear_controller import LinearController
 from sim.units import FmuUnit, NumpyUnit
 
@@ -30,6 +31,7 @@ RULES = {
     "actor_critic": (ActorCritic, {(2, 2): "ActorCritic2"}),
     "correlation": (CorrelationLearner, {(12, 12): "CorrelationLearner"}),
     "dep": (DEP, {}),  # numpy only (no unit yet)
+    "homeokinetic_legs": (HomeokineticLegs, {}),  # numpy only (no unit yet)
 }
 
 
