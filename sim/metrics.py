@@ -78,6 +78,27 @@ def leg_cycle_sense(q):
     return out
 
 
+def leg_phases(q):
+    """Per leg, the phase angle of its mean-removed (lift, swing) point, atan2(lift, swing): an
+    array of shape (6, T)."""
+    q = np.asarray(q, dtype=float)
+    out = []
+    for leg in range(N_LEGS):
+        lift = q[:, lift_index(leg)] - q[:, lift_index(leg)].mean()
+        swing = q[:, swing_index(leg)] - q[:, swing_index(leg)].mean()
+        out.append(np.arctan2(lift, swing))
+    return np.array(out)
+
+
+def phase_locking(q):
+    """The legs' pairwise phase locking: for each pair (a, b), |mean exp(i(φ_a − φ_b))| of the
+    `leg_phases` (1: a fixed phase relation, whatever it is; ≈ 0: none) and the mean phase
+    difference arg mean exp(i(φ_a − φ_b)) (rad). Returns (PLV, Δφ), two 6 × 6 arrays."""
+    ph = leg_phases(q)
+    z = np.exp(1j * (ph[:, None, :] - ph[None, :, :])).mean(axis=-1)
+    return np.abs(z), np.angle(z)
+
+
 def coordination(q, dt):
     """All three numbers in a dict (keys pc1_share, tripod_index, dominant_frequency)."""
     return {

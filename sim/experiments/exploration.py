@@ -32,6 +32,11 @@ same seeds, from the same root streams (`sim.experiments.correlation.streams`), 
    dropped, a record shorter than a minute is one slice), so that the time-course shows whether a
    shared mode fades with time. The baselines draw from the same generator after item 1's, so
    item 1's numbers do not depend on them.
+6. **The legs' phase relations** (added with the per-leg candidates, before they ran; reported,
+   not a criterion): over the last half, the pairwise phase locking of the legs' (lift, swing)
+   phase angles (`sim.metrics.phase_locking`: 1 a fixed relation, ≈ 0 none), its mean over the 15
+   pairs and the same mean for the shifted-joints angles of item 1 (drawn after item 5's), and the
+   mean phase difference of every pair — which relation, if any, the body settles into.
 
 The issue's "done when": coordinated in ≥ 4 of 6 seeds and walks in ≥ 4 of 6 seeds.
 """
@@ -57,14 +62,14 @@ from sim.experiments.correlation import (
     variant,
 )
 from sim.master import _Q
-from sim.metrics import dominant_frequency, leg_cycle_sense, pc1_share, tripod_index
+from sim.metrics import dominant_frequency, leg_cycle_sense, pc1_share, phase_locking, tripod_index
 from sim.rollout import rollout
 from sim.sweep import map_tasks
 
 
 @dataclass(frozen=True)
 class Candidate:
-    """One exploration: `rule` ('homeokinetic' or 'dep') with `params`, sensor noise `noise`
+    """One exploration: `rule` ('homeokinetic', 'homeokinetic_legs' or 'dep') with `params`, sensor noise `noise`
     (None: the config's hk_noise), on the config's robot with the changes `robot`."""
 
     key: str
@@ -99,6 +104,22 @@ CANDIDATES = (
         0.02,
     ),
 )
+# Homeokinesis per leg (homeo.homeokinetic_legs): ε_C 0.2 and sensor noise 0.05, chosen on seeds
+# 100–102 (of ε_C 0.1, 0.2 × noise 0.05, 0.1 on both robots: the pair coordinated on the PD robot
+# in 3 of 3), never on seeds 0–5.
+LEGS_PARAMS = {"eps_C": 0.2}
+CANDIDATES += (
+    Candidate(
+        "hk_legs_stiff",
+        "homeokinesis per leg, stiff position servo",
+        "homeokinetic_legs",
+        LEGS_PARAMS,
+        noise=0.05,
+    ),
+    Candidate(
+        "hk_legs_pd", "homeokinesis per leg, PD torque servo", "homeokinetic_legs", LEGS_PARAMS, PD, 0.05
+    ),
+)
 BY_KEY = {c.key: c for c in CANDIDATES}
 COORDINATED_TRIPOD, COORDINATED_PC1 = 1.0, 0.3  # issue 14's thresholds
 WALK_RATIO = 0.5  # of the designed matrix's heading speed
@@ -126,7 +147,7 @@ def explore(cfg, cand, seed):
     if cand.rule == "homeokinetic":
         unit = config_unit(cfg, "homeokinetic", 12, {"eps_C": cfg.hk_eps_C, **cand.params})
     else:
-        unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP has no FMU yet
+        unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP, per leg: the numpy rule
     noise = cfg.hk_noise if cand.noise is None else cand.noise
     try:
         return rollout(
@@ -197,6 +218,20 @@ def coordination_report(rec, rng):
     }
 
 
+def phase_report(q, rng):
+    """Item 6 of the module docstring, for the last-half angles q."""
+    plv, dphi = phase_locking(q)
+    pairs = np.triu_indices(plv.shape[0], 1)
+    shifts = rng.integers(0, len(q), size=q.shape[1])
+    shifted = np.column_stack([np.roll(q[:, j], k) for j, k in enumerate(shifts)])
+    return {
+        "mean_phase_locking": float(plv[pairs].mean()),
+        "mean_phase_locking_shifted": float(phase_locking(shifted)[0][pairs].mean()),
+        "phase_locking": plv.tolist(),
+        "phase_difference": dphi.tolist(),
+    }
+
+
 def windows(n_rows, h, seconds=MINUTE):
     """Row slices of consecutive `seconds`-long windows from row 0: a remainder shorter than half a
     window is dropped; a record shorter than one window is one slice."""
@@ -236,6 +271,7 @@ def one_task(task):
     rng = np.random.default_rng(st["spare"])
     out = {"exploration": coordination_report(rec, rng)}
     out["per_minute"] = per_minute(rec.rows[:, _Q], rec.h, rng)  # after item 1's draws
+    out["phases"] = phase_report(rec.rows[len(rec.rows) // 2 :, _Q], rng)  # after item 5's
     P = designed(cfg)
     design = walk_report(cfg, closed_loop(cfg, P, robot, st["eval_variant"]))
     out["designed"] = design
@@ -346,6 +382,10 @@ def over_seeds(runs):
             )
         },
         "median_abs_leg_sense": float(np.median([np.mean(np.abs(d["leg_cycle_sense"])) for d in ex])),
+        "median_phase_locking": float(np.median([r["phases"]["mean_phase_locking"] for r in runs])),
+        "median_phase_locking_shifted": float(
+            np.median([r["phases"]["mean_phase_locking_shifted"] for r in runs])
+        ),
         "upright": int(sum(d["upright"] for d in ex)),
         "designed_heading_median": med([r["designed"] for r in runs], "heading_speed"),
         "reference_median": float(np.median([r["reference_speed"] for r in runs])),
@@ -381,7 +421,8 @@ def describe(s):
         lines.append(
             f"  {s['labels'][key]:48s} coordinated {t['coordinated']}/{len(s['seeds'])} "
             f"(PC1 {m['pc1_share']:.2f} vs shifted {m['pc1_shifted_baseline']:.2f}, tripod {m['tripod_index']:+.2f}, "
-            f"{m['dominant_frequency']:.2f} Hz, |leg sense| {t['median_abs_leg_sense']:.2f}); Eq. 14 walks "
+            f"{m['dominant_frequency']:.2f} Hz, |leg sense| {t['median_abs_leg_sense']:.2f}, "
+            f"phase locking {t['median_phase_locking']:.2f} vs shifted {t['median_phase_locking_shifted']:.2f}); Eq. 14 walks "
             f"{t['walks']}/{len(s['seeds'])} (lag 0: {t['walks_printed']}), heading {t['chosen_heading_median']:+.3f} "
             f"vs designed {t['designed_heading_median']:+.3f} m/s"
         )
