@@ -71,3 +71,24 @@ def test_leg_cycle_sense_sign_and_bounds():
     assert leg_cycle_sense(np.zeros((50, 12))) == [0.0] * 6
     noisy = np.random.default_rng(0).normal(size=(5000, 12))
     assert max(abs(v) for v in leg_cycle_sense(noisy)) < 0.1
+
+
+def test_phase_locking_of_a_tripod_and_of_independent_legs():
+    """A clean tripod: every pair locked (PLV 1), same-tripod pairs at Δφ = 0, cross-tripod at ±π;
+    legs at six different frequencies: no pair locked."""
+    from sim.metrics import phase_locking
+
+    plv, dphi = phase_locking(tripod_gait())
+    np.testing.assert_allclose(plv, 1.0, atol=1e-9)
+    for a in range(6):
+        for b in range(6):
+            same = (a in TRIPODS[0]) == (b in TRIPODS[0])
+            assert abs(np.exp(1j * dphi[a, b]) - (1.0 if same else -1.0)) < 1e-6
+    t = np.arange(20000) * DT
+    q = np.zeros((len(t), 12))
+    for leg in range(6):
+        f = 0.5 + 0.137 * leg
+        q[:, swing_index(leg)] = np.sin(2 * np.pi * f * t)
+        q[:, lift_index(leg)] = np.cos(2 * np.pi * f * t)
+    plv, _ = phase_locking(q)
+    assert plv[np.triu_indices(6, 1)].max() < 0.02
