@@ -31,7 +31,7 @@ RULES = {
     "actor_critic": (ActorCritic, {(2, 2): "ActorCritic2"}),
     "correlation": (CorrelationLearner, {(12, 12): "CorrelationLearner"}),
     "dep": (DEP, {}),  # numpy only (no unit yet)
-    "homeokinetic_legs": (HomeokineticLegs, {}),  # numpy only (no unit yet)
+    "homeokinetic_legs": (HomeokineticLegs, {(12, 12): "HomeokineticLegs"}),  # six 2 × 2 legs in one unit
 }
 
 

@@ -16,12 +16,14 @@ RULES = [
     ("linear_controller", 12, {"P": normalise(designed_matrix(), 2.0), "gamma": 0.3}, "controller"),
     ("homeokinetic", 12, {"eps_C": 0.1, "seed": 5}, "controller"),
     ("homeokinetic", 2, {"eps_C": 0.2, "eps_A": 0.1, "seed": 3}, "controller"),
+    ("homeokinetic_legs", 12, {"eps_C": 0.2, "C_init_noise": 0.1, "seed": 5}, "controller"),
     ("actor_critic", 2, {"grid": 7, "phase": 0, "seed": 4, "dt": 0.01}, "observer"),
     ("correlation", 12, {"lag": 3, "tau_W": 50.0, "eps_W": 0.01}, "observer"),
 ]
 LOCALS = {
     "linear_controller": (),
     "homeokinetic": ("C", "c"),
+    "homeokinetic_legs": ("C", "c"),
     "actor_critic": ("W_A", "w_V"),
     "correlation": ("W", "W_bar"),
 }

@@ -43,6 +43,7 @@ HOMEO = ROOT / ".venv" / "bin" / "homeo"
 UNITS = (
     "Homeokinetic",
     "Homeokinetic2",
+    "HomeokineticLegs",
     "TripodPattern",
     "ActorCritic2",
     "CorrelationLearner",
@@ -175,6 +176,7 @@ def _drive(fmu, plan, params=None):
 SPLIT = {  # per unit: its step parameters for the test, and what a split master gets (docs/fmu_reference.md)
     "Homeokinetic": ({}, "refused"),
     "Homeokinetic2": ({}, "refused"),
+    "HomeokineticLegs": ({}, "refused"),
     "CorrelationLearner": ({}, "refused"),
     "TripodPattern": ({"dt": 0.01}, "same"),
     "ActorCritic2": ({"dt": 0.01}, "same"),

@@ -3,7 +3,14 @@
 `UNITS` lists every unit `homeo fmu build` writes; a new unit adds its declaration here.
 """
 
-from homeo.units import actor_critic, correlation, homeokinetic, linear_controller, tripod_pattern
+from homeo.units import (
+    actor_critic,
+    correlation,
+    homeokinetic,
+    homeokinetic_legs,
+    linear_controller,
+    tripod_pattern,
+)
 
 
 def all_units():
@@ -11,6 +18,7 @@ def all_units():
     return [
         homeokinetic.declare("Homeokinetic", 12, 12),
         homeokinetic.declare("Homeokinetic2", 2, 2),
+        homeokinetic_legs.declare("HomeokineticLegs", 12, 12),
         tripod_pattern.declare(),
         actor_critic.declare("ActorCritic2", 2, 2, 7),
         correlation.declare("CorrelationLearner", 12, 12),
