@@ -16,7 +16,11 @@ def study(built_units, tmp_path_factory):
 
     out = tmp_path_factory.mktemp("runs")
     folder, summary, figure = reproduce_correlation(
-        "exploration", out=out, fast=True, workers=1, settings=["candidates=hk_stiff,dep_lpz,dep_lpz_1nm"]
+        "exploration",
+        out=out,
+        fast=True,
+        workers=1,
+        settings=["candidates=hk_stiff,dep_lpz,dep_lpz_1nm,hk_legs_pd"],
     )
     return folder, summary, figure
 
@@ -25,9 +29,18 @@ def test_the_summary_has_every_number_per_candidate(study):
     folder, s, figure = study
     assert figure.is_file() and (folder / "config.toml").is_file() and (folder / "meta.json").is_file()
     on_disk = json.loads((folder / "summary.json").read_text())
-    assert on_disk["fast"] is True and list(on_disk["table"]) == ["hk_stiff", "dep_lpz", "dep_lpz_1nm"]
-    for key in ("hk_stiff", "dep_lpz"):
+    assert on_disk["fast"] is True and list(on_disk["table"]) == [
+        "hk_stiff",
+        "dep_lpz",
+        "dep_lpz_1nm",
+        "hk_legs_pd",
+    ]
+    for key in ("hk_stiff", "dep_lpz", "hk_legs_pd"):
         run = s["per_seed"][key]["0"]
+        ph = run["phases"]  # the legs' phase locking: a symmetric 6 × 6 matrix in [0, 1], 1 on the diagonal
+        plv = np.array(ph["phase_locking"])
+        assert plv.shape == (6, 6) and np.allclose(plv, plv.T) and np.allclose(np.diag(plv), 1.0)
+        assert ph["mean_phase_locking"] == pytest.approx(plv[np.triu_indices(6, 1)].mean(), abs=1e-12)
         ex = run["exploration"]
         for name in (
             "pc1_share",
