@@ -20,6 +20,7 @@ from homeo.fmu.build import DIST
 from homeo.homeokinetic import Homeokinetic
 from homeo.homeokinetic_legs import HomeokineticLegs
 from homeo.linear_controller import LinearController
+from homeo.sox import Sox
 from sim.units import FmuUnit, NumpyUnit
 
 BACKENDS = ("fmu", "numpy")
@@ -31,6 +32,7 @@ RULES = {
     "actor_critic": (ActorCritic, {(2, 2): "ActorCritic2"}),
     "correlation": (CorrelationLearner, {(12, 12): "CorrelationLearner"}),
     "dep": (DEP, {}),  # numpy only (no unit yet)
+    "sox": (Sox, {}),  # numpy only (no unit yet)
     "homeokinetic_legs": (HomeokineticLegs, {(12, 12): "HomeokineticLegs"}),  # six 2 × 2 legs in one unit
 }
 
