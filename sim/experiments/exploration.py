@@ -49,7 +49,7 @@ import numpy as np
 from homeo.correlation import leading_angle
 from homeo.errors import HomeoError
 from homeo.linear_controller import closed_loop_matrix
-from sim.backends import make_unit
+from sim.backends import RULES, make_unit
 from sim.experiments.correlation import (
     WALKS,
     config_unit,
@@ -146,8 +146,10 @@ def explore(cfg, cand, seed):
     on the config's robot with the candidate's changes and the config's physics."""
     if cand.rule == "homeokinetic":
         unit = config_unit(cfg, "homeokinetic", 12, {"eps_C": cfg.hk_eps_C, **cand.params})
+    elif RULES[cand.rule][1]:  # a unit is built for the rule (homeokinetic_legs): the config's backend
+        unit = make_unit(cand.rule, 12, 12, cand.params, cfg.backend)
     else:
-        unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP, per leg: the numpy rule
+        unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP: no unit yet, the numpy rule
     noise = cfg.hk_noise if cand.noise is None else cand.noise
     try:
         return rollout(
