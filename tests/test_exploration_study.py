@@ -52,7 +52,9 @@ def test_the_summary_has_every_number_per_candidate(study):
             assert np.isfinite(ex[name])
         assert len(ex["leg_cycle_sense"]) == 6 and all(-1 <= v <= 1 for v in ex["leg_cycle_sense"])
         assert 1 / 12 <= ex["pc1_share"] <= 1
-        assert {int(k) for k in run["lag_angles"]} == {0, 3, 4, 5, 6, 8, 10}  # lag 0 = as printed
+        # lag 0 = as printed; 3–10 the chosen lag's; 12–30 the second readout's
+        assert {int(k) for k in run["lag_angles"]} == {0, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30}
+        assert run["chosen"]["lag"] in (3, 4, 5, 6, 8, 10) and run["chosen_long"]["lag"] != 0
         assert run["printed"]["lag"] == 0 and run["chosen"]["lag"] != 0
         assert run["designed"]["heading_speed"] > 0.5  # P walks on both robots, even in 20 s
 
@@ -72,6 +74,10 @@ def test_counts_follow_from_the_per_seed_numbers(study):
             p_there = run["designed_default_robot"]["heading_speed"]
             walks = walks or (there > 0.1 and there >= 0.5 * p_there)
         assert t["walks"] == int(walks)
+        # the second readout: the lag of 3–30 whose H's leading angle is nearest 0.8 rad
+        angles = {int(k): v for k, v in run["lag_angles"].items() if int(k) != 0}
+        assert run["chosen_long"]["lag"] == min(angles, key=lambda k: abs(angles[k] - 0.8))
+        assert t["walks_long"] == int(run["chosen_long"]["walks"])
         assert t["meets_done_when"] == (coordinated and walks)
         assert t["median"]["pc1_share"] == ex["pc1_share"]
 
@@ -170,16 +176,16 @@ def test_windows_keep_a_remainder_of_at_least_half_a_minute():
     assert [(w.start, w.stop) for w in windows(1000, 0.02)] == [(0, 1000)]  # shorter than a minute
 
 
-def test_the_plain_command_runs_the_seven_candidates_and_1nm_runs_when_named():
+def test_the_plain_command_runs_every_candidate():
     from sim.experiments.correlation import make_config
-    from sim.experiments.exploration import BY_KEY, selected
+    from sim.experiments.exploration import BY_KEY, CANDIDATES, selected
     from sim.experiments.registry import EXPERIMENTS
     from sim.experiments.reproduce import experiment_settings
 
     exp = EXPERIMENTS["exploration"]
     for fast in (False, True):
         keys = [c.key for c in selected(make_config(fast, **experiment_settings(exp, fast)))]
-        assert keys == ["hk_stiff", "hk_spring", "hk_lpz", "hk_pd", "dep_stiff", "dep_lpz", "dep_pd"]
+        assert keys == [c.key for c in CANDIDATES] and len(keys) == 13
     new, old = BY_KEY["dep_lpz_1nm"], BY_KEY["dep_lpz"]
     assert new.robot == {**old.robot, "max_torque": 1.0} and old.robot["max_torque"] == 3.0
     assert (new.rule, new.params, new.noise) == (old.rule, old.params, old.noise)

@@ -81,6 +81,8 @@ class Config:
     blend_after_steps: int = 20000  # fig9: closed loop after the ramp
     gamma0: float = 0.05  # fig9: γ at the start of the ramp
     candidates: str = ""  # exploration study: comma-separated candidate keys ("" = all)
+    # exploration study, second readout: lags added to lag_candidates for slower explorations
+    long_lags: tuple = (12, 15, 20, 25, 30)
 
     @property
     def control_every(self):

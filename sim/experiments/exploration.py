@@ -32,6 +32,12 @@ same seeds, from the same root streams (`sim.experiments.correlation.streams`), 
    dropped, a record shorter than a minute is one slice), so that the time-course shows whether a
    shared mode fades with time. The baselines draw from the same generator after item 1's, so
    item 1's numbers do not depend on them.
+7. **A second readout over longer lags** (added with the per-leg candidates, before seeds 0–5
+   ran): the chosen-lag rule of item 2 over `lag_candidates` + `long_lags` (3 … 30 steps, up to
+   0.6 s), judged as item 3 (`chosen_long`). The lags 3–10 were set for the virtual leg's cycles;
+   an exploration that circles slower (per-leg homeokinesis on the PD robot, 0.3–0.5 Hz on seeds
+   100–102) turns a rotation into an angle near 0.8 rad only at a longer lag. Item 2's verdict
+   stays the study's; this one is reported beside it, for every candidate.
 6. **The legs' phase relations** (added with the per-leg candidates, before they ran; reported,
    not a criterion): over the last half, the pairwise phase locking of the legs' (lift, swing)
    phase angles (`sim.metrics.phase_locking`: 1 a fixed relation, ≈ 0 none), its mean over the 15
@@ -69,7 +75,7 @@ from sim.sweep import map_tasks
 
 @dataclass(frozen=True)
 class Candidate:
-    """One exploration: `rule` ('homeokinetic', 'homeokinetic_legs' or 'dep') with `params`, sensor noise `noise`
+    """One exploration: `rule` ('homeokinetic', 'homeokinetic_legs', 'dep' or 'sox') with `params`, sensor noise `noise`
     (None: the config's hk_noise), on the config's robot with the changes `robot`."""
 
     key: str
@@ -120,6 +126,14 @@ CANDIDATES += (
         "hk_legs_pd", "homeokinesis per leg, PD torque servo", "homeokinetic_legs", LEGS_PARAMS, PD, 0.05
     ),
 )
+# The Sox rule (homeo.sox: the extended world model x ≈ Ay + Sx + b, the error in sensor space) at
+# LpzRobots' defaults (ε_C = ε_A = ε_S 0.1, sensor noise 0.05), untuned: on seeds 100–102 no robot
+# and neither ε_S (0.1 or 0) gave a coordinated exploration.
+CANDIDATES += (
+    Candidate("sox_stiff", "Sox, stiff position servo", "sox", noise=0.05),
+    Candidate("sox_lpz", "Sox, LpzRobots servo + spring knees", "sox", robot=LPZ_HEXAPOD, noise=0.05),
+    Candidate("sox_pd", "Sox, PD torque servo", "sox", robot=PD, noise=0.05),
+)
 BY_KEY = {c.key: c for c in CANDIDATES}
 COORDINATED_TRIPOD, COORDINATED_PC1 = 1.0, 0.3  # issue 14's thresholds
 WALK_RATIO = 0.5  # of the designed matrix's heading speed
@@ -149,7 +163,7 @@ def explore(cfg, cand, seed):
     elif RULES[cand.rule][1]:  # a unit is built for the rule (homeokinetic_legs): the config's backend
         unit = make_unit(cand.rule, 12, 12, cand.params, cfg.backend)
     else:
-        unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP: no unit yet, the numpy rule
+        unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP, Sox: no unit yet, the numpy rule
     noise = cfg.hk_noise if cand.noise is None else cand.noise
     try:
         return rollout(
@@ -255,9 +269,10 @@ def per_minute(q, h, rng, seconds=MINUTE):
 
 
 def learned_table(rec, cfg):
-    """{lag: (W̄, leading angle of H)} for lag 0 and every lag of `lag_candidates` (r⁺, heading)."""
+    """{lag: (W̄, leading angle of H)} for lag 0 and every lag of `lag_candidates` and `long_lags`
+    (r⁺, heading)."""
     table = {}
-    for lag in (0, *cfg.lag_candidates):
+    for lag in (0, *cfg.lag_candidates, *cfg.long_lags):
         W = learn(rec, cfg, variant(lag)).W_bar
         table[int(lag)] = (W, leading_angle(closed_loop_matrix(W, cfg.gain)) if np.any(W) else 0.0)
     return table
@@ -292,8 +307,16 @@ def one_task(task):
     weak = design["heading_speed"] < WALKS and {**cfg.robot, **robot} != cfg.robot
     out["weak_robot"] = bool(weak)
     table = learned_table(rec, cfg)
-    chosen = min((k for k in table if k != 0), key=lambda k: abs(table[k][1] - cfg.target_angle))
-    for name, lag in (("chosen", chosen), ("printed", 0)):
+
+    def nearest(lags):
+        return min(lags, key=lambda k: abs(table[k][1] - cfg.target_angle))
+
+    chosen = nearest(cfg.lag_candidates)
+    chosen_long = nearest((*cfg.lag_candidates, *cfg.long_lags))
+    for name, lag in (("chosen", chosen), ("printed", 0), ("chosen_long", chosen_long)):
+        if name == "chosen_long" and lag == chosen:
+            out[name] = out["chosen"]  # the same matrix: the same closed loop
+            continue
         W = table[lag][0]
         if not np.any(W):
             out[name] = {"learned": False, "lag": lag, "walks": False, "walks_own_robot": False}
@@ -350,6 +373,8 @@ def run(cfg):
         },
         "table": table,
         "meets_done_when": [k for k, t in table.items() if t["meets_done_when"]],
+        "long_lags": list(cfg.long_lags),
+        "meets_done_when_long": [k for k, t in table.items() if t["meets_done_when_long"]],
         "per_seed": per,
     }
     return {"summary": summary}
@@ -365,12 +390,16 @@ def over_seeds(runs):
     n = len(runs)
     need = ENOUGH if n >= 6 else max(1, int(np.ceil(ENOUGH * n / 6)))
     coordinated = sum(d["coordinated"] for d in ex)
-    walks = {name: sum(r[name]["walks"] for r in runs) for name in ("chosen", "printed")}
+    walks = {name: sum(r[name]["walks"] for r in runs) for name in ("chosen", "printed", "chosen_long")}
     both = sum(r["exploration"]["coordinated"] and r["chosen"]["walks"] for r in runs)
     return {
         "coordinated": int(coordinated),
         "walks": walks["chosen"],
         "walks_printed": walks["printed"],
+        "walks_long": walks["chosen_long"],
+        "chosen_long_heading_speeds": [r["chosen_long"].get("heading_speed", 0.0) for r in runs],
+        "chosen_long_lags": [r["chosen_long"]["lag"] for r in runs],
+        "meets_done_when_long": bool(coordinated >= need and walks["chosen_long"] >= need),
         "coordinated_and_walks": int(both),
         "median": {
             k: med(ex, k)
@@ -428,6 +457,12 @@ def describe(s):
             f"{t['walks']}/{len(s['seeds'])} (lag 0: {t['walks_printed']}), heading {t['chosen_heading_median']:+.3f} "
             f"vs designed {t['designed_heading_median']:+.3f} m/s"
         )
+        lags = " ".join(
+            f"{k}:{v:+.3f}" for k, v in zip(t["chosen_long_lags"], t["chosen_long_heading_speeds"])
+        )
+        lines.append(
+            f"    with lags up to {max(s['long_lags'])}: Eq. 14 walks {t['walks_long']}/{len(s['seeds'])} (lag:heading {lags})"
+        )
         pm = t["per_minute_median"]
         lines.append(
             "    PC1 per minute (median): "
@@ -443,6 +478,8 @@ def describe(s):
             )
     met = s["meets_done_when"]
     lines.append("  meets issue 14's done-when: " + (", ".join(met) if met else "none"))
+    met = s["meets_done_when_long"]
+    lines.append("  with the longer lags: " + (", ".join(met) if met else "none"))
     return "\n".join(lines)
 
 
