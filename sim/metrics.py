@@ -99,6 +99,17 @@ def phase_locking(q):
     return np.abs(z), np.angle(z)
 
 
+def legs_coordination(q):
+    """PC1 share, mean |leg cycle sense| and the mean pairwise phase locking of the legs of q, in a
+    dict (keys pc1_share, mean_abs_leg_sense, mean_phase_locking)."""
+    plv = phase_locking(q)[0]
+    return {
+        "pc1_share": pc1_share(q),
+        "mean_abs_leg_sense": float(np.mean(np.abs(leg_cycle_sense(q)))),
+        "mean_phase_locking": float(plv[np.triu_indices(N_LEGS, 1)].mean()),
+    }
+
+
 def coordination(q, dt):
     """All three numbers in a dict (keys pc1_share, tripod_index, dominant_frequency)."""
     return {
