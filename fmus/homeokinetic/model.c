@@ -5,19 +5,11 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "model_util.h"
 #include "unit.h"
 
 #define N UNIT_N
 #define M UNIT_M
-
-/* One number in [-1, 1) from SplitMix64, as homeo.rng.uniform_pm1. */
-static double uniform_pm1(uint64_t *state) {
-    uint64_t z = (*state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return 2.0 * ((double)(z >> 11) * 0x1.0p-53) - 1.0;
-}
 
 /* C0 = C_init I + C_init_noise U, c = 0, D = I, d = 0, y = 0, x_{-1} = y_{-1} = 0. */
 void model_initialize(Variables *v, ModelState *s) {
@@ -45,13 +37,6 @@ static void to_row_major(const double *a, int rows, int cols, double *out) {
     int i, j;
     for (i = 0; i < rows; i++)
         for (j = 0; j < cols; j++) out[i * cols + j] = a[j * rows + i];
-}
-
-static int all_finite(const double *a, int n) {
-    int i;
-    for (i = 0; i < n; i++)
-        if (!isfinite(a[i])) return 0;
-    return 1;
 }
 
 /* One control step (homeo.homeokinetic.Homeokinetic.step): learn from (x_{t-1}, y_{t-1}, x_t) when

@@ -7,20 +7,12 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "model_util.h"
 #include "unit.h"
 
 #define N UNIT_N
 #define M UNIT_M
 #define P UNIT_PAIR
-
-/* One number in [-1, 1) from SplitMix64, as homeo.rng.uniform_pm1. */
-static double uniform_pm1(uint64_t *state) {
-    uint64_t z = (*state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return 2.0 * ((double)(z >> 11) * 0x1.0p-53) - 1.0;
-}
 
 /* Per leg l: C_l = C_init I + C_init_noise U_l with U_l from SplitMix64(seed + l), drawn row-major
  * over the leg's own 2 x 2 block (as homeo.homeokinetic.Homeokinetic(2, 2) with seed + l); D_l = I.
@@ -55,13 +47,6 @@ static void scatter_block(const double *block, int cols, int l, double *a) {
     int i, j, o = P * l;
     for (i = 0; i < P; i++)
         for (j = 0; j < P; j++) a[(o + i) * cols + o + j] = block[j * P + i];
-}
-
-static int all_finite(const double *a, int n) {
-    int i;
-    for (i = 0; i < n; i++)
-        if (!isfinite(a[i])) return 0;
-    return 1;
 }
 
 /* The 2 x 2 step of leg l on its blocks and its slices of c, d, x_{t-1}, y_{t-1}, x_t; results into

@@ -67,7 +67,7 @@ class Built:
 
 def unit_contents(unit, fmi_version):
     """Every text file of the unit except binaries: {path inside the .fmu: text}, with the token."""
-    glue = ["unit.h", "instance.h", "instance.c", f"fmi{fmi_version}.c"]
+    glue = ["unit.h", "instance.h", "instance.c", "model_util.h", f"fmi{fmi_version}.c"]
     model_dir = FMUS / unit.model
     if not model_dir.is_dir():
         raise HomeoError(f"unit {unit.name}: model folder {model_dir} not found")
