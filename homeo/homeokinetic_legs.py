@@ -22,15 +22,30 @@ through which the full rule couples the legs. tests/test_homeokinetic_legs.py ch
 `homeo.homeokinetic.regularised_update` on the full matrices.
 
 Leg l's C₀ perturbation (`C_init_noise` > 0) is drawn from seed `seed + l`.
+
+One parameter of its own, `C_max`: after every step each element of every C_l is clipped to
+±C_max (default 1e3: never active). It bounds a leg whose joint cannot follow its command — a
+compliant servo under load, a foot pressed into the ground — where the rule raises the feedback
+strength without limit to keep the loop sensitive.
 """
 
 import numpy as np
 
 from homeo.errors import HomeoError, check_array
 from homeo.homeokinetic import PARAMS, Homeokinetic
-from homeo.params import resolve_params
+from homeo.params import Param, resolve_params
 
 PAIR = 2  # joints per leg: lift, swing
+LEG_PARAMS = (
+    Param(
+        "C_max",
+        1e3,
+        0.0,
+        1e3,
+        "after every step each element of every leg's C_l is clipped to ±C_max (1e3: never active)",
+    ),
+)
+ALL_PARAMS = PARAMS + LEG_PARAMS
 
 
 def blocks(n):
@@ -59,25 +74,28 @@ class HomeokineticLegs:
                 f"got {n_sensors}, {n_motors}"
             )
         self.n = self.m = n
-        self.params = resolve_params(PARAMS, params, "HomeokineticLegs")
+        self.params = resolve_params(ALL_PARAMS, params, "HomeokineticLegs")
         seed = self.params["seed"]
         self.idx = blocks(n)
-        self.legs = [
-            Homeokinetic(PAIR, PAIR, **{**self.params, "seed": seed + leg}) for leg in range(n // PAIR)
-        ]
+        rule = {p.name: self.params[p.name] for p in PARAMS}
+        self.legs = [Homeokinetic(PAIR, PAIR, **{**rule, "seed": seed + leg}) for leg in range(n // PAIR)]
 
     def set_param(self, name, value):
         """Change one parameter during a run, for every leg."""
-        for leg in self.legs:
-            leg.set_param(name, value)
-        self.params = dict(self.legs[0].params, seed=self.params["seed"])
+        params = resolve_params(ALL_PARAMS, {**self.params, name: value}, "HomeokineticLegs")
+        if name != "C_max":
+            for leg in self.legs:
+                leg.set_param(name, value)
+        self.params = params
 
     def step(self, x, y=None, r=0.0):
         """One control step of every leg with learning; returns y_t (no reward is used)."""
         x = check_array("x", x, (self.n,))
         out = np.empty(self.m)
+        bound = self.params["C_max"]
         for leg, i in zip(self.legs, self.idx):
             out[i] = leg.step(x[i])
+            leg.C = np.clip(leg.C, -bound, bound)
         return out
 
     def step_no_learning(self, x, y=None, r=0.0):

@@ -178,3 +178,22 @@ def test_master_unit_reads_the_learned_locals_like_numpy():
             assert rel_err(fmu.read_local(name), ref.read_local(name)) <= 1e-12, name
     finally:
         fmu.close()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_C_max_bounds_every_leg_as_numpy_does(version):
+    """With C_max binding (below the C the legs would reach), the unit and the numpy rule clip the
+    same entries after the same steps: 400 steps agree to 1e-12, and C reaches the bound exactly."""
+    params = {**PARAMS, "C_max": 1.05}
+    xs = random_inputs(STEPS)
+    unit = Session(path(version), params=params)
+    ctrl = HomeokineticLegs(N, N, **params)
+    free = HomeokineticLegs(N, N, **PARAMS)
+    worst = 0.0
+    for x in xs:
+        worst = max(worst, rel_err(unit.step(x), ctrl.step(x)))
+        free.step(x)
+    C = unit.get("C").reshape(N, N)
+    assert worst <= 1e-12 and rel_err(C, ctrl.inspect()["C"]) <= 1e-12
+    assert np.max(np.abs(C)) == 1.05 and np.max(np.abs(free.inspect()["C"])) > 1.05  # the bound binds
+    unit.close()

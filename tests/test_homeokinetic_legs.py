@@ -77,3 +77,24 @@ def test_bad_sizes_are_one_line():
         HomeokineticLegs(3, 3)
     with pytest.raises(HomeoError, match="n_sensors = n_motors"):
         HomeokineticLegs(12, 10)
+
+
+def test_C_max_clips_after_every_step_and_is_inactive_by_default():
+    """Clipping at the default 1e3 changes nothing (the same outputs bit for bit as the legs'
+    own 2 × 2 rules); a binding C_max keeps every element of C in ±C_max."""
+    from homeo.homeokinetic import Homeokinetic
+
+    rng = np.random.default_rng(2)
+    xs = rng.uniform(-0.6, 0.6, (300, N))
+    ctl, bounded = HomeokineticLegs(N, N, eps_C=0.2), HomeokineticLegs(N, N, eps_C=0.2, C_max=1.02)
+    legs = [Homeokinetic(2, 2, eps_C=0.2, seed=leg) for leg in range(N // 2)]
+    for x in xs:
+        y = ctl.step(x)
+        np.testing.assert_array_equal(
+            y, np.concatenate([c.step(x[2 * i : 2 * i + 2]) for i, c in enumerate(legs)])
+        )
+        bounded.step(x)
+    assert np.max(np.abs(ctl.inspect()["C"])) > 1.02
+    assert np.max(np.abs(bounded.inspect()["C"])) == 1.02
+    bounded.set_param("C_max", 2.0)
+    assert bounded.params["C_max"] == 2.0 and "C_max" not in bounded.legs[0].params

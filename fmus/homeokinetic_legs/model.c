@@ -82,7 +82,8 @@ static int leg_step(const Variables *v, const ModelState *s, ModelScratch *w, in
 
 /* One control step (homeo.homeokinetic_legs.HomeokineticLegs.step): every leg learns from its own
  * (x_{l,t-1}, y_{l,t-1}, x_{l,t}) when learning is on and this is not the first step, then
- * y_{l,t} = tanh(C_l x_{l,t} + c_l). All legs are computed before anything is written. */
+ * y_{l,t} = tanh(C_l x_{l,t} + c_l); then every element of C is clipped to +-C_max. All legs are computed
+ * before anything is written. */
 int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *why, size_t why_len) {
     double gate = (v->learning && k >= 1) ? 1.0 : 0.0;
     int l;
@@ -92,6 +93,7 @@ int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *w
         scatter_block(w->C_next[l], N, l, v->C);
         scatter_block(w->D_next[l], M, l, v->D);
     }
+    for (l = 0; l < M * N; l++) v->C[l] = fmin(fmax(v->C[l], -v->C_max), v->C_max); /* C_l in ±C_max */
     memcpy(v->c, w->c_next, sizeof v->c);
     memcpy(v->d, w->d_next, sizeof v->d);
     memcpy(v->y, w->y, sizeof v->y);

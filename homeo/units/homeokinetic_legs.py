@@ -9,7 +9,8 @@ CasADi and called once per leg from `fmus/homeokinetic_legs/model.c` on the leg'
 import dataclasses
 
 from homeo.errors import HomeoError
-from homeo.homeokinetic_legs import PAIR
+from homeo.fmu.variables import parameter_variable
+from homeo.homeokinetic_legs import LEG_PARAMS, PAIR
 from homeo.units import homeokinetic
 
 # What differs from the Homeokinetic unit's variables: name -> (description, equation); None keeps it.
@@ -43,7 +44,10 @@ def declare(name, n, m):
         description=f"Homeokinesis per leg, {n // PAIR} legs × (lift, swing): one 2 × 2 homeokinetic "
         "controller a leg, each learning its own C_l, c_l, D_l, d_l from its leg's joints alone "
         "(homeo.homeokinetic_legs)",
-        variables=tuple(_per_leg(v) for v in whole.variables),
+        variables=(
+            *(_per_leg(v) for v in whole.variables),
+            *(parameter_variable(p, "C_l ← clip(C_l, ±C_max) after every step") for p in LEG_PARAMS),
+        ),
         sizes={"n": n, "m": m, "legs": n // PAIR, "pair": PAIR},
         functions=(lambda: homeokinetic.step_function(PAIR, PAIR),),
     )
