@@ -185,7 +185,7 @@ def test_the_plain_command_runs_every_candidate():
     exp = EXPERIMENTS["exploration"]
     for fast in (False, True):
         keys = [c.key for c in selected(make_config(fast, **experiment_settings(exp, fast)))]
-        assert keys == [c.key for c in CANDIDATES] and len(keys) == 13
+        assert keys == [c.key for c in CANDIDATES] and len(keys) == 14
     new, old = BY_KEY["dep_lpz_1nm"], BY_KEY["dep_lpz"]
     assert new.robot == {**old.robot, "max_torque": 1.0} and old.robot["max_torque"] == 3.0
     assert (new.rule, new.params, new.noise) == (old.rule, old.params, old.noise)

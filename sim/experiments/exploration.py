@@ -125,6 +125,15 @@ CANDIDATES += (
     Candidate(
         "hk_legs_pd", "homeokinesis per leg, PD torque servo", "homeokinetic_legs", LEGS_PARAMS, PD, 0.05
     ),
+    # C_max 4 (of 4, 6 on seeds 100–105; the unbounded rule's C_l grew past 50 in some runs there)
+    Candidate(
+        "hk_legs_pd_cmax",
+        "homeokinesis per leg, PD torque servo, |C_ij| ≤ 4",
+        "homeokinetic_legs",
+        {**LEGS_PARAMS, "C_max": 4.0},
+        PD,
+        0.05,
+    ),
 )
 # The Sox rule (homeo.sox: the extended world model x ≈ Ay + Sx + b, the error in sensor space) at
 # LpzRobots' defaults (ε_C = ε_A = ε_S 0.1, sensor noise 0.05), untuned: on seeds 100–102 no robot
