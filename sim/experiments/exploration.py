@@ -32,17 +32,17 @@ same seeds, from the same root streams (`sim.experiments.correlation.streams`), 
    dropped, a record shorter than a minute is one slice), so that the time-course shows whether a
    shared mode fades with time. The baselines draw from the same generator after item 1's, so
    item 1's numbers do not depend on them.
+6. **The legs' phase relations** (added with the per-leg candidates, before they ran; reported,
+   not a criterion): over the last half, the pairwise phase locking of the legs' (lift, swing)
+   phase angles (`sim.metrics.phase_locking`: 1 a fixed relation, ≈ 0 none), its mean over the 15
+   pairs and the same mean for the shifted-joints angles of item 1 (drawn after item 5's), and the
+   mean phase difference of every pair — which relation, if any, the body settles into.
 7. **A second readout over longer lags** (added with the per-leg candidates, before seeds 0–5
    ran): the chosen-lag rule of item 2 over `lag_candidates` + `long_lags` (3 … 30 steps, up to
    0.6 s), judged as item 3 (`chosen_long`). The lags 3–10 were set for the virtual leg's cycles;
    an exploration that circles slower (per-leg homeokinesis on the PD robot, 0.3–0.5 Hz on seeds
    100–102) turns a rotation into an angle near 0.8 rad only at a longer lag. Item 2's verdict
    stays the study's; this one is reported beside it, for every candidate.
-6. **The legs' phase relations** (added with the per-leg candidates, before they ran; reported,
-   not a criterion): over the last half, the pairwise phase locking of the legs' (lift, swing)
-   phase angles (`sim.metrics.phase_locking`: 1 a fixed relation, ≈ 0 none), its mean over the 15
-   pairs and the same mean for the shifted-joints angles of item 1 (drawn after item 5's), and the
-   mean phase difference of every pair — which relation, if any, the body settles into.
 
 The issue's "done when": coordinated in ≥ 4 of 6 seeds and walks in ≥ 4 of 6 seeds.
 """
