@@ -99,14 +99,18 @@ def phase_locking(q):
     return np.abs(z), np.angle(z)
 
 
+def mean_phase_locking(q):
+    """The `phase_locking` of the legs of q averaged over the 15 pairs of legs."""
+    return float(phase_locking(q)[0][np.triu_indices(N_LEGS, 1)].mean())
+
+
 def legs_coordination(q):
     """PC1 share, mean |leg cycle sense| and the mean pairwise phase locking of the legs of q, in a
     dict (keys pc1_share, mean_abs_leg_sense, mean_phase_locking)."""
-    plv = phase_locking(q)[0]
     return {
         "pc1_share": pc1_share(q),
         "mean_abs_leg_sense": float(np.mean(np.abs(leg_cycle_sense(q)))),
-        "mean_phase_locking": float(plv[np.triu_indices(N_LEGS, 1)].mean()),
+        "mean_phase_locking": mean_phase_locking(q),
     }
 
 

@@ -68,7 +68,14 @@ from sim.experiments.correlation import (
     variant,
 )
 from sim.master import _Q
-from sim.metrics import dominant_frequency, leg_cycle_sense, pc1_share, phase_locking, tripod_index
+from sim.metrics import (
+    dominant_frequency,
+    leg_cycle_sense,
+    mean_phase_locking,
+    pc1_share,
+    phase_locking,
+    tripod_index,
+)
 from sim.rollout import rollout
 from sim.sweep import map_tasks
 
@@ -211,15 +218,16 @@ def walk_report(cfg, rec):
     return {**measure(rec, cfg), "heading_speed": float(np.mean(rec.r[k0:])) if k0 < len(rec.r) else 0.0}
 
 
+def shifted_joints(q, rng):
+    """q with every column circularly shifted by its own uniform random offset: each joint keeps
+    its spectrum and variance, the joints lose their relation."""
+    shifts = rng.integers(0, len(q), size=q.shape[1])
+    return np.column_stack([np.roll(q[:, j], s) for j, s in enumerate(shifts)])
+
+
 def shifted_pc1(q, rng, repeats=5):
-    """The independent-joint baseline: the mean PC1 share of q with every column circularly shifted
-    by its own uniform random offset (`repeats` draws)."""
-    T = len(q)
-    out = []
-    for _ in range(repeats):
-        shifts = rng.integers(0, T, size=q.shape[1])
-        out.append(pc1_share(np.column_stack([np.roll(q[:, j], s) for j, s in enumerate(shifts)])))
-    return float(np.mean(out))
+    """The independent-joint baseline: the mean PC1 share of `shifted_joints(q)` over `repeats` draws."""
+    return float(np.mean([pc1_share(shifted_joints(q, rng)) for _ in range(repeats)]))
 
 
 def coordination_report(rec, rng):
@@ -246,12 +254,9 @@ def coordination_report(rec, rng):
 def phase_report(q, rng):
     """Item 6 of the module docstring, for the last-half angles q."""
     plv, dphi = phase_locking(q)
-    pairs = np.triu_indices(plv.shape[0], 1)
-    shifts = rng.integers(0, len(q), size=q.shape[1])
-    shifted = np.column_stack([np.roll(q[:, j], k) for j, k in enumerate(shifts)])
     return {
-        "mean_phase_locking": float(plv[pairs].mean()),
-        "mean_phase_locking_shifted": float(phase_locking(shifted)[0][pairs].mean()),
+        "mean_phase_locking": mean_phase_locking(q),
+        "mean_phase_locking_shifted": mean_phase_locking(shifted_joints(q, rng)),
         "phase_locking": plv.tolist(),
         "phase_difference": dphi.tolist(),
     }
