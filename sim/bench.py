@@ -22,6 +22,7 @@ from sim.config import load_config, physics_params, robot_params
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master, bare_loop
 from sim.run import component_seeds, load_units, run_environment
+from sim.world import HexapodWorld
 
 CHUNK = 50  # control steps (1 simulated second) per turn of each loop
 TARGET = 0.95  # full / bare by CPU time, paired chunks
@@ -45,7 +46,7 @@ def _interleaved(config, chunk_steps=CHUNK, line=None):
     rows = np.zeros((steps, len(COLUMNS)))
     try:
         master = Master(
-            full_hx,
+            HexapodWorld(full_hx),
             units,
             h,
             noise_std=config["robot"]["sensor_noise"],

@@ -34,8 +34,6 @@ from homeo.errors import HomeoError
 from sim.master import COLUMNS
 
 CHECKPOINT = "checkpoint"
-_Y = slice(COLUMNS.index("y1"), COLUMNS.index("y12") + 1)
-_PX = COLUMNS.index("px")
 
 
 class RunInterrupted(HomeoError):
@@ -85,58 +83,6 @@ class StopSignals:
         return False
 
 
-def master_state(master):
-    """The master's loop state after step k: k, the last command y_{k−1}, the trunk x at step k−1
-    (for the reward), the sensor-noise generator and the noise it has drawn ahead (if it draws in
-    blocks). JSON floats are written with repr, so every value round-trips exactly."""
-    d = {
-        "k": master.k,
-        "motors": master._motors.tolist(),
-        "prev_x": float(master._prev_x),
-        "prev_pose": [float(v) for v in master._prev_pose],
-        "noise_rng": master.noise_rng.bit_generator.state if master.noise_rng is not None else None,
-    }
-    if hasattr(master, "_noise_block"):
-        d["noise_block"] = master._noise_block.tolist()
-        d["noise_i"] = int(master._noise_i)
-    return d
-
-
-def set_master_state(master, d):
-    """Inverse of `master_state`."""
-    master.k = int(d["k"])
-    master._motors = np.asarray(d["motors"], dtype=float)
-    master._prev_x = float(d["prev_x"])
-    if "prev_pose" in d:
-        master._prev_pose = tuple(d["prev_pose"])
-    if d["noise_rng"] is not None:
-        master.noise_rng.bit_generator.state = d["noise_rng"]
-    if "noise_block" in d:
-        master._noise_block[...] = np.asarray(d["noise_block"], dtype=float)
-        master._noise_i = int(d["noise_i"])
-
-
-def _serialize_unit(unit):
-    """The bytes of the FMU state of `unit` (an FmuUnit or the plant world), through its
-    `homeo.fmu.instance.Instance`: every state call passes the one status gate."""
-    inst = unit.instance
-    state = inst.get_state()
-    try:
-        return inst.serialize_state(state)
-    finally:
-        inst.free_state(state)
-
-
-def _restore_unit(unit, data):
-    """Set `unit`'s FMU state to the serialized `data` (`_serialize_unit`'s bytes)."""
-    inst = unit.instance
-    state = inst.deserialize_state(data)
-    try:
-        inst.set_state(state)
-    finally:
-        inst.free_state(state)
-
-
 def write_checkpoint(folder, master, units):
     """Write `<folder>/checkpoint/` for the state after master.k completed steps; return its path."""
     cp = Path(folder) / CHECKPOINT
@@ -152,7 +98,7 @@ def write_checkpoint(folder, master, units):
                 f"{unit.path}: unit {unit.name!r} cannot serialize its FMU state "
                 f"(canSerializeFMUstate); the run cannot be checkpointed"
             )
-        data = _serialize_unit(unit)
+        data = unit.instance.saved_state()
         name = f"units/{unit.name}.state"
         (tmp / name).write_bytes(data)
         unit_entries[unit.name] = {
@@ -160,17 +106,11 @@ def write_checkpoint(folder, master, units):
             "sha256": unit.info.sha256,
             "state_sha256": hashlib.sha256(data).hexdigest(),
         }
-    if master.hexapod is None:  # a plant FMU as the world: its whole memory is its FMU state
-        (tmp / "world.state").write_bytes(_serialize_unit(master.world))
-        physics_file = "world.state"
-    else:
-        master.hexapod.client.saveBullet(str(tmp / "physics.bullet"))
-        physics_file = "physics.bullet"
     state = {
         "t": master.t0 + master.k * master.h,
         "units": unit_entries,
-        "physics": physics_file,
-        **master_state(master),
+        "physics": master.world.save(tmp),
+        **master.get_state(),
     }
     (tmp / "state.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
     shutil.rmtree(cp, ignore_errors=True)
@@ -212,7 +152,7 @@ def restore(folder, state, master, units, physics="replay", on_replay=None):
     """
     folder = Path(folder)
     k = int(state["k"])
-    rows = read_rows(folder, k, getattr(master, "columns", COLUMNS))
+    rows = read_rows(folder, k, master.columns)
     for unit, _ in units:
         entry = state["units"].get(unit.name)
         if entry is None:
@@ -222,20 +162,8 @@ def restore(folder, state, master, units, physics="replay", on_replay=None):
                 f"{unit.path}: not the FMU the run started with (sha256 differs); "
                 f"expected the file recorded in {folder / 'meta.json'}"
             )
-        _restore_unit(unit, (folder / CHECKPOINT / entry["state"]).read_bytes())
-    hx = master.hexapod
-    if hx is None:  # a plant FMU world: exact from its serialized state, whichever `physics`
-        _restore_unit(master.world, (folder / CHECKPOINT / state["physics"]).read_bytes())
-    elif physics == "replay":
-        for i, y in enumerate(rows[:, _Y]):
-            hx.set_motors(y)
-            for _ in range(master.substeps):
-                hx.step()
-            if on_replay is not None:
-                on_replay(i)
-    elif physics == "snapshot":
-        hx.client.restoreState(fileName=str(folder / CHECKPOINT / state["physics"]))
-    else:
-        raise HomeoError(f"resume physics {physics!r}: expected 'replay' or 'snapshot'")
-    set_master_state(master, state)
+        unit.instance.restore_saved_state((folder / CHECKPOINT / entry["state"]).read_bytes())
+    motors = rows[:, [i for i, c in enumerate(master.columns) if c[0] == "y" and c[1:].isdigit()]]
+    master.world.restore(folder / CHECKPOINT, state["physics"], motors, physics, on_replay)
+    master.set_state(state)
     return rows

@@ -26,6 +26,7 @@ from sim.hexapod import N_LEGS, TRIPODS, Hexapod, swing_index
 from sim.lag_plant import LagPlant, close_loop
 from sim.master import COLUMNS, Master
 from sim.units import NumpyUnit
+from sim.world import HexapodWorld
 
 
 def png(fig):
@@ -97,7 +98,11 @@ def designed_loop(P, gain=2.0, noise=0.05, seconds=4.0, h=0.02, seed=0):
     ctrl = LinearController(12, 12, P=normalise(P, gain), gamma=0.0)
     with Hexapod() as bot:
         master = Master(
-            bot, [(NumpyUnit(ctrl), "direct")], h, noise_std=noise, noise_rng=np.random.default_rng(seed)
+            HexapodWorld(bot),
+            [(NumpyUnit(ctrl), "direct")],
+            h,
+            noise_std=noise,
+            noise_rng=np.random.default_rng(seed),
         )
         with progress.forced(False):  # a few seconds: a progress bar would only flicker
             rows = master.run(int(round(seconds / h)))

@@ -1,16 +1,17 @@
-"""The co-simulation master: a fixed-step loop over the hexapod and its units.
+"""The co-simulation master: a fixed-step loop over a world and its units.
 
 One control step k, with t_k = t0 + k·h from the integer counter k (never accumulated):
 
-    read sensors x_k (+ noise) and reward r_k = (p_x(t_k) − p_x(t_{k−1})) / h
+    read the world's sensors x_k (+ noise) and its reward r_k (sim.world: the hexapod's
+      r_k = forward displacement over the last interval / h, or a plant FMU's output r)
     → set every unit's inputs (x_k; r_k; an observer with y inputs also gets y_{k−1}, the commands
       that produced r_k)
     → doStep(t_k, h) on every unit
     → read the controller's outputs y_k (they belong to t_k + h: the one-step delay of the
       homeokinetic time loop)
-    → send y_k to the servos → advance physics by h (h/dt physics steps) → record the row.
+    → send y_k to the world and advance it by h → record the row.
 
-Before t0 the robot has settled at rest with y = 0.
+Before t0 the hexapod has settled at rest with y = 0.
 """
 
 import math
@@ -22,18 +23,9 @@ from homeo.errors import HomeoError
 from sim import cstep, progress
 from sim.faults import LearnedCheck, call_failed, check_outputs
 from sim.hexapod import N_JOINTS
-from sim.wiring import wiring_matrices
+from sim.world import HEXAPOD_COLUMNS, POSE, REWARDS, forward_reward  # noqa: F401  (the hexapod's row)
 
-POSE = ("px", "py", "pz", "roll", "pitch", "yaw")
-COLUMNS = (
-    ("t",)
-    + tuple(f"x{i}" for i in range(1, N_JOINTS + 1))
-    + tuple(f"q{i}" for i in range(1, N_JOINTS + 1))
-    + tuple(f"y{i}" for i in range(1, N_JOINTS + 1))
-    + ("r",)
-    + POSE
-    + ("up",)
-)
+COLUMNS = HEXAPOD_COLUMNS
 _X = slice(1, 13)
 _Q = slice(13, 25)
 _XQ = slice(1, 25)
@@ -47,25 +39,6 @@ _UP = 44
 NOISE_BLOCK = 500  # sensor noise is drawn 500 control steps at a time (same stream, fewer calls)
 
 
-REWARDS = ("forward_x", "heading")
-
-
-def forward_reward(prev_pose, pose, h, kind="forward_x"):
-    """The reward r of one control interval from the trunk poses (x, y, z, roll, pitch, yaw) at its
-    start and end: the forward displacement / h.
-
-    'forward_x': along the world's +x axis (the direction the robot faces at t = 0).
-    'heading': along the trunk's own heading at the start of the interval, (Δx cos ψ + Δy sin ψ)/h.
-    A controller that sees only joint angles cannot know which way the world's +x lies; once the
-    robot has turned, 'forward_x' pays for walking backward, 'heading' still pays for walking forward.
-    """
-    dx, dy = pose[0] - prev_pose[0], pose[1] - prev_pose[1]
-    if kind == "forward_x":
-        return dx / h
-    yaw = prev_pose[5]
-    return (dx * math.cos(yaw) + dy * math.sin(yaw)) / h
-
-
 def unit_clip(a):
     """clip(a, −1, 1) in place (two ufunc calls: cheaper than np.clip for 12 values); returns a."""
     np.minimum(a, 1.0, out=a)
@@ -73,59 +46,69 @@ def unit_clip(a):
 
 
 class Master:
-    """Steps `hexapod` and `units` (each with a `wiring` kind) every `h` seconds.
+    """Steps `world` (sim.world: the hexapod or a plant FMU) and `units` every `h` seconds.
 
     `units` is a list of (unit, wiring) pairs; the one unit with role 'controller' drives the motors
     (without one the motors stay at 0). `noise_std` and `noise_rng` (a numpy Generator) give the
-    Gaussian sensor noise. Each recorded row holds t, x (what the units saw), q (noise-free
-    normalised angles), y (motor commands sent), r, the trunk pose and its up-axis z component.
+    Gaussian sensor noise. Each recorded row (columns `self.columns`, the world's) holds t, x (what
+    the units saw), the hexapod's q (noise-free normalised angles), y (motor commands sent), r and
+    the world's tail (the hexapod's trunk pose and its up-axis z component). `coupling` 'jacobi'
+    advances the world with the commands of the previous communication point ('gauss-seidel': with
+    the new ones).
 
-    With one FMU controller wired directly, the work around the unit (noise, clipping, the FMI
-    calls, the output screen) is one call into compiled code (`sim.cstep`, the same rows bit for
-    bit); `compiled=False` keeps the Python step.
+    With the hexapod and one FMU controller wired directly, the work around the unit (noise,
+    clipping, the FMI calls, the output screen) is one call into compiled code (`sim.cstep`, the same
+    rows bit for bit); `compiled=False` keeps the Python step.
     """
 
     def __init__(
-        self, hexapod, units, h, noise_std=0.0, noise_rng=None, t0=0.0, reward="forward_x", compiled=True
+        self, world, units, h, noise_std=0.0, noise_rng=None, t0=0.0, coupling="gauss-seidel", compiled=True
     ):
-        dt = hexapod.physics.dt
-        if reward not in REWARDS:
-            raise HomeoError(f"reward {reward!r}: expected one of {', '.join(REWARDS)}")
-        self.reward = reward
-        self.hexapod, self.h, self.t0 = hexapod, float(h), float(t0)
-        self.substeps = int(round(h / dt))
-        if self.substeps < 1 or abs(self.substeps * dt - h) > 1e-9 * h:
-            raise HomeoError(f"control interval {h!r}: expected a whole multiple of physics.dt {dt!r}")
-        self.units, self.controller = [], None
+        if coupling not in ("gauss-seidel", "jacobi"):
+            raise HomeoError(f"coupling {coupling!r}: expected 'gauss-seidel' or 'jacobi'")
+        self.world, self.h, self.t0 = world, float(h), float(t0)
+        world.start(self.h)
+        self.jacobi = coupling == "jacobi"
+        self.columns = world.columns
+        n, m = world.n_sensors, world.n_motors
+        self._x = slice(1, 1 + n)
+        self._q = slice(1 + n, 1 + 2 * n) if "q1" in self.columns else None
+        y0 = 1 + (2 * n if self._q is not None else n)
+        self._y, self._r = slice(y0, y0 + m), y0 + m
+        self._q_scratch = np.zeros(n)
+        self.units, self.controller, self._M = [], None, None
         for unit, wiring in units:
-            S, M = wiring_matrices(wiring, unit.n_inputs, unit.n_outputs, where=f"units.{unit.name}")
-            identity = wiring == "direct"
-            self.units.append((unit, None if identity else S))
+            S, M = world.wiring(wiring, unit, where=f"units.{unit.name}")
+            self.units.append((unit, S))
             if unit.role == "controller":
                 if self.controller is not None:
                     raise HomeoError("units: expected one unit with role 'controller', got two")
-                self.controller, self._M = unit, (None if identity else M)
+                self.controller, self._M = unit, M
         self.noise_std = float(noise_std)
         self.noise_rng = noise_rng
         if self.noise_std > 0 and noise_rng is None:
             raise HomeoError("sensor noise > 0 needs a random generator")
-        self._noise_block = np.zeros((NOISE_BLOCK, N_JOINTS))
+        self._noise_block = np.zeros((NOISE_BLOCK, n))
         self._noise_rows = list(self._noise_block)  # row views made once; refills write in place
         self._noise_i = NOISE_BLOCK
-        self._limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
         # Learned locals are checked for divergence every `check_every` steps (sim.faults).
         self._learned_checks = [LearnedCheck(unit) for unit, _ in self.units]
         self.check_every = max(1, int(round(1.0 / h)))  # once per simulated second
         self.k = 0
-        self._motors = np.zeros(N_JOINTS)
-        self._prev_x = hexapod.trunk_position()[0]
-        self._prev_pose = hexapod.state()[1]
+        self._motors = np.zeros(m)
         self._cstep = None
-        if compiled and type(self).step is Master.step and len(self.units) == 1 and self.units[0][1] is None:
+        if (
+            compiled
+            and world.kind == "hexapod"
+            and not self.jacobi
+            and type(self).step is Master.step
+            and len(self.units) == 1
+            and self.units[0][1] is None
+        ):
             unit = self.units[0][0]
             noise = self._noise_block if self.noise_std > 0 else None
             if unit is self.controller:
-                self._cstep = cstep.control_step(unit, self._limits, noise, self.h)
+                self._cstep = cstep.control_step(unit, world.limits, noise, self.h)
         if self._cstep is not None:
             self._cs_call = self._cstep.call
 
@@ -135,23 +118,24 @@ class Master:
         return f"compiled ({self._cstep.kind})" if self._cstep is not None else "Python"
 
     def step(self, row):
-        """One control step k; fills `row` (length len(COLUMNS)) and advances k.
+        """One control step k; fills `row` (length len(self.columns)) and advances k.
 
         x, q and y are computed in place in `row` (no temporary arrays on the hot path)."""
         if self._cstep is not None:
             return self._step_compiled(row)
-        hx, h = self.hexapod, self.h
+        world, h = self.world, self.h
         t = self.t0 + self.k * h
-        angles, pose, up = hx.state()
-        q, x, y = row[_Q], row[_X], row[_Y]
-        np.divide(angles, self._limits, out=q)
+        x, y = row[self._x], row[self._y]
+        q = row[self._q] if self._q is not None else self._q_scratch
+        r = world.observe(q)
         i = self._next_noise_row()
         if i >= 0:
             np.add(q, self._noise_rows[i], out=x)
         else:
             x[:] = q
-        unit_clip(row[_XQ])  # x = clip(θ/limit + n), q = clip(θ/limit), in one pass
-        r = self._reward(pose)
+        if world.bounded:  # x = clip(θ/limit + n), q = clip(θ/limit)
+            unit_clip(x)
+            unit_clip(q)
         y_prev = self._motors
         try:
             for unit, S in self.units:
@@ -177,12 +161,16 @@ class Master:
                 unit_clip(np.matmul(self._M, out, out=y))
         else:
             y[:] = 0.0
-        hx.set_motors(y)
-        for _ in range(self.substeps):
-            hx.step()
-        self._motors = y
+        if self.jacobi:  # the world steps with the commands of the last communication point
+            y_new = y.copy()
+            y[:] = self._motors
+        try:
+            world.act(y, t, h)
+        except FMICallException as e:
+            raise call_failed("world", self.k, t, e, getattr(world, "log", None)) from None
+        self._motors = y_new if self.jacobi else y.copy()
         row[0] = t
-        row[_R:] = (r, *pose, up)  # r, px, py, pz, roll, pitch, yaw, up
+        row[self._r :] = (r, *world.tail)  # r, then the hexapod's px, py, pz, roll, pitch, yaw, up
         self.k += 1
 
     def _step_compiled(self, row):
@@ -191,12 +179,12 @@ class Master:
         call also writes the row (before the physics steps: the values are those `step` writes
         after them), except on the steps that check the learned locals, where the row is written
         here after the check (a failing check leaves the row as `step` does)."""
-        hx, h, cs = self.hexapod, self.h, self._cstep
+        world, h, cs = self.world, self.h, self._cstep
         k = self.k
         t = self.t0 + k * h
-        angles, pose, up = hx.state()
+        angles, pose, up = world.hexapod.state()
         i = self._next_noise_row()
-        r = self._reward(pose)
+        r = world.reward_at(pose)
         check = k % self.check_every == 0
         code = self._cs_call(row, angles, pose, up, t, r, i, not check)
         if code > 0:
@@ -214,9 +202,7 @@ class Master:
             row[0] = t
             row[_R:] = (r, *pose, up)  # r, px, py, pz, roll, pitch, yaw, up
         y = cs.y
-        hx.set_motors(y)
-        for _ in range(self.substeps):
-            hx.step()
+        world.act(y, t, h)
         self._motors = y
         self.k = k + 1
 
@@ -245,21 +231,33 @@ class Master:
         self._noise_i = i + 1
         return i
 
-    def _reward(self, pose):
-        """The master's r for the step that ended in `pose`: forward displacement / h along world x
-        or the trunk's heading (`forward_reward`); remembers the pose for the next step."""
-        if self.reward == "forward_x":
-            r = (pose[0] - self._prev_x) / self.h
-        else:
-            r = forward_reward(self._prev_pose, pose, self.h, self.reward)
-            self._prev_pose = pose
-        self._prev_x = pose[0]
-        return r
-
     def _refill_noise(self):
         """Draw the next NOISE_BLOCK × 12 sensor-noise values, N(0, noise_std²), in one call."""
         self.noise_rng.standard_normal(out=self._noise_block)
         self._noise_block *= self.noise_std
+
+    def get_state(self):
+        """The loop's state after step k, as JSON values (repr floats: every value round-trips
+        exactly): k, the last command y_{k−1}, the sensor-noise generator and the noise it has drawn
+        ahead, and the world's memory outside its physics (`world.get_state()`)."""
+        return {
+            "k": self.k,
+            "motors": [float(v) for v in self._motors],
+            "noise_rng": self.noise_rng.bit_generator.state if self.noise_rng is not None else None,
+            "noise_block": self._noise_block.tolist(),
+            "noise_i": int(self._noise_i),
+            **self.world.get_state(),
+        }
+
+    def set_state(self, d):
+        """Inverse of `get_state` (the world's physics is restored by the world itself)."""
+        self.k = int(d["k"])
+        self._motors = np.asarray(d["motors"], dtype=float)
+        if d["noise_rng"] is not None:
+            self.noise_rng.bit_generator.state = d["noise_rng"]
+        self._noise_block[...] = np.asarray(d["noise_block"], dtype=float)
+        self._noise_i = int(d["noise_i"])
+        self.world.set_state(d)
 
     def run(self, steps, rows=None, on_block=None, block=50, on_step=None, should_stop=None):
         """Run `steps` control steps into `rows` (allocated if None); return rows.

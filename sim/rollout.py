@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
-from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS, Master, forward_reward
+from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS, Master
 from sim.units import NumpyUnit
+from sim.world import HexapodWorld, forward_reward
 
 FEET = (4, 3, 5)  # front right, middle left (same tripod), front left (other tripod); seed Fig. 7
 
@@ -47,7 +48,7 @@ class Record:
 
 def rewards(record, kind):
     """The reward r_k earned by y_k measured as `kind` ('forward_x' or 'heading',
-    `sim.master.forward_reward`), recomputed from the record's poses: the same numbers the master
+    `sim.world.forward_reward`), recomputed from the record's poses: the same numbers the master
     gives when it runs with that reward, so one exploration serves both."""
     p, h = record.pose, record.h
     return np.array([forward_reward(p[k], p[k + 1], h, kind) for k in range(len(p) - 1)])
@@ -77,7 +78,7 @@ def rollout(
     record always holds the robot's 12 sensors and 12 motor commands. `seed` (an int or a numpy
     `SeedSequence`) seeds the sensor noise of std `noise` on each joint. `keep_rows` keeps the
     master's rows in the record (for `sim.animation`). `reward` is how r is measured
-    (`sim.master.forward_reward`: 'forward_x' along the world's +x, 'heading' along the trunk's own
+    (`sim.world.forward_reward`: 'forward_x' along the world's +x, 'heading' along the trunk's own
     heading).
     """
     unit = controller if hasattr(controller, "do_step") else NumpyUnit(controller)
@@ -86,7 +87,11 @@ def rollout(
     feet = np.zeros((steps, len(FEET)))
     with Hexapod(robot, physics) as bot:
         master = Master(
-            bot, [(unit, wiring)], h, noise_std=noise, noise_rng=np.random.default_rng(seed), reward=reward
+            HexapodWorld(bot, reward),
+            [(unit, wiring)],
+            h,
+            noise_std=noise,
+            noise_rng=np.random.default_rng(seed),
         )
         rows = np.zeros((steps + 1, len(COLUMNS)))
 

@@ -40,7 +40,9 @@ from sim.config import physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
 from sim.metrics import coordination
+from sim.plant import plot_plant_run, summarise_plant
 from sim.units import FmuUnit
+from sim.world import open_world
 
 CSV_FORMAT = "%.17g"  # 17 significant digits: every float64 round-trips exactly
 
@@ -430,52 +432,51 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
     returns it — called only once the units and the master accepted the configuration, so that a
     refused FMU leaves nothing behind — or None for no files) through a `RunFolder`.
 
+    The world is the hexapod, or the plant FMU of `[world] fmu` (sim.world): the same master, loop
+    and run folder, with the world's columns, summary and figures (no GIF for a plant).
+
     Returns a RunResult. If the run stops early (an exception, Ctrl-C), what was computed is kept:
     the rows streamed so far stay in timeseries.csv and summary.json is written with
     `"complete": false` before the exception propagates. On SIGINT/SIGTERM the loop stops at a
     step boundary, a checkpoint is written into the folder and `RunInterrupted` is raised;
     `resume` ("replay" or "snapshot", see sim.checkpoint) continues such a run in `folder`.
-    A config with `[world] fmu` runs on a plant FMU (`sim.plant.run_world`, the same loop).
     """
-    if "world" in config:  # a plant FMU as the world (sim.plant)
-        from sim.plant import run_world
-
-        return run_world(config, folder, progress=progress, where=where, resume=resume)
     h = config["control_interval"]
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
     out = config["output"]
-    want_gif = folder is not None and out["gif"]  # a function counts: it will make the folder
+    plant = "world" in config
+    noise_std = config["world"]["sensor_noise"] if plant else config["robot"]["sensor_noise"]
+    coupling = config["world"]["coupling"] if plant else "gauss-seidel"
+    want_gif = not plant and folder is not None and out["gif"]  # a function counts: it will make the folder
     frame_every = max(1, math.ceil(steps / out["gif_frames"])) if want_gif else 0
     gif_size = (out["gif_width"], out["gif_width"] * 3 // 4)
 
-    units = load_units(config, unit_seeds, where)
-    hexapod = None
-    files = RunFolder(None)
+    world, units, files = None, [], RunFolder(None)
     try:
-        hexapod = Hexapod(robot_params(config), physics_params(config))
+        if plant:  # a bad plant FMU is named before the units are opened
+            world = open_world(config, None, where)
+        units = load_units(config, unit_seeds, where)
+        if world is None:
+            world = open_world(config, lambda: Hexapod(robot_params(config), physics_params(config)), where)
         master = Master(
-            hexapod,
-            units,
-            h,
-            noise_std=config["robot"]["sensor_noise"],
-            noise_rng=np.random.default_rng(noise_ss),
+            world, units, h, noise_std=noise_std, noise_rng=np.random.default_rng(noise_ss), coupling=coupling
         )
         folder = run_folder(folder)  # everything is accepted: now the run folder may exist
-        files = RunFolder(folder)
+        files = RunFolder(folder, master.columns)
         k0, before = 0, None
         frames = []
         if resume is not None:
 
             def render_replayed(i):  # the frames before the interruption: the replayed world is the same
                 if frame_every and i % frame_every == 0:
-                    frames.append(hexapod.render(*gif_size))
+                    frames.append(world.hexapod.render(*gif_size))
 
             before = restore(
                 folder, load_checkpoint(folder), master, units, physics=resume, on_replay=render_replayed
             )
             k0 = before.shape[0]
-        files.start(config, units, noise_ss, unit_seeds, k0)
+        files.start(config, units, noise_ss, unit_seeds, k0, world=world if plant else None)
 
         render_time = [0.0, 0.0]  # wall, CPU: the GIF frames' rendering, not counted as the loop's
 
@@ -483,13 +484,15 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             i += k0
             if frame_every and i % frame_every == 0:
                 t_render, c_render = time.perf_counter(), time.thread_time()
-                frames.append(hexapod.render(*gif_size))
+                frames.append(world.hexapod.render(*gif_size))
                 render_time[0] += time.perf_counter() - t_render
                 render_time[1] += time.thread_time() - c_render
 
         def summarise_run(done, wall, cpu):
-            final = (*hexapod.pose(), hexapod.up_z())
-            summary = summarise(config, done, final, wall - render_time[0], steps)
+            if plant:
+                return summarise_plant(config, done, master.columns, wall, steps)
+            hx = world.hexapod
+            summary = summarise(config, done, (*hx.pose(), hx.up_z()), wall - render_time[0], steps)
             summary["render_time"] = render_time[0]
             summary["cpu_time"] = (
                 cpu - render_time[1]
@@ -497,20 +500,34 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
             return summary
 
         done, summary, learned = run_loop(
-            master, units, steps, files, summarise_run, k0, before, on_step=on_step, progress=progress
+            master,
+            units,
+            steps,
+            files,
+            summarise_run,
+            k0,
+            before,
+            on_step=on_step if frame_every else None,
+            progress=progress,
         )
         result = RunResult(
-            config=config, rows=done, summary=summary, learned=learned, frames=frames, folder=folder
+            config=config,
+            rows=done,
+            summary=summary,
+            learned=learned,
+            frames=frames,
+            folder=folder,
+            columns=master.columns,
         )
-        plot = _plot_run if out["plots"] else None
+        plot = (plot_plant_run if plant else _plot_run) if out["plots"] else None
         files.write_results(result, plot, frames, frame_every * h, resumed=resume is not None)
         return result
     finally:
         files.close()
-        if hexapod is not None:
-            hexapod.close()
         for unit, _ in units:
             unit.close()
+        if world is not None:
+            world.close()
 
 
 def _plot_run(result, folder):

@@ -22,6 +22,7 @@ from sim.config import load_config, physics_params, robot_params
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
 from sim.run import CSV_FORMAT, component_seeds, load_units
+from sim.world import HexapodWorld
 
 
 def rss_mb():
@@ -92,7 +93,7 @@ def soak(config, duration, sample=60.0, csv_path=None, where="environment.toml")
     try:
         hexapod = Hexapod(robot_params(config), physics_params(config))
         master = Master(
-            hexapod,
+            HexapodWorld(hexapod),
             units,
             h,
             noise_std=config["robot"]["sensor_noise"],

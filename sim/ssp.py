@@ -71,7 +71,7 @@ def _parameter(name, value, md_type):
 
 
 def system_description(config, world, units):
-    """The SystemStructure.ssd text of a loaded world (sim.plant.PlantWorld) and units (FmuUnit)."""
+    """The SystemStructure.ssd text of a loaded world (sim.world.PlantWorld) and units (FmuUnit)."""
     name = config["name"]
     types = {"world": {v.name: v.type for v in world.md.modelVariables}}
     values = [("world", k, v) for k, v in world.parameters.items()]
@@ -153,8 +153,8 @@ def connections(world, units):
 def export_ssp(config, out, where="environment.toml"):
     """Write the SSP file `out` of a resolved environment with `[world] fmu`; returns notes (lines
     saying what the file does not carry)."""
-    from sim.plant import PlantWorld
     from sim.run import component_seeds, load_units
+    from sim.world import PlantWorld
 
     if "world" not in config:
         raise HomeoError(

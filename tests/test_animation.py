@@ -12,6 +12,7 @@ from sim import animation
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
 from sim.units import NumpyUnit
+from sim.world import HexapodWorld
 
 
 def walk(steps, live_at):
@@ -20,7 +21,7 @@ def walk(steps, live_at):
     live = {}
     with Hexapod() as bot:
         master = Master(
-            bot,
+            HexapodWorld(bot),
             [(NumpyUnit(ctrl), "direct")],
             0.02,
             noise_std=0.05,

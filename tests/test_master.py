@@ -10,6 +10,7 @@ from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
 from sim.units import NumpyUnit, PythonUnit
 from sim.wiring import tripod_sign, wiring_matrices
+from sim.world import HexapodWorld
 
 H = 0.02
 
@@ -35,7 +36,7 @@ def test_loop_order_one_step_delay_and_observer_inputs():
     hexapod = Hexapod()
     try:
         m = Master(
-            hexapod,
+            HexapodWorld(hexapod),
             [(ctrl, "direct"), (obs, "direct")],
             H,
             noise_std=0.05,
@@ -71,7 +72,7 @@ def test_numpy_controller_in_the_loop_equals_a_replay():
     hexapod = Hexapod()
     try:
         m = Master(
-            hexapod,
+            HexapodWorld(hexapod),
             [(NumpyUnit(Homeokinetic(12, 12)), "direct")],
             H,
             noise_std=0.05,
@@ -101,6 +102,6 @@ def test_control_interval_must_be_a_multiple_of_dt():
     hexapod = Hexapod()
     try:
         with pytest.raises(HomeoError, match="whole multiple"):
-            Master(hexapod, [], 0.015)
+            Master(HexapodWorld(hexapod), [], 0.015)
     finally:
         hexapod.close()

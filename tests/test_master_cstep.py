@@ -14,6 +14,7 @@ from sim.faults import UnitFault
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
 from sim.units import FmuUnit
+from sim.world import HexapodWorld
 
 sys.path.insert(0, str(Path(__file__).parent / "units"))
 from faulty_toolchain import build as build_faulty  # noqa: E402
@@ -37,7 +38,12 @@ def _rows(fmu, compiled, steps=120, noise=0.05, reward="forward_x", stride=1, **
     unit = FmuUnit("controller", fmu, parameters=parameters, seed=4, h=H)
     try:
         master = Master(
-            hexapod, [(unit, "direct")], H, noise, np.random.default_rng(7), reward=reward, compiled=compiled
+            HexapodWorld(hexapod, reward),
+            [(unit, "direct")],
+            H,
+            noise,
+            np.random.default_rng(7),
+            compiled=compiled,
         )
         assert (master._cstep is not None) == compiled
         rows = np.full((steps, stride * len(COLUMNS)), np.nan)[:, ::stride]
@@ -66,8 +72,7 @@ def test_compiled_step_gives_the_same_rows(built_units, path, version, noise, re
     a, ma, _ = _rows(fmu, True, noise=noise, reward=reward)
     b, mb, _ = _rows(fmu, False, noise=noise, reward=reward)
     assert np.array_equal(a.view(np.uint64), b.view(np.uint64))
-    assert np.array_equal(ma._motors, mb._motors) and ma.k == mb.k and ma._noise_i == mb._noise_i
-    assert ma._prev_x == mb._prev_x and ma._prev_pose == mb._prev_pose
+    assert ma.get_state() == mb.get_state()  # k, y_{k-1}, the noise drawn ahead, the reward's memory
 
 
 def test_compiled_step_writes_a_strided_row_as_the_python_step(built_units, path):
@@ -84,7 +89,7 @@ def test_the_extension_checks_its_arguments(built_units):
     hexapod = Hexapod()
     unit = FmuUnit("controller", _homeokinetic(built_units, 2), seed=4, h=H)
     try:
-        master = Master(hexapod, [(unit, "direct")], H, 0.0)
+        master = Master(HexapodWorld(hexapod), [(unit, "direct")], H, 0.0)
         angles, pose, up = hexapod.state()
         call = master._cs_call
         with pytest.raises(TypeError, match="angles must be a float64 array"):

@@ -170,12 +170,15 @@ def test_observer_unit_sees_what_the_controller_sees():
     from sim.config import physics_params, robot_params
     from sim.master import Master
     from sim.run import load_units
+    from sim.world import HexapodWorld
 
     noise_ss, seeds = component_seeds(both_cfg)
     units = load_units(both_cfg, seeds, "test")
     hexapod = Hexapod(robot_params(both_cfg), physics_params(both_cfg))
     try:
-        m = Master(hexapod, units, both_cfg["control_interval"], 0.05, np.random.default_rng(noise_ss))
+        m = Master(
+            HexapodWorld(hexapod), units, both_cfg["control_interval"], 0.05, np.random.default_rng(noise_ss)
+        )
         rows = np.zeros_like(alone.rows)
         ys = []
         m.run(rows.shape[0], rows, on_step=lambda i: ys.append(units[1][0].outputs.copy()))
@@ -262,12 +265,15 @@ def test_controller_plus_correlation_observer_reading_x_y_r(fmi):
     from sim.config import physics_params, robot_params
     from sim.master import Master
     from sim.run import load_units
+    from sim.world import HexapodWorld
 
     noise_ss, seeds = component_seeds(cfg)
     units = load_units(cfg, seeds, "test")
     hexapod = Hexapod(robot_params(cfg), physics_params(cfg))
     try:
-        m = Master(hexapod, units, cfg["control_interval"], 0.05, np.random.default_rng(noise_ss))
+        m = Master(
+            HexapodWorld(hexapod), units, cfg["control_interval"], 0.05, np.random.default_rng(noise_ss)
+        )
         rows = m.run(alone.rows.shape[0])
         W = units[1][0].read_local("W")
     finally:

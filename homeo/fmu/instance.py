@@ -225,6 +225,22 @@ class Instance:
         self._call(function, self._bytes(buffer), len(data), ctypes.byref(state))
         return state
 
+    def saved_state(self):
+        """The unit's whole FMU state now as bytes (get, serialize, free: every call gated)."""
+        state = self.get_state()
+        try:
+            return self.serialize_state(state)
+        finally:
+            self.free_state(state)
+
+    def restore_saved_state(self, data):
+        """Set the FMU state to `data`, bytes of `saved_state` (deserialize, set, free)."""
+        state = self.deserialize_state(data)
+        try:
+            self.set_state(state)
+        finally:
+            self.free_state(state)
+
     def _bytes(self, buffer):
         """A byte buffer as the argument type of the version's (de)serialize call."""
         return buffer if self.version == 2 else ctypes.cast(buffer, ctypes.POINTER(ctypes.c_uint8))

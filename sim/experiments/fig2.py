@@ -37,6 +37,7 @@ from sim.experiments.low_dim import (
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
 from sim.wiring import wiring_matrices
+from sim.world import HexapodWorld
 
 REWARD_TITLES = {"lift": "toy reward r = lift sensor", "speed": "walking reward r = |forward speed|"}
 
@@ -88,7 +89,7 @@ def fig2(config=None):
     net, params = actor_net(task), actor_critic_params(task)
     try:
         with Hexapod(task.robot_params(), task.physics_params()) as hexapod:
-            master = Master(hexapod, units, h, noise, np.random.default_rng(noise_ss))
+            master = Master(HexapodWorld(hexapod), units, h, noise, np.random.default_rng(noise_ss))
             rows = master.run(steps)
         C = driver.read_local("C")
         maps = {r: _critic_map(ac, W_init, net, params) for r, ac in critics.items()}

@@ -38,6 +38,7 @@ from sim.experiment_file import defaults
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.master import COLUMNS, Master
 from sim.units import FmuUnit, NumpyUnit
+from sim.world import HexapodWorld
 
 HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
 # The prototype's working settings (width 1: ρ = one grid spacing, its "width = grid spacing"),
@@ -357,7 +358,7 @@ def run_condition(config, seed, condition):
             W_init = ac.W_A.copy()
             units = [(as_unit(config, ac, reward, "controller"), "virtual_leg")]
             _run_windows(
-                lambda t: Master(hexapod, units, h, noise, rng, t0=t),
+                lambda t: Master(HexapodWorld(hexapod), units, h, noise, rng, t0=t),
                 0.0,
                 n_windows,
                 window_steps,
@@ -381,7 +382,7 @@ def run_condition(config, seed, condition):
             pre_windows = int(round(config.pretrain / config.window))
             stop = ac.switch_ready if config.switch == "rule" else None
             t_switch = _run_windows(
-                lambda t: Master(hexapod, units, h, noise, rng, t0=t),
+                lambda t: Master(HexapodWorld(hexapod), units, h, noise, rng, t0=t),
                 0.0,
                 pre_windows,
                 window_steps,
@@ -407,7 +408,7 @@ def run_condition(config, seed, condition):
                 unit = as_unit(config, ac, reward, "controller")
             units = [(unit, "virtual_leg")]
             _run_windows(
-                lambda t: Master(hexapod, units, h, noise, rng, t0=t),
+                lambda t: Master(HexapodWorld(hexapod), units, h, noise, rng, t0=t),
                 t_switch,
                 n_windows - len(out),
                 window_steps,

@@ -177,6 +177,7 @@ def frozen_actor(task_W):
     from sim.master import COLUMNS, Master
     from sim.units import NumpyUnit
     from sim.wiring import wiring_matrices
+    from sim.world import HexapodWorld
 
     task, W = task_W
     task = LowDimConfig(**task)
@@ -189,7 +190,7 @@ def frozen_actor(task_W):
     half = int(round(10.0 / h))
     with Hexapod(task.robot_params(), task.physics_params()) as hexapod:
         master = Master(
-            hexapod,
+            HexapodWorld(hexapod),
             [(NumpyUnit(ac, "actor", reward=reward_function("speed")), "virtual_leg")],
             h,
             noise,
