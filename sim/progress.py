@@ -30,6 +30,7 @@ _task = ""  # in a sweep's worker: the label of the task being computed
 REPORT_EVERY = 0.5  # wall seconds between two reports sent by a worker
 REDRAW_EVERY = 0.5  # wall seconds between two redraws for a new text alone
 FALLBACK_COLUMNS = 100  # the line's width when stderr is no terminal or reports no width
+FALLBACK_ROWS = 20  # the screen's height then (tqdm draws no line at all on a height it reads as < 1)
 
 
 def configure(show=None):
@@ -75,12 +76,18 @@ def active():
     return _queue is not None or shown()
 
 
-def _columns():
-    """The width of the terminal on stderr, 0 when unknown (a pseudo-terminal never sized)."""
+def _size():
+    """(columns, rows) of the terminal on stderr, (0, 0) when unknown (a pseudo-terminal never sized)."""
     try:
-        return os.get_terminal_size(sys.stderr.fileno()).columns
+        size = os.get_terminal_size(sys.stderr.fileno())
+        return size.columns, size.lines
     except (AttributeError, OSError, ValueError):
-        return 0
+        return 0, 0
+
+
+def _columns():
+    """The width of the terminal on stderr, 0 when unknown."""
+    return _size()[0]
 
 
 class Bar:
@@ -101,6 +108,7 @@ class Bar:
         elif simulated:
             fmt = "{desc}: {n:.0f} s simulated [{elapsed}, {rate_fmt}]{postfix}"
             unit = "s"
+        columns, rows = _size()
         self.tqdm = tqdm(
             total=total,
             desc=label,
@@ -108,8 +116,9 @@ class Bar:
             file=sys.stderr,
             mininterval=0.5,
             leave=False,
-            dynamic_ncols=_columns() > 0,  # follow the terminal's width
-            ncols=None if _columns() > 0 else FALLBACK_COLUMNS,
+            dynamic_ncols=columns > 0,  # follow the terminal's width
+            ncols=None if columns > 0 else FALLBACK_COLUMNS,
+            nrows=None if rows > 0 else FALLBACK_ROWS,
             bar_format=fmt,
         )
 

@@ -117,13 +117,15 @@ def test_showing_progress_changes_nothing_computed(tmp_path):
     assert (tmp_path / "a/timeseries.csv").read_bytes() == (tmp_path / "b/timeseries.csv").read_bytes()
 
 
-def on_a_terminal(*args):
-    """`homeo ARGS` with stderr on a pseudo-terminal (as in an interactive shell); returns
-    (exit status, what the terminal received)."""
+def on_a_terminal(*args, size=(40, 120), fast=False):
+    """`homeo ARGS` with stderr on a pseudo-terminal of `size` (rows, columns; (0, 0): one never
+    sized, as `script` or an editor's terminal gives); returns (exit status, what it received)."""
     master, slave = os.openpty()
-    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))  # 120 columns
-    env = {k: v for k, v in os.environ.items() if k != "HOMEO_PROGRESS"}
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", *size, 0, 0))
+    env = {k: v for k, v in os.environ.items() if k not in ("HOMEO_PROGRESS", "HOMEO_FAST")}
     env["OMP_NUM_THREADS"] = "1"
+    if fast:
+        env["HOMEO_FAST"] = "1"
     p = subprocess.Popen(
         [sys.executable, "-m", "homeo.cli", *args], stdout=subprocess.DEVNULL, stderr=slave, cwd=ROOT, env=env
     )
@@ -149,3 +151,20 @@ def test_on_a_terminal_the_line_is_shown_and_quiet_silences_it_in_the_workers_to
         "reproduce", "fig3", "--fast", "--workers", "2", "--quiet", "--out", str(tmp_path / "b")
     )
     assert status == 0 and "simulated" not in quiet and "%|" not in quiet, quiet
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("run", "--duration", "20", "--set", "output.gif=false"),
+        ("run", "environments/pendulums.toml", "--duration", "20"),
+        ("reproduce", "fig4", "--fast"),
+        ("demo", "--story", "--duration", "5"),
+    ],
+    ids=["run", "run-plant", "reproduce-fig4", "demo-story"],
+)
+def test_an_unsized_terminal_shows_the_line_too(tmp_path, args):
+    """A pseudo-terminal that reports 0 rows and 0 columns still gets the line (tqdm alone would
+    draw nothing there: it reads the height as below one row)."""
+    status, shown = on_a_terminal(*args, "--out", str(tmp_path), size=(0, 0), fast=args[0] == "demo")
+    assert status == 0 and "s simulated" in shown, shown
