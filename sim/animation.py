@@ -85,21 +85,13 @@ def walking_rows(seconds=8.0, seed=0, gain=2.0, h=0.02, backend="fmu"):
     the LinearController unit (`backend` 'fmu', or 'numpy' for the numpy rule)."""
     from homeo.linear_controller import designed_matrix, normalise
     from sim.backends import make_unit
-    from sim.master import Master
-    from sim.world import HexapodWorld
+    from sim.runner import drive, hexapod_loop
 
     P = normalise(designed_matrix(), gain)
     unit = make_unit("linear_controller", N_JOINTS, N_JOINTS, {"P": P, "gamma": 0.0}, backend)
     try:
-        with Hexapod() as bot:
-            master = Master(
-                HexapodWorld(bot),
-                [(unit, "direct")],
-                h,
-                noise_std=0.05,
-                noise_rng=np.random.default_rng(seed),
-            )
-            return master.run(int(round(seconds / h)))
+        with hexapod_loop([(unit, "direct")], h, noise_std=0.05, seed=seed) as master:
+            return drive(master, int(round(seconds / h)))
     finally:
         unit.close()
 

@@ -20,9 +20,9 @@ import numpy as np
 from sim import progress
 from sim.config import load_config, physics_params, robot_params
 from sim.hexapod import Hexapod
-from sim.master import COLUMNS, Master, bare_loop
+from sim.master import COLUMNS, bare_loop
 from sim.run import component_seeds, load_units, run_environment
-from sim.world import HexapodWorld
+from sim.runner import drive, hexapod_loop
 
 CHUNK = 50  # control steps (1 simulated second) per turn of each loop
 TARGET = 0.95  # full / bare by CPU time, paired chunks
@@ -40,36 +40,37 @@ def _interleaved(config, chunk_steps=CHUNK, line=None):
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
     units = load_units(config, unit_seeds, "bench")
-    full_hx = Hexapod(robot_params(config), physics_params(config))
+    loop = hexapod_loop(
+        units,
+        h,
+        noise_std=config["robot"]["sensor_noise"],
+        seed=noise_ss,
+        robot=robot_params(config),
+        physics=physics_params(config),
+    )
     bare_hx = Hexapod(robot_params(config), physics_params(config))
     wall, cpu = {"full": [], "bare": []}, {"full": [], "bare": []}
     rows = np.zeros((steps, len(COLUMNS)))
     try:
-        master = Master(
-            HexapodWorld(full_hx),
-            units,
-            h,
-            noise_std=config["robot"]["sensor_noise"],
-            noise_rng=np.random.default_rng(noise_ss),
-        )
-        kind = master.step_kind
-        for a in range(0, steps, chunk_steps):
-            b = min(steps, a + chunk_steps)
-            w, c = time.perf_counter(), time.thread_time()
-            for i in range(a, b):
-                master.step(rows[i])
-            wall["full"].append(time.perf_counter() - w)
-            cpu["full"].append(time.thread_time() - c)
-            motors = rows[a:b, COLUMNS.index("y1") : COLUMNS.index("y12") + 1]
-            w, c = time.perf_counter(), time.thread_time()
-            bare_loop(bare_hx, motors, h)
-            wall["bare"].append(time.perf_counter() - w)
-            cpu["bare"].append(time.thread_time() - c)
-            if line is not None:
-                line.advance((b - a) * h)
-        same = np.array_equal(np.asarray(full_hx.trunk_position()), np.asarray(bare_hx.trunk_position()))
+        with loop as master:
+            full_hx = master.world.hexapod
+            kind = master.step_kind
+            for a in range(0, steps, chunk_steps):
+                b = min(steps, a + chunk_steps)
+                with progress.forced(False):  # the bench's own line advances outside the timed parts
+                    w, c = time.perf_counter(), time.thread_time()
+                    drive(master, b - a, rows[a:b])
+                    wall["full"].append(time.perf_counter() - w)
+                    cpu["full"].append(time.thread_time() - c)
+                motors = rows[a:b, COLUMNS.index("y1") : COLUMNS.index("y12") + 1]
+                w, c = time.perf_counter(), time.thread_time()
+                bare_loop(bare_hx, motors, h)
+                wall["bare"].append(time.perf_counter() - w)
+                cpu["bare"].append(time.thread_time() - c)
+                if line is not None:
+                    line.advance((b - a) * h)
+            same = np.array_equal(np.asarray(full_hx.trunk_position()), np.asarray(bare_hx.trunk_position()))
     finally:
-        full_hx.close()
         bare_hx.close()
         for unit, _ in units:
             unit.close()

@@ -22,11 +22,11 @@ from matplotlib.figure import Figure
 from homeo.homeokinetic import Homeokinetic
 from homeo.linear_controller import LinearController, normalise
 from sim import metrics, progress
-from sim.hexapod import N_LEGS, TRIPODS, Hexapod, swing_index
+from sim.hexapod import N_LEGS, TRIPODS, swing_index
 from sim.lag_plant import LagPlant, close_loop
-from sim.master import COLUMNS, Master
+from sim.master import COLUMNS
+from sim.runner import drive, hexapod_loop
 from sim.units import NumpyUnit
-from sim.world import HexapodWorld
 
 
 def png(fig):
@@ -96,16 +96,9 @@ class DesignedLoop:
 def designed_loop(P, gain=2.0, noise=0.05, seconds=4.0, h=0.02, seed=0):
     """Run y = tanh(g P x / ρ(P)) on the hexapod for `seconds` from rest, with sensor noise."""
     ctrl = LinearController(12, 12, P=normalise(P, gain), gamma=0.0)
-    with Hexapod() as bot:
-        master = Master(
-            HexapodWorld(bot),
-            [(NumpyUnit(ctrl), "direct")],
-            h,
-            noise_std=noise,
-            noise_rng=np.random.default_rng(seed),
-        )
+    with hexapod_loop([(NumpyUnit(ctrl), "direct")], h, noise_std=noise, seed=seed) as master:
         with progress.forced(False):  # a few seconds: a progress bar would only flicker
-            rows = master.run(int(round(seconds / h)))
+            rows = drive(master, int(round(seconds / h)))
     t, px = rows[:, 0], rows[:, COLUMNS.index("px")]
     q = rows[:, [COLUMNS.index(f"q{i}") for i in range(1, 13)]]
     late = t >= t[-1] / 2

@@ -20,7 +20,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
-from sim import cstep, progress
+from sim import cstep
 from sim.faults import LearnedCheck, call_failed, check_outputs
 from sim.hexapod import N_JOINTS
 from sim.world import HEXAPOD_COLUMNS, POSE, REWARDS, forward_reward  # noqa: F401  (the hexapod's row)
@@ -66,7 +66,7 @@ class Master:
     ):
         if coupling not in ("gauss-seidel", "jacobi"):
             raise HomeoError(f"coupling {coupling!r}: expected 'gauss-seidel' or 'jacobi'")
-        self.world, self.h, self.t0 = world, float(h), float(t0)
+        self.world, self.h = world, float(h)
         world.start(self.h)
         self.jacobi = coupling == "jacobi"
         self.columns = world.columns
@@ -90,16 +90,22 @@ class Master:
             raise HomeoError("sensor noise > 0 needs a random generator")
         self._noise_block = np.zeros((NOISE_BLOCK, n))
         self._noise_rows = list(self._noise_block)  # row views made once; refills write in place
-        self._noise_i = NOISE_BLOCK
         # Learned locals are checked for divergence every `check_every` steps (sim.faults).
         self._learned_checks = [LearnedCheck(unit) for unit, _ in self.units]
         self.check_every = max(1, int(round(1.0 / h)))  # once per simulated second
-        self.k = 0
-        self._motors = np.zeros(m)
+        self._compiled = compiled
+        self.completed = 0  # rows filled by the last sim.runner.drive
+        self._start(t0)
+
+    def _start(self, t0):
+        """k = 0 at t0, y = 0, no noise drawn ahead, and the compiled step when it applies."""
+        self.t0, self.k = float(t0), 0
+        self._noise_i = NOISE_BLOCK
+        self._motors = np.zeros(self.world.n_motors)
         self._cstep = None
         if (
-            compiled
-            and world.kind == "hexapod"
+            self._compiled
+            and self.world.kind == "hexapod"
             and not self.jacobi
             and type(self).step is Master.step
             and len(self.units) == 1
@@ -108,9 +114,16 @@ class Master:
             unit = self.units[0][0]
             noise = self._noise_block if self.noise_std > 0 else None
             if unit is self.controller:
-                self._cstep = cstep.control_step(unit, world.limits, noise, self.h)
+                self._cstep = cstep.control_step(unit, self.world.limits, noise, self.h)
         if self._cstep is not None:
             self._cs_call = self._cstep.call
+
+    def restart(self, t0):
+        """Continue at t0 as a new master on the same world, units and noise generator would: k = 0,
+        y = 0, the noise drawn ahead discarded, the world's reward memory read anew (after the
+        robot was put back at rest, say)."""
+        self.world.forget()
+        self._start(t0)
 
     @property
     def step_kind(self):
@@ -258,42 +271,6 @@ class Master:
         self._noise_block[...] = np.asarray(d["noise_block"], dtype=float)
         self._noise_i = int(d["noise_i"])
         self.world.set_state(d)
-
-    def run(self, steps, rows=None, on_block=None, block=50, on_step=None, should_stop=None):
-        """Run `steps` control steps into `rows` (allocated if None); return rows.
-
-        `self.completed` counts the rows filled (also when the run stops early). `should_stop()`
-        is polled before every step: when it turns true the loop ends there (a signal, see
-        sim.checkpoint).
-
-        `on_block(rows_slice)` is called with every `block` new rows (and the remainder at the end)
-        — the CSV writer streams through it; `on_step(k)` after every step (frames). The simulated
-        time is reported to `sim.progress` once per simulated second when progress is shown.
-        """
-        if rows is None:
-            rows = np.zeros((steps, len(COLUMNS)))
-        start, self.completed = 0, 0
-        report = progress.loop(self.label(), self.t0 + self.k * self.h, steps * self.h)
-        every = self.check_every  # control steps per simulated second
-        try:
-            for i in range(steps):
-                if should_stop is not None and should_stop():
-                    break
-                self.step(rows[i])
-                self.completed = i + 1
-                if on_step is not None:
-                    on_step(i)
-                if on_block is not None and self.completed - start >= block:
-                    on_block(rows[start : self.completed])
-                    start = self.completed
-                if report is not None and self.completed % every == 0:
-                    report.at(self.completed * self.h, self.t0 + self.k * self.h)
-        finally:
-            if on_block is not None and start < self.completed:
-                on_block(rows[start : self.completed])
-            if report is not None:
-                report.close()
-        return rows
 
     def label(self):
         """The units in the loop, for progress lines: their model identifiers ('Homeokinetic')."""

@@ -1,6 +1,6 @@
 """Run a controller on the hexapod through the co-simulation master and record what happened.
 
-The master (`sim.master.Master`) runs the loop: at control step k it reads x_k (+ noise), steps
+The master (`sim.master.Master`, driven by `sim.runner.drive`) runs the loop: at control step k it reads x_k (+ noise), steps
 the controller, sends y_k to the servos and advances physics by h; its row k holds x_k, y_k and
 r_k, the reward of the *previous* command. Here the record is re-indexed so that row k of a
 `Record` pairs the command y_k with the reward it earned: r_k = forward trunk displacement during
@@ -14,10 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.hexapod import Hexapod, PhysicsParams, RobotParams
-from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS, Master
+from sim.hexapod import PhysicsParams, RobotParams
+from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS
+from sim.runner import drive, hexapod_loop
 from sim.units import NumpyUnit
-from sim.world import HexapodWorld, forward_reward
+from sim.world import forward_reward
 
 FEET = (4, 3, 5)  # front right, middle left (same tripod), front left (other tripod); seed Fig. 7
 
@@ -85,14 +86,8 @@ def rollout(
     h = control_every * physics.dt
     steps = int(round(seconds / h))
     feet = np.zeros((steps, len(FEET)))
-    with Hexapod(robot, physics) as bot:
-        master = Master(
-            HexapodWorld(bot, reward),
-            [(unit, wiring)],
-            h,
-            noise_std=noise,
-            noise_rng=np.random.default_rng(seed),
-        )
+    with hexapod_loop([(unit, wiring)], h, noise, seed, reward, robot, physics) as master:
+        bot = master.world.hexapod
         rows = np.zeros((steps + 1, len(COLUMNS)))
 
         def before(k):
@@ -135,5 +130,5 @@ def rollout(
 
 
 def _run(master, rows, steps, after):
-    """`master.run` over the first `steps` rows, calling `after(k)` once row k is filled."""
-    master.run(steps, rows=rows[:steps], on_step=after)
+    """`sim.runner.drive` over the first `steps` rows, calling `after(k)` once row k is filled."""
+    drive(master, steps, rows[:steps], on_step=after)

@@ -35,12 +35,13 @@ import numpy as np
 
 from homeo.errors import HomeoError
 from sim import progress as progress_lines
-from sim.checkpoint import CHECKPOINT, RunInterrupted, StopSignals, load_checkpoint, restore, write_checkpoint
+from sim.checkpoint import CHECKPOINT, load_checkpoint, restore, write_checkpoint
 from sim.config import physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
-from sim.master import COLUMNS, Master
+from sim.master import COLUMNS
 from sim.metrics import coordination
 from sim.plant import plot_plant_run, summarise_plant
+from sim.runner import drive, open_master
 from sim.units import FmuUnit
 from sim.world import open_world
 
@@ -401,19 +402,21 @@ def run_loop(master, units, steps, files, summarise, k0=0, before=None, on_step=
         line.advance(k0 * h)
     start, cpu_start = time.perf_counter(), time.thread_time()
     error = None
+
+    def checkpoint(master):
+        files.checkpoint(master, units)
+        return files.folder
+
     try:
-        with StopSignals() as stop:
-            master.run(
-                steps - k0,
-                rows[k0:],
-                on_block=files.on_block,
-                block=max(1, int(round(1.0 / h))),
-                on_step=on_step,
-                should_stop=stop.requested,
-            )
-        if stop.signum is not None and master.k < steps:  # a signal after the last step changes nothing
-            files.checkpoint(master, units)
-            raise RunInterrupted(stop.signum, master.k, master.t0 + master.k * h, files.folder)
+        drive(
+            master,
+            steps - k0,
+            rows[k0:],
+            on_step=on_step,
+            on_block=files.on_block,
+            block=max(1, int(round(1.0 / h))),
+            on_signal=checkpoint,
+        )
     except BaseException as e:  # a unit fault, Ctrl-C, …: keep what was computed, record why
         error = e
         raise
@@ -459,7 +462,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         units = load_units(config, unit_seeds, where)
         if world is None:
             world = open_world(config, lambda: Hexapod(robot_params(config), physics_params(config)), where)
-        master = Master(
+        master = open_master(
             world, units, h, noise_std=noise_std, noise_rng=np.random.default_rng(noise_ss), coupling=coupling
         )
         folder = run_folder(folder)  # everything is accepted: now the run folder may exist

@@ -19,10 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from sim.config import load_config, physics_params, robot_params
-from sim.hexapod import Hexapod
-from sim.master import COLUMNS, Master
+from sim.master import COLUMNS
 from sim.run import CSV_FORMAT, component_seeds, load_units
-from sim.world import HexapodWorld
+from sim.runner import drive, hexapod_loop
 
 
 def rss_mb():
@@ -84,27 +83,26 @@ def soak(config, duration, sample=60.0, csv_path=None, where="environment.toml")
     n_blocks = max(1, int(round(duration / h)) // block)
     noise_ss, unit_seeds = component_seeds(config)
     units = load_units(config, unit_seeds, where)
-    hexapod = None
     own_csv = csv_path is None
     if own_csv:
         fd, csv_path = tempfile.mkstemp(suffix=".csv", prefix="homeo_soak_")
         os.close(fd)
     result = SoakResult(h=h)
     try:
-        hexapod = Hexapod(robot_params(config), physics_params(config))
-        master = Master(
-            HexapodWorld(hexapod),
+        loop = hexapod_loop(
             units,
             h,
             noise_std=config["robot"]["sensor_noise"],
-            noise_rng=np.random.default_rng(noise_ss),
+            seed=noise_ss,
+            robot=robot_params(config),
+            physics=physics_params(config),
         )
         rows = np.zeros((block, len(COLUMNS)))
-        with open(csv_path, "w", encoding="utf-8") as csv:
+        with loop as master, open(csv_path, "w", encoding="utf-8") as csv:
             csv.write(",".join(COLUMNS) + "\n")
             for _ in range(n_blocks):
                 start, cpu = time.perf_counter(), time.process_time()
-                master.run(block, rows)
+                drive(master, block, rows)
                 np.savetxt(csv, rows, fmt=CSV_FORMAT, delimiter=",")
                 csv.flush()
                 result.wall.append(time.perf_counter() - start)
@@ -114,8 +112,6 @@ def soak(config, duration, sample=60.0, csv_path=None, where="environment.toml")
                 result.sim_time.append(result.steps * h)
                 result.rss.append(rss_mb())
     finally:
-        if hexapod is not None:
-            hexapod.close()
         for unit, _ in units:
             unit.close()
         if own_csv:

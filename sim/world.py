@@ -11,6 +11,7 @@ The master (sim.master) steps any world through one small interface:
                            `tail` then holds the values of `tail_columns` (the hexapod's trunk pose)
     act(y, t, h)           send the motor commands y and advance from t to t + h
     get_state() / set_state(d)   the world's memory outside its physics (JSON values)
+    forget()               read that memory anew from the world as it is (a restarted master)
     save(folder) -> name / restore(folder, name, motors, mode, on_replay)   its physics, for a checkpoint
     close()
 
@@ -92,9 +93,13 @@ class HexapodWorld:
         self.limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
         self.substeps = 1
         self.h = None
-        self._prev_x = hexapod.trunk_position()[0]
-        self._prev_pose = hexapod.state()[1]
         self.tail = ()
+        self.forget()
+
+    def forget(self):
+        """Read the reward's memory anew from the trunk as it is now (x and pose)."""
+        self._prev_x = self.hexapod.trunk_position()[0]
+        self._prev_pose = self.hexapod.state()[1]
 
     def start(self, h):
         """Check that h is a whole multiple of physics.dt; remember the physics steps per interval."""
@@ -290,6 +295,9 @@ class PlantWorld:
         FMPy's FMICallException: the master names the world, the step and the call)."""
         self.instance.set_real(self._y_refs, y)
         self.instance.do_step(t, h)
+
+    def forget(self):
+        """A plant's reward is its own output: nothing to forget."""
 
     def get_state(self):
         return {}

@@ -11,6 +11,7 @@ from homeo.linear_controller import LinearController, designed_matrix
 from sim import animation
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
+from sim.runner import drive
 from sim.units import NumpyUnit
 from sim.world import HexapodWorld
 
@@ -32,7 +33,7 @@ def walk(steps, live_at):
             if i == live_at:
                 live["frame"] = bot.render(160, 120)
 
-        rows = master.run(steps, on_step=on_step)
+        rows = drive(master, steps, on_step=on_step)
     return rows, live["frame"]
 
 

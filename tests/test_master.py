@@ -8,6 +8,7 @@ from homeo.errors import HomeoError
 from homeo.homeokinetic import Homeokinetic
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS, Master
+from sim.runner import drive
 from sim.units import NumpyUnit, PythonUnit
 from sim.wiring import tripod_sign, wiring_matrices
 from sim.world import HexapodWorld
@@ -43,7 +44,7 @@ def test_loop_order_one_step_delay_and_observer_inputs():
             noise_rng=np.random.default_rng(1),
             t0=0.5,
         )
-        rows = m.run(60)
+        rows = drive(m, 60)
     finally:
         hexapod.close()
     t = rows[:, 0]
@@ -78,7 +79,7 @@ def test_numpy_controller_in_the_loop_equals_a_replay():
             noise_std=0.05,
             noise_rng=np.random.default_rng(2),
         )
-        rows = m.run(300)
+        rows = drive(m, 300)
     finally:
         hexapod.close()
     fresh = Homeokinetic(12, 12)

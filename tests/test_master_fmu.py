@@ -170,6 +170,7 @@ def test_observer_unit_sees_what_the_controller_sees():
     from sim.config import physics_params, robot_params
     from sim.master import Master
     from sim.run import load_units
+    from sim.runner import drive
     from sim.world import HexapodWorld
 
     noise_ss, seeds = component_seeds(both_cfg)
@@ -181,7 +182,7 @@ def test_observer_unit_sees_what_the_controller_sees():
         )
         rows = np.zeros_like(alone.rows)
         ys = []
-        m.run(rows.shape[0], rows, on_step=lambda i: ys.append(units[1][0].outputs.copy()))
+        drive(m, rows.shape[0], rows, on_step=lambda i: ys.append(units[1][0].outputs.copy()))
     finally:
         hexapod.close()
         for u, _ in units:
@@ -265,6 +266,7 @@ def test_controller_plus_correlation_observer_reading_x_y_r(fmi):
     from sim.config import physics_params, robot_params
     from sim.master import Master
     from sim.run import load_units
+    from sim.runner import drive
     from sim.world import HexapodWorld
 
     noise_ss, seeds = component_seeds(cfg)
@@ -274,7 +276,7 @@ def test_controller_plus_correlation_observer_reading_x_y_r(fmi):
         m = Master(
             HexapodWorld(hexapod), units, cfg["control_interval"], 0.05, np.random.default_rng(noise_ss)
         )
-        rows = m.run(alone.rows.shape[0])
+        rows = drive(m, alone.rows.shape[0])
         W = units[1][0].read_local("W")
     finally:
         hexapod.close()

@@ -34,10 +34,9 @@ from sim.experiments.low_dim import (
     learner,
     reward_function,
 )
-from sim.hexapod import Hexapod
-from sim.master import COLUMNS, Master
+from sim.master import COLUMNS
+from sim.runner import drive, hexapod_loop
 from sim.wiring import wiring_matrices
-from sim.world import HexapodWorld
 
 REWARD_TITLES = {"lift": "toy reward r = lift sensor", "speed": "walking reward r = |forward speed|"}
 
@@ -88,9 +87,11 @@ def fig2(config=None):
     ]
     net, params = actor_net(task), actor_critic_params(task)
     try:
-        with Hexapod(task.robot_params(), task.physics_params()) as hexapod:
-            master = Master(HexapodWorld(hexapod), units, h, noise, np.random.default_rng(noise_ss))
-            rows = master.run(steps)
+        loop = hexapod_loop(
+            units, h, noise, noise_ss, robot=task.robot_params(), physics=task.physics_params()
+        )
+        with loop as master:
+            rows = drive(master, steps)
         C = driver.read_local("C")
         maps = {r: _critic_map(ac, W_init, net, params) for r, ac in critics.items()}
     finally:

@@ -36,7 +36,7 @@ from homeo.params import resolve_params
 from sim.config import check_interval
 from sim.experiment_file import defaults
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
-from sim.master import COLUMNS, Master
+from sim.runner import drive, open_master
 from sim.units import FmuUnit, NumpyUnit
 from sim.world import HexapodWorld
 
@@ -302,30 +302,34 @@ class RunOutcome:
     resets: tuple = ()  # times (s) at which the tipped robot was put back to rest
 
 
-def _run_windows(make_master, t0, n_windows, window_steps, rows, hexapod, out, reset, stop=None):
-    """Run whole windows from time t0 with masters from `make_master(t)`; append (t_end, v5, mean r,
-    min up) to `out`; `reset(t)` is asked after every window whether the robot had to be put back
-    (then a fresh master continues at t); stop early when stop() is true. Returns the end time."""
-    master = make_master(t0)
-    t = t0
-    for _ in range(n_windows):
-        x0 = hexapod.trunk_position()[0]
-        master.run(window_steps, rows=rows)
-        x1 = hexapod.trunk_position()[0]
+def _run_windows(master, n_windows, window_steps, out, reset, stop=None):
+    """Run `n_windows` whole windows of `window_steps` control steps of `master` (one
+    `sim.runner.drive`); after each, append (t_end, v5, mean r, min up) to `out`, ask `reset(t)`
+    whether the robot had to be put back (then the master restarts at t), and stop early when
+    stop() is true. Returns the end time."""
+    hexapod = master.world.hexapod
+    rows = np.zeros((n_windows * window_steps, len(master.columns)))
+    r, up = master.columns.index("r"), master.columns.index("up")
+    state = {"x0": hexapod.trunk_position()[0], "t": master.t0 + master.k * master.h, "stop": False}
+
+    def on_window(done):
+        w = rows[done - window_steps : done]
         t = master.t0 + master.k * master.h
-        out.append(
-            (
-                t,
-                (x1 - x0) / (window_steps * master.h),
-                float(np.mean(rows[:, COLUMNS.index("r")])),
-                float(np.min(rows[:, COLUMNS.index("up")])),
-            )
-        )
+        v5 = (hexapod.trunk_position()[0] - state["x0"]) / (window_steps * master.h)
+        out.append((t, v5, float(np.mean(w[:, r])), float(np.min(w[:, up]))))
         if reset(t):
-            master = make_master(t)
-        if stop is not None and stop():
-            break
-    return t
+            master.restart(t)
+        state.update(x0=hexapod.trunk_position()[0], t=t, stop=stop is not None and stop())
+
+    drive(
+        master,
+        n_windows * window_steps,
+        rows,
+        window=window_steps,
+        on_window=on_window,
+        should_stop=lambda: state["stop"],
+    )
+    return state["t"]
 
 
 def run_condition(config, seed, condition):
@@ -339,7 +343,6 @@ def run_condition(config, seed, condition):
     n_windows = int(round(config.duration / config.window))
     rng = np.random.default_rng(noise_ss)
     reward = reward_function(config.reward)
-    rows = np.zeros((window_steps, len(COLUMNS)))
     out = []
     noise = config.joint_noise
     resets = []
@@ -358,14 +361,7 @@ def run_condition(config, seed, condition):
             W_init = ac.W_A.copy()
             units = [(as_unit(config, ac, reward, "controller"), "virtual_leg")]
             _run_windows(
-                lambda t: Master(HexapodWorld(hexapod), units, h, noise, rng, t0=t),
-                0.0,
-                n_windows,
-                window_steps,
-                rows,
-                hexapod,
-                out,
-                reset,
+                open_master(HexapodWorld(hexapod), units, h, noise, rng), n_windows, window_steps, out, reset
             )
             W_switch, w_V_switch, C_switch, t_switch, fit = (
                 W_init,
@@ -381,17 +377,8 @@ def run_condition(config, seed, condition):
             units = [(driver, "virtual_leg"), (as_unit(config, ac, reward, "observer"), "virtual_leg")]
             pre_windows = int(round(config.pretrain / config.window))
             stop = ac.switch_ready if config.switch == "rule" else None
-            t_switch = _run_windows(
-                lambda t: Master(HexapodWorld(hexapod), units, h, noise, rng, t0=t),
-                0.0,
-                pre_windows,
-                window_steps,
-                rows,
-                hexapod,
-                out,
-                reset,
-                stop,
-            )
+            master = open_master(HexapodWorld(hexapod), units, h, noise, rng)
+            t_switch = _run_windows(master, pre_windows, window_steps, out, reset, stop)
             W_switch, w_V_switch, C_switch, fit = (
                 ac.W_A.copy(),
                 ac.w_V.copy(),
@@ -407,16 +394,8 @@ def run_condition(config, seed, condition):
                 ac.switch_to_rl()
                 unit = as_unit(config, ac, reward, "controller")
             units = [(unit, "virtual_leg")]
-            _run_windows(
-                lambda t: Master(HexapodWorld(hexapod), units, h, noise, rng, t0=t),
-                t_switch,
-                n_windows - len(out),
-                window_steps,
-                rows,
-                hexapod,
-                out,
-                reset,
-            )
+            master = open_master(HexapodWorld(hexapod), units, h, noise, rng, t0=t_switch)
+            _run_windows(master, n_windows - len(out), window_steps, out, reset)
         W_final, w_V_final = ac.W_A.copy(), ac.w_V.copy()
         flipped = ac.flipped if condition == "H" else -1
         if config.learner == "fmu":

@@ -173,11 +173,10 @@ def frozen_actor(task_W):
     the (swing, lift) path (its sense of rotation) and `stuck` (both amplitudes below STUCK)."""
     from homeo.actor_critic import ActorCritic
     from sim.experiments.low_dim import ACTOR_CRITIC, LowDimConfig, reward_function
-    from sim.hexapod import Hexapod
-    from sim.master import COLUMNS, Master
+    from sim.master import COLUMNS
+    from sim.runner import drive, hexapod_loop
     from sim.units import NumpyUnit
     from sim.wiring import wiring_matrices
-    from sim.world import HexapodWorld
 
     task, W = task_W
     task = LowDimConfig(**task)
@@ -188,17 +187,13 @@ def frozen_actor(task_W):
     noise = task.joint_noise
     S, _ = wiring_matrices("virtual_leg", 2, 2)
     half = int(round(10.0 / h))
-    with Hexapod(task.robot_params(), task.physics_params()) as hexapod:
-        master = Master(
-            HexapodWorld(hexapod),
-            [(NumpyUnit(ac, "actor", reward=reward_function("speed")), "virtual_leg")],
-            h,
-            noise,
-            np.random.default_rng(0),
-        )
-        master.run(half)
+    units = [(NumpyUnit(ac, "actor", reward=reward_function("speed")), "virtual_leg")]
+    loop = hexapod_loop(units, h, noise, 0, robot=task.robot_params(), physics=task.physics_params())
+    with loop as master:
+        hexapod = master.world.hexapod
+        drive(master, half)
         x0 = hexapod.trunk_position()[0]
-        rows = master.run(half)
+        rows = drive(master, half)
         x1 = hexapod.trunk_position()[0]
     q = rows[:, COLUMNS.index("q1") : COLUMNS.index("q12") + 1] @ S.T  # (lift, swing), noise-free
     lift, swing = q[:, 0] - q[:, 0].mean(), q[:, 1] - q[:, 1].mean()
