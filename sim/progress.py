@@ -9,7 +9,7 @@ Who does what:
   runs in a Jupyter kernel (there through `tqdm.auto`, the notebook display); the environment
   variable HOMEO_PROGRESS=0 or 1 sets the default (e.g. for a docs build);
 - `bar(label, total, unit)` opens the line of a command, a benchmark or a sweep;
-- the co-simulation master's loop (`sim.master.Master.run`) opens `loop(...)` and reports once per
+- the co-simulation master's loop (`sim.runner.drive`) opens `loop(...)` and reports once per
   simulated second: inside an open bar that updates what the line says; alone, it is its own bar
   counted in simulated seconds (so `homeo run` gets an estimate of the remaining time);
 - a sweep's worker processes draw nothing: `worker_init(queue)` makes their loops send reports to
@@ -200,7 +200,7 @@ def command(label):
 
 
 class Loop:
-    """The reports of one `Master.run`: `at(done, t)` once per simulated second, then `close()`.
+    """The reports of one `sim.runner.drive`: `at(done, t)` once per simulated second, then `close()`.
 
     They go to the innermost open line (a command's own line is opened on first use); with no
     line open at all (a notebook calling a rollout), the loop draws its own line."""
