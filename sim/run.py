@@ -21,12 +21,8 @@ parameter gets the first 32-bit word of its child (unless the file sets it).
 """
 
 import contextlib
-import datetime
-import json
 import math
-import platform
 import shutil
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,12 +31,14 @@ import numpy as np
 
 from homeo.errors import HomeoError
 from sim import progress as progress_lines
+from sim import results
 from sim.checkpoint import CHECKPOINT, load_checkpoint, restore, write_checkpoint
 from sim.config import physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS
 from sim.metrics import coordination
 from sim.plant import plot_plant_run, summarise_plant
+from sim.results import new_folder, unit_record, world_record
 from sim.runner import drive, open_master
 from sim.units import FmuUnit
 from sim.world import open_world
@@ -81,40 +79,10 @@ def component_seeds(config):
     return children[0], unit_seeds
 
 
-def _versions():
-    from importlib.metadata import PackageNotFoundError, version
-
-    import fmpy
-
-    import sim.hexapod  # noqa: F401  (imports pybullet with its build-time line silenced)
-
-    def v(name):
-        try:
-            return version(name)
-        except PackageNotFoundError:
-            return None
-
-    return {
-        "homeo": v("homeo"),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "pybullet": v("pybullet"),
-        "fmpy": fmpy.__version__,
-        "platform": platform.platform(),
-    }
-
-
 def new_run_folder(config, root=None):
-    """Create and return `<root or output.dir>/<name>/<UTC stamp>_s<seed>/` (suffixed if it exists)."""
-    base = Path(root if root is not None else config["output"]["dir"]) / config["name"]
-    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d-%H%M%S")
-    folder = base / f"{stamp}_s{config['seed']}"
-    k = 1
-    while folder.exists():
-        folder = base / f"{stamp}_s{config['seed']}-{k}"
-        k += 1
-    folder.mkdir(parents=True)
-    return folder
+    """Create and return the run folder `<root or output.dir>/<name>/<UTC stamp>_s<seed>/`
+    (sim.results)."""
+    return new_folder(root if root is not None else config["output"]["dir"], config["name"], config["seed"])
 
 
 def load_units(config, unit_seeds, where):
@@ -220,73 +188,20 @@ def _describe_learned(learned):
     return out
 
 
-def fmu_record(path):
-    """What meta.json says of one FMU: its path, sha256, FMI version and model identifier."""
-    from homeo.fmu.archive import inspect_fmu
-
-    info = inspect_fmu(path, require_ports=False)
-    return {
-        "fmu": str(path),
-        "sha256": info.sha256,
-        "fmi_version": info.fmi_version,
-        "model_identifier": info.model_identifier,
-    }
-
-
-def write_experiment_meta(folder, seed, fmus, **extra):
-    """meta.json of a figure folder: versions, the root seed, every FMU the experiment ran
-    (name → `fmu_record`), the start time and the command, plus `extra` (e.g. the backend)."""
-    meta = {
-        "versions": _versions(),
-        "seed": seed,
-        **extra,
-        "units": {name: fmu_record(path) for name, path in fmus.items()},
-        "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "command": sys.argv,
-    }
-    (Path(folder) / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
-
-
 def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
-    """meta.json: versions, seeds, every unit's FMU (path, sha256, FMI version, parameters), and the
-    plant FMU of a `[world]` (sim.plant)."""
-    meta = {
-        "versions": _versions(),
-        "seed": config["seed"],
-        "seeds": {
-            "sensor_noise": {"entropy": config["seed"], "spawn_key": list(noise_ss.spawn_key)},
-            **{
-                f"units.{n}.seed": unit.parameters.get("seed", s)
-                for (unit, _), (n, s) in zip(units, unit_seeds.items())
-            },
+    """meta.json of a run (sim.results.write_meta): the root seed and each component's, every unit's
+    FMU (path, sha256, FMI version, role, wiring, parameters), and the plant FMU of a `[world]`."""
+    seeds = {
+        "sensor_noise": {"entropy": config["seed"], "spawn_key": list(noise_ss.spawn_key)},
+        **{
+            f"units.{n}.seed": unit.parameters.get("seed", s)
+            for (unit, _), (n, s) in zip(units, unit_seeds.items())
         },
-        "units": {
-            u.name: {
-                "fmu": str(u.path),
-                "sha256": u.info.sha256,
-                "fmi_version": u.info.fmi_version,
-                "model_identifier": u.info.model_identifier,
-                "role": u.role,
-                "wiring": w,
-                "parameters": u.parameters,
-            }
-            for u, w in units
-        },
-        "started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "command": sys.argv,
     }
-    if world is not None:
-        meta["world"] = {
-            "fmu": str(world.path),
-            "sha256": world.info.sha256,
-            "fmi_version": world.info.fmi_version,
-            "model_identifier": world.info.model_identifier,
-            "sensors": world.sensor_names,
-            "motors": world.motor_names,
-            "reward": world.reward_var.name if world.reward_var else None,
-            "parameters": world.parameters,
-        }
-    (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    extra = {"world": world_record(world)} if world is not None else {}
+    return results.write_meta(
+        folder, config["seed"], {u.name: unit_record(u, w) for u, w in units}, seeds=seeds, **extra
+    )
 
 
 class RunFolder:
@@ -315,7 +230,7 @@ class RunFolder:
             self.csv = _reopen_csv(self.folder / "timeseries.csv", k0)
             return
         self.folder.mkdir(parents=True, exist_ok=True)
-        (self.folder / "config.toml").write_text(to_toml(config), encoding="utf-8")
+        results.write_config(self.folder, to_toml(config))
         write_meta(self.folder, config, units, noise_ss, unit_seeds, world=world)
         self.csv = open(self.folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
         self.csv.write(",".join(self.columns) + "\n")
@@ -341,7 +256,7 @@ class RunFolder:
         completes); learned.npz as it was when it stopped."""
         if self.folder is None:
             return
-        (self.folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        results.write_summary(self.folder, summary)
         if error is None:  # a resumed run that completes: the interruption is history
             (self.folder / "error.txt").unlink(missing_ok=True)
             return

@@ -18,7 +18,6 @@ Three ways of learning, each a set of `CorrelationLearner` parameters:
 Seeds flow from one root: `streams(seed)` spawns one numpy `SeedSequence` per named component.
 """
 
-import json
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
@@ -27,6 +26,7 @@ import numpy as np
 from homeo.correlation import describe, leading_angle, sign_agreement
 from homeo.errors import HomeoError
 from homeo.linear_controller import closed_loop_matrix, designed_matrix, normalise
+from sim import results
 from sim.backends import make_unit
 from sim.config import check_interval
 from sim.experiment_file import Keys, defaults, section
@@ -379,27 +379,11 @@ def evaluated(W_bar, cfg, options, seed, P=None):
 # ---------------------------------------------------------------------------------------------
 
 
-def _jsonable(v):
-    if isinstance(v, dict):
-        return {k: _jsonable(u) for k, u in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(u) for u in v]
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
-
-
 def write_summary(out_dir, name, cfg, summary):
     """Write summary.json (config and results) into `out_dir`; return its path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "summary.json"
-    path.write_text(
-        json.dumps(_jsonable({"figure": name, "config": asdict(cfg), **summary}), indent=2) + "\n"
-    )
-    return path
+    return results.write_summary(out, {"figure": name, "config": asdict(cfg), **summary})
 
 
 # ---------------------------------------------------------------------------------------------

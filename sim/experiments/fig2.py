@@ -15,7 +15,6 @@ with propagate_opposite 1 reflected about the centre, 2c − u, instead of negat
 summary.json and fig2.png.
 """
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +34,7 @@ from sim.experiments.low_dim import (
     reward_function,
 )
 from sim.master import COLUMNS
+from sim.results import write_summary
 from sim.runner import drive, hexapod_loop
 from sim.wiring import wiring_matrices
 
@@ -226,7 +226,7 @@ def write_fig2(result, folder):
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     summary = summarise(result)
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_summary(folder, summary)
     return summary, plot_fig2(result, folder / "fig2.png")
 
 

@@ -6,7 +6,6 @@ statistics (summary.json) and the figure; `describe(summary)` gives the lines to
 statistics and the figure are `sim.experiments.curves` (their definitions are there).
 """
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +21,7 @@ from sim.experiments.curves import (  # noqa: F401 — re-exported: the figure's
     time_to_threshold,
 )
 from sim.experiments.low_dim import config_dict, run_task
+from sim.results import write_summary
 from sim.sweep import run_sweep
 
 
@@ -45,7 +45,7 @@ def write_fig3(result, folder):
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     summary = summarise(result)
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_summary(folder, summary)
     np.savez_compressed(
         folder / "curves.npz",
         t=result.runs["R"][0].t,

@@ -4,28 +4,24 @@ folder, describe it.
 Every experiment's settings are an experiment file (`sim/experiments/<name>.toml`, read by
 `sim.experiment_file`: the environment schema's shared keys, `[units.<unit>]`, `[experiment]`,
 `[full]`), then `--config FILE`, `--seeds` and `--set KEY=VALUE` (canonical dotted keys or the
-family's shorthands). Each figure folder is `<out>/<name>/<stamp>/` with, like a run folder,
+family's shorthands). Each figure folder is `<out>/<name>/<UTC stamp>_s<seed>/` (sim.results) with, like a run folder,
 `config.toml` (the resolved experiment file, which `--config` reads back), `meta.json` (versions, the root seed, the backend and the sha256 of every FMU the
-experiment ran, `sim.run.write_experiment_meta`) and `summary.json` (the numbers), plus the
+experiment ran, `sim.results.write_meta`) and `summary.json` (the numbers), plus the
 figure. `fast=True` (or HOMEO_FAST=1) runs the short version of the same code.
 """
 
 import dataclasses
-import datetime
-import json
 import time
-from pathlib import Path
 
 from homeo.errors import HomeoError
 from homeo.fast import fast as fast_env
 from sim.experiments.registry import experiment
+from sim.results import fmu_record, new_folder, write_config, write_meta, write_summary
 
 
-def _folder(out, name):
-    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    folder = Path(out) / name / stamp
-    folder.mkdir(parents=True, exist_ok=False)
-    return folder
+def _folder(out, name, seed):
+    """The experiment's result folder `<out>/<name>/<UTC stamp>_s<seed>/` (sim.results)."""
+    return new_folder(out, name, seed)
 
 
 def _without_none(d):
@@ -40,16 +36,15 @@ def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None
     homeo's."""
     from sim.backends import fmu_path
     from sim.config import to_toml
-    from sim.run import write_experiment_meta
 
     resolved = config if isinstance(config, dict) else dataclasses.asdict(config)
-    (Path(folder) / "config.toml").write_text(to_toml(_without_none(resolved)), encoding="utf-8")
+    write_config(folder, to_toml(_without_none(resolved)))
     used = {
         f"{rule}{size}": (fmus or {}).get((rule, size)) or fmu_path(rule, size, size)
         for rule, size in units
         if backends[rule] == "fmu"
     }
-    write_experiment_meta(folder, seed, used, experiment=name, backends=backends)
+    write_meta(folder, seed, {n: fmu_record(p) for n, p in used.items()}, experiment=name, backends=backends)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -151,7 +146,7 @@ def reproduce_fig2(out="runs", fast=False, settings=None):
     config = low_dim_config("fig2", fast, settings)
     start = time.perf_counter()
     result = fig2(config)
-    folder = _folder(out, "fig2")
+    folder = _folder(out, "fig2", config.seed)
     summary, path = write_fig2(result, folder)
     write_low_dim_meta(folder, "fig2", config, config.task, config.seed)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
@@ -166,7 +161,7 @@ def reproduce_fig3(out="runs", fast=False, settings=None, workers=2, scheduler=N
     config = dataclasses.replace(config, workers=workers, scheduler=scheduler)
     start = time.perf_counter()
     result = fig3(config)
-    folder = _folder(out, "fig3")
+    folder = _folder(out, "fig3", config.task.root_seed)
     summary, path = write_fig3(result, folder)
     write_low_dim_meta(folder, "fig3", config, config.task, config.task.root_seed)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; figure {path}"
@@ -181,9 +176,9 @@ def reproduce_pretraining(out="runs", fast=False, settings=None, workers=2, sche
     config = dataclasses.replace(low_dim_config("pretraining", fast, settings), workers=workers).check()
     start = time.perf_counter()
     config, runs = run(config)
-    folder = _folder(out, "pretraining")
+    folder = _folder(out, "pretraining", config.figure.task.root_seed)
     summary = summarise_study(config, runs, folder)
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    write_summary(folder, summary)
     write_low_dim_meta(folder, "pretraining", config, config.figure.task, config.figure.task.root_seed)
     return f"{describe(summary)}\nwall {time.perf_counter() - start:.1f} s; summary {folder / 'summary.json'}"
 
@@ -217,7 +212,9 @@ def reproduce_correlation(
     changes = experiment_settings(exp, fast, config, seed, seeds, workers, settings)
     cfg = make_config(fast, **changes)
     result = exp.run(cfg)
-    folder = _folder(out, name)  # only once there is something to write: a failed run leaves no folder
+    folder = _folder(
+        out, name, cfg.seed
+    )  # only once there is something to write: a failed run leaves no folder
     path = exp.plot(result, folder)
     write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
     backends = {rule: cfg.backend for rule, _ in exp.units}

@@ -13,7 +13,6 @@ and meta.json (versions, the sha256 of every FMU it ran).
 """
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,6 @@ from homeo.fast import fast as fast_env
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
     KEYS,
-    _jsonable,
     config_changes,
     experiment_file,
     learn_variant,
@@ -36,6 +34,7 @@ from sim.experiments.correlation import (
     walk_verdict,
 )
 from sim.experiments.reproduce import write_config_and_meta
+from sim.results import write_summary
 
 # the units the story runs (sim.backends), recorded in meta.json
 UNITS = (("homeokinetic", 2), ("correlation", 12), ("linear_controller", 12))
@@ -99,7 +98,7 @@ def story(out, seed=0, fast=False, walk_seconds=None, config=None, settings=()):
     frames, _ = frames_from_rows(walk.rows, count=60)
     (folder / "hexapod.gif").write_bytes(gif_bytes(frames, walk_seconds / len(frames)))
     _plot(explore, walk, W_bar, summary, folder / "story.png")
-    (folder / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+    write_summary(folder, summary)
     resolved = experiment_file(cfg, UNITS)
     resolved["experiment"]["walk_seconds"] = walk_seconds
     fmus = {(rule, size): unit_fmu(cfg, rule, size) for rule, size in UNITS}
