@@ -4,7 +4,7 @@ Full loop: the master stepping the hexapod and the environment's units (FMPy low
 preallocated buffers, sensor noise, rows kept in memory). Bare loop: the same physics and control
 rate, reading the sensors and the trunk pose and replaying the commands the full loop sent — the same
 trajectory, without units, noise or recording. The two alternate every simulated second inside
-one process, `repeats` times; medians and their ratio are printed (target: full ≥ 95 % of bare, issue 15), by
+one process, `repeats` times; medians and their ratio are printed (target: full ≥ 95 % of bare), by
 wall clock and by the loop thread's CPU time. `homeo run`'s loop, which also streams
 timeseries.csv, is timed beside them.
 """

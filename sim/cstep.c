@@ -1,4 +1,4 @@
-/* The master's control step around one FMU controller, in one call from Python (issue 15).
+/* The master's control step around one FMU controller, in one call from Python.
  *
  * sim.master.Master.step does, for a single FMI 2.0 or 3.0 controller wired directly:
  *   x = clip(q + noise, -1, 1), q = clip(q, -1, 1)   (q = θ / limit, computed by the caller)

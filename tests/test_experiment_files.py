@@ -1,4 +1,4 @@
-"""Experiment files on the environment schema (issue 12 item 1): one-line errors naming the file and
+"""Experiment files on the environment schema: one-line errors naming the file and
 the key, `--set robot.servo=pd` reaching the Hexapod an experiment builds, the flat shorthands
 mapping to the canonical keys, and a result folder's config.toml running the same experiment."""
 

@@ -1,4 +1,4 @@
-"""`homeo reproduce exploration` in fast mode (issue 14): the summary holds, per candidate, the
+"""`homeo reproduce exploration` in fast mode: the summary holds, per candidate, the
 coordination of its exploration, what Eq. 14 learns from it and how that walks, and its counts
 agree with its per-seed numbers."""
 
@@ -97,7 +97,7 @@ def test_the_description_names_every_candidate(study):
     _, s, _ = study
     text = describe(s)
     assert "homeokinesis, stiff position servo" in text and "DEP, LpzRobots servo" in text
-    assert "meets issue 14's done-when" in text
+    assert "meets the study's criteria (coordinated and walks, each in" in text
 
 
 def test_an_unknown_candidate_is_a_one_line_error():

@@ -1,4 +1,4 @@
-"""FMI conformance as a strict importer sees it (issue 18), checked with tools homeo's authors did
+"""FMI conformance as a strict importer sees it, checked with tools homeo's authors did
 not write: the Modelica Association's Reference FMUs through `homeo fmu check`, `homeo run` and the
 archive checks; the FMI Compliance Checker on every homeo FMI 2.0 unit; a master that splits
 communication steps; the standard's state machine (stop time, error state, FMI version names)."""

@@ -1,4 +1,4 @@
-"""The faster CasADi templates of fmus/glue/casadi_kernels.c (issue 15) give the same bits as
+"""The faster CasADi templates of fmus/glue/casadi_kernels.c give the same bits as
 CasADi's own: the homeokinetic step generated both ways, compiled with the units' flags, driven
 through the same chained steps (ordinary ones, zero clip bounds, NaN and infinite sensors), prints
 the same outputs; a template CasADi changed is refused at generation. The fast code also factorises

@@ -1,4 +1,4 @@
-"""The master's compiled step (sim/cstep.c, issue 15) against its Python step: the same rows bit for
+"""The master's compiled step (sim/cstep.c) against its Python step: the same rows bit for
 bit (FMI 2.0 and 3.0, with and without sensor noise, both rewards; through the extension module and
 through ctypes; rows the compiled code writes and rows it leaves to the master) and the same faults,
 with the same messages, when the unit fails."""

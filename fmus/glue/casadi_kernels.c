@@ -1,4 +1,4 @@
-/* Faster versions of CasADi's C templates, for the code homeo.fmu.generate writes (issue 15).
+/* Faster versions of CasADi's C templates, for the code homeo.fmu.generate writes.
  *
  * homeo.fmu.generate.casadi_sources replaces each function below in every CasADi-generated file
  * that contains it, after checking that CasADi wrote exactly the template named by the sha256 on

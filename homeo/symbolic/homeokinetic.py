@@ -143,7 +143,7 @@ def controller_step(n, m, kind="MX", linsol=None):
     # One reverse sweep for C and c together (the gradient with respect to [vec(C); c]): the
     # adjoint solve and the backward pass through tanh are shared instead of done once per
     # gradient; the generated step is the same arithmetic, bit for bit, with one LDL solve fewer
-    # (docs/benchmarks.md, issue 15).
+    # (docs/benchmarks.md).
     g = -0.5 * ca.gradient(E, ca.vertcat(ca.vec(Cs), cs))
     grad = ca.Function(
         "dE_lambda_clipped",

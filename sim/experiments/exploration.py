@@ -1,4 +1,4 @@
-"""The exploration study (issue 14): which 12-DoF exploration is coordinated, and does Eq. 14 turn
+"""The exploration study: which 12-DoF exploration is coordinated, and does Eq. 14 turn
 it into a gait — without the virtual leg, without a hand-imposed tripod.
 
 Every candidate (`CANDIDATES`: an exploration rule with its parameters, and a robot) runs on the
@@ -10,7 +10,7 @@ same seeds, from the same root streams (`sim.experiments.correlation.streams`), 
    the same angles with every joint circularly shifted by its own random offset (each joint keeps
    its spectrum and variance, the joints lose their relation); tripod index; dominant frequency;
    per-leg cycle sense; the exploration's own speed along its heading and net along world x.
-   *Coordinated*: tripod index ≥ +1 or PC1 share ≥ 0.3 (issue 14).
+   *Coordinated*: tripod index ≥ +1 or PC1 share ≥ 0.3.
 2. **What Eq. 14 learns from it**: the CorrelationLearner with the default weighting (uncentred r⁺
    of the displacement along the trunk's heading, τ_W, ε_W of `Config`) on the record, x_{t−lag}
    with y_t, for lag 0 (as printed) and each lag of `lag_candidates`; the **chosen** matrix is the
@@ -44,7 +44,7 @@ same seeds, from the same root streams (`sim.experiments.correlation.streams`), 
    100–102) turns a rotation into an angle near 0.8 rad only at a longer lag. Item 2's verdict
    stays the study's; this one is reported beside it, for every candidate.
 
-The issue's "done when": coordinated in ≥ 4 of 6 seeds and walks in ≥ 4 of 6 seeds.
+The study's criteria: coordinated in ≥ 4 of 6 seeds and walks in ≥ 4 of 6 seeds.
 """
 
 from dataclasses import dataclass, field, replace
@@ -151,7 +151,7 @@ CANDIDATES += (
     Candidate("sox_pd", "Sox, PD torque servo", "sox", robot=PD, noise=0.05),
 )
 BY_KEY = {c.key: c for c in CANDIDATES}
-COORDINATED_TRIPOD, COORDINATED_PC1 = 1.0, 0.3  # issue 14's thresholds
+COORDINATED_TRIPOD, COORDINATED_PC1 = 1.0, 0.3  # the study's thresholds
 WALK_RATIO = 0.5  # of the designed matrix's heading speed
 MINUTE = 60.0  # s: the slices of the per-minute coordination
 ENOUGH = 4  # seeds of 6
@@ -491,7 +491,10 @@ def describe(s):
                 f"walks there {t['walks_default_robot']}, on its own robot {t['walks_own_robot']}"
             )
     met = s["meets_done_when"]
-    lines.append("  meets issue 14's done-when: " + (", ".join(met) if met else "none"))
+    lines.append(
+        f"  meets the study's criteria (coordinated and walks, each in ≥ {ENOUGH} of 6 seeds): "
+        + (", ".join(met) if met else "none")
+    )
     met = s["meets_done_when_long"]
     lines.append("  with the longer lags: " + (", ".join(met) if met else "none"))
     return "\n".join(lines)

@@ -8,7 +8,7 @@ their centres), scaled (`switch_gain`) and how the probe comes in (`switch_ramp`
 seeds, the same sensor noise and the same initial actor per seed as in Fig. 3
 (`sim.experiments.low_dim.component_seeds`).
 
-The metrics were fixed before the study ran (issue 17's criteria), per candidate over the seeds:
+The metrics were fixed before the study ran, per candidate over the seeds:
 
 - Fig. 3's statistics (`sim.experiments.curves.summarise`): the common threshold (90 % of R's final
   mean), how many H seeds reach it, the median time to it from t = 0 (a never counts as the run's
@@ -275,7 +275,7 @@ def summarise_study(config, runs, folder=None):
             "stuck": sum(bool(getattr(r, "frozen", {}).get("stuck")) for r in runs[name]),
         }
     return {
-        "study": "pre-training: how the switch to RL is made (issue 17)",
+        "study": "pre-training: how the switch to RL is made",
         "seeds": config.seeds,
         "span": config.span,
         "R_per_seed": [
