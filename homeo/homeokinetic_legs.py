@@ -1,8 +1,8 @@
 """Homeokinesis per leg: one 2 × 2 homeokinetic controller for each leg's (lift, swing) pair.
 
 The 12 × 12 controller of `homeo.homeokinetic` sees every joint and learns one C for all of
-them; on this robot its exploration is bounded but uncoordinated (docs/results.md, the exploration study).
-Here the same rule (seed Eqs. 6–12, `homeo.homeokinetic.Homeokinetic`) runs once per leg,
+them; on this robot its exploration is bounded but uncoordinated (docs/results.md, the exploration
+study). Here the same rule (seed Eqs. 6–12, `homeo.homeokinetic.Homeokinetic`) runs once per leg,
 on that leg's two joints only:
 
     x = (x_0, x_1, …, x_{2L−1}),  leg l owns the pair (x_{2l}, x_{2l+1}) = (lift_l, swing_l)

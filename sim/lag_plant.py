@@ -5,8 +5,8 @@ plus a weak coupling between neighbours and Gaussian sensor noise:
 
     x_{t+1} = x_t + (h/tau)·(M y_t − x_t),   sensed x̃ = x + σ·N(0, 1),
 
-with M = I + coupling·(shift + shiftᵀ). It is what `homeo demo` ran before the hexapod existed, and
-the long-run test of the homeokinetic controller still uses it.
+with M = I + coupling·(shift + shiftᵀ). The lessons and the tests close a controller's loop through it
+in seconds (`close_loop`), e.g. the long-run test of the homeokinetic controller.
 """
 
 import numpy as np

@@ -1,50 +1,13 @@
-"""The exploration study: which 12-DoF exploration is coordinated, and does Eq. 14 turn
-it into a gait — without the virtual leg, without a hand-imposed tripod.
+"""The exploration study (`homeo reproduce exploration`): which 12-DoF exploration is coordinated,
+and does Eq. 14 turn it into a gait — without the virtual leg, without a hand-imposed tripod.
 
-Every candidate (`CANDIDATES`: an exploration rule with its parameters, and a robot) runs on the
-same seeds, from the same root streams (`sim.experiments.correlation.streams`), on all 12 joints
-(wiring 'direct') for `explore_seconds`. Measured, fixed before any candidate ran:
-
-1. **Coordination over the last half of the exploration** (noise-free normalised joint angles,
-   `sim.metrics`): PC1 share, against two independent-joint baselines — 1/12, and the PC1 share of
-   the same angles with every joint circularly shifted by its own random offset (each joint keeps
-   its spectrum and variance, the joints lose their relation); tripod index; dominant frequency;
-   per-leg cycle sense; the exploration's own speed along its heading and net along world x.
-   *Coordinated*: tripod index ≥ +1 or PC1 share ≥ 0.3.
-2. **What Eq. 14 learns from it**: the CorrelationLearner with the default weighting (uncentred r⁺
-   of the displacement along the trunk's heading, τ_W, ε_W of `Config`) on the record, x_{t−lag}
-   with y_t, for lag 0 (as printed) and each lag of `lag_candidates`; the **chosen** matrix is the
-   one whose H = g·W̄ᵀ/ρ(W̄) has its leading angle nearest `target_angle` — the variant's rule,
-   from the data alone, no closed-loop trial. Lag 0 is reported beside it.
-3. **How it walks**: H in closed loop y = tanh(Hx) on the candidate's own robot for `eval_seconds`
-   from rest (sensor noise `eval_noise`), and the designed matrix P on the same robot with the same
-   noise: speed along the heading (mean heading reward after `eval_skip`), net speed along world x,
-   tripod phases, H's diagnostics. *Walks*: H's heading speed > 0.1 m/s and ≥ 0.5 × P's — P's on
-   the candidate's robot or on the default robot, whichever is faster.
-4. **The weak-robot rule** (written before `dep_lpz_1nm` ran): on a robot where the designed matrix
-   P does not walk (heading speed < 0.1 m/s), Eq. 14's matrix is also run on the default robot,
-   and it counts as walking if it walks there by the same ratio against P on the default robot:
-   the exploration's embodiment is then a training body, the gait is judged on the body P walks
-   on. Decided per seed (P's own closed loop on that seed); both verdicts are reported, and the
-   extra closed loop runs only for such seeds.
-5. **Coordination minute by minute**: the PC1 share and the shifted-joints baseline of item 1 over
-   each 60-s slice of the exploration (from t = 0; a remainder shorter than half a minute is
-   dropped, a record shorter than a minute is one slice), so that the time-course shows whether a
-   shared mode fades with time. The baselines draw from the same generator after item 1's, so
-   item 1's numbers do not depend on them.
-6. **The legs' phase relations** (added with the per-leg candidates, before they ran; reported,
-   not a criterion): over the last half, the pairwise phase locking of the legs' (lift, swing)
-   phase angles (`sim.metrics.phase_locking`: 1 a fixed relation, ≈ 0 none), its mean over the 15
-   pairs and the same mean for the shifted-joints angles of item 1 (drawn after item 5's), and the
-   mean phase difference of every pair — which relation, if any, the body settles into.
-7. **A second readout over longer lags** (added with the per-leg candidates, before seeds 0–5
-   ran): the chosen-lag rule of item 2 over `lag_candidates` + `long_lags` (3 … 30 steps, up to
-   0.6 s), judged as item 3 (`chosen_long`). The lags 3–10 were set for the virtual leg's cycles;
-   an exploration that circles slower (per-leg homeokinesis on the PD robot, 0.3–0.5 Hz on seeds
-   100–102) turns a rotation into an angle near 0.8 rad only at a longer lag. Item 2's verdict
-   stays the study's; this one is reported beside it, for every candidate.
-
-The study's criteria: coordinated in ≥ 4 of 6 seeds and walks in ≥ 4 of 6 seeds.
+Every candidate (`CANDIDATES`: an exploration rule with its parameters, on a robot) explores on all
+12 joints (wiring 'direct') per seed, from the same root streams (`sim.experiments.correlation.streams`).
+`one_task` measures the exploration's coordination (`coordination_report`, `per_minute`,
+`phase_report`; the metrics in `sim.metrics`), learns Eq. 14's W̄ from it (`learned_table`; seed
+Eqs. 13–15 in `homeo.correlation`) and runs H = g·W̄ᵀ/ρ(W̄) in closed loop against the designed
+matrix P (`walk_report`, `verdict`). The thresholds and the study's results: docs/results.md,
+"Coherent 12-DoF exploration".
 """
 
 from dataclasses import dataclass, field, replace
@@ -94,11 +57,12 @@ class Candidate:
 
 
 # LpzRobots' hexapod: its velocity servo (damp 0) and spring knees, at this robot's torque cap of 3 N·m
-# (with its own coxaPower of 1 N·m the designed matrix does not walk here: 0.00 m/s on seed 100).
+# (at its own coxaPower of 1 N·m the designed matrix does not walk: docs/results.md).
 LPZ_HEXAPOD = {"servo": "lpz", "max_torque": 3.0, "servo_damp": 0.0, "knee": "spring"}
-# PD gains: of kp 4, 8, 16 and kd 0.05 … 0.8 the pair on which the designed matrix walked best on seed 100
+# PD gains: the pair on which the designed matrix walks best (docs/results.md)
 PD = {"servo": "pd", "servo_kp": 8.0, "servo_kd": 0.2}
-DEP_PARAMS = {"kappa": 1.4, "urate": 0.05, "norm": 1, "timedist": 2}  # chosen on seed 100 (docs/results.md)
+# DEP's gains, tuned off the study's seeds (docs/results.md)
+DEP_PARAMS = {"kappa": 1.4, "urate": 0.05, "norm": 1, "timedist": 2}
 CANDIDATES = (
     Candidate("hk_stiff", "homeokinesis, stiff position servo (make demo)", "homeokinetic"),
     Candidate("hk_spring", "homeokinesis, spring knees", "homeokinetic", robot={"knee": "spring"}),
@@ -107,7 +71,7 @@ CANDIDATES = (
     Candidate("dep_stiff", "DEP, stiff position servo", "dep", DEP_PARAMS, noise=0.02),
     Candidate("dep_lpz", "DEP, LpzRobots servo + spring knees", "dep", DEP_PARAMS, LPZ_HEXAPOD, 0.02),
     Candidate("dep_pd", "DEP, PD torque servo", "dep", DEP_PARAMS, PD, 0.02),
-    # LpzRobots' hexapod at its own coxaPower: does DEP's shared mode of the seed-100 pilot last?
+    # LpzRobots' hexapod at its own coxaPower of 1 N·m, where P does not walk (the weak-robot rule)
     Candidate(
         "dep_lpz_1nm",
         "DEP, LpzRobots servo at its own 1 N·m",
@@ -117,9 +81,8 @@ CANDIDATES = (
         0.02,
     ),
 )
-# Homeokinesis per leg (homeo.homeokinetic_legs): ε_C 0.2 and sensor noise 0.05, chosen on seeds
-# 100–102 (of ε_C 0.1, 0.2 × noise 0.05, 0.1 on both robots: the pair coordinated on the PD robot
-# in 3 of 3), never on seeds 0–5.
+# Homeokinesis per leg (homeo.homeokinetic_legs): ε_C 0.2 and sensor noise 0.05, tuned off the study's
+# seeds (docs/results.md).
 LEGS_PARAMS = {"eps_C": 0.2}
 CANDIDATES += (
     Candidate(
@@ -132,7 +95,7 @@ CANDIDATES += (
     Candidate(
         "hk_legs_pd", "homeokinesis per leg, PD torque servo", "homeokinetic_legs", LEGS_PARAMS, PD, 0.05
     ),
-    # C_max 4 (of 4, 6 on seeds 100–105; the unbounded rule's C_l grew past 50 in some runs there)
+    # |C_ij| ≤ 4 after each step: an unbounded C_l can grow until the leg latches (docs/results.md)
     Candidate(
         "hk_legs_pd_cmax",
         "homeokinesis per leg, PD torque servo, |C_ij| ≤ 4",
@@ -143,8 +106,7 @@ CANDIDATES += (
     ),
 )
 # The Sox rule (homeo.sox: the extended world model x ≈ Ay + Sx + b, the error in sensor space) at
-# LpzRobots' defaults (ε_C = ε_A = ε_S 0.1, sensor noise 0.05), untuned: on seeds 100–102 no robot
-# and neither ε_S (0.1 or 0) gave a coordinated exploration.
+# LpzRobots' defaults (ε_C = ε_A = ε_S 0.1, sensor noise 0.05), untuned.
 CANDIDATES += (
     Candidate("sox_stiff", "Sox, stiff position servo", "sox", noise=0.05),
     Candidate("sox_lpz", "Sox, LpzRobots servo + spring knees", "sox", robot=LPZ_HEXAPOD, noise=0.05),
@@ -231,7 +193,11 @@ def shifted_pc1(q, rng, repeats=5):
 
 
 def coordination_report(rec, rng):
-    """Item 1 of the module docstring, over the last half of the record."""
+    """The exploration's coordination over the last half of the record, from the noise-free
+    normalised joint angles: PC1 share against two independent-joint baselines (1/12, and
+    `shifted_pc1` of the same angles), tripod index, dominant frequency, per-leg cycle sense, the
+    speed along the heading and net along world x. *Coordinated*: tripod index ≥ COORDINATED_TRIPOD
+    or PC1 share ≥ COORDINATED_PC1."""
     q = rec.rows[len(rec.rows) // 2 :, _Q]
     half = len(rec.r) // 2
     tripod, pc1 = tripod_index(q), pc1_share(q)
@@ -252,7 +218,10 @@ def coordination_report(rec, rng):
 
 
 def phase_report(q, rng):
-    """Item 6 of the module docstring, for the last-half angles q."""
+    """The legs' phase relations over the angles q (reported, not a criterion): the pairwise phase
+    locking of the legs' (lift, swing) phase angles (`sim.metrics.phase_locking`: 1 a fixed
+    relation, ≈ 0 none), its mean over the 15 pairs, the same mean for `shifted_joints(q)`, and
+    the mean phase difference of every pair."""
     plv, dphi = phase_locking(q)
     return {
         "mean_phase_locking": mean_phase_locking(q),
@@ -272,8 +241,9 @@ def windows(n_rows, h, seconds=MINUTE):
 
 
 def per_minute(q, h, rng, seconds=MINUTE):
-    """Item 5 of the module docstring: per window of `windows`, its span (s), the PC1 share and the
-    shifted-joints baseline of the joint angles q (rows are control steps of h seconds)."""
+    """Coordination minute by minute, so that the time-course shows whether a shared mode fades: per
+    window of `windows`, its span (s), the PC1 share and the shifted-joints baseline of the joint
+    angles q (rows are control steps of h seconds)."""
     spans, pc1, shifted = [], [], []
     for w in windows(len(q), h, seconds):
         spans.append([w.start * h, w.stop * h])
@@ -293,7 +263,17 @@ def learned_table(rec, cfg):
 
 
 def one_task(task):
-    """One (config, candidate key): exploration, its coordination, Eq. 14, the closed loops."""
+    """One (config, candidate key): exploration, its coordination, Eq. 14, the closed loops.
+
+    Eq. 14 (the default weighting: uncentred r⁺ of the displacement along the heading) learns from
+    the record, x_{t−lag} with y_t, for lag 0 (as printed) and every lag of `lag_candidates` and
+    `long_lags`. The **chosen** matrix is the one of `lag_candidates` whose H has its leading angle
+    nearest `target_angle`, from the data alone; **chosen_long** applies the same rule over
+    `lag_candidates` + `long_lags`, reported beside it. Each H runs in closed loop on the
+    candidate's robot, as P does: it *walks* by `verdict` against P's heading speed on this robot
+    or on the config's robot, whichever is faster. The weak-robot rule: where P does not walk on
+    the candidate's robot (heading speed < WALKS), H also runs on the config's robot and walks if it
+    walks there against P there; both verdicts are kept."""
     cfg, key = task
     cand = BY_KEY[key]
     st = streams(cfg.seed)
@@ -301,8 +281,10 @@ def one_task(task):
     rec = explore(cfg, cand, st["homeokinetic"])
     rng = np.random.default_rng(st["spare"])
     out = {"exploration": coordination_report(rec, rng)}
-    out["per_minute"] = per_minute(rec.rows[:, _Q], rec.h, rng)  # after item 1's draws
-    out["phases"] = phase_report(rec.rows[len(rec.rows) // 2 :, _Q], rng)  # after item 5's
+    # The later baselines draw from the same generator after the coordination's, so its numbers
+    # do not depend on them.
+    out["per_minute"] = per_minute(rec.rows[:, _Q], rec.h, rng)
+    out["phases"] = phase_report(rec.rows[len(rec.rows) // 2 :, _Q], rng)
     P = designed(cfg)
     design = walk_report(cfg, closed_loop(cfg, P, robot, st["eval_variant"]))
     out["designed"] = design
@@ -317,7 +299,7 @@ def one_task(task):
     out["designed_default_robot"] = stiff
     reference = max(design["heading_speed"], stiff["heading_speed"])
     out["reference_speed"] = reference
-    # The weak-robot rule (item 4): P does not walk on this robot, so H is also judged on the default one.
+    # The weak-robot rule: P does not walk on this robot, so H is also judged on the default one.
     weak = design["heading_speed"] < WALKS and {**cfg.robot, **robot} != cfg.robot
     out["weak_robot"] = bool(weak)
     table = learned_table(rec, cfg)

@@ -8,7 +8,7 @@ their centres), scaled (`switch_gain`) and how the probe comes in (`switch_ramp`
 seeds, the same sensor noise and the same initial actor per seed as in Fig. 3
 (`sim.experiments.low_dim.component_seeds`).
 
-The metrics were fixed before the study ran, per candidate over the seeds:
+The metrics, per candidate over the seeds:
 
 - Fig. 3's statistics (`sim.experiments.curves.summarise`): the common threshold (90 % of R's final
   mean), how many H seeds reach it, the median time to it from t = 0 (a never counts as the run's
@@ -23,19 +23,8 @@ The metrics were fixed before the study ran, per candidate over the seeds:
   amplitude (standard deviation of the virtual lift and swing) and mean posture, and its sense of
   rotation; amplitude below STUCK (0.1) on both axes counts as "stuck" (a latched posture).
 
-How the default is chosen (written down before the first full study printed anything): among the
-candidates with every H seed reaching the threshold, a median-time ratio H / R ≤ 0.5 and p < 0.01
-on the times, the one whose propagation changes the actor in every H seed; of several (or of
-none such, among all that qualify), the one with the highest mean final H speed. If no candidate
-meets the first three, the printed rule stays.
-
-Round 2 (the propagation candidates early_mean_V, early_visited_V, reflect_mean, reflect_visited,
-against early): a propagation candidate replaces `early` as the default only if it meets the first
-three criteria, negates or reflects at least one centre in every H seed, and its mean final H speed
-is at least R's and at least 0.9 × early's on the same seeds; of several, the highest mean final H
-speed.
-
-Round 3 (early_advantage, against early): judged by the Round 2 rule.
+The rule that picks the default from these numbers, and the study's results: docs/results.md,
+"The pre-training study".
 """
 
 import dataclasses
@@ -115,7 +104,7 @@ class PretrainingConfig:
 
     seeds: int = 10
     candidates: tuple = ("printed", "mean_V", "visited_V", "ramp", "gain", "early")
-    # the study's base is the seed's set-up (600 s of pre-training), whatever Fig. 3's default is now
+    # the study's base is the seed's set-up (600 s of pre-training), whatever Fig. 3's default is
     figure: Fig3Config = field(default_factory=lambda: Fig3Config(task=LowDimConfig(pretrain=600.0)))
     span: float = 60.0
     workers: int = 2
@@ -123,7 +112,7 @@ class PretrainingConfig:
     @classmethod
     def fast(cls, **kw):
         """The pipeline in seconds: 2 seeds, Fig. 3's fast runs switching at 20 s (the base; 'early'
-        switches at 10 s, as Fig. 3's fast mode now does), two candidates."""
+        switches at 10 s, as Fig. 3's fast mode does), two candidates."""
         figure = Fig3Config.fast(pretrain=20.0)
         return cls(**{"seeds": 2, "figure": figure, "span": 10.0, "candidates": ("printed", "early"), **kw})
 
