@@ -34,7 +34,7 @@ def missing_units(path):
 
 def build_units():
     """Run `homeo fmu build` (the unit builder) in a subprocess; raise HomeoError if it fails."""
-    r = subprocess.run([sys.executable, "-m", "homeo.cli", "fmu", "build", "--quiet"], cwd=ROOT)
+    r = subprocess.run([sys.executable, "-m", "sim.cli", "fmu", "build", "--quiet"], cwd=ROOT)
     if r.returncode != 0:
         raise HomeoError(f"building the units failed (`homeo fmu build` exited with {r.returncode})")
 

@@ -186,7 +186,7 @@ def test_low_dimensional_runs_on_fmus_and_on_numpy_agree():
 
 
 def test_bench_experiment_times_both_backends_and_prints_the_ratio(capsys):
-    from homeo.cli import main
+    from sim.cli import main
 
     assert main(["bench", "experiment", "--figure", "fig9", "--quiet"]) == 0
     out = capsys.readouterr().out

@@ -42,7 +42,7 @@ def homeo_run(tmp_path, text, *extra):
     tmp.mkdir(exist_ok=True)
     env = {**os.environ, "TMPDIR": str(tmp), "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
     r = subprocess.run(
-        [sys.executable, "-m", "homeo.cli", "run", str(env_file), "--out", str(tmp_path / "runs"), *extra],
+        [sys.executable, "-m", "sim.cli", "run", str(env_file), "--out", str(tmp_path / "runs"), *extra],
         capture_output=True,
         text=True,
         env=env,
@@ -155,7 +155,7 @@ def test_a_failed_experiment_leaves_no_empty_folder(tmp_path, monkeypatch):
 def test_an_abbreviated_option_is_refused_not_guessed(tmp_path):
     """`homeo reproduce fig3 --seed 3` is an error naming `--seed` (argparse's prefix matching would
     have run `--seeds 3` silently), exit status 2, and nothing is run or written."""
-    from homeo.cli import main
+    from sim.cli import main
 
     with pytest.raises(SystemExit) as e:
         main(["reproduce", "fig3", "--fast", "--seed", "3", "--out", str(tmp_path / "runs")])

@@ -136,7 +136,7 @@ def test_missing_environment_file(tmp_path):
 
 def test_cli_prints_one_line_and_exits_2(env):
     path = env(GOOD.replace("dt = 0.01", "dt = 'fast'"))
-    r = subprocess.run([sys.executable, "-m", "homeo.cli", "run", str(path)], capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "sim.cli", "run", str(path)], capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "physics.dt: expected a number" in r.stderr
     assert "Traceback" not in r.stderr

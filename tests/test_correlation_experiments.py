@@ -167,7 +167,7 @@ def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
 
 
 def test_demo_with_story_prints_both_folders(tmp_path, monkeypatch, capsys):
-    from homeo.cli import main
+    from sim.cli import main
 
     monkeypatch.setenv("HOMEO_FAST", "1")
     assert main(["demo", "--duration", "2", "--story", "--out", str(tmp_path)]) == 0
@@ -190,7 +190,7 @@ def test_same_config_same_figure_result():
 
 
 def test_settings_are_typed_and_bad_ones_named(capsys):
-    from homeo.cli import main
+    from sim.cli import main
     from sim.experiment_file import read_sets
     from sim.experiments.correlation import KEYS
 
@@ -222,8 +222,8 @@ def test_every_experiment_file_loads_and_says_what_full_mode_changes():
 def test_a_user_experiment_file_is_read_like_an_environment_file(tmp_path):
     """[experiment] keys typed; [full] only outside --fast; relative FMU paths from the file's
     folder; --set wins over the file; every mistake is one line naming the file and the key."""
-    from homeo.cli import main
     from homeo.errors import HomeoError
+    from sim.cli import main
     from sim.experiment_file import read_file
     from sim.experiments.correlation import KEYS
 

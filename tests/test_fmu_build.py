@@ -47,7 +47,7 @@ def test_check_command_gives_one_line_per_unit_and_fails_a_broken_file(tmp_path)
                 data = data.replace(b'causality="output"', b'causality="outptu"')
             z.writestr(name, data)
     r = subprocess.run(
-        [sys.executable, "-m", "homeo.cli", "fmu", "check", str(ALL[1]), str(broken)],
+        [sys.executable, "-m", "sim.cli", "fmu", "check", str(ALL[1]), str(broken)],
         capture_output=True,
         text=True,
         timeout=300,

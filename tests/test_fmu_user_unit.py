@@ -6,8 +6,8 @@ import textwrap
 
 import pytest
 
-from homeo.cli import main
 from homeo.fmu.check import check_fmu
+from sim.cli import main
 
 DECLARATION = """
 from homeo.fmu.variables import Unit, Variable

@@ -116,7 +116,7 @@ def test_bad_servo_keys_in_an_environment_file_are_one_line_errors(setting, need
 
 def test_the_command_line_reports_a_bad_servo_in_one_line():
     r = subprocess.run(
-        [sys.executable, "-m", "homeo.cli", "run", "--set", "robot.servo=soft", "--duration", "0.1"],
+        [sys.executable, "-m", "sim.cli", "run", "--set", "robot.servo=soft", "--duration", "0.1"],
         cwd=ROOT,
         capture_output=True,
         text=True,

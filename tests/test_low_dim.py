@@ -84,7 +84,7 @@ def test_bad_settings_are_one_line_errors():
     with pytest.raises(HomeoError, match="window"):
         LowDimConfig(window=0.015).check()
     r = subprocess.run(
-        [sys.executable, "-m", "homeo.cli", "reproduce", "fig3", "--fast", "--seeds", "1"],
+        [sys.executable, "-m", "sim.cli", "reproduce", "fig3", "--fast", "--seeds", "1"],
         capture_output=True,
         text=True,
     )

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import rumoca
 
-from homeo.cli import main
 from homeo.units.modelica_plant import PLANTS, build_modelica
+from sim.cli import main
 
 TOLERANCE = 1e-7
 H = 0.02
@@ -102,7 +102,7 @@ def test_a_new_model_becomes_valid_fmus_that_match_rumoca(oscillator, version):
 
 def test_fmu_check_passes_on_a_modelica_plant(oscillator):
     r = subprocess.run(
-        [sys.executable, "-m", "homeo.cli", "fmu", "check", *map(str, sorted(oscillator.glob("fmi*/*.fmu")))],
+        [sys.executable, "-m", "sim.cli", "fmu", "check", *map(str, sorted(oscillator.glob("fmi*/*.fmu")))],
         capture_output=True,
         text=True,
     )

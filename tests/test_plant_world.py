@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from fmpy.ssp.ssd import read_ssd
 
-from homeo.cli import main
 from homeo.units.modelica_plant import PLANTS, build_modelica
+from sim.cli import main
 from sim.config import load_config
 from sim.run import run_environment
 from sim.ssp import export_ssp, simulate_in_fmpy
@@ -101,7 +101,7 @@ def test_homeo_run_with_a_plant_world_writes_a_run_folder(tmp_path, world, capsy
 def test_a_resumed_plant_run_equals_the_uninterrupted_one(tmp_path, world):
     env = environment(tmp_path, world, duration=40.0)
     whole = run_environment(load_config(env), None)
-    cmd = [sys.executable, "-m", "homeo.cli", "run", str(env)]
+    cmd = [sys.executable, "-m", "sim.cli", "run", str(env)]
     p = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = p.stdout.readline()  # "writing <folder>": the loop is starting
     folder = Path(line.split(" ", 1)[1].strip())

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def homeo(*args):
     env = {k: v for k, v in os.environ.items() if k != "HOMEO_PROGRESS"}
     env["OMP_NUM_THREADS"] = "1"
-    cmd = [sys.executable, "-m", "homeo.cli", *args]
+    cmd = [sys.executable, "-m", "sim.cli", *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
 
 
@@ -127,7 +127,7 @@ def on_a_terminal(*args, size=(40, 120), fast=False):
     if fast:
         env["HOMEO_FAST"] = "1"
     p = subprocess.Popen(
-        [sys.executable, "-m", "homeo.cli", *args], stdout=subprocess.DEVNULL, stderr=slave, cwd=ROOT, env=env
+        [sys.executable, "-m", "sim.cli", *args], stdout=subprocess.DEVNULL, stderr=slave, cwd=ROOT, env=env
     )
     os.close(slave)
     received = b""

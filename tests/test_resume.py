@@ -170,7 +170,7 @@ def test_resume_refuses_a_changed_fmu(tmp_path, monkeypatch):
 def homeo(*args, **kw):
     env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
     return subprocess.Popen(
-        [sys.executable, "-m", "homeo.cli", *map(str, args)],
+        [sys.executable, "-m", "sim.cli", *map(str, args)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -222,7 +222,7 @@ def test_resume_refuses_other_options():
         [
             sys.executable,
             "-m",
-            "homeo.cli",
+            "sim.cli",
             "run",
             "--resume",
             "somewhere",

@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def homeo(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "homeo.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def test_run_with_swapped_controller_seed_duration_set_and_out(tmp_path):

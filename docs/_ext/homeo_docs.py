@@ -4,7 +4,7 @@ Both directives are for MyST pages: they write MyST (headings, fenced directives
 place.
 
 - ``homeo-cli``: the command-line reference, one section per (sub)command, from the argparse parser
-  that `homeo` itself uses (`homeo.cli.build_parser`).
+  that `homeo` itself uses (`sim.cli.build_parser`).
 - ``homeo-api <package>``: the API reference of every module of a package, found by walking it,
   rendered by autodoc from the docstrings.
 - docstrings are written as plain text shaped like the maths (indented equation blocks, ∘, ᵀ, |v|,
@@ -45,7 +45,7 @@ class CliDirective(SphinxDirective):
     has_content = False
 
     def run(self):
-        from homeo.cli import build_parser
+        from sim.cli import build_parser
 
         parser = build_parser()
         lines = []
@@ -56,7 +56,7 @@ class CliDirective(SphinxDirective):
             lines += ["````", ""]
         node = nodes.section()
         node.document = self.state.document
-        nested_parse_with_titles(self.state, StringList(lines, source="homeo.cli.build_parser"), node)
+        nested_parse_with_titles(self.state, StringList(lines, source="sim.cli.build_parser"), node)
         return node.children
 
 

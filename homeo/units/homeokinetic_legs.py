@@ -11,7 +11,8 @@ import dataclasses
 from homeo.errors import HomeoError
 from homeo.fmu.variables import parameter_variable
 from homeo.homeokinetic_legs import LEG_PARAMS, PAIR
-from homeo.units import homeokinetic
+from homeo.units.homeokinetic import declare as declare_homeokinetic
+from homeo.units.homeokinetic import step_function
 
 # What differs from the Homeokinetic unit's variables: name -> (description, equation); None keeps it.
 PER_LEG = {
@@ -37,7 +38,7 @@ def declare(name, n, m):
     """The per-leg Homeokinetic unit with n = m joints, two a leg (sizes fixed at build)."""
     if n != m or n < PAIR or n % PAIR:
         raise HomeoError(f"unit {name}: expected n = m, an even number ≥ 2 (two joints a leg), got {n}, {m}")
-    whole = homeokinetic.declare(name, n, m)
+    whole = declare_homeokinetic(name, n, m)
     return dataclasses.replace(
         whole,
         model="homeokinetic_legs",
@@ -49,5 +50,5 @@ def declare(name, n, m):
             *(parameter_variable(p, "C_l ← clip(C_l, ±C_max) after every step") for p in LEG_PARAMS),
         ),
         sizes={"n": n, "m": m, "legs": n // PAIR, "pair": PAIR},
-        functions=(lambda: homeokinetic.step_function(PAIR, PAIR),),
+        functions=(lambda: step_function(PAIR, PAIR),),
     )

@@ -1,5 +1,6 @@
-"""The `homeo` command line: parse, then call one function. User mistakes (`HomeoError`)
-are printed as one line on stderr with exit status 2."""
+"""The `homeo` command line, the one place that wires every room (the maths of `homeo`, the units,
+the world and experiments of `sim`): parse, then call one function. User mistakes (`HomeoError`)
+are printed as one line on stderr with exit status 2. `python -m sim.cli` runs it in process."""
 
 import argparse
 import os
