@@ -87,7 +87,7 @@ def _bench(args):
     from sim.bench import bench_cosim, format_cosim
 
     if args.what in ("fmu", "all"):
-        from homeo.fmu.bench import bench_fmu, format_bench
+        from homeo.fmu.step_bench import bench_fmu, format_bench
 
         print(format_bench(bench_fmu()))
     if args.what in ("cosim", "all"):

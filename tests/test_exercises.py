@@ -259,7 +259,7 @@ def test_reward_weighted_correlation_check():
 # ---------------------------------------------------------------------------------------------
 
 from homeo import solutions  # noqa: E402
-from sim import exercises as sx  # noqa: E402
+from sim import world_exercises as wx  # noqa: E402
 
 _T = np.arange(1, 101) * 0.01
 
@@ -270,12 +270,12 @@ def _tripod_check(fn):
 
 # lesson → (its check, the hidden solution, which kinds of wrong answer apply)
 LESSONS = {
-    "00 close_loop": (sx.check_close_loop, solutions.close_loop, "matrix"),
+    "00 close_loop": (wx.check_close_loop, solutions.close_loop, "matrix"),
     "01 tripod_pattern": (_tripod_check, solutions.tripod_pattern, "matrix"),
-    "02 virtual_leg": (sx.check_virtual_leg, solutions.virtual_leg, "matrix"),
+    "02 virtual_leg": (wx.check_virtual_leg, solutions.virtual_leg, "matrix"),
     "03 time_loop_error": (ex.check_time_loop_error, solutions.time_loop_error, "scalar"),
     "03 closed_form_update": (ex.check_closed_form_update, solutions.closed_form_update, "pair"),
-    "04 pc1_share": (sx.check_pc1_share, solutions.pc1_share, "scalar"),
+    "04 pc1_share": (wx.check_pc1_share, solutions.pc1_share, "scalar"),
     "05 test_inputs": (ex.check_test_inputs, solutions.test_inputs, "matrix"),
     "06 td_error": (ex.check_td_error, solutions.td_error, "scalar"),
     "07 propagate": (ex.check_propagate, solutions.propagate, "matrix"),

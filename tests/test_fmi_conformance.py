@@ -16,7 +16,7 @@ from fmpy.fmi1 import FMICallException
 
 from homeo.fmu.archive import inspect_fmu
 from homeo.fmu.check import _Instance
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 
 ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "fmus" / "dist"

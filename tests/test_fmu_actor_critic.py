@@ -11,7 +11,7 @@ from fmpy.fmi1 import FMICallException
 
 from homeo.actor_critic import ActorCritic, propagate
 from homeo.fmu.build import DIST
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 
 STEPS = 1500
 

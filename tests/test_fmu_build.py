@@ -16,7 +16,7 @@ from homeo.fmu import build as B
 from homeo.fmu.check import check_all
 from homeo.fmu.check import test_inputs as fixed_inputs
 from homeo.fmu.docs import committed_tables, reference_tables
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 from homeo.fmu.variables import Unit, Variable
 from homeo.units import all_units, homeokinetic
 

@@ -9,7 +9,7 @@ from homeo.errors import HomeoError
 from homeo.fmu.build import DIST
 from homeo.fmu.check import test_inputs as fixed_inputs
 from homeo.fmu.container import container_description, make_container
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 from sim.config import load_config
 from sim.demo import DEFAULT_ENVIRONMENT
 from sim.run import run_environment

@@ -7,7 +7,7 @@ import pytest
 
 from homeo.correlation import CorrelationLearner
 from homeo.fmu.build import DIST
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 from homeo.linear_controller import LinearController, designed_matrix, normalise
 from sim.rollout import rollout
 from sim.units import FmuUnit

@@ -12,7 +12,7 @@ from fmpy.fmi1 import FMICallException
 from homeo.errors import HomeoError
 from homeo.fmu.build import DIST
 from homeo.fmu.check import test_inputs as fixed_inputs
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 from homeo.homeokinetic import Homeokinetic
 
 PARAMS = {"C_init_noise": 0.1, "seed": 3}
@@ -107,7 +107,7 @@ def test_state_saved_at_step_1000_restores_bit_identically(version):
 FRESH = textwrap.dedent("""
     import sys
     import numpy as np
-    from homeo.fmu.run import Session
+    from homeo.fmu.session import Session
     from homeo.fmu.check import test_inputs
     version, fmu, raw, out = int(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]
     s = Session(fmu)
@@ -311,7 +311,7 @@ def test_closed_loop_on_the_lag_plant_equals_numpy():
 
 def test_bench_command_prints_the_ratio():
     """The benchmark runs and reports unit and numpy side by side (its figures are not asserted)."""
-    from homeo.fmu.bench import bench_fmu, format_bench
+    from homeo.fmu.step_bench import bench_fmu, format_bench
 
     r = bench_fmu(steps=50, repeats=1)
     text = format_bench(r)

@@ -8,7 +8,7 @@ from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
 from homeo.fmu.build import DIST
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 from homeo.homeokinetic_legs import HomeokineticLegs, block_diagonal
 from homeo.units import homeokinetic_legs
 from sim.backends import make_unit

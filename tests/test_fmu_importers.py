@@ -13,7 +13,7 @@ from homeo.fmu import importers
 from homeo.fmu.build import DIST
 from homeo.fmu.check import test_inputs as fixed_inputs
 from homeo.fmu.importers import run_in_subprocess
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 
 STEPS = 2000
 

@@ -13,7 +13,7 @@ from fmpy.fmi1 import FMICallException
 
 from homeo.errors import HomeoError
 from homeo.fmu.check import test_inputs as fixed_inputs
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 from sim.units import FmuUnit
 
 DIST = Path(__file__).resolve().parents[1] / "fmus" / "dist"

@@ -6,7 +6,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from homeo.fmu.build import DIST
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 from homeo.units.tripod_pattern import TRIPOD_A, TRIPOD_B
 
 STEPS = 300

@@ -1,5 +1,5 @@
 """One instance of a co-simulation FMU (FMI 2.0 or 3.0): the life cycle every importer in homeo
-and sim goes through — `homeo.fmu.run.Session`, the checker, the master's units, a plant world.
+and sim goes through — `homeo.fmu.session.Session`, the checker, the master's units, a plant world.
 
     inst = Instance(folder, md, "unit", log=...)   load the binary, instantiate (access.py's callbacks)
     inst.initialize(t0, [(variable, value), …])    FMI 2.0 setupExperiment, start values, enter and

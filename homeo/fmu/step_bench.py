@@ -31,7 +31,7 @@ class BenchResult:
 
 
 def _time_fmu(path, xs, h=0.01):
-    from homeo.fmu.run import Session
+    from homeo.fmu.session import Session
 
     s = Session(path, h=h)
     n = xs.shape[1]
