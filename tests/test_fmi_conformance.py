@@ -1,4 +1,4 @@
-"""FMI conformance as a strict importer sees it (issue 18), checked with tools homeo's authors did
+"""FMI conformance as a strict importer sees it, checked with tools homeo's authors did
 not write: the Modelica Association's Reference FMUs through `homeo fmu check`, `homeo run` and the
 archive checks; the FMI Compliance Checker on every homeo FMI 2.0 unit; a master that splits
 communication steps; the standard's state machine (stop time, error state, FMI version names)."""
@@ -16,7 +16,7 @@ from fmpy.fmi1 import FMICallException
 
 from homeo.fmu.archive import inspect_fmu
 from homeo.fmu.check import _Instance
-from homeo.fmu.run import Session
+from homeo.fmu.session import Session
 
 ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "fmus" / "dist"
