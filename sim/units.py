@@ -38,6 +38,35 @@ _INT_TYPES = (
 )
 
 
+def check_parameters(variables, given, prefix, fmu_name, what="parameter"):
+    """The values `given` (name → value) for the parameters `variables` (name → ModelVariable) of
+    the FMU `fmu_name`, checked and converted to their FMI types: unknown names, a wrong type, a
+    non-integer for an integer, values outside min/max are refused in one line `prefix.<name>: …`."""
+    out = {}
+    for key, value in given.items():
+        full = f"{prefix}.{key}"
+        v = variables.get(key)
+        if v is None:
+            raise HomeoError(
+                f"{full}: {fmu_name} has no such {what}; expected one of {', '.join(sorted(variables)) or '(none)'}"
+            )
+        if v.type == "Boolean":
+            if not isinstance(value, (bool, int)) or value not in (0, 1):
+                raise HomeoError(f"{full}: expected true or false, got {value!r}")
+            out[key] = bool(value)
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise HomeoError(f"{full}: expected a number, got {value!r}")
+        if v.type in _INT_TYPES and value != int(value):
+            raise HomeoError(f"{full}: expected an integer, got {value!r}")
+        lo = float(v.min) if v.min is not None else -np.inf
+        hi = float(v.max) if v.max is not None else np.inf
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise HomeoError(f"{full}: expected a value in [{lo:g}, {hi:g}] ({fmu_name}), got {value!r}")
+        out[key] = int(value) if v.type in _INT_TYPES else float(value)
+    return out
+
+
 class Port:
     """The value references of one port (x, y or r) and a float64 buffer of its values."""
 
@@ -103,32 +132,8 @@ class FmuUnit:
 
     def _check_parameters(self, given, seed, h=None):
         params = self.tunable_parameters()
-        out = {}
-        for key, value in given.items():
-            full = f"units.{self.name}.parameters.{key}"
-            v = params.get(key)
-            if v is None:
-                raise HomeoError(
-                    f"{self.where}: {full}: {self.path.name} has no such tunable parameter; "
-                    f"expected one of {', '.join(sorted(params)) or '(none)'}"
-                )
-            if v.type == "Boolean":
-                if not isinstance(value, (bool, int)) or value not in (0, 1):
-                    raise HomeoError(f"{self.where}: {full}: expected true or false, got {value!r}")
-                out[key] = bool(value)
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise HomeoError(f"{self.where}: {full}: expected a number, got {value!r}")
-            if v.type in _INT_TYPES and value != int(value):
-                raise HomeoError(f"{self.where}: {full}: expected an integer, got {value!r}")
-            lo = float(v.min) if v.min is not None else -np.inf
-            hi = float(v.max) if v.max is not None else np.inf
-            if not (np.isfinite(value) and lo <= value <= hi):
-                raise HomeoError(
-                    f"{self.where}: {full}: expected a value in [{lo:g}, {hi:g}] "
-                    f"({self.path.name}), got {value!r}"
-                )
-            out[key] = int(value) if v.type in _INT_TYPES else float(value)
+        prefix = f"{self.where}: units.{self.name}.parameters"
+        out = check_parameters(params, given, prefix, self.path.name, "tunable parameter")
         if h is not None and "dt" in params and "dt" not in out and params["dt"].type in _FLOAT_TYPES:
             out["dt"] = float(h)  # a unit that counts its own time gets the control interval
         if seed is not None and "seed" in params and "seed" not in out:

@@ -33,6 +33,7 @@ from homeo.fmu.archive import safe_extract
 from homeo.fmu.instance import Instance
 from sim.faults import UnitLog
 from sim.hexapod import N_JOINTS
+from sim.units import check_parameters
 from sim.wiring import wiring_matrices
 
 REWARDS = ("forward_x", "heading")
@@ -229,25 +230,7 @@ class PlantWorld:
 
     def _check_parameters(self, given):
         params = {v.name: v for v in self.md.modelVariables if v.causality == "parameter"}
-        out = {}
-        for key, value in given.items():
-            full = f"world.parameters.{key}"
-            v = params.get(key)
-            if v is None:
-                raise HomeoError(
-                    f"{self.where}: {full}: {self.path.name} has no such parameter; "
-                    f"expected one of {', '.join(sorted(params)) or '(none)'}"
-                )
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise HomeoError(f"{self.where}: {full}: expected a number, got {value!r}")
-            lo = float(v.min) if v.min is not None else -np.inf
-            hi = float(v.max) if v.max is not None else np.inf
-            if not (np.isfinite(value) and lo <= value <= hi):
-                raise HomeoError(f"{self.where}: {full}: expected a value in [{lo:g}, {hi:g}], got {value!r}")
-            if v.type not in _FLOATS and value != int(value):
-                raise HomeoError(f"{self.where}: {full}: expected an integer, got {value!r}")
-            out[key] = float(value) if v.type in _FLOATS else int(value)
-        return out
+        return check_parameters(params, given, f"{self.where}: world.parameters", self.path.name)
 
     def _open(self, t0):
         """Instantiate and initialise the plant (`homeo.fmu.instance.Instance`), its parameters set
