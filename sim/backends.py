@@ -21,7 +21,7 @@ from homeo.homeokinetic import Homeokinetic
 from homeo.homeokinetic_legs import HomeokineticLegs
 from homeo.linear_controller import LinearController
 from homeo.sox import Sox
-from sim.units import FmuUnit, NumpyUnit
+from sim.units import ActorCriticFmu, FmuUnit, NumpyUnit
 
 BACKENDS = ("fmu", "numpy")
 
@@ -48,13 +48,33 @@ def fmu_path(rule, n, m):
     return DIST / "fmi2" / f"{names[(n, m)]}.fmu"
 
 
-def make_unit(rule, n, m, params=None, backend="fmu", *, name=None, role="controller", fmu=None, reward=None):
+def make_unit(
+    rule,
+    n,
+    m,
+    params=None,
+    backend="fmu",
+    *,
+    name=None,
+    role="controller",
+    fmu=None,
+    reward=None,
+    seed=None,
+    h=None,
+    where=None,
+):
     """`rule` ('linear_controller', 'homeokinetic', 'actor_critic', 'correlation') with n sensors,
     m motors and `params` (scalars and matrices by the rule's names) as a unit of the master.
 
     `backend` 'fmu' loads `fmu` (default: the rule's unit in fmus/dist), 'numpy' wraps the numpy
     rule. `reward(x, r)` turns the master's r into the rule's reward (numpy: in the adapter; FMU:
-    the caller's unit does it, see `sim.experiments.low_dim.ActorCriticFmu`)."""
+    the actor-critic's unit `sim.units.ActorCriticFmu` does it before its input r).
+
+    `rule` None: the unit is the FMU `fmu` itself, whatever it computes (an environment's
+    [units.<name>]); `seed` and `h` are given to a unit with `seed` and `dt` parameters that
+    `params` do not set (`sim.units.FmuUnit`), `where` names the settings file in messages."""
+    if rule is None:
+        return FmuUnit(name, fmu, params, role=role, seed=seed, where=where, h=h)
     if rule not in RULES:
         raise HomeoError(f"unit rule {rule!r}: expected one of {', '.join(RULES)}")
     if backend not in BACKENDS:
@@ -69,7 +89,10 @@ def make_unit(rule, n, m, params=None, backend="fmu", *, name=None, role="contro
     if not path.is_file():
         raise HomeoError(f"{path}: not built; run `homeo fmu build` (or use backend = 'numpy')")
     scalars = {k: v for k, v in params.items() if np.ndim(v) == 0}
-    unit = FmuUnit(name, path, scalars, role=role)
+    if rule == "actor_critic":
+        unit = ActorCriticFmu(name, path, scalars, role, reward or (lambda x, r: r))
+    else:
+        unit = FmuUnit(name, path, scalars, role=role, seed=seed, where=where, h=h)
     try:
         for key, value in params.items():
             if np.ndim(value) > 0:

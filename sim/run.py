@@ -32,6 +32,7 @@ import numpy as np
 from homeo.errors import HomeoError
 from sim import progress as progress_lines
 from sim import results
+from sim.backends import make_unit
 from sim.checkpoint import CHECKPOINT, load_checkpoint, restore, write_checkpoint
 from sim.config import physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
@@ -40,7 +41,6 @@ from sim.metrics import coordination
 from sim.plant import plot_plant_run, summarise_plant
 from sim.results import new_folder, unit_record, world_record
 from sim.runner import drive, open_master
-from sim.units import FmuUnit
 from sim.world import open_world
 
 CSV_FORMAT = "%.17g"  # 17 significant digits: every float64 round-trips exactly
@@ -90,20 +90,19 @@ def load_units(config, unit_seeds, where):
     units = []
     try:
         for name, u in config["units"].items():
-            units.append(
-                (
-                    FmuUnit(
-                        name,
-                        u["fmu"],
-                        u["parameters"],
-                        role=u["role"],
-                        seed=unit_seeds[name],
-                        where=where,
-                        h=config["control_interval"],
-                    ),
-                    u["wiring"],
-                )
+            unit = make_unit(
+                None,
+                None,
+                None,
+                u["parameters"],
+                name=name,
+                role=u["role"],
+                fmu=u["fmu"],
+                seed=unit_seeds[name],
+                h=config["control_interval"],
+                where=where,
             )
+            units.append((unit, u["wiring"]))
     except Exception:
         for unit, _ in units:
             unit.close()

@@ -321,6 +321,55 @@ class FmuUnit:
         shutil.rmtree(self._dir, ignore_errors=True)
 
 
+class ActorCriticFmu(FmuUnit):
+    """The ActorCritic2 unit in the master's loop: its input `r` gets the critic's reward computed
+    from (x, master's r), its input `y_teacher` the motor commands y_{k−1} the master hands to
+    observers; `switch()` sets the tunable parameter phase to 1 (the unit propagates and starts RL).
+    """
+
+    def __init__(self, name, path, parameters, role, reward):
+        super().__init__(name, path, parameters=parameters, role="controller")
+        self.role, self.reward = role, reward
+        self.teacher = self.port(*find_port(self.md, "y_teacher", "input"))
+
+    def set_inputs(self, x, y=None, r=0.0):
+        super().set_inputs(x, None, self.reward(x, r))
+        if y is not None:
+            self.teacher.values[:] = y
+            self._set(self.teacher)
+
+    def switch(self):
+        self._set_parameter(self.tunable_parameters()["phase"], 1)
+
+    @property
+    def W_A(self):
+        return self.read_local("W_A")
+
+    @property
+    def w_V(self):
+        return self.read_local("w_V")
+
+    @property
+    def visits(self):
+        return self.read_local("visits")
+
+    @property
+    def advantage(self):
+        return self.read_local("advantage")
+
+    @property
+    def flipped(self):
+        return int(self.read_local_scalar("flipped"))
+
+    @property
+    def fit_error(self):
+        return self.read_local_scalar("fit_error")
+
+    def read_local_scalar(self, name):
+        v = {v.name: v for v in self.md.modelVariables}[name]
+        return float(self.instance.get_real([v.valueReference])[0])
+
+
 class PythonUnit:
     """A Python function in the loop with a unit's interface: `fn(t, x, r) -> y` (m values).
 

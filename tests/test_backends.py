@@ -38,11 +38,13 @@ def test_each_rule_as_fmu_and_as_numpy_unit_gives_the_same_numbers(rule, n, para
     """Same inputs through the master's interface (set_inputs, do_step, outputs, read_local): the
     FMU and the numpy rule in `NumpyUnit` agree to 1e-12 (relative to max(1, |numpy|), as the unit
     tests measure) over 300 steps."""
-    if rule == "actor_critic":  # the FMU backend's unit is sim.experiments.low_dim.ActorCriticFmu
-        from sim.experiments.low_dim import ACTOR_CRITIC, ActorCriticFmu
+    if (
+        rule == "actor_critic"
+    ):  # the FMU backend's unit is sim.units.ActorCriticFmu (no grid: it is built 7 × 7)
+        from sim.experiments.low_dim import ACTOR_CRITIC
 
         params = {**ACTOR_CRITIC, **params}
-        fmu = ActorCriticFmu({k: v for k, v in params.items() if k != "grid"}, lambda x, r: r, role)
+        fmu = make_unit(rule, n, n, {k: v for k, v in params.items() if k != "grid"}, "fmu", role=role)
     else:
         fmu = make_unit(rule, n, n, params, "fmu", role=role)
     ref = make_unit(rule, n, n, params, "numpy", role=role)

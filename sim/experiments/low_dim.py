@@ -21,23 +21,21 @@ per-step |v| also pays for shuffling in place.
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
-from pathlib import Path
 
 import numpy as np
 
 from homeo.actor_critic import PARAMS as AC_PARAMS
 from homeo.actor_critic import ActorCritic, NGnet
 from homeo.errors import HomeoError
-from homeo.fmu.access import find_port
 from homeo.fmu.build import DIST
 from homeo.homeokinetic import PARAMS as HK_PARAMS
-from homeo.homeokinetic import Homeokinetic
 from homeo.params import resolve_params
+from sim.backends import make_unit
 from sim.config import check_interval
 from sim.experiment_file import defaults
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.runner import drive, open_master
-from sim.units import FmuUnit, NumpyUnit
+from sim.units import NumpyUnit
 from sim.world import HexapodWorld
 
 HOMEOKINETIC = {"eps_C": 0.2, "eps_A": 0.1}
@@ -155,55 +153,6 @@ class LowDimConfig:
 # ---------------------------------------------------------------------------------------------
 
 
-class ActorCriticFmu(FmuUnit):
-    """The ActorCritic2 unit in the master's loop: its input `r` gets the critic's reward computed
-    from (x, master's r), its input `y_teacher` the motor commands y_{k−1} the master hands to
-    observers; `switch()` sets the tunable parameter phase to 1 (the unit propagates and starts RL).
-    """
-
-    def __init__(self, params, reward, role, name="actor_critic", path=ACTOR_CRITIC2_FMU):
-        super().__init__(name, path, parameters=params, role="controller")
-        self.role, self.reward = role, reward
-        self.teacher = self.port(*find_port(self.md, "y_teacher", "input"))
-
-    def set_inputs(self, x, y=None, r=0.0):
-        super().set_inputs(x, None, self.reward(x, r))
-        if y is not None:
-            self.teacher.values[:] = y
-            self._set(self.teacher)
-
-    def switch(self):
-        self._set_parameter(self.tunable_parameters()["phase"], 1)
-
-    @property
-    def W_A(self):
-        return self.read_local("W_A")
-
-    @property
-    def w_V(self):
-        return self.read_local("w_V")
-
-    @property
-    def visits(self):
-        return self.read_local("visits")
-
-    @property
-    def advantage(self):
-        return self.read_local("advantage")
-
-    @property
-    def flipped(self):
-        return int(self.read_local_scalar("flipped"))
-
-    @property
-    def fit_error(self):
-        return self.read_local_scalar("fit_error")
-
-    def read_local_scalar(self, name):
-        v = {v.name: v for v in self.md.modelVariables}[name]
-        return float(self.instance.get_real([v.valueReference])[0])
-
-
 def reward_function(kind):
     """r for the critic from the virtual sensors x and the master's forward speed v."""
     if kind == "speed":
@@ -220,25 +169,17 @@ def component_seeds(root_seed, seed):
 
 
 def homeokinetic_driver(config, seed):
-    """The 2 × 2 homeokinetic controller as the driving unit: the Homeokinetic2 FMU or numpy."""
+    """The 2 × 2 homeokinetic controller as the driving unit: the Homeokinetic2 FMU or numpy
+    (`sim.backends.make_unit`)."""
     params = {**HOMEOKINETIC, **config.homeokinetic, "seed": seed % 2**31}
-    if config.driver == "numpy":
-        return NumpyUnit(Homeokinetic(2, 2, **params), "homeokinetic")
-    path = config.homeokinetic_fmu or HOMEOKINETIC2_FMU
-    if not Path(path).is_file():
-        raise HomeoError(
-            f"{path}: the Homeokinetic2 unit is not built; run `homeo fmu build` (or use driver 'numpy')"
-        )
-    return FmuUnit("homeokinetic", path, parameters=params, role="controller")
+    fmu = config.homeokinetic_fmu or None
+    return make_unit("homeokinetic", 2, 2, params, config.driver, name="homeokinetic", fmu=fmu)
 
 
 def learner(config, seed, phase, reward, role, name="actor_critic"):
     """The actor-critic for a run: a numpy ActorCritic (wrapped later) or the ActorCritic2 unit."""
     if config.learner == "numpy":
         return _actor_critic(config, seed, phase=phase)
-    path = config.actor_critic_fmu or ACTOR_CRITIC2_FMU
-    if not Path(path).is_file():
-        raise HomeoError(f"{path}: the ActorCritic2 unit is not built; run `homeo fmu build`")
     params = {
         **ACTOR_CRITIC,
         **config.actor_critic,
@@ -250,7 +191,8 @@ def learner(config, seed, phase, reward, role, name="actor_critic"):
         raise HomeoError(
             f"actor_critic.grid: the ActorCritic2 unit is built for a 7 × 7 grid, got {config.actor_critic['grid']}"
         )
-    return ActorCriticFmu(params, reward, role, name, path)
+    fmu = config.actor_critic_fmu or None
+    return make_unit("actor_critic", 2, 2, params, "fmu", name=name, role=role, fmu=fmu, reward=reward)
 
 
 def as_unit(config, ac, reward, role, name="actor_critic"):
