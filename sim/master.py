@@ -23,7 +23,7 @@ from homeo.errors import HomeoError
 from sim import cstep
 from sim.faults import LearnedCheck, call_failed, check_outputs
 from sim.hexapod import N_JOINTS
-from sim.world import HEXAPOD_COLUMNS, POSE, REWARDS, forward_reward  # noqa: F401  (the hexapod's row)
+from sim.world import HEXAPOD_COLUMNS
 
 COLUMNS = HEXAPOD_COLUMNS
 _X = slice(1, 13)

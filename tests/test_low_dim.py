@@ -218,13 +218,13 @@ def test_panel_d_under_mode_3_flips_where_the_observers_advantage_is_negative():
     """Fig. 2's map of one observer with propagate_mode 3: the numpy rule and the ActorCritic2 unit,
     fed the same 20 s of pre-training inputs, mark the same centres, those where the advantage each
     one accumulated (its attribute or the unit's local `advantage`) is negative."""
-    from sim.experiments.low_dim import actor_critic_params, actor_net, learner, reward_function
+    from sim.experiments.low_dim import actor_critic_params, actor_net, critic_reward, learner
 
     rng = np.random.default_rng(1)
     t = np.arange(2000) * 0.01
     x = np.stack([0.7 * np.sin(1.3 * t), 0.7 * np.cos(0.9 * t)], 1) + 0.05 * rng.standard_normal((2000, 2))
     y_prev = np.vstack([np.zeros(2), np.tanh(1.2 * x[:-1])])
-    reward = reward_function("lift")
+    reward = critic_reward("lift")
     maps, advantages = {}, {}
     for backend in ("numpy", "fmu"):
         task = LowDimConfig(learner=backend, actor_critic={"propagate_mode": 3, "advantage_tau": 5.0})

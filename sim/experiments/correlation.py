@@ -31,8 +31,8 @@ from sim.backends import make_unit
 from sim.config import check_interval
 from sim.experiment_file import Keys, defaults, section
 from sim.hexapod import PhysicsParams, RobotParams
-from sim.master import REWARDS
 from sim.rollout import FEET, rollout
+from sim.world import REWARDS
 
 
 @dataclass(frozen=True)

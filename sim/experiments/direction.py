@@ -55,7 +55,7 @@ WEIGHTINGS = (
     ("best", "W̄ of the best-rewarded stretch", {}, "W_best"),
     ("eps1e-5", "r⁺, ε_W 1e-5", {"eps_W": 1e-5}, "W_bar"),
 )
-# ... in each reward frame: (key prefix, label, `sim.master.forward_reward` kind).
+# ... in each reward frame: (key prefix, label, `sim.world.forward_reward` kind).
 FRAMES = (("world", "world x", "forward_x"), ("heading", "heading", "heading"))
 _NOTES = {"world_rplus": " (the previous default)", "heading_rplus": " (the new default)"}
 # (key, label, reward frame, CorrelationLearner options besides the lag, matrix used)

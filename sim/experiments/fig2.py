@@ -29,9 +29,9 @@ from sim.experiments.low_dim import (
     as_unit,
     component_seeds,
     config_dict,
+    critic_reward,
     homeokinetic_driver,
     learner,
-    reward_function,
 )
 from sim.master import COLUMNS
 from sim.results import write_summary
@@ -74,7 +74,7 @@ def fig2(config=None):
     steps = int(round(task.pretrain / h))
     noise = task.joint_noise
     driver = homeokinetic_driver(task, homeo_seed)
-    rewards = {r: reward_function(r) for r in ("lift", "speed")}
+    rewards = {r: critic_reward(r) for r in ("lift", "speed")}
     critics = {
         r: learner(task, ac_seed, 0, reward, "observer", name=f"actor_critic_{r}")
         for r, reward in rewards.items()

@@ -58,7 +58,7 @@ ACTOR_CRITIC = {
     "schedule": 0,
     "output": 0,
 }
-REWARDS = ("speed", "lift")
+CRITIC_REWARDS = ("speed", "lift")  # what the critic is paid: |forward speed| or the lift sensor
 HOMEOKINETIC2_FMU = DIST / "fmi2" / "Homeokinetic2.fmu"
 ACTOR_CRITIC2_FMU = DIST / "fmi2" / "ActorCritic2.fmu"
 
@@ -130,8 +130,8 @@ class LowDimConfig:
             raise HomeoError(f"learner: expected 'fmu' or 'numpy', got {self.learner!r}")
         if self.switch not in ("fixed", "rule"):
             raise HomeoError(f"switch: expected 'fixed' or 'rule', got {self.switch!r}")
-        if self.reward not in REWARDS:
-            raise HomeoError(f"reward: expected one of {REWARDS}, got {self.reward!r}")
+        if self.reward not in CRITIC_REWARDS:
+            raise HomeoError(f"reward: expected one of {CRITIC_REWARDS}, got {self.reward!r}")
         if not 0 < self.window <= self.duration:
             raise HomeoError(f"window: expected 0 < window ≤ duration ({self.duration}), got {self.window}")
         if not 0 <= self.pretrain < self.duration:
@@ -153,7 +153,7 @@ class LowDimConfig:
 # ---------------------------------------------------------------------------------------------
 
 
-def reward_function(kind):
+def critic_reward(kind):
     """r for the critic from the virtual sensors x and the master's forward speed v."""
     if kind == "speed":
         return lambda x, v: abs(v)
@@ -284,7 +284,7 @@ def run_condition(config, seed, condition):
     window_steps = int(round(config.window / h))
     n_windows = int(round(config.duration / config.window))
     rng = np.random.default_rng(noise_ss)
-    reward = reward_function(config.reward)
+    reward = critic_reward(config.reward)
     out = []
     noise = config.joint_noise
     resets = []

@@ -161,7 +161,7 @@ def frozen_actor(task_W):
     over the last 10 s), amplitude [lift, swing], mean posture [lift, swing], the signed area rate of
     the (swing, lift) path (its sense of rotation) and `stuck` (both amplitudes below STUCK)."""
     from homeo.actor_critic import ActorCritic
-    from sim.experiments.low_dim import ACTOR_CRITIC, LowDimConfig, reward_function
+    from sim.experiments.low_dim import ACTOR_CRITIC, LowDimConfig, critic_reward
     from sim.master import COLUMNS
     from sim.runner import drive, hexapod_loop
     from sim.units import NumpyUnit
@@ -176,7 +176,7 @@ def frozen_actor(task_W):
     noise = task.joint_noise
     S, _ = wiring_matrices("virtual_leg", 2, 2)
     half = int(round(10.0 / h))
-    units = [(NumpyUnit(ac, "actor", reward=reward_function("speed")), "virtual_leg")]
+    units = [(NumpyUnit(ac, "actor", reward=critic_reward("speed")), "virtual_leg")]
     loop = hexapod_loop(units, h, noise, 0, robot=task.robot_params(), physics=task.physics_params())
     with loop as master:
         hexapod = master.world.hexapod
