@@ -17,7 +17,7 @@ from fmpy.fmi3 import fmi3Boolean, fmi3Float64
 
 from homeo.errors import HomeoError
 from homeo.fmu.access import FLOAT_TYPES as _FLOAT_TYPES
-from homeo.fmu.access import check_status, find_matrix, find_port, read_description
+from homeo.fmu.access import check_integer, check_status, find_matrix, find_port, read_description
 from homeo.fmu.archive import safe_extract
 from homeo.fmu.instance import Instance
 from sim.faults import UnitLog
@@ -38,10 +38,12 @@ _INT_TYPES = (
 )
 
 
-def check_parameters(variables, given, prefix, fmu_name, what="parameter"):
+def check_parameters(variables, given, prefix, fmu_name, what="parameter", fmi3=None):
     """The values `given` (name → value) for the parameters `variables` (name → ModelVariable) of
     the FMU `fmu_name`, checked and converted to their FMI types: unknown names, a wrong type, a
-    non-integer for an integer, values outside min/max are refused in one line `prefix.<name>: …`."""
+    non-integer for an integer, an integer its C type cannot hold (`homeo.fmu.access.check_integer`;
+    `fmi3` tells an FMI 3.0 Enumeration, an Int64, from an FMI 2.0 one; None: the narrower range),
+    values outside min/max are refused in one line `prefix.<name>: …`."""
     out = {}
     for key, value in given.items():
         full = f"{prefix}.{key}"
@@ -57,8 +59,10 @@ def check_parameters(variables, given, prefix, fmu_name, what="parameter"):
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise HomeoError(f"{full}: expected a number, got {value!r}")
-        if v.type in _INT_TYPES and value != int(value):
+        if v.type in _INT_TYPES and (not np.isfinite(value) or value != int(value)):
             raise HomeoError(f"{full}: expected an integer, got {value!r}")
+        if v.type in _INT_TYPES:
+            check_integer(full, int(value), v.type, fmi3)
         lo = float(v.min) if v.min is not None else -np.inf
         hi = float(v.max) if v.max is not None else np.inf
         if not (np.isfinite(value) and lo <= value <= hi):
@@ -133,7 +137,7 @@ class FmuUnit:
     def _check_parameters(self, given, seed, h=None):
         params = self.tunable_parameters()
         prefix = f"{self.where}: units.{self.name}.parameters"
-        out = check_parameters(params, given, prefix, self.path.name, "tunable parameter")
+        out = check_parameters(params, given, prefix, self.path.name, "tunable parameter", fmi3=self.fmi3)
         if h is not None and "dt" in params and "dt" not in out and params["dt"].type in _FLOAT_TYPES:
             out["dt"] = float(h)  # a unit that counts its own time gets the control interval
         if seed is not None and "seed" in params and "seed" not in out:

@@ -12,6 +12,8 @@ one instance class built on them, `homeo.fmu.instance.Instance`; the master's ho
   arguments). Keep the returned object referenced while the instance lives.
 - `check_status(function, status, call_log=None)`: the status gate, as FMPy's wrappers: worse
   than warning raises FMPy's `FMICallException`; `call_log(function, status)` sees every call.
+- `integer_range(type_name, fmi3)`, `check_integer(what, value, type_name, fmi3)`: the C range of an
+  FMI integer type, and the refusal of a value outside it (ctypes would wrap it silently).
 """
 
 import ctypes
@@ -22,6 +24,19 @@ import numpy as np
 from homeo.errors import HomeoError
 
 FLOAT_TYPES = ("Real", "Float64")
+# The C types of the FMI integer types: FMI 2.0 Integer and Enumeration are fmi2Integer (a C int);
+# FMI 3.0 has IntN/UIntN, and its Enumeration is an fmi3Int64.
+_INTEGER_BITS = {
+    "Integer": (32, True),
+    "Int8": (8, True),
+    "UInt8": (8, False),
+    "Int16": (16, True),
+    "UInt16": (16, False),
+    "Int32": (32, True),
+    "UInt32": (32, False),
+    "Int64": (64, True),
+    "UInt64": (64, False),
+}
 
 
 def read_description(folder, path=None):
@@ -130,3 +145,39 @@ def check_status(function, status, call_log=None):
         from fmpy.fmi1 import FMICallException
 
         raise FMICallException(function=function, status=status)
+
+
+def _integer_type(type_name, fmi3):
+    """(bits, signed) of the FMI integer type `type_name`, or None for a type that is not an integer."""
+    if type_name == "Enumeration":  # fmi3: None when the version is not known: the narrower range
+        return (64, True) if fmi3 else (32, True)
+    return _INTEGER_BITS.get(type_name)
+
+
+def integer_range(type_name, fmi3):
+    """(lowest, highest) value of the FMI integer type `type_name` ('Integer', 'Int32', 'UInt8', …,
+    'Enumeration': an Int64 in FMI 3.0 (`fmi3` true), a C int in FMI 2.0 or when `fmi3` is None),
+    or None for a type that is not an integer."""
+    kind = _integer_type(type_name, fmi3)
+    if kind is None:
+        return None
+    bits, signed = kind
+    return (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if signed else (0, (1 << bits) - 1)
+
+
+def check_integer(what, value, type_name, fmi3):
+    """Refuse (one-line HomeoError naming `what`) an integer `value` that the C type of the FMI
+    variable type `type_name` cannot hold — ctypes would wrap it silently (99999999999 becomes
+    1215752191 in a C int). Returns `value` (an int for integer types); other types pass."""
+    kind = _integer_type(type_name, fmi3)
+    if kind is None:
+        return value
+    lo, hi = integer_range(type_name, fmi3)
+    if not lo <= value <= hi:
+        bits, signed = kind
+        c_type = "a C int" if bits == 32 and signed else f"{bits}-bit {'signed' if signed else 'unsigned'}"
+        raise HomeoError(
+            f"{what}: {value!r} is outside the range of the unit's {type_name} variable ({c_type}): "
+            f"expected an integer in [{lo}, {hi}]"
+        )
+    return int(value)
