@@ -1,10 +1,17 @@
 """Modelica plants read by rumoca and turned into CasADi: the explicit ODE ẋ = f(t, x, u, p) and the
 fixed-step integrator that a plant unit runs once per communication step.
 
-`load_plant(path)` (or `load_plant(source=text)`) compiles one Modelica model with rumoca
-(`Session.loads`, from source text, so that no other `.mo` file of the folder is read) and returns a
-`Plant`: its variables with their Modelica names, units, descriptions, start values and ranges, and
-rumoca's CasADi right-hand side `rhs(t, x, u, p) → ẋ`.
+`load_plant(path)` (or `load_plant(source=text)`) compiles one Modelica model with rumoca and
+returns a `Plant`: its variables with their Modelica names, units, descriptions, start values and
+ranges, and rumoca's CasADi right-hand side `rhs(t, x, u, p) → ẋ`.
+
+rumoca is isolated from the user's folder and from homeo's process: it reads every `.mo` file in the
+folder of the file it compiles (and in the folders of MODELICAPATH), and some inputs crash or hang it
+(a segfault on 20 000 nested parentheses; minutes for an array size of 1000). So the named file's text
+alone is copied into a private temporary folder and compiled there by a child process
+(`python -m homeo.modelica`) without MODELICAPATH, with a time limit (`RUMOCA_TIMEOUT`); a crash or a
+timeout is one line naming the file. Integer parameters set at build are limited to
+`MAX_INTEGER_PARAMETER`.
 
 A plant's variables become the unit's variables: every state is an output (declared `output` in
 Modelica) or a local; every `input` an input; every `parameter Real` a tunable parameter. Integer
@@ -25,11 +32,24 @@ export as an explicit ODE is named (an algebraic variable, `when`, an initial eq
 """
 
 import json
+import math
+import os
 import re
+import signal
+import subprocess
+import sys
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from homeo.errors import HomeoError
+
+# A compile that takes longer is stopped and refused (the shipped plants compile in about a second).
+RUMOCA_TIMEOUT = 120.0
+# rumoca's compile time grows faster than N² with an array size N (N = 100: 2 s, N = 1000: 3 minutes,
+# N = 4000: a segfault), so an Integer parameter set at build is at most this.
+MAX_INTEGER_PARAMETER = 256
+_ROOT = Path(__file__).resolve().parents[1]
 
 # rumoca's names of what its casadi-ode target refuses → what the Modelica author wrote
 UNSUPPORTED = {
@@ -70,6 +90,32 @@ class PlantVariable:
     start_depends_on_parameters: bool = False
 
 
+@dataclass(frozen=True)
+class Export:
+    """What homeo uses of rumoca's CasADi export (`rumoca.SolveExport`), brought back from the child
+    process: the names and defaults of states, inputs and parameters, and `rhs(t, x, u, p) → ẋ`."""
+
+    name: str
+    rhs: object
+    state_names: list
+    input_names: list
+    parameter_names: list
+    default_states: list
+    default_parameters: list
+
+    @property
+    def n_states(self):
+        return len(self.state_names)
+
+    @property
+    def n_inputs(self):
+        return len(self.input_names)
+
+    @property
+    def n_parameters(self):
+        return len(self.parameter_names)
+
+
 @dataclass
 class Plant:
     """A compiled Modelica plant: name, description, variables, rumoca's CasADi export."""
@@ -96,18 +142,19 @@ class Plant:
 # ---------------------------------------------------------------------------------------------
 
 
-def _syntax_error(source, where):
-    """The first syntax error of `source` as 'file:line:column: message', or None."""
+def _syntax_error(source, where, filename):
+    """The first syntax error of `source` (given to rumoca as `filename`) as 'where:line:column:
+    message', or None."""
     import rumoca
 
-    for d in rumoca.validate_source(source, filename=where):
+    for d in rumoca.validate_source(source, filename=filename):
         if d.level != "error":
             continue
         text = d.message
         at = re.search(r"\[([^\]\n]+):(\d+):(\d+)\]", text)
         what = re.search(r"×\s*(.+)", text)
         hint = re.search(r"help:\s*(.+)", text)
-        place = f"{at[1]}:{at[2]}:{at[3]}" if at else f"{where}:{d.line}:{d.column}"
+        place = f"{where}:{at[2]}:{at[3]}" if at else f"{where}:{d.line}:{d.column}"
         message = what[1].strip() if what else text.strip().splitlines()[0]
         if hint:
             message += f" ({hint[1].strip()})"
@@ -143,34 +190,64 @@ def _model_names(source):
     return re.findall(r"^\s*(?:partial\s+)?model\s+([A-Za-z_]\w*)", source, flags=re.M)
 
 
-def _compile(source, where, model, overrides):
-    """rumoca Model and its CasADi export, or a one-line HomeoError."""
+def _compile(source, where, model, overrides, filename):
+    """rumoca Model and its CasADi export, or a one-line HomeoError naming `where` (rumoca is given
+    the private copy `filename`). Runs in the child process (`_child`)."""
     import rumoca
 
-    error = _syntax_error(source, where)
+    error = _syntax_error(source, where, filename)
     if error:
         raise HomeoError(error)
     try:
-        m = rumoca.Session().loads(source, model=model, filename=where)
+        m = rumoca.Session().loads(source, model=model, filename=filename)
+        _check_parameters(m, where, model, overrides)
         if overrides:
-            unknown = sorted(set(overrides) - set(m.parameters.names))
-            if unknown:
-                raise HomeoError(
-                    f"{where}: model {model} has no parameter {unknown[0]!r}; "
-                    f"expected one of {', '.join(m.parameters.names) or '(none)'}"
-                )
             m = rumoca.Session().loads(
-                _with_modifiers(source, model, overrides), model=_WRAPPER + model, filename=where
+                _with_modifiers(source, model, overrides), model=_WRAPPER + model, filename=filename
             )
     except HomeoError:
         raise
     except Exception as e:  # rumoca.CompileError and friends, and its Rust panics
-        raise HomeoError(_compile_error(e, where)) from None
+        raise HomeoError(_compile_error(e, where).replace(filename, where)) from None
     try:
         export = m.to_casadi()
     except Exception as e:
-        raise HomeoError(_unsupported(e, where, model)) from None
+        raise HomeoError(_unsupported(e, where, model).replace(filename, where)) from None
     return m, export
+
+
+def _check_parameters(m, where, model, overrides):
+    """Refuse parameters homeo cannot declare (String, Boolean, enumerations: a plant's parameters
+    are Real, or Integer array sizes fixed at build) and `overrides` that name no parameter, set an
+    Integer to a fraction or above `MAX_INTEGER_PARAMETER`, or are not finite."""
+    types = m.to_dict("flat").get("variable_type_names", {})
+    for name in m.parameters.names:
+        kind = types.get(name)
+        if kind not in ("Real", "Integer"):
+            raise HomeoError(
+                f"{where}: model {model}: parameter {name!r} is a {kind}; expected Real (a tunable "
+                "parameter) or Integer (an array size, fixed at build)"
+            )
+    unknown = sorted(set(overrides) - set(m.parameters.names))
+    if unknown:
+        raise HomeoError(
+            f"{where}: model {model} has no parameter {unknown[0]!r}; "
+            f"expected one of {', '.join(m.parameters.names) or '(none)'}"
+        )
+    for name, value in overrides.items():
+        value = float(value)
+        if not math.isfinite(value):
+            raise HomeoError(f"{where}: --set {name}={value}: expected a finite number")
+        if types.get(name) == "Integer" and not value.is_integer():
+            raise HomeoError(
+                f"{where}: --set {name}={value!r}: {name} is an Integer parameter; expected a whole number"
+            )
+        if types.get(name) == "Integer" and abs(value) > MAX_INTEGER_PARAMETER:
+            raise HomeoError(
+                f"{where}: --set {name}={int(value)}: Integer parameters (array sizes) are at most "
+                f"{MAX_INTEGER_PARAMETER} in magnitude (rumoca's compile time grows faster than N²: "
+                "N = 1000 takes minutes)"
+            )
 
 
 _WRAPPER = "HomeoModified_"
@@ -288,23 +365,18 @@ def _start_expressions(flat_var, count, params, defaults, where):
     return (value,) * count, True
 
 
-def load_plant(path=None, source=None, model=None, overrides=None):
+def load_plant(path=None, source=None, model=None, overrides=None, timeout=RUMOCA_TIMEOUT):
     """Compile the Modelica model `model` of the file `path` (or of `source` text) into a `Plant`.
 
     `model` defaults to the file's stem, or to the only model of the source. `overrides`
-    ({parameter: value}) recompiles with other parameter values (e.g. an array size N).
+    ({parameter: value}) recompiles with other parameter values (e.g. an array size N). Only this
+    text is compiled, by rumoca in a child process stopped after `timeout` seconds.
     """
     import casadi as ca
 
     if source is None:
-        path = Path(path)
         where = str(path)
-        try:
-            source = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise HomeoError(f"{where}: Modelica file not found") from None
-        except (OSError, UnicodeDecodeError) as e:
-            raise HomeoError(f"{where}: cannot read the Modelica file ({e})") from None
+        source = _read_source(Path(path))
     else:
         where = str(path) if path is not None else "<modelica source>"
     names = _model_names(source)
@@ -315,13 +387,17 @@ def load_plant(path=None, source=None, model=None, overrides=None):
             raise HomeoError(
                 f"{where}: expected one model (or --model NAME); found {', '.join(names) or 'none'}"
             )
-    m, export = _compile(source, where, model, overrides or {})
-    flat = m.to_dict("flat")["variables"]
+    if not re.fullmatch(r"[A-Za-z_]\w{0,200}", model):
+        raise HomeoError(f"{where}: model {model!r}: expected a Modelica class name")
+    compiled = _compile_isolated(source, where, model, dict(overrides or {}), timeout)
+    export = Export(rhs=ca.Function.deserialize(compiled["rhs"]), **compiled["export"])
+    flat = compiled["variables"]
+    types = compiled["variable_type_names"]
 
     def info(name):
         return flat.get(name, {})
 
-    structural = _integer_parameters(m, export)
+    structural = _integer_parameters(types, export)
     p_sym = {n: ca.SX.sym(n) for n in export.parameter_names}
     for n in structural:
         p_sym[n] = float(export.default_parameters[export.parameter_names.index(n)])
@@ -366,15 +442,137 @@ def load_plant(path=None, source=None, model=None, overrides=None):
                     start_depends_on_parameters=depends,
                 )
             )
-    description = (m.to_dict("flat").get("model_description") or "").strip()
+    description = (compiled["model_description"] or "").strip()
     fixed = {n: p_sym[n] for n in structural}
     return Plant(model, description, where, _declaration_order(variables), export, fixed, p_sym)
 
 
-def _integer_parameters(m, export):
-    """Names of the Integer parameters (structural: array sizes, loop bounds), fixed at build."""
-    types = m.to_dict("flat").get("variable_type_names", {})
-    return {n for n in export.parameter_names if types.get(n) in ("Integer", "Boolean")}
+def _integer_parameters(types, export):
+    """Names of the Integer parameters (structural: array sizes, loop bounds), fixed at build;
+    `types` maps names to rumoca's type names."""
+    return {n for n in export.parameter_names if types.get(n) == "Integer"}
+
+
+MAX_SOURCE_BYTES = 16 << 20
+
+
+def _read_source(path):
+    """The text of the Modelica file `path`, refusing a missing file, a folder, a FIFO or device,
+    a file above `MAX_SOURCE_BYTES` and text that is not UTF-8, in one line."""
+    where = str(path)
+    if not path.exists():
+        raise HomeoError(f"{where}: Modelica file not found")
+    if not path.is_file():
+        raise HomeoError(f"{where}: not a regular file; expected a Modelica (.mo) text file")
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_SOURCE_BYTES + 1)
+    except OSError as e:
+        raise HomeoError(f"{where}: cannot read the Modelica file ({e.strerror or e})") from None
+    if len(data) > MAX_SOURCE_BYTES:
+        raise HomeoError(f"{where}: larger than {MAX_SOURCE_BYTES} bytes; expected one Modelica model")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise HomeoError(
+            f"{where}: cannot read the Modelica file (byte {e.start} is not UTF-8); expected UTF-8 text"
+        ) from None
+
+
+# ---------------------------------------------------------------------------------------------
+# rumoca in a child process, in a private folder
+# ---------------------------------------------------------------------------------------------
+
+
+def _compile_isolated(source, where, model, overrides, timeout):
+    """rumoca's compile of `source` as a dict (see `_child`), run by a child process in a private
+    temporary folder that holds only this text as `<model>.mo`, without MODELICAPATH: rumoca reads
+    no other file, and its crash, hang or panic is a one-line HomeoError naming `where`."""
+    env = {k: v for k, v in os.environ.items() if k != "MODELICAPATH" and not k.startswith("RUMOCA")}
+    env["PYTHONPATH"] = os.pathsep.join([str(_ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])
+    with tempfile.TemporaryDirectory(prefix="homeo-modelica-") as tmp:
+        folder = Path(tmp) / "model"  # this folder holds the model file and nothing else
+        folder.mkdir()
+        filename = folder / f"{model}.mo"
+        filename.write_text(source, encoding="utf-8")
+        request, result = Path(tmp) / "request.json", Path(tmp) / "result.json"
+        request.write_text(
+            json.dumps(
+                {
+                    "source": str(filename),
+                    "where": where,
+                    "model": model,
+                    "overrides": overrides,
+                    "result": str(result),
+                }
+            )
+        )
+        try:
+            r = subprocess.run(
+                [sys.executable, "-m", "homeo.modelica", str(request)],
+                cwd=folder,
+                env=env,
+                capture_output=True,
+                text=True,
+                errors="replace",
+                timeout=timeout,
+            )
+        except subprocess.TimeoutExpired:
+            raise HomeoError(
+                f"{where}: rumoca did not finish compiling model {model} within {timeout:g} s; stopped "
+                f"(an array size above {MAX_INTEGER_PARAMETER} or a very large model?)"
+            ) from None
+        if r.returncode == 0 and result.exists():
+            out = json.loads(result.read_text())
+            if "error" in out:
+                raise HomeoError(out["error"])
+            return out
+        raise HomeoError(_crash_message(where, model, r))
+
+
+def _crash_message(where, model, r):
+    """One line for a child that died: the signal, or the exit status and its last line of stderr."""
+    if r.returncode < 0:
+        try:
+            name = signal.Signals(-r.returncode).name
+        except ValueError:
+            name = f"signal {-r.returncode}"
+        return (
+            f"{where}: rumoca crashed ({name}) compiling model {model}; refused (a deeply nested "
+            "expression, such as thousands of nested parentheses, can overflow its stack)"
+        )
+    last = [ln.strip() for ln in r.stderr.splitlines() if ln.strip()]
+    detail = f": {last[-1][:300]}" if last else ""
+    return f"{where}: rumoca failed compiling model {model} (exit status {r.returncode}){detail}"
+
+
+def _child(request_path):
+    """`python -m homeo.modelica REQUEST.json`: compile the request's file (in the current folder)
+    and write the result file: {"error": one line} or the export as JSON (the rhs serialized by
+    CasADi; the flat model's variables, type names and description)."""
+    request = json.loads(Path(request_path).read_text())
+    where, filename = request["where"], request["source"]
+    source = Path(filename).read_text(encoding="utf-8")
+    try:
+        m, export = _compile(source, where, request["model"], request["overrides"], filename)
+        flat = m.to_dict("flat")
+        out = {
+            "rhs": export.rhs.serialize(),
+            "export": {
+                "name": export.name,
+                "state_names": list(export.state_names),
+                "input_names": list(export.input_names),
+                "parameter_names": list(export.parameter_names),
+                "default_states": list(export.default_states),
+                "default_parameters": list(export.default_parameters),
+            },
+            "variables": flat["variables"],
+            "variable_type_names": flat.get("variable_type_names", {}),
+            "model_description": flat.get("model_description"),
+        }
+    except HomeoError as e:
+        out = {"error": str(e).replace(filename, where)}
+    Path(request["result"]).write_text(json.dumps(out))
 
 
 def _declaration_order(variables):
@@ -524,3 +722,9 @@ def _row(inputs, v, k):
     if given is None:
         return np.array(v.start, dtype=float)
     return np.asarray(given, dtype=float).reshape(-1, len(v.indices))[k]
+
+
+if __name__ == "__main__":
+    from homeo.modelica import _child as child  # the module by its name: its classes, not __main__'s
+
+    child(sys.argv[1])

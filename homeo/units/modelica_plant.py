@@ -118,15 +118,19 @@ def build_modelica(
     """`homeo fmu build --modelica path`: the FMI 2.0 and 3.0 FMUs of a Modelica plant.
 
     Everything is checked (the Modelica source, what rumoca can export, the unit declaration)
-    before anything is written; returns the `homeo.fmu.build.Built` of each FMU.
+    before anything is written; returns the `homeo.fmu.build.Built` of each FMU. With `dist` (the
+    command's `--out`) every file goes below it: the FMUs in dist/fmi2, dist/fmi3, the incremental
+    build stamps in dist/.build unless `build` says otherwise; without, fmus/dist and fmus/build.
     """
     from homeo.fmu import build as builder
 
     unit = declare_file(
         path, model=model, internal_steps=internal_steps, step_size=step_size, overrides=overrides
     )
-    dist = builder.DIST if dist is None else dist
-    build = builder.BUILD if build is None else build
+    if dist is None:
+        dist, build = builder.DIST, builder.BUILD if build is None else build
+    elif build is None:
+        build = Path(dist) / ".build"
     return [builder.build_unit(unit, v, dist, build, force) for v in versions]
 
 
