@@ -73,6 +73,7 @@ def hostile_fmi2():
     first_vr = re.search(r'valueReference="(\d+)"', md)
     source = next(n for n, _ in good if n.startswith("sources/"))
     rest = source[len("sources/") :]
+    binary = next(n for n, _ in good if n.startswith("binaries/"))
     return {
         "dot_slash_beside_description": (
             [*good, ("./modelDescription.xml", DOCTYPE_MD.encode())],
@@ -90,6 +91,10 @@ def hostile_fmi2():
         ),
         "dot_entry": ([*good, (".", b"x")], ["zip entry '.' names no file", "refused"]),
         "dot_slash_dir_entry": ([*good, ("./", b"")], ["zip entry './' names no file"]),
+        "binary_is_a_folder": (
+            [(n, d) for n, d in good if not n.startswith("binaries/")] + [(f"{binary}/", b"")],
+            [f"no binary for this platform (expected {binary};"],
+        ),
         "absolute_name": ([*good, ("/tmp/homeo_hostile_absolute", b"x")], ["is an absolute path"]),
         "name_component_of_300_bytes": (
             [*good, ("resources/" + "n" * 300, b"x")],

@@ -475,7 +475,7 @@ def _inspect_open(path, zf, digest, require_ports):
     plat = _PLATFORM_DIR[version]
     binary = f"binaries/{plat}/{ident}{_SHARED_SUFFIX}"
     has_sources = any(n.startswith("sources/") and n.endswith((".c", ".cpp")) for n in names)
-    if binary not in names:
+    if binary not in names or _is_folder(entries[binary]):
         present = sorted(
             {
                 n.split("/")[1]
