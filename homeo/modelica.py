@@ -118,7 +118,7 @@ class Export:
 
 @dataclass
 class Plant:
-    """A compiled Modelica plant: name, description, variables, rumoca's CasADi export."""
+    """A compiled Modelica plant: name, description, variables, rumoca's CasADi export (an `Export`)."""
 
     name: str
     description: str
@@ -387,7 +387,7 @@ def load_plant(path=None, source=None, model=None, overrides=None, timeout=RUMOC
             raise HomeoError(
                 f"{where}: expected one model (or --model NAME); found {', '.join(names) or 'none'}"
             )
-    if not re.fullmatch(r"[A-Za-z_]\w{0,200}", model):
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,200}", model):
         raise HomeoError(f"{where}: model {model!r}: expected a Modelica class name")
     compiled = _compile_isolated(source, where, model, dict(overrides or {}), timeout)
     export = Export(rhs=ca.Function.deserialize(compiled["rhs"]), **compiled["export"])

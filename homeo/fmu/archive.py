@@ -239,7 +239,7 @@ def _refuse_declarations(path, raw):
         reason = xml.parsers.expat.ErrorString(e.code)
         _fail(
             path,
-            f"modelDescription.xml is not well-formed XML at line {e.lineno}, column {e.offset + 1}: {reason}",
+            f"modelDescription.xml is not well-formed XML at line {e.lineno}, column {e.offset}: {reason}",
         )
     except (LookupError, ValueError) as e:  # e.g. an unknown encoding in the XML declaration
         _fail(path, f"modelDescription.xml cannot be decoded ({e}); expected UTF-8 XML")
