@@ -208,7 +208,7 @@ def test_fmu_check_refuses_every_hostile_file_in_one_line_each(hostile, tmp_path
     every verdict), exit status 1, nothing on stderr."""
     names = sorted(hostile)
     r = subprocess.run(
-        [PYTHON, "-m", "homeo.cli", "fmu", "check", *(str(hostile[n]) for n in names)],
+        [PYTHON, "-m", "sim.cli", "fmu", "check", *(str(hostile[n]) for n in names)],
         capture_output=True,
         text=True,
         env={**ENV, "TMPDIR": str(tmp_path)},
@@ -321,7 +321,7 @@ def test_an_integer_parameter_beyond_a_c_int_is_refused_by_homeo_run(tmp_path):
     )
     (tmp_path / "tmp").mkdir()
     r = subprocess.run(
-        [PYTHON, "-m", "homeo.cli", "run", str(env_file), "--out", str(tmp_path / "runs")]
+        [PYTHON, "-m", "sim.cli", "run", str(env_file), "--out", str(tmp_path / "runs")]
         + ["--set", "units.controller.parameters.seed=99999999999"],
         capture_output=True,
         text=True,
@@ -395,7 +395,7 @@ def build(tmp_path, mo, *extra, env_extra=None):
         [
             PYTHON,
             "-m",
-            "homeo.cli",
+            "sim.cli",
             "fmu",
             "build",
             "--modelica",
