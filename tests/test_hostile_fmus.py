@@ -352,6 +352,26 @@ def test_an_integer_parameter_at_the_c_int_bounds_passes_and_one_beyond_does_not
         assert "\n" not in str(e.value) and f"seed: {value} is outside the range" in str(e.value)
 
 
+def test_a_plant_worlds_integer_parameter_beyond_a_c_int_is_refused(tmp_path):
+    """The plant world checks its parameters with the same function: a plant FMU (LagPlant) given an
+    Integer parameter without a range."""
+    from sim.world import PlantWorld
+
+    entries = entries_of(ROOT / "fmus/dist/fmi2/LagPlant.fmu")
+    extra = (
+        '<ScalarVariable name="n" valueReference="999" causality="parameter" variability="fixed">'
+        '<Integer start="1"/></ScalarVariable>\n  </ModelVariables>'
+    )
+    md = description(entries).replace("</ModelVariables>", extra, 1)
+    path = write_zip(tmp_path / "LagPlant.fmu", with_description(entries, md))
+    with pytest.raises(HomeoError) as e:
+        PlantWorld(path, parameters={"n": 99999999999})
+    assert "\n" not in str(e.value)
+    assert "world.parameters.n: 99999999999 is outside the range of the unit's Integer variable" in str(
+        e.value
+    )
+
+
 def test_integer_ranges_follow_the_fmi_types():
     from homeo.fmu.access import check_integer, integer_range
 
