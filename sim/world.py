@@ -230,7 +230,9 @@ class PlantWorld:
 
     def _check_parameters(self, given):
         params = {v.name: v for v in self.md.modelVariables if v.causality == "parameter"}
-        return check_parameters(params, given, f"{self.where}: world.parameters", self.path.name)
+        return check_parameters(
+            params, given, f"{self.where}: world.parameters", self.path.name, fmi3=self.fmi3
+        )
 
     def _open(self, t0):
         """Instantiate and initialise the plant (`homeo.fmu.instance.Instance`), its parameters set
