@@ -23,6 +23,7 @@ memory) and the noise generator (exact). For the physics there are two ways:
 
 import hashlib
 import json
+import os
 import shutil
 import signal
 import threading
@@ -83,10 +84,33 @@ class StopSignals:
         return False
 
 
-def write_checkpoint(folder, master, units):
-    """Write `<folder>/checkpoint/` for the state after master.k completed steps; return its path."""
-    cp = Path(folder) / CHECKPOINT
-    tmp = Path(folder) / (CHECKPOINT + ".tmp")
+def _sha256(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+def settings_of(config):
+    """The part of a resolved config a checkpoint must match: everything but `output` (where and
+    how the results are drawn does not change what the loop computes)."""
+    return {k: v for k, v in config.items() if k != "output"}
+
+
+def _state_sha256(state):
+    """sha256 of state.json's content without its own hash (sorted keys, repr floats)."""
+    body = {k: v for k, v in state.items() if k != "state_sha256"}
+    return _sha256(json.dumps(body, sort_keys=True).encode())
+
+
+def write_checkpoint(folder, master, units, config):
+    """Write `<folder>/checkpoint/` for the state after master.k completed steps; return its path.
+
+    state.json records, beside the loop's state, the sha256 of every file the checkpoint holds, of
+    the time series' header and first k rows, and the settings of the resolved `config`
+    (`settings_of`), and its own hash: `verify` refuses a checkpoint that does not match them. The
+    new checkpoint is written beside the old one and replaces it only when whole."""
+    from sim.results import rows_sha256
+
+    folder = Path(folder)
+    cp, tmp, old = folder / CHECKPOINT, folder / (CHECKPOINT + ".tmp"), folder / (CHECKPOINT + ".old")
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / "units").mkdir(parents=True)
     unit_entries = {}
@@ -101,21 +125,85 @@ def write_checkpoint(folder, master, units):
         data = unit.instance.saved_state()
         name = f"units/{unit.name}.state"
         (tmp / name).write_bytes(data)
-        unit_entries[unit.name] = {
-            "state": name,
-            "sha256": unit.info.sha256,
-            "state_sha256": hashlib.sha256(data).hexdigest(),
-        }
+        unit_entries[unit.name] = {"state": name, "sha256": unit.info.sha256, "state_sha256": _sha256(data)}
+    physics = master.world.save(tmp)
     state = {
         "t": master.t0 + master.k * master.h,
         "units": unit_entries,
-        "physics": master.world.save(tmp),
+        "physics": physics,
+        "physics_sha256": _sha256((tmp / physics).read_bytes()),
+        "rows_sha256": rows_sha256(folder / "timeseries.csv", master.k),
+        "settings": settings_of(config),
         **master.get_state(),
     }
+    state["state_sha256"] = _state_sha256(state)
     (tmp / "state.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
-    shutil.rmtree(cp, ignore_errors=True)
-    tmp.rename(cp)  # the checkpoint appears whole or not at all
+    for f in [*tmp.rglob("*"), tmp / "units", tmp]:  # durable before it replaces the old one
+        fd = os.open(f, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    shutil.rmtree(old, ignore_errors=True)
+    if cp.exists():
+        cp.rename(old)  # kept until the new checkpoint is in place
+    tmp.rename(cp)
+    shutil.rmtree(old, ignore_errors=True)
     return cp
+
+
+def remove_checkpoint(folder):
+    """Remove a used-up checkpoint (and any leftover of one being written)."""
+    for name in (CHECKPOINT, CHECKPOINT + ".tmp", CHECKPOINT + ".old"):
+        shutil.rmtree(Path(folder) / name, ignore_errors=True)
+
+
+def _differs(a, b, prefix=""):
+    """The first dotted key at which the settings `a` and `b` differ, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            if k not in a or k not in b:
+                return f"{prefix}{k}"
+            d = _differs(a[k], b[k], f"{prefix}{k}.")
+            if d is not None:
+                return d
+        return None
+    return None if a == b else prefix.rstrip(".")
+
+
+def verify(folder, state, config, columns=COLUMNS):
+    """Refuse, in one line naming what differs, a checkpoint that does not belong to this folder
+    or was damaged: state.json's own hash, the settings of `config` (the folder's config.toml),
+    the time series' first k rows, every unit state and the physics file."""
+    from sim.results import rows_sha256
+
+    folder = Path(folder)
+    cp = folder / CHECKPOINT
+    where = f"{cp / 'state.json'}"
+    if "state_sha256" not in state or state["state_sha256"] != _state_sha256(state):
+        raise HomeoError(
+            f"{where}: damaged (its content does not match its sha256); the run cannot be resumed"
+        )
+    key = _differs(state["settings"], json.loads(json.dumps(settings_of(config))))
+    if key is not None:
+        raise HomeoError(
+            f"{folder / 'config.toml'}: {key} differs from the settings the checkpoint was written with "
+            f"({where}); only output.* may change between an interruption and its resume"
+        )
+    k = int(state["k"])
+    csv = folder / "timeseries.csv"
+    if rows_sha256(csv, k) != state["rows_sha256"]:
+        raise HomeoError(
+            f"{csv}: its header and first {k} rows differ from those the checkpoint was written after; "
+            "the run cannot be resumed from this folder"
+        )
+    files = [(e["state"], e["state_sha256"]) for e in state["units"].values()]
+    for name, sha in [*files, (state["physics"], state["physics_sha256"])]:
+        path = cp / name
+        if not path.is_file() or _sha256(path.read_bytes()) != sha:
+            raise HomeoError(
+                f"{path}: missing or damaged (sha256 differs from state.json); the run cannot be resumed"
+            )
 
 
 def read_rows(folder, k, columns=COLUMNS):
@@ -133,24 +221,33 @@ def read_rows(folder, k, columns=COLUMNS):
 
 
 def load_checkpoint(folder):
-    """state.json of `<folder>/checkpoint/`, or a HomeoError saying what is missing."""
-    path = Path(folder) / CHECKPOINT / "state.json"
+    """state.json of `<folder>/checkpoint/`, or a HomeoError saying what is missing. A checkpoint
+    left as checkpoint.old by a write that did not finish is put back first."""
+    folder = Path(folder)
+    if not (folder / CHECKPOINT).exists() and (folder / (CHECKPOINT + ".old")).is_dir():
+        (folder / (CHECKPOINT + ".old")).rename(folder / CHECKPOINT)
+    path = folder / CHECKPOINT / "state.json"
     if not path.is_file():
         raise HomeoError(
             f"{Path(folder)}: no checkpoint ({CHECKPOINT}/state.json) to resume from; "
             f"expected the folder of an interrupted `homeo run`"
         )
-    return json.loads(path.read_text(encoding="utf-8"))
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise HomeoError(f"{path}: damaged ({e}); the run cannot be resumed") from None
 
 
-def restore(folder, state, master, units, physics="replay", on_replay=None):
-    """Bring a fresh `master` (its hexapod settled, its units initialised) to the checkpointed step.
+def restore(folder, state, master, units, config, physics="replay", on_replay=None):
+    """Bring a fresh `master` (its hexapod settled, its units initialised) to the checkpointed step,
+    once the checkpoint was verified against the folder and `config` (`verify`).
 
     Returns the K rows already computed (read back from timeseries.csv). With "replay",
     `on_replay(i)` is called after the physics of step i has been replayed (e.g. to render the
     frames of the steps before the interruption again: the world is the same).
     """
     folder = Path(folder)
+    verify(folder, state, config, master.columns)
     k = int(state["k"])
     rows = read_rows(folder, k, master.columns)
     for unit, _ in units:

@@ -160,3 +160,86 @@ def write_meta(folder, seed, units, **extra):
         "command": sys.argv,
     }
     return write_json(Path(folder) / "meta.json", meta)
+
+
+CSV_FORMAT = "%.17g"  # 17 significant digits: every float64 round-trips exactly
+
+
+def prefix_size(path, k):
+    """The byte length of the header and the first k whole rows of the CSV file `path` (a
+    HomeoError if it has fewer)."""
+    from homeo.errors import HomeoError
+
+    size = lines = 0
+    with open(path, "rb") as f:
+        for line in f:
+            if lines == k + 1 or not line.endswith(b"\n"):
+                break
+            size += len(line)
+            lines += 1
+    if lines < k + 1:
+        raise HomeoError(
+            f"{path}: {max(lines - 1, 0)} whole rows, expected at least {k} (the checkpointed step)"
+        )
+    return size
+
+
+def rows_sha256(path, k):
+    """sha256 of the header and the first k rows of the CSV file `path`, as they are on disk."""
+    import hashlib
+
+    size = prefix_size(path, k)
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while size > 0:
+            chunk = f.read(min(size, 1 << 20))
+            h.update(chunk)
+            size -= len(chunk)
+    return h.hexdigest()
+
+
+class TimeSeries:
+    """timeseries.csv, streamed: a header, then blocks of rows appended whole.
+
+    A block is one encoded write through the file descriptor; if the write fails (a full disk, a
+    folder made read-only), the file is cut back to the last whole block before the error goes on,
+    so the file always ends at a row boundary.
+    """
+
+    def __init__(self, path, columns, k0=None):
+        self.path, self.columns = Path(path), tuple(columns)
+        self.row = ",".join([CSV_FORMAT] * len(self.columns)) + "\n"
+        if k0 is None:  # a new file: the header
+            self.fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            self.size = 0
+            self._append((",".join(self.columns) + "\n").encode())
+        else:  # an interrupted run's file: its header and first k0 rows, the rest cut off
+            self.size = prefix_size(self.path, k0)
+            self.fd = os.open(self.path, os.O_WRONLY)
+            os.ftruncate(self.fd, self.size)
+            os.lseek(self.fd, self.size, os.SEEK_SET)
+
+    def _append(self, data):
+        try:
+            view = memoryview(data)
+            while view:
+                n = os.write(self.fd, view)
+                view = view[n:]
+        except OSError:
+            os.ftruncate(self.fd, self.size)  # back to the last whole block
+            os.lseek(self.fd, self.size, os.SEEK_SET)
+            raise
+        self.size += len(data)
+
+    def write_block(self, block):
+        """Append the rows of `block` (17 significant digits) whole, or not at all."""
+        self._append("".join(self.row % tuple(r) for r in block.tolist()).encode())
+
+    def flush(self):
+        """Make what was appended durable (fsync)."""
+        os.fsync(self.fd)
+
+    def close(self):
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None

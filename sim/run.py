@@ -21,8 +21,9 @@ parameter gets the first 32-bit word of its child (unless the file sets it).
 """
 
 import contextlib
+import fcntl
 import math
-import shutil
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +34,7 @@ from homeo.errors import HomeoError
 from sim import progress as progress_lines
 from sim import results
 from sim.backends import make_unit
-from sim.checkpoint import CHECKPOINT, load_checkpoint, restore, write_checkpoint
+from sim.checkpoint import CHECKPOINT, load_checkpoint, remove_checkpoint, restore, write_checkpoint
 from sim.config import physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS
@@ -42,8 +43,6 @@ from sim.plant import plot_plant_run, summarise_plant
 from sim.results import new_folder, unit_record, world_record
 from sim.runner import drive, open_master
 from sim.world import open_world
-
-CSV_FORMAT = "%.17g"  # 17 significant digits: every float64 round-trips exactly
 
 
 @dataclass
@@ -204,76 +203,116 @@ def write_meta(folder, config, units, noise_ss, unit_seeds, world=None):
 
 
 class RunFolder:
-    """The files of a run folder, written beside the loop through the master's hooks.
+    """The files of a run folder, written beside the loop through the runner's hooks.
 
+    `lock` takes the folder for this process alone (a second run or resume of it is refused);
     `start` writes config.toml and meta.json and opens timeseries.csv with the header `columns`
-    (or, resuming at step k0, reopens it after its first k0 rows); `write_block` is the master's
-    `on_block` (the rows of every simulated second, streamed); `checkpoint` saves the loop's state
-    on a signal; `finish` writes summary.json, error.txt and learned.npz however the loop ended;
-    `write_results` the learned matrices, the plots and the GIF of a completed run.
-    `RunFolder(None)` writes nothing.
+    (or, resuming at step k0, reopens it after its first k0 rows); `write_block` is the runner's
+    `on_block` (the rows of every simulated second, appended whole); `checkpoint` saves the loop's
+    state on a signal; `finish` writes summary.json, error.txt and learned.npz however the loop
+    ended; `write_results` the learned matrices, the plots and the GIF of a completed run.
+    A file that cannot be written (a full disk, a read-only folder) is one HomeoError naming the
+    folder. `RunFolder(None)` writes nothing.
     """
 
     def __init__(self, folder, columns=COLUMNS):
         self.folder = None if folder is None else Path(folder)
         self.columns = tuple(columns)
-        self.row = ",".join([CSV_FORMAT] * len(self.columns)) + "\n"
         self.csv = None
+        self.config = None
+        self._lock = None
+
+    def lock(self):
+        """An exclusive lock on the folder while this run writes it (flock on the folder itself,
+        released when the process ends): a second `homeo run --resume` of it is refused."""
+        if self.folder is None:
+            return
+        with self.writing("the run folder"):
+            self.folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.folder, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise HomeoError(
+                f"{self.folder}: another homeo run is writing this run folder; wait for it to end "
+                "(or stop it) before resuming"
+            ) from None
+        self._lock = fd
 
     def start(self, config, units, noise_ss, unit_seeds, k0=0, world=None):
         """config.toml, meta.json (with the plant FMU of a `world`) and the time series' header
         (a new run) or its first k0 rows."""
+        self.config = config
         if self.folder is None:
             return
-        if k0:
-            self.csv = _reopen_csv(self.folder / "timeseries.csv", k0)
-            return
-        self.folder.mkdir(parents=True, exist_ok=True)
-        results.write_config(self.folder, to_toml(config))
-        write_meta(self.folder, config, units, noise_ss, unit_seeds, world=world)
-        self.csv = open(self.folder / "timeseries.csv", "w", encoding="utf-8", newline="\n")
-        self.csv.write(",".join(self.columns) + "\n")
+        with self.writing("timeseries.csv"):
+            if k0:
+                self.csv = results.TimeSeries(self.folder / "timeseries.csv", self.columns, k0)
+                return
+            self.folder.mkdir(parents=True, exist_ok=True)
+            results.write_config(self.folder, to_toml(config))
+            write_meta(self.folder, config, units, noise_ss, unit_seeds, world=world)
+            self.csv = results.TimeSeries(self.folder / "timeseries.csv", self.columns)
+
+    @contextlib.contextmanager
+    def writing(self, what):
+        """An OSError while writing `what` becomes one HomeoError naming the folder and the cause."""
+        try:
+            yield
+        except OSError as e:
+            raise HomeoError(
+                f"{self.folder}: cannot write {what} ({e.strerror or e}); the rows written before are kept"
+            ) from None
 
     @property
     def on_block(self):
-        """The master's `on_block` hook: `write_block`, or None without a folder."""
+        """The runner's `on_block` hook: `write_block`, or None without a folder."""
         return self.write_block if self.csv is not None else None
 
     def write_block(self, block):
-        """Append the rows of `block` to timeseries.csv (17 significant digits) and flush."""
-        self.csv.write("".join(self.row % tuple(r) for r in block.tolist()))
-        self.csv.flush()
+        """Append the rows of `block` to timeseries.csv (17 significant digits), whole or not at all."""
+        with self.writing("timeseries.csv"):
+            self.csv.write_block(block)
 
     def checkpoint(self, master, units):
-        """The loop's state after its last step (sim.checkpoint), for `homeo run --resume`."""
+        """The loop's state after its last step (sim.checkpoint), for `homeo run --resume`; the
+        previous checkpoint stays until the new one is whole."""
         if self.csv is not None:
-            self.csv.flush()
-            write_checkpoint(self.folder, master, units)
+            with self.writing(f"the checkpoint (the previous one, if any, is kept in {CHECKPOINT}/)"):
+                self.csv.flush()
+                write_checkpoint(self.folder, master, units, self.config)
 
     def finish(self, summary, learned, error):
         """summary.json; error.txt when the loop stopped on `error` (removed when a resumed run
-        completes); learned.npz as it was when it stopped."""
+        completes); learned.npz as it was when it stopped. A full disk here loses only these."""
         if self.folder is None:
             return
-        results.write_summary(self.folder, summary)
-        if error is None:  # a resumed run that completes: the interruption is history
-            (self.folder / "error.txt").unlink(missing_ok=True)
-            return
-        (self.folder / "error.txt").write_text(summary["error"] + "\n", encoding="utf-8")
-        self._save_learned(learned)
+        try:
+            results.write_summary(self.folder, summary)
+            if error is None:  # a resumed run that completes: the interruption is history
+                (self.folder / "error.txt").unlink(missing_ok=True)
+                return
+            results.write_atomic(self.folder / "error.txt", summary["error"] + "\n")
+            self._save_learned(learned)
+        except OSError as e:
+            if error is None:
+                raise HomeoError(f"{self.folder}: cannot write summary.json ({e.strerror or e})") from None
+            # the loop's own error is what the user must see; the folder keeps its rows
 
     def write_results(self, result, plot=None, frames=(), frame_seconds=0.0, resumed=False):
         """After a completed run: learned.npz, `plot(result, folder)` (unless None), hexapod.gif of
         `frames`; a resume's checkpoint goes."""
-        if resumed:
-            shutil.rmtree(self.folder / CHECKPOINT, ignore_errors=True)  # used up: the run is complete
         if self.folder is None:
             return
-        self._save_learned(result.learned)
-        if plot is not None:
-            plot(result, self.folder)
-        if frames:
-            write_gif(frames, self.folder / "hexapod.gif", frame_seconds)
+        if resumed:
+            remove_checkpoint(self.folder)  # used up: the run is complete
+        with self.writing("the results (learned.npz, figures, hexapod.gif)"):
+            self._save_learned(result.learned)
+            if plot is not None:
+                plot(result, self.folder)
+            if frames:
+                write_gif(frames, self.folder / "hexapod.gif", frame_seconds)
 
     def _save_learned(self, learned):
         if learned:
@@ -285,6 +324,9 @@ class RunFolder:
     def close(self):
         if self.csv is not None:
             self.csv.close()
+        if self._lock is not None:
+            os.close(self._lock)  # releases the lock
+            self._lock = None
 
 
 def run_folder(folder):
@@ -381,6 +423,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         )
         folder = run_folder(folder)  # everything is accepted: now the run folder may exist
         files = RunFolder(folder, master.columns)
+        files.lock()
         k0, before = 0, None
         frames = []
         if resume is not None:
@@ -390,7 +433,13 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                     frames.append(world.hexapod.render(*gif_size))
 
             before = restore(
-                folder, load_checkpoint(folder), master, units, physics=resume, on_replay=render_replayed
+                folder,
+                load_checkpoint(folder),
+                master,
+                units,
+                config,
+                physics=resume,
+                on_replay=render_replayed,
             )
             k0 = before.shape[0]
         files.start(config, units, noise_ss, unit_seeds, k0, world=world if plant else None)
@@ -451,18 +500,6 @@ def _plot_run(result, folder):
     from sim.plots import plot_run
 
     return plot_run(result, folder)
-
-
-def _reopen_csv(path, k):
-    """Open the time series of an interrupted run for appending, keeping its header and first k rows."""
-    with open(path, "r", encoding="utf-8", newline="\n") as f:
-        lines = f.readlines()
-    if len(lines) < k + 1:
-        raise HomeoError(f"{path}: {len(lines) - 1} rows, expected at least {k} (the checkpointed step)")
-    if len(lines) > k + 1:
-        with open(path, "w", encoding="utf-8", newline="\n") as f:
-            f.writelines(lines[: k + 1])
-    return open(path, "a", encoding="utf-8", newline="\n")
 
 
 def resume_run(folder, progress=None, physics="replay"):

@@ -20,7 +20,8 @@ import numpy as np
 
 from sim.config import load_config, physics_params, robot_params
 from sim.master import COLUMNS
-from sim.run import CSV_FORMAT, component_seeds, load_units
+from sim.results import CSV_FORMAT
+from sim.run import component_seeds, load_units
 from sim.runner import drive, hexapod_loop
 
 
