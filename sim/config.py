@@ -13,19 +13,30 @@ tunable parameters, checked against its modelDescription when the master loads i
 """
 
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from homeo.errors import HomeoError
-from sim.hexapod import PhysicsParams, RobotParams
+from sim.hexapod import N_JOINTS, PhysicsParams, RobotParams, check_interval
+from sim.world import REWARDS
 
 # The one home of the robot's and the physics' defaults: the dataclasses `sim.hexapod`
 # builds the robot from. `SCHEMA` reads them; environment.toml restates them for the reader
 # (tests/test_config.py checks that it says the same).
 _PHYSICS = PhysicsParams()
 _ROBOT = RobotParams()
+
+# The limits every settings file is held to before anything runs (docs/environment.md, "Limits").
+MAX_FILE_BYTES = 16 * 2**20  # an environment or experiment file is text of at most 16 MiB
+MAX_DEPTH = 32  # tables and arrays nested at most this deep
+MEMORY_LIMIT = 4 * 2**30  # the rows a run keeps (steps × ROW_COLUMNS × 8 bytes) plus its GIF frames
+ROW_COLUMNS = 3 * N_JOINTS + 9  # t, x, q, y, r, the trunk pose (6), up: sim.master.COLUMNS
+CSV_BYTES_PER_VALUE = 25  # a value of timeseries.csv: 17 significant digits, exponent, sign, comma
+MIN_DT = 1e-4  # physics.dt: below, Bullet's steps per simulated second make a run that only looks hung
 
 
 @dataclass(frozen=True)
@@ -39,6 +50,7 @@ class Key:
     choices: tuple = ()
     description: str = ""
     open_low: bool = False
+    why: str = ""  # said after a range error: what the limit protects
 
 
 SCHEMA = {
@@ -53,7 +65,14 @@ SCHEMA = {
         open_low=True,
         description="h (s) between control steps; a whole multiple of physics.dt",
     ),
-    "physics.dt": Key(float, _PHYSICS.dt, 0.0, 0.05, open_low=True, description="physics step (s)"),
+    "physics.dt": Key(
+        float,
+        _PHYSICS.dt,
+        MIN_DT,
+        0.05,
+        description="physics step (s)",
+        why="a smaller step makes a run that only looks hung",
+    ),
     "physics.solver_iterations": Key(
         int, _PHYSICS.solver_iterations, 1, 1000, description="Bullet solver iterations per step"
     ),
@@ -126,6 +145,13 @@ SCHEMA = {
         1.0,
         description="std of Gaussian noise added to each normalised sensor",
     ),
+    "task.reward": Key(
+        str,
+        "forward_x",
+        choices=REWARDS,
+        description="the master's r: forward_x (trunk displacement along the world's +x / h) or heading "
+        "(along the trunk's heading at the start of the step, what every experiment pays)",
+    ),
     "output.dir": Key(str, "runs", description="folder for run folders (relative to the working directory)"),
     "output.plots": Key(bool, True, description="write figures into the run folder"),
     "output.gif": Key(bool, True, description="write hexapod.gif from the headless renderer"),
@@ -159,6 +185,12 @@ def type_name(t):
     return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}[t]
 
 
+def shown(value, limit=60):
+    """`repr(value)` for a one-line message, cut to about `limit` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 def check_value(where, key, spec, value):
     """Return `value` converted to `spec.type`, or raise a one-line HomeoError naming `where: key`."""
     t = spec.type
@@ -172,7 +204,9 @@ def check_value(where, key, spec, value):
         else isinstance(value, (int, float)) and not isinstance(value, bool)
     )
     if not ok:
-        raise HomeoError(f"{where}: {key}: expected {type_name(t)}, got {value!r}")
+        raise HomeoError(f"{where}: {key}: expected {type_name(t)}, got {shown(value)}")
+    if t is str and "\0" in value:
+        raise HomeoError(f"{where}: {key}: expected text without NUL characters, got {shown(value)}")
     if t is float:
         value = float(value)
         if not math.isfinite(value):
@@ -181,14 +215,60 @@ def check_value(where, key, spec, value):
         low_ok = value > spec.low if spec.open_low else value >= spec.low
         if not (low_ok and value <= spec.high):
             lb = "(" if spec.open_low else "["
+            why = f" ({spec.why})" if spec.why else ""
             raise HomeoError(
-                f"{where}: {key}: expected a value in {lb}{spec.low:g}, {spec.high:g}], got {value!r}"
+                f"{where}: {key}: expected a value in {lb}{spec.low:g}, {spec.high:g}]{why}, got {shown(value)}"
             )
     if spec.choices and value not in spec.choices:
         raise HomeoError(
-            f"{where}: {key}: expected one of {', '.join(map(repr, spec.choices))}, got {value!r}"
+            f"{where}: {key}: expected one of {', '.join(map(repr, spec.choices))}, got {shown(value)}"
         )
     return value
+
+
+def check_depth(where, table, limit=MAX_DEPTH):
+    """Refuse tables and arrays nested deeper than `limit` levels (one line naming `where`); read
+    without recursion, so that no nesting is too deep for the check itself."""
+    todo = [(table, 1)]
+    while todo:
+        node, depth = todo.pop()
+        if depth > limit:
+            raise HomeoError(
+                f"{where}: tables or arrays nested deeper than {limit} levels; expected at most {limit}"
+            )
+        children = node.values() if isinstance(node, dict) else node
+        todo.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+
+
+def check_name(where, key, name):
+    """A run name: one path component of at most 255 bytes (not empty, '.' or '..', no '/' or NUL),
+    so that the run folder stays inside the output folder."""
+    if not name or name in (".", "..") or "/" in name or "\0" in name:
+        raise HomeoError(
+            f"{where}: {key}: expected one folder name (not empty, '.' or '..', without '/' or NUL), got {shown(name)}"
+        )
+    size = len(name.encode("utf-8", "surrogatepass"))
+    if size > 255:
+        raise HomeoError(f"{where}: {key}: expected at most 255 bytes (a folder name), got {size}")
+    return name
+
+
+def fmu_file(where, key, value, base_dir):
+    """The absolute path of the existing FMU file `value` (relative paths from `base_dir`); anything
+    else — missing, a folder, a FIFO, an unusable path — is one line naming `where: key`."""
+    try:
+        path = Path(value).expanduser()
+        path = (path if path.is_absolute() else Path(base_dir) / path).resolve()
+        found = path.is_file()
+    except (OSError, RuntimeError, ValueError) as e:  # a name too long, a symlink loop, a NUL
+        raise HomeoError(
+            f"{where}: {key}: unusable path {shown(value)} ({getattr(e, 'strerror', None) or e})"
+        ) from None
+    if not found:
+        hint = " (build the units with `homeo fmu build`)" if "fmus/dist" in str(path) else ""
+        what = "a folder, expected an FMU file" if path.is_dir() else "file not found"
+        raise HomeoError(f"{where}: {key}: {what}: {path}{hint}")
+    return str(path)
 
 
 def flatten(table, prefix="", keep=()):
@@ -230,16 +310,7 @@ def _check_units(where, units, base_dir):
                 )
         if "fmu" not in u:
             raise HomeoError(f"{where}: units.{name}.fmu: missing; expected the path of an FMU")
-        path = Path(u["fmu"]).expanduser()
-        if not path.is_absolute():
-            path = base_dir / path
-        path = path.resolve()
-        if not path.is_file():
-            raise HomeoError(
-                f"{where}: units.{name}.fmu: file not found: {path}"
-                + (" (build the units with `homeo fmu build`)" if "fmus/dist" in str(path) else "")
-            )
-        u["fmu"] = str(path)
+        u["fmu"] = fmu_file(where, f"units.{name}.fmu", u["fmu"], base_dir)
         u.setdefault("role", "controller")
         u.setdefault("wiring", "direct")
         u.setdefault("parameters", {})
@@ -287,26 +358,11 @@ def _check_world(where, world, base_dir):
             )
     if "fmu" not in out:
         raise HomeoError(f"{where}: world.fmu: missing; expected the path of a plant FMU")
-    path = Path(out["fmu"]).expanduser()
-    path = (path if path.is_absolute() else base_dir / path).resolve()
-    if not path.is_file():
-        raise HomeoError(f"{where}: world.fmu: file not found: {path}")
-    out["fmu"] = str(path)
+    out["fmu"] = fmu_file(where, "world.fmu", out["fmu"], base_dir)
     out.setdefault("sensor_noise", WORLD_KEYS["sensor_noise"].default)
     out.setdefault("coupling", WORLD_KEYS["coupling"].default)
     out.setdefault("parameters", {})
     return out
-
-
-def check_interval(where, control_interval, dt):
-    """control_interval must be a whole multiple of physics.dt; returns the physics steps per
-    control step (environment files and experiment files)."""
-    ratio = control_interval / dt
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise HomeoError(
-            f"{where}: control_interval: expected a whole multiple of physics.dt ({dt!r}), got {control_interval!r}"
-        )
-    return int(round(ratio))
 
 
 def nested(flat):
@@ -323,6 +379,7 @@ def nested(flat):
 
 def validate(raw, where, base_dir):
     """Check a parsed environment table; return the resolved config (nested dicts, defaults filled)."""
+    check_depth(where, raw)
     flat = flatten(raw, keep=("units", "world"))
     units = flat.pop("units", None)
     world = flat.pop("world", None)
@@ -330,19 +387,88 @@ def validate(raw, where, base_dir):
         if key not in SCHEMA:
             section = key.rsplit(".", 1)[0] + "." if "." in key else ""
             near = sorted(k for k in SCHEMA if k.startswith(section)) or sorted(SCHEMA)
-            raise HomeoError(f"{where}: unknown key {key!r}; expected one of {', '.join(near)}")
+            raise HomeoError(f"{where}: unknown key {shown(key)}; expected one of {', '.join(near)}")
     values = {k: check_value(where, k, spec, flat.get(k, spec.default)) for k, spec in SCHEMA.items()}
+    check_name(where, "name", values["name"])
     check_interval(where, values["control_interval"], values["physics.dt"])
     if values["duration"] < values["control_interval"]:
         raise HomeoError(
             f"{where}: duration: expected at least one control interval "
             f"({values['control_interval']!r} s), got {values['duration']!r}"
         )
+    check_memory(where, values)
     config = nested(values)
     config["units"] = _check_units(where, units if units is not None else {}, base_dir)
     if world is not None:
+        given = sorted(k for k in flat if k.startswith("task."))
+        if given:
+            raise HomeoError(
+                f"{where}: {given[0]}: a [world] plant pays its own output r; the [task] table is the hexapod's"
+            )
+        del config["task"]
         config["world"] = _check_world(where, world, base_dir)
     return config
+
+
+def run_bytes(values):
+    """(bytes of the rows a run keeps, bytes of its GIF frames) for the flat, checked `values`."""
+    steps = int(round(values["duration"] / values["control_interval"]))
+    width = values["output.gif_width"]
+    frames = min(steps, values["output.gif_frames"]) if values["output.gif"] else 0
+    return steps * ROW_COLUMNS * 8, frames * width * (width * 3 // 4) * 3
+
+
+def check_memory(where, values):
+    """Refuse a duration, control interval and GIF size whose rows and frames would need more than
+    `MEMORY_LIMIT` bytes, in one line naming the keys and the limit."""
+    rows, frames = run_bytes(values)
+    if rows + frames > MEMORY_LIMIT:
+        gib = 2**30
+        raise HomeoError(
+            f"{where}: duration / control_interval: {values['duration']!r} s at {values['control_interval']!r} s "
+            f"needs {rows / gib:.3g} GiB of rows ({ROW_COLUMNS} columns × 8 bytes a step) and "
+            f"{frames / gib:.3g} GiB of GIF frames; expected at most {MEMORY_LIMIT / gib:g} GiB"
+        )
+
+
+def csv_bytes(config):
+    """About how many bytes the timeseries.csv of the resolved `config` takes."""
+    steps = int(round(config["duration"] / config["control_interval"]))
+    return steps * ROW_COLUMNS * CSV_BYTES_PER_VALUE
+
+
+def check_output_dir(path, where, need=0):
+    """The folder run folders are made in, checked before anything runs: a path that names a file
+    (or has a file on the way), a folder that cannot be written or with less than `need` bytes free
+    is one line naming `where` and the path."""
+    text = str(path)
+    if not text or "\0" in text:
+        raise HomeoError(f"{where}: expected a folder path (not empty, without NUL), got {shown(text)}")
+    too_long = [c for c in Path(text).parts if len(c.encode("utf-8", "surrogatepass")) > 255]
+    if too_long or len(text.encode("utf-8", "surrogatepass")) > 4095:
+        raise HomeoError(
+            f"{where}: {shown(text)}: expected folder names of at most 255 bytes, a path of at most 4095"
+        )
+    probe = Path(text).absolute()
+    try:
+        while not os.path.lexists(probe):
+            probe = probe.parent
+        is_dir = probe.is_dir()
+    except OSError as e:
+        raise HomeoError(f"{where}: {text}: cannot be used as a folder ({e.strerror})") from None
+    if not is_dir:
+        what = "is a file" if probe == Path(text).absolute() else f"has a file on the way: {probe}"
+        raise HomeoError(f"{where}: {text} {what}; expected a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        what = "is read-only" if probe == Path(text).absolute() else f"cannot be made: {probe} is read-only"
+        raise HomeoError(f"{where}: {text} {what}; expected a folder that can be written")
+    fs = os.statvfs(probe)
+    free = fs.f_bavail * fs.f_frsize
+    if free < need:
+        raise HomeoError(
+            f"{where}: {text}: {free / 2**20:.1f} MiB free on its disk; the run needs about {need / 2**20:.1f} MiB"
+        )
+    return Path(text)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -353,15 +479,34 @@ def validate(raw, where, base_dir):
 def parse_override(text):
     """'physics.dt=0.005' → ('physics.dt', 0.005); the value is read as TOML, else as a string."""
     if "=" not in text:
-        raise HomeoError(f"--set {text!r}: expected key=value, e.g. physics.dt=0.005")
+        raise HomeoError(f"--set {shown(text)}: expected key=value, e.g. physics.dt=0.005")
     key, value = (s.strip() for s in text.split("=", 1))
     if not key:
-        raise HomeoError(f"--set {text!r}: expected key=value with a non-empty key")
+        raise HomeoError(f"--set {shown(text)}: expected key=value with a non-empty key")
+    if key.count(".") >= MAX_DEPTH:
+        raise HomeoError(f"--set {shown(key)}: expected a key of at most {MAX_DEPTH} dotted parts")
+    parsed = parse_toml(f"v = {value}", f"--set {key}", strict=False)
+    if parsed is None:
+        return key, value
+    check_depth(f"--set {key}", parsed)
+    return key, parsed["v"]
+
+
+def parse_toml(text, where, strict=True):
+    """The table of the TOML `text`; a syntax error (None unless `strict`), nesting too deep for
+    Python's parser or an integer too long to convert is one line naming `where`."""
     try:
-        parsed = tomllib.loads(f"v = {value}")["v"]
-    except tomllib.TOMLDecodeError:
-        parsed = value
-    return key, parsed
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        if not strict:
+            return None
+        raise HomeoError(f"{where}: TOML syntax error: {e}") from None
+    except RecursionError:
+        raise HomeoError(
+            f"{where}: tables or arrays nested too deeply to parse; expected at most {MAX_DEPTH} levels"
+        ) from None
+    except ValueError as e:  # an integer of more than 4300 digits
+        raise HomeoError(f"{where}: TOML value out of range ({str(e).split(':')[0]})") from None
 
 
 def apply_override(raw, key, value):
@@ -376,20 +521,55 @@ def apply_override(raw, key, value):
     node[leaf] = value
 
 
-def read_toml(path, what="environment file"):
-    """The TOML table of the file at `path`; a missing or unreadable file or a syntax error is one
-    line naming the file (the reader of environment files and of experiment files)."""
+def read_text(path, what="environment file"):
+    """The UTF-8 text of the settings file at `path`, refused in one line naming the file when it is
+    missing, a folder, not a regular file (a FIFO is not waited on), larger than `MAX_FILE_BYTES`,
+    binary (a NUL byte) or not UTF-8."""
     where = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO opens without waiting for a writer
     except FileNotFoundError:
         raise HomeoError(f"{where}: {what} not found") from None
-    except OSError as e:
-        raise HomeoError(f"{where}: cannot read the {what} ({e.strerror})") from None
+    except (OSError, ValueError) as e:
+        raise HomeoError(f"{where}: cannot read the {what} ({getattr(e, 'strerror', None) or e})") from None
+    with open(fd, "rb") as f:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise HomeoError(f"{where}: is a folder; expected a {what} (TOML)")
+        if not stat.S_ISREG(mode):
+            kind = (
+                "a FIFO"
+                if stat.S_ISFIFO(mode)
+                else "a device"
+                if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "not a regular file"
+            )
+            raise HomeoError(f"{where}: is {kind}; expected a {what} (a regular TOML file)")
+        try:
+            data = f.read(MAX_FILE_BYTES + 1)
+        except OSError as e:
+            raise HomeoError(f"{where}: cannot read the {what} ({e.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise HomeoError(f"{where}: larger than {MAX_FILE_BYTES // 2**20} MiB; expected a {what} (TOML text)")
+    if b"\0" in data:
+        raise HomeoError(
+            f"{where}: a binary file (a NUL byte at offset {data.index(0)}); expected a {what} (TOML text)"
+        )
     try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise HomeoError(f"{where}: TOML syntax error: {e}") from None
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise HomeoError(
+            f"{where}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); expected a {what} in UTF-8"
+        ) from None
+
+
+def read_toml(path, what="environment file"):
+    """The TOML table of the file at `path` (`read_text`, then `parse_toml`), nested at most
+    `MAX_DEPTH` deep: anything wrong is one line naming the file (the reader of environment files
+    and of experiment files)."""
+    table = parse_toml(read_text(path, what), str(path))
+    check_depth(str(path), table)
+    return table
 
 
 def load_config(path="environment.toml", overrides=(), controller=None, duration=None, seed=None):

@@ -35,7 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 from homeo.errors import HomeoError
-from sim.hexapod import N_JOINTS, Hexapod, PhysicsParams, RobotParams
+from sim.hexapod import N_JOINTS, Hexapod, PhysicsParams, RobotParams, check_interval
 
 
 class HexapodEnv(gym.Env):
@@ -53,12 +53,7 @@ class HexapodEnv(gym.Env):
     ):
         if render_mode not in (None, "rgb_array"):
             raise HomeoError(f"HexapodEnv: render_mode {render_mode!r}; expected None or 'rgb_array'")
-        self.substeps = int(round(control_interval / physics.dt))
-        if self.substeps < 1 or abs(self.substeps * physics.dt - control_interval) > 1e-9:
-            raise HomeoError(
-                f"HexapodEnv: control_interval {control_interval!r}: expected a whole "
-                f"multiple of physics.dt {physics.dt!r}"
-            )
+        self.substeps = check_interval("HexapodEnv", control_interval, physics.dt)
         self.h, self.max_steps, self.render_mode = control_interval, int(max_steps), render_mode
         self.action_space = gym.spaces.Box(-1.0, 1.0, (N_JOINTS,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (N_JOINTS,), dtype=np.float32)

@@ -170,6 +170,27 @@ class PhysicsParams:
     settle_time: float = 1.0
 
 
+MAX_SUBSTEPS = 10_000  # physics steps per control step: more is a run that only looks hung
+
+
+def check_interval(where, control_interval, dt):
+    """The physics steps per control step, control_interval / dt, when it is a whole number from 1 to
+    `MAX_SUBSTEPS`; else a one-line `HomeoError` naming `where`. The one check of the control
+    interval: environment files, experiment files, the master and the gymnasium environment."""
+    ratio = control_interval / dt if dt > 0 else math.inf
+    n = round(ratio) if math.isfinite(ratio) else 0
+    if n < 1 or abs(ratio - n) > 1e-9:
+        raise HomeoError(
+            f"{where}: control_interval: expected a whole multiple of physics.dt ({dt!r}), got {control_interval!r}"
+        )
+    if n > MAX_SUBSTEPS:
+        raise HomeoError(
+            f"{where}: control_interval: expected at most {MAX_SUBSTEPS} physics steps of {dt!r} s per "
+            f"control step, got {control_interval!r} s ({n})"
+        )
+    return int(n)
+
+
 # ---------------------------------------------------------------------------------------------
 # The URDF, generated from the parameters
 # ---------------------------------------------------------------------------------------------

@@ -32,7 +32,7 @@ from homeo.fmu.access import read_description
 from homeo.fmu.archive import safe_extract
 from homeo.fmu.instance import Instance
 from sim.faults import UnitLog
-from sim.hexapod import N_JOINTS
+from sim.hexapod import N_JOINTS, check_interval
 from sim.units import check_parameters
 from sim.wiring import wiring_matrices
 
@@ -104,10 +104,7 @@ class HexapodWorld:
 
     def start(self, h):
         """Check that h is a whole multiple of physics.dt; remember the physics steps per interval."""
-        dt = self.hexapod.physics.dt
-        self.substeps = int(round(h / dt))
-        if self.substeps < 1 or abs(self.substeps * dt - h) > 1e-9 * h:
-            raise HomeoError(f"control interval {h!r}: expected a whole multiple of physics.dt {dt!r}")
+        self.substeps = check_interval("HexapodWorld", h, self.hexapod.physics.dt)
         self.h = float(h)
 
     def wiring(self, kind, unit, where):

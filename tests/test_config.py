@@ -87,7 +87,10 @@ def test_controller_swap_resets_parameters(env, tmp_path):
     [
         (GOOD + "\n[robot]\nlift_limt = 0.3\n", "unknown key 'robot.lift_limt'"),
         (GOOD.replace("dt = 0.01", "dt = 'fast'"), "physics.dt: expected a number, got 'fast'"),
-        (GOOD.replace("dt = 0.01", "dt = -0.01"), "physics.dt: expected a value in (0, 0.05], got -0.01"),
+        (
+            GOOD.replace("dt = 0.01", "dt = -0.01"),
+            "physics.dt: expected a value in [0.0001, 0.05] (a smaller step makes a run that only looks hung), got -0.01",
+        ),
         (
             GOOD + "seed = 1.5\n".replace("seed", "[robot]\nback_box"),
             "robot.back_box: expected true or false, got 1.5",
