@@ -50,7 +50,8 @@ class Key:
     choices: tuple = ()
     description: str = ""
     open_low: bool = False
-    why: str = ""  # said after a range error: what the limit protects
+    why: str = ""  # said after an error below the range: what the lower limit protects
+    unit: str = ""  # "s" (simulated seconds) or "steps" (control steps): held to MEMORY_LIMIT
 
 
 SCHEMA = {
@@ -215,7 +216,7 @@ def check_value(where, key, spec, value):
         low_ok = value > spec.low if spec.open_low else value >= spec.low
         if not (low_ok and value <= spec.high):
             lb = "(" if spec.open_low else "["
-            why = f" ({spec.why})" if spec.why else ""
+            why = f" ({spec.why})" if spec.why and not low_ok else ""
             raise HomeoError(
                 f"{where}: {key}: expected a value in {lb}{spec.low:g}, {spec.high:g}]{why}, got {shown(value)}"
             )

@@ -18,14 +18,30 @@ Every source of settings (the experiment's own file, a user's `--config FILE`, `
 `--set`) and the key. Relative FMU paths are taken from the file's folder (from the working
 directory for `--set`), as for environment files. A family (`Keys`) says which `[experiment]` keys,
 units and parameters it reads and which flat shorthands (`gain=2.5`, `backend=numpy`) stand for
-which canonical keys.
+which canonical keys; `CORRELATION_KEYS` and `LOW_DIM_KEYS` give every `[experiment]` key's range and meaning
+(the one place they are written), and `Keys.only` narrows a family to the keys one experiment reads:
+another key is refused, not recorded and ignored.
 """
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from homeo.errors import HomeoError
-from sim.config import SCHEMA, check_value, flatten, parse_override, read_toml, type_name
+from sim.config import (
+    MEMORY_LIMIT,
+    REWARDS,
+    ROW_COLUMNS,
+    SCHEMA,
+    Key,
+    check_value,
+    flatten,
+    fmu_file,
+    parse_override,
+    read_toml,
+    type_name,
+)
+from sim.config import shown as brief
 
 SHARED = {
     k: spec
@@ -33,6 +49,132 @@ SHARED = {
     if k in ("seed", "control_interval") or k.startswith(("physics.", "robot."))
 }
 TABLES = ("physics", "robot", "units", "experiment", "full")
+
+SECONDS = 1e5  # the longest phase an experiment runs (simulated s); MEMORY_LIMIT bounds it too
+SEEDS = 1000
+MAX_LAG = 100  # the CorrelationLearner's max_lag
+
+
+def _seconds(description, low_open=True):
+    return Key(float, None, 0.0, SECONDS, open_low=low_open, description=description, unit="s")
+
+
+def _steps(description):
+    return Key(int, None, 1, 10**8, description=description, unit="steps")
+
+
+def _rate(description):
+    return Key(float, None, 0.0, 10.0, description=description)
+
+
+def _noise(description):
+    return Key(float, None, 0.0, 1.0, description=description)
+
+
+# The `[experiment]` keys of the high-dimensional family (sim.experiments.correlation.Config, and the
+# story's walk_seconds): type, range and meaning; the defaults are Config's.
+CORRELATION_KEYS = {
+    "seeds": Key(
+        int, None, 1, SEEDS, description="how many seeds (seed, seed + 1, …) a multi-seed figure runs"
+    ),
+    "workers": Key(
+        int, None, 1, 256, description="worker processes of a multi-seed figure (not its results)"
+    ),
+    "gain": Key(
+        float,
+        None,
+        0.0,
+        100.0,
+        open_low=True,
+        description="closed-loop gain g: the spectral radius of every H",
+    ),
+    "theta": Key(
+        float,
+        None,
+        -math.pi,
+        math.pi,
+        description="designed P: rotation per step of each leg's (lift, swing) (rad)",
+    ),
+    "c": Key(float, None, -10.0, 10.0, description="designed P: strength of the tripod couplings"),
+    "eval_noise": _noise("sensor noise in closed loop (kicks the loop off the rest state)"),
+    "eval_seconds": _seconds("each closed-loop evaluation of a learned matrix"),
+    "eval_skip": _seconds("start-up left out of the speed measurements", low_open=False),
+    "explore_seconds": _seconds("exploration recorded for learning"),
+    "hk_eps_C": _rate("12-DoF homeokinesis: ε_C"),
+    "hk_noise": _noise("12-DoF homeokinesis: sensor noise"),
+    "vl_eps_C": _rate("virtual-leg homeokinesis: ε_C"),
+    "vl_noise": _noise("virtual-leg homeokinesis: sensor noise"),
+    "tau_W": Key(float, None, 1.0, 1e7, description="Eq. 13 time constant (control steps)"),
+    "eps_W": Key(float, None, 0.0, 1.0, description="Eq. 15 rate"),
+    "backend": Key(
+        str, None, choices=("fmu", "numpy"), description="every unit: its FMU (fmus/dist) or its numpy rule"
+    ),
+    "reward": Key(
+        str, None, choices=REWARDS, description="the learner's r: along the trunk's heading or the world's +x"
+    ),
+    "lag": Key(
+        int, None, -1, MAX_LAG, description="the variant's sensor lag (steps); −1: chosen per exploration"
+    ),
+    "lag_candidates": Key(tuple, None, 0, MAX_LAG, description="lags tried when lag = −1 (steps)"),
+    "target_angle": Key(
+        float, None, 0.0, math.pi, description="the chosen lag's H has its leading angle nearest this (rad)"
+    ),
+    "P_seconds": _seconds("the designed P's own walk, learned from without reward"),
+    "closed_loop_seconds": _seconds("each condition's closed loop"),
+    "window": _seconds("speed windows of the confidence intervals"),
+    "blend_learn_steps": _steps("learn from P alone (control steps)"),
+    "blend_end_steps": _steps("γ reaches 1 here (control steps)"),
+    "blend_after_steps": _steps("closed loop after the ramp (control steps)"),
+    "gamma0": Key(float, None, 0.0, 1.0, description="γ at the start of the ramp"),
+    "candidates": Key(str, None, description='exploration candidates, comma-separated keys ("" = all)'),
+    "long_lags": Key(
+        tuple, None, 0, MAX_LAG, description="lags added to lag_candidates for slower explorations (steps)"
+    ),
+    "walk_seconds": _seconds("the story's closed-loop walk"),
+}
+
+# The `[experiment]` keys of the low-dimensional family: the task's (sim.experiments.low_dim.LowDimConfig)
+# and the figures' own (Fig2Config, Fig3Config, PretrainingConfig).
+LOW_DIM_KEYS = {
+    "duration": _seconds("each run of the task"),
+    "pretrain": _seconds("homeokinetic pre-training before the switch to RL", low_open=False),
+    "switch": Key(
+        str,
+        None,
+        choices=("fixed", "rule"),
+        description="fixed: at pretrain; rule: the ActorCritic switch rule",
+    ),
+    "window": _seconds("progress windows: net speed over each"),
+    "virtual_noise": _noise("sensor noise on the virtual leg's two sensors"),
+    "reward": Key(
+        str,
+        None,
+        choices=("speed", "lift"),
+        description="the critic's reward: |forward speed| or the lift sensor",
+    ),
+    "driver": Key(
+        str, None, choices=("fmu", "numpy"), description="condition H's homeokinetic controller: FMU or numpy"
+    ),
+    "learner": Key(str, None, choices=("fmu", "numpy"), description="the actor-critic: FMU or numpy"),
+    "reset_up": Key(
+        float,
+        None,
+        -1.0,
+        1.0,
+        description="put the robot back when its up axis' z falls below this; −1: never",
+    ),
+    "root_seed": Key(int, None, 0, 2**32 - 1, description="runs are seeded SeedSequence([root_seed, seed])"),
+    "grid": Key(int, None, 2, 500, description="fig2: the maps' raster"),
+    "trail": _seconds("fig2: the virtual sensors' trail plotted"),
+    "seeds": Key(int, None, 1, SEEDS, description="seeds per condition"),
+    "final": _seconds("fig3: the final stretch compared"),
+    "smooth": _seconds("fig3: smoothing of the learning curves"),
+    "threshold_frac": Key(
+        float, None, 0.0, 1.0, description="fig3: the fraction of the final speed a run must reach"
+    ),
+    "candidates": Key(tuple, None, description="pretraining: the switch candidates compared"),
+    "span": _seconds("pretraining: the stretch after the switch compared"),
+}
 
 
 @dataclass(frozen=True)
@@ -48,6 +190,18 @@ class Keys:
     units: tuple
     parameters: dict = field(default_factory=dict)
     aliases: dict = field(default_factory=dict)
+    specs: dict = field(
+        default_factory=dict
+    )  # [experiment] key → its Key (range, meaning): CORRELATION_KEYS, LOW_DIM_KEYS
+    name: str = ""  # the one experiment these keys are narrowed to (`only`)
+    unused: frozenset = frozenset()  # the family's canonical keys that experiment does not read
+
+    def only(self, name, reads=None, units=None):
+        """These keys narrowed to experiment `name`, which reads the `[experiment]` keys `reads` and
+        runs the units `units` (None: all of the family's): any other is refused in one line."""
+        unused = {f"experiment.{k}" for k in self.experiment if reads is not None and k not in reads}
+        unused |= {f"units.{u}.fmu" for u in self.units if units is not None and u not in units}
+        return replace(self, name=name, unused=frozenset(unused))
 
     def canonical(self, key):
         """The canonical keys a `--set` key stands for: itself when canonical, else its alias
@@ -84,28 +238,41 @@ def _typed(where, key, kind, value):
     if kind is tuple:
         if isinstance(value, str):
             value = [v.strip() for v in value.split(",") if v.strip()]
-            value = [int(v) if v.lstrip("-").isdigit() else v for v in value]
+            value = [int(v) if v.lstrip("-").isascii() and v.lstrip("-").isdigit() else v for v in value]
         if isinstance(value, (list, tuple)) and all(isinstance(v, (int, str)) for v in value):
             return tuple(value)
-        raise HomeoError(f"{where}: {key}: expected a list (e.g. [3, 4] or 3,4), got {value!r}")
+        raise HomeoError(f"{where}: {key}: expected a list (e.g. [3, 4] or 3,4), got {brief(value)}")
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if type(value) is not kind:
-        raise HomeoError(f"{where}: {key}: expected {type_name(kind)}, got {value!r}")
+        raise HomeoError(f"{where}: {key}: expected {type_name(kind)}, got {brief(value)}")
     return value
+
+
+def _in_range(where, key, spec, value):
+    """`value` held to `spec` (`check_value`: range, choices, no NUL); a list's items to its range."""
+    if spec is None:
+        return value
+    if spec.type is not tuple:
+        return check_value(where, key, spec, value)
+    if len(value) > 1000:
+        raise HomeoError(f"{where}: {key}: expected at most 1000 items, got {len(value)}")
+    if math.isfinite(spec.low) or math.isfinite(spec.high):
+        item = Key(int, None, spec.low, spec.high)
+        return tuple(check_value(where, f"{key}[{i}]", item, v) for i, v in enumerate(value))
+    return tuple(
+        check_value(where, f"{key}[{i}]", Key(str, None), v) if isinstance(v, str) else v
+        for i, v in enumerate(value)
+    )
 
 
 def _fmu(where, key, value, base_dir):
     """`units.<unit>.fmu`: '' (homeo's own unit) or the absolute path of an existing file."""
     if not isinstance(value, str):
-        raise HomeoError(f"{where}: {key}: expected the path of an FMU (a string), got {value!r}")
+        raise HomeoError(f"{where}: {key}: expected the path of an FMU (a string), got {brief(value)}")
     if not value:
         return ""
-    path = Path(value).expanduser()
-    path = (path if path.is_absolute() else Path(base_dir) / path).resolve()
-    if not path.is_file():
-        raise HomeoError(f"{where}: {key}: file not found: {path}")
-    return str(path)
+    return fmu_file(where, key, value, base_dir)
 
 
 def check_setting(where, key, value, keys, base_dir, shown=None):
@@ -115,14 +282,42 @@ def check_setting(where, key, value, keys, base_dir, shown=None):
     shown = shown or key
     if key in SHARED:
         return check_value(where, shown, SHARED[key], value)
+    if key in keys.unused:
+        raise HomeoError(
+            f"{where}: {shown}: `homeo reproduce {keys.name}` does not use this key "
+            "(docs/environment.md lists the keys each experiment reads)"
+        )
     parts = key.split(".")
     if parts[0] == "experiment" and len(parts) == 2 and parts[1] in keys.experiment:
-        return _typed(where, shown, keys.experiment[parts[1]], value)
+        value = _typed(where, shown, keys.experiment[parts[1]], value)
+        return _in_range(where, shown, keys.specs.get(parts[1]), value)
     if parts[0] == "units" and len(parts) == 3 and parts[1] in keys.units and parts[2] == "fmu":
         return _fmu(where, shown, value, base_dir)
     if parts[0] == "units" and len(parts) == 4 and parts[1] in keys.parameters and parts[2] == "parameters":
         return keys.parameters[parts[1]](where, shown, parts[3], value)
-    raise HomeoError(f"{where}: unknown key {shown!r}; expected one of {_expected(keys, key)}")
+    raise HomeoError(f"{where}: unknown key {brief(shown)}; expected one of {_expected(keys, key)}")
+
+
+def check_memory(where, values, specs, control_interval):
+    """Refuse an `[experiment]` duration (a key of unit "s" or "steps" in `specs`) longer than the
+    control steps whose rows fit in `MEMORY_LIMIT` (ROW_COLUMNS × 8 bytes a step) at
+    `control_interval`; `values` are the resolved keys (one line naming `where` and the key)."""
+    limit = MEMORY_LIMIT // (ROW_COLUMNS * 8)
+    for key, value in values.items():
+        spec = specs.get(key)
+        if spec is None or spec.unit not in ("s", "steps") or not isinstance(value, (int, float)):
+            continue
+        steps = value if spec.unit == "steps" else value / control_interval
+        if steps > limit:
+            asked = (
+                f"{value!r} control steps"
+                if spec.unit == "steps"
+                else f"{value!r} s is {steps:.3g} control steps of {control_interval!r} s"
+            )
+            raise HomeoError(
+                f"{where}: experiment.{key}: {asked}; expected at most {limit} "
+                f"({MEMORY_LIMIT // 2**30} GiB of rows of {ROW_COLUMNS} values × 8 bytes)"
+            )
 
 
 def read_file(path, keys, fast):

@@ -255,6 +255,10 @@ def test_a_user_experiment_file_is_read_like_an_environment_file(tmp_path):
         assert str(e.value).startswith(f"{bad}: ") and message in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(HomeoError, match="experiment file not found"):
         read_file(tmp_path / "none.toml", KEYS, fast=True)
+    # fig9 reads no lag_candidates: a key the experiment does not read is refused, not ignored
+    assert main(["reproduce", "fig9", "--fast", "--config", str(good), "--out", str(tmp_path)]) == 2
+    assert not (tmp_path / "fig9").exists()
+    good.write_text("[experiment]\nblend_after_steps = 100\neps_W = 1\n[full.experiment]\nseeds = 3\n")
     assert (
         main(
             [

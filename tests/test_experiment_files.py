@@ -27,7 +27,7 @@ def one_line(e, *parts):
         ("[robot]\nservoo = 'pd'", "robot.servoo", "robot.servo"),
         ("[experiment]\ngain = 'big'", "experiment.gain", "expected a number, got 'big'"),
         ("[robot]\nservo = 'hydraulic'", "robot.servo", "expected one of 'position', 'lpz', 'pd'"),
-        ("[physics]\ndt = 0.5", "physics.dt", "expected a value in (0, 0.05]"),
+        ("[physics]\ndt = 0.5", "physics.dt", "expected a value in [0.0001, 0.05]"),
         ("seed = -1", "seed", "expected a value in [0,"),
         ("[units.correlation.parameters]\neps_W = 1", "units.correlation.parameters.eps_W", "unknown key"),
         ("[full.robot]\nknee = 1", "full.robot.knee", "expected a string, got 1"),

@@ -186,7 +186,9 @@ def test_reproduce_fig2_on_the_numpy_backend_and_bad_settings(tmp_path):
     assert meta["units"] == {} and set(meta["backends"].values()) == {"numpy"}
     with pytest.raises(HomeoError, match="unknown key 'eps_W'; expected one of seed, control_interval"):
         reproduce("fig2", out=tmp_path, fast=True, settings=["eps_W=1"])
-    with pytest.raises(HomeoError, match="driver: expected 'fmu' or 'numpy', got 'c'"):
+    with pytest.raises(
+        HomeoError, match="--set 'backend=c': backend: expected one of 'fmu', 'numpy', got 'c'"
+    ):
         reproduce("fig2", out=tmp_path, fast=True, settings=["backend=c"])
 
 

@@ -29,7 +29,7 @@ from homeo.linear_controller import closed_loop_matrix, designed_matrix, normali
 from sim import results
 from sim.backends import make_unit
 from sim.config import check_interval
-from sim.experiment_file import Keys, defaults, section
+from sim.experiment_file import CORRELATION_KEYS, Keys, defaults, section
 from sim.hexapod import PhysicsParams, RobotParams
 from sim.rollout import FEET, rollout
 from sim.world import REWARDS
@@ -410,6 +410,7 @@ KEYS = Keys(
     },
     units=tuple(name.removeprefix("fmu_") for name in UNIT_NAMES),
     aliases={name: f"units.{name.removeprefix('fmu_')}.fmu" for name in UNIT_NAMES},
+    specs=CORRELATION_KEYS,
 )
 
 

@@ -26,6 +26,7 @@ class Experiment:
     what: str
     plot_name: str = "plot"
     units: tuple = ()  # (rule, size) of every unit it runs (sim.backends), for meta.json
+    reads: tuple | None = None  # the [experiment] keys its run reads (None: every key of its family)
 
     @property
     def settings_file(self):
@@ -54,6 +55,13 @@ class Experiment:
 
 LOW_DIM = (("homeokinetic", 2), ("actor_critic", 2))
 ALL = (("linear_controller", 12), ("homeokinetic", 12), ("homeokinetic", 2), ("correlation", 12))
+# The [experiment] keys each high-dimensional experiment reads (sim.experiments.correlation.Config's
+# fields; tests/test_settings_keys.py checks them against the figure modules' source): a key another
+# experiment reads is refused, not recorded and ignored.
+LEARN = ("backend", "gain", "theta", "c", "eval_noise", "tau_W", "eps_W", "window")
+EVALUATE = ("explore_seconds", "eval_seconds", "eval_skip", "lag_candidates", "target_angle")
+GAITS = LEARN + EVALUATE + ("reward", "lag", "hk_eps_C", "hk_noise", "vl_eps_C", "vl_noise")
+SWEEP = ("seeds", "workers")
 EXPERIMENTS = {
     e.name: e
     for e in (
@@ -68,17 +76,36 @@ EXPERIMENTS = {
             "how the switch from pre-training to RL is made",
             units=LOW_DIM,
         ),
-        Experiment("fig4", "sim.experiments.fig4", "correlation", "designed, learned, variant", units=ALL),
-        Experiment("fig5", "sim.experiments.fig5_7", "correlation", "gait trajectories", "plot", ALL),
-        Experiment("fig6", "sim.experiments.fig5_7", "correlation", "gait joint angles", "plot_fig6", ALL),
-        Experiment("fig7", "sim.experiments.fig5_7", "correlation", "gait tripod phase", "plot_fig7", ALL),
-        Experiment("fig8", "sim.experiments.fig8", "correlation", "speeds over seeds", units=ALL),
+        Experiment(
+            "fig4",
+            "sim.experiments.fig4",
+            "correlation",
+            "designed, learned, variant",
+            units=ALL,
+            reads=GAITS + ("P_seconds",),
+        ),
+        Experiment("fig5", "sim.experiments.fig5_7", "correlation", "gait trajectories", "plot", ALL, GAITS),
+        Experiment(
+            "fig6", "sim.experiments.fig5_7", "correlation", "gait joint angles", "plot_fig6", ALL, GAITS
+        ),
+        Experiment(
+            "fig7", "sim.experiments.fig5_7", "correlation", "gait tripod phase", "plot_fig7", ALL, GAITS
+        ),
+        Experiment(
+            "fig8",
+            "sim.experiments.fig8",
+            "correlation",
+            "speeds over seeds",
+            units=ALL,
+            reads=GAITS + SWEEP + ("closed_loop_seconds",),
+        ),
         Experiment(
             "fig9",
             "sim.experiments.fig9",
             "correlation",
             "blending P into H",
             units=(("linear_controller", 12), ("correlation", 12)),
+            reads=LEARN + ("reward", "gamma0", "blend_learn_steps", "blend_end_steps", "blend_after_steps"),
         ),
         Experiment(
             "direction",
@@ -86,6 +113,7 @@ EXPERIMENTS = {
             "correlation",
             "which reward walks forward",
             units=(("linear_controller", 12), ("homeokinetic", 2), ("correlation", 12)),
+            reads=LEARN + EVALUATE + SWEEP + ("vl_eps_C", "vl_noise"),
         ),
         Experiment(
             "exploration",
@@ -93,6 +121,7 @@ EXPERIMENTS = {
             "correlation",
             "coherent 12-DoF exploration: candidates, Eq. 14, closed loop",
             units=(("linear_controller", 12), ("homeokinetic", 12), ("correlation", 12)),
+            reads=LEARN + EVALUATE + SWEEP + ("hk_eps_C", "hk_noise", "candidates", "long_lags"),
         ),
     )
 }

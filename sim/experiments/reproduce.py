@@ -56,13 +56,15 @@ def canonical_settings(exp, keys, fast, config=None, seeds=None, settings=(), se
     """The canonical settings of a run of `exp`, later ones winning: the experiment's own file
     (`exp.settings_file`), the user's experiment file `config`, `seed`, `seeds`, then the `--set`
     strings `settings` (canonical keys or the family's shorthands)."""
-    from sim.experiment_file import read_file, read_sets
+    from sim.experiment_file import check_setting, read_file, read_sets
 
     out = {}
     for path in (exp.settings_file, config):
         if path is not None:
             out.update(read_file(path, keys, fast))
-    out.update({k: v for k, v in (("seed", seed), ("experiment.seeds", seeds)) if v is not None})
+    for where, key, value in (("--seed", "seed", seed), ("--seeds", "experiment.seeds", seeds)):
+        if value is not None:
+            out[key] = check_setting(where, key, value, keys, Path.cwd())
     out.update(read_sets(settings, keys))
     return out
 
@@ -78,7 +80,7 @@ LOW_DIM_FIGURE_KEYS = {
 
 def low_dim_keys(name):
     """The experiment-file keys of low-dimensional experiment `name` (`sim.experiment_file.Keys`)."""
-    from sim.experiment_file import Keys
+    from sim.experiment_file import LOW_DIM_KEYS, Keys
     from sim.experiments.low_dim import PARAMETERS, task_keys
 
     experiment = {**task_keys(), **LOW_DIM_FIGURE_KEYS[name]}
@@ -86,13 +88,13 @@ def low_dim_keys(name):
     if name != "fig2":
         experiment.pop("root_seed")
         aliases["root_seed"] = "seed"
-    return Keys(experiment, ("homeokinetic", "actor_critic"), PARAMETERS, aliases)
+    return Keys(experiment, ("homeokinetic", "actor_critic"), PARAMETERS, aliases, specs=LOW_DIM_KEYS)
 
 
 def low_dim_config(name, fast, settings):
     """The figure config of low-dimensional experiment `name` (Fig2Config, Fig3Config or
     PretrainingConfig: the fast or the full one) with the canonical `settings` applied."""
-    from sim.experiment_file import section
+    from sim.experiment_file import LOW_DIM_KEYS, check_memory, section
     from sim.experiments.low_dim import with_task_settings
 
     if name == "fig2":
@@ -109,6 +111,7 @@ def low_dim_config(name, fast, settings):
     task = with_task_settings(config.figure.task if name == "pretraining" else config.task, settings)
     if root is not None:
         task = dataclasses.replace(task, root_seed=root)
+    check_memory(name, {**dataclasses.asdict(task), **own}, LOW_DIM_KEYS, task.control_interval)
     if name == "pretraining":
         return dataclasses.replace(config, figure=dataclasses.replace(config.figure, task=task), **own)
     return dataclasses.replace(config, task=task, **own)
@@ -189,11 +192,14 @@ LOW_DIM = {"fig2": reproduce_fig2, "fig3": reproduce_fig3, "pretraining": reprod
 def experiment_settings(exp, fast, config=None, seed=None, seeds=None, workers=1, settings=()):
     """The `Config` changes (`sim.experiments.correlation.make_config`) of a run of correlation
     experiment `exp`: `workers`, then the canonical settings of `canonical_settings`."""
-    from sim.experiments.correlation import KEYS, config_changes
+    from sim.experiments.correlation import FMU_KEYS, KEYS, config_changes
 
     if seeds is not None and seeds < 1:
         raise HomeoError(f"--seeds: expected at least 1, got {seeds}")
-    found = canonical_settings(exp, KEYS, fast, config, seeds, settings, seed)
+    units = tuple(FMU_KEYS[u].removeprefix("fmu_") for u in exp.units)
+    found = canonical_settings(
+        exp, KEYS.only(exp.name, exp.reads, units), fast, config, seeds, settings, seed
+    )
     return {"workers": workers, **config_changes(found)}
 
 
@@ -205,12 +211,14 @@ def reproduce_correlation(
     dict, figure path). The settings come from the experiment's file, the user's experiment file
     `config`, `seed`, `seeds` and `settings` ("key=value" strings), in that order
     (`experiment_settings`)."""
+    from sim.experiment_file import CORRELATION_KEYS, check_memory
     from sim.experiments.correlation import experiment_file, make_config, unit_fmu, write_summary
 
     exp = experiment(name)
     fast = fast or fast_env()
     changes = experiment_settings(exp, fast, config, seed, seeds, workers, settings)
     cfg = make_config(fast, **changes)
+    check_memory(name, dataclasses.asdict(cfg), CORRELATION_KEYS, cfg.control_interval)
     result = exp.run(cfg)
     folder = _folder(
         out, name, cfg.seed
@@ -219,7 +227,10 @@ def reproduce_correlation(
     write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
     backends = {rule: cfg.backend for rule, _ in exp.units}
     fmus = {(rule, size): unit_fmu(cfg, rule, size) for rule, size in exp.units}
-    write_config_and_meta(folder, name, experiment_file(cfg, exp.units), cfg.seed, exp.units, backends, fmus)
+    resolved = experiment_file(cfg, exp.units)
+    if exp.reads is not None:  # config.toml holds what the experiment read: --config reads it back
+        resolved["experiment"] = {k: v for k, v in resolved["experiment"].items() if k in exp.reads}
+    write_config_and_meta(folder, name, resolved, cfg.seed, exp.units, backends, fmus)
     return folder, result["summary"], path
 
 
