@@ -1,10 +1,15 @@
 """The `homeo` command line, the one place that wires every room (the maths of `homeo`, the units,
 the world and experiments of `sim`): parse, then call one function. User mistakes (`HomeoError`)
-are printed as one line on stderr with exit status 2. `python -m sim.cli` runs it in process."""
+are printed as one line on stderr with exit status 2; any other exception is a bug in homeo, said in
+one line naming where its traceback was written, exit status 70 (`last_resort`). `python -m sim.cli`
+runs it in process."""
 
 import argparse
 import os
 import sys
+import tempfile
+import traceback
+from pathlib import Path
 
 from homeo.errors import HomeoError
 
@@ -68,18 +73,17 @@ def _run(args):
     config = load_config(
         args.config, overrides=args.set, controller=args.controller, duration=args.duration, seed=args.seed
     )
+    from sim.config import check_output_dir, csv_bytes
     from sim.run import run
 
-    print(
-        describe(
-            run(
-                config,
-                out=args.out,
-                where=args.config,
-                on_start=lambda folder: print(f"writing {folder}", flush=True),
-            )
-        )
-    )
+    out = args.out or config["output"]["dir"]
+    check_output_dir(out, "--out" if args.out else f"{args.config}: output.dir", csv_bytes(config))
+
+    def on_start(folder):
+        args.folder = folder  # where a bug's traceback goes (last_resort)
+        print(f"writing {folder}", flush=True)
+
+    print(describe(run(config, out=args.out, where=args.config, on_start=on_start)))
     return 0
 
 
@@ -171,7 +175,10 @@ def _fmu_docs(args):
 
 
 def _reproduce(args):
+    from sim.config import check_output_dir
     from sim.experiments.reproduce import reproduce
+
+    check_output_dir(args.out, "--out")
 
     kw = dict(
         seeds=args.seeds,
@@ -197,7 +204,8 @@ def build_parser():
         prog="homeo",
         description="Guided self-organisation for robot learning: homeokinetic, actor-critic "
         "and correlation learners as FMI units on a PyBullet hexapod.",
-        epilog="A user mistake (a bad file, key or value) is reported in one line on stderr, exit status 2.",
+        epilog="A user mistake (a bad file, key or value) is reported in one line on stderr, exit status 2; "
+        "a bug in homeo in one line naming the file its traceback went to, exit status 70.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -380,6 +388,34 @@ def _command_label(args):
     return f"{args.command} {what}" if what else args.command
 
 
+def last_resort(args, error):
+    """An exception that is not a `HomeoError` is a bug in homeo: its traceback goes to
+    traceback.txt in the run folder when there is one (`args.folder`), else to a temporary file, and
+    one line on stderr names the exception and that file; exit status 70 (EX_SOFTWARE)."""
+    text = "".join(traceback.format_exception(error))
+    folder = getattr(args, "folder", None)
+    try:
+        if folder is not None and Path(folder).is_dir():
+            path = Path(folder) / "traceback.txt"
+            path.write_text(text, encoding="utf-8")
+        else:
+            fd, name = tempfile.mkstemp(prefix="homeo-bug-", suffix=".txt")
+            with open(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            path = name
+        written = f"the traceback is in {path}"
+    except Exception as e:  # a full disk: still one line
+        written = f"the traceback could not be written ({type(e).__name__}: {e})"
+    message = " ".join(str(error).split())
+    message = message if len(message) <= 300 else message[:299] + "…"
+    print(
+        f"homeo {args.command}: a bug in homeo: {type(error).__name__}"
+        f"{': ' + message if message else ''}; {written}; please report it",
+        file=sys.stderr,
+    )
+    return 70
+
+
 def main(argv=None):
     os.environ.setdefault("MPLBACKEND", "Agg")  # the commands write figures to files only
     args = build_parser().parse_args(argv)
@@ -395,6 +431,8 @@ def main(argv=None):
     except KeyboardInterrupt:
         print(f"homeo {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:
+        return last_resort(args, e)
 
 
 if __name__ == "__main__":

@@ -420,15 +420,21 @@ def run_bytes(values):
 
 
 def check_memory(where, values):
-    """Refuse a duration, control interval and GIF size whose rows and frames would need more than
-    `MEMORY_LIMIT` bytes, in one line naming the keys and the limit."""
+    """Refuse a duration and control interval whose rows, or GIF settings whose frames with the rows,
+    would need more than `MEMORY_LIMIT` bytes: one line naming the keys and the limit."""
     rows, frames = run_bytes(values)
-    if rows + frames > MEMORY_LIMIT:
-        gib = 2**30
+    gib, limit = 2**30, f"expected at most {MEMORY_LIMIT / 2**30:g} GiB"
+    if rows > MEMORY_LIMIT:
         raise HomeoError(
             f"{where}: duration / control_interval: {values['duration']!r} s at {values['control_interval']!r} s "
-            f"needs {rows / gib:.3g} GiB of rows ({ROW_COLUMNS} columns × 8 bytes a step) and "
-            f"{frames / gib:.3g} GiB of GIF frames; expected at most {MEMORY_LIMIT / gib:g} GiB"
+            f"needs {rows / gib:.3g} GiB of rows ({ROW_COLUMNS} values × 8 bytes a step); {limit}"
+        )
+    if rows + frames > MEMORY_LIMIT:
+        width = values["output.gif_width"]
+        raise HomeoError(
+            f"{where}: output.gif_frames / output.gif_width: {values['output.gif_frames']} frames of "
+            f"{width} × {width * 3 // 4} pixels need {frames / gib:.3g} GiB besides {rows / gib:.3g} GiB of rows; "
+            f"{limit} in all"
         )
 
 
@@ -526,41 +532,45 @@ def read_text(path, what="environment file"):
     """The UTF-8 text of the settings file at `path`, refused in one line naming the file when it is
     missing, a folder, not a regular file (a FIFO is not waited on), larger than `MAX_FILE_BYTES`,
     binary (a NUL byte) or not UTF-8."""
-    where = str(path)
+    where, an = str(path), "an" if what[0] in "aeiou" else "a"
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO opens without waiting for a writer
     except FileNotFoundError:
         raise HomeoError(f"{where}: {what} not found") from None
     except (OSError, ValueError) as e:
         raise HomeoError(f"{where}: cannot read the {what} ({getattr(e, 'strerror', None) or e})") from None
-    with open(fd, "rb") as f:
+    try:
         mode = os.fstat(fd).st_mode
         if stat.S_ISDIR(mode):
-            raise HomeoError(f"{where}: is a folder; expected a {what} (TOML)")
+            raise HomeoError(f"{where}: is a folder; expected {an} {what} (TOML)")
         if not stat.S_ISREG(mode):
             kind = (
                 "a FIFO"
                 if stat.S_ISFIFO(mode)
                 else "a device"
-                if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                if stat.S_ISCHR(mode)
                 else "not a regular file"
             )
-            raise HomeoError(f"{where}: is {kind}; expected a {what} (a regular TOML file)")
-        try:
+            raise HomeoError(f"{where}: is {kind}; expected {an} {what} (a regular TOML file)")
+        with open(fd, "rb", closefd=False) as f:
             data = f.read(MAX_FILE_BYTES + 1)
-        except OSError as e:
-            raise HomeoError(f"{where}: cannot read the {what} ({e.strerror})") from None
+    except OSError as e:
+        raise HomeoError(f"{where}: cannot read the {what} ({e.strerror})") from None
+    finally:
+        os.close(fd)
     if len(data) > MAX_FILE_BYTES:
-        raise HomeoError(f"{where}: larger than {MAX_FILE_BYTES // 2**20} MiB; expected a {what} (TOML text)")
+        raise HomeoError(
+            f"{where}: larger than {MAX_FILE_BYTES // 2**20} MiB; expected {an} {what} (TOML text)"
+        )
     if b"\0" in data:
         raise HomeoError(
-            f"{where}: a binary file (a NUL byte at offset {data.index(0)}); expected a {what} (TOML text)"
+            f"{where}: a binary file (a NUL byte at offset {data.index(0)}); expected {an} {what} (TOML text)"
         )
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise HomeoError(
-            f"{where}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); expected a {what} in UTF-8"
+            f"{where}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); expected {an} {what} in UTF-8"
         ) from None
 
 

@@ -78,7 +78,11 @@ CORRELATION_KEYS = {
         int, None, 1, SEEDS, description="how many seeds (seed, seed + 1, …) a multi-seed figure runs"
     ),
     "workers": Key(
-        int, None, 1, 256, description="worker processes of a multi-seed figure (not its results)"
+        int,
+        None,
+        1,
+        256,
+        description="worker processes of a multi-seed figure, as --workers (not its results)",
     ),
     "gain": Key(
         float,
