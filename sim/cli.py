@@ -25,8 +25,11 @@ def _gradcheck(args):
 
 
 def _demo(args):
+    from sim.config import check_output_dir
     from sim.demo import demo, describe
 
+    if args.out is not None:
+        check_output_dir(args.out, "--out")
     print("demo: the homeokinetic unit drives the hexapod from rest, sensor noise on", flush=True)
     overrides = [f"seed={args.seed}"] if args.seed is not None else []
     result = demo(out=args.out, duration=args.duration, overrides=overrides)
