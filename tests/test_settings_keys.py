@@ -36,7 +36,8 @@ def homeo_run(tmp_path, *extra):
 
 def recomputed(rows, kind):
     """r of rows 1… recomputed from the recorded trunk poses with `sim.master.forward_reward`."""
-    from sim.master import COLUMNS, forward_reward
+    from sim.master import COLUMNS
+    from sim.world import forward_reward
 
     pose = rows[:, [COLUMNS.index(c) for c in ("px", "py", "pz", "roll", "pitch", "yaw")]]
     return np.array([forward_reward(pose[k - 1], pose[k], 0.02, kind) for k in range(1, len(rows))])
@@ -215,8 +216,8 @@ def test_the_one_control_interval_check():
     for h, dt in ((0.015, 0.01), (0.02, 5e-324), (0.02, 0.0), (0.005, 0.01), (1.0, 1e-5)):
         with pytest.raises(HomeoError, match="^t: control_interval: expected"):
             check_interval("t", h, dt)
-    sources = {p: (ROOT / "sim" / p).read_text() for p in ("config.py", "master.py", "env.py")}
-    assert all("check_interval(" in text for text in sources.values())
+    sources = {p: (ROOT / "sim" / p).read_text() for p in ("config.py", "world.py", "master.py", "env.py")}
+    assert all("check_interval(" in sources[p] for p in ("config.py", "world.py", "env.py"))
     assert not any(
         "round(h / dt)" in t or "round(control_interval / physics.dt)" in t for t in sources.values()
     )
