@@ -48,7 +48,7 @@ def homeo(tmp_path):
         before = tree(tmp_path)
         extra = ["--out", str(out)] if out is not None else []
         r = subprocess.run(
-            [sys.executable, "-m", "homeo.cli", *map(str, args), *extra],
+            [sys.executable, "-m", "sim.cli", *map(str, args), *extra],
             capture_output=True,
             text=True,
             env=env,

@@ -23,7 +23,7 @@ def homeo_run(tmp_path, *extra):
     env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1", "TMPDIR": str(tmp_path)}
     args = ["--duration", "2", "--set", "output.gif=false", "--set", "output.plots=false", "--out", str(out)]
     r = subprocess.run(
-        [sys.executable, "-m", "homeo.cli", "run", str(ROOT / "environment.toml"), *args, *extra],
+        [sys.executable, "-m", "sim.cli", "run", str(ROOT / "environment.toml"), *args, *extra],
         capture_output=True,
         text=True,
         env=env,
@@ -246,7 +246,7 @@ def test_a_read_only_or_full_output_folder_is_one_line(tmp_path, monkeypatch):
 
 
 def test_an_unexpected_exception_is_one_line_naming_its_traceback(tmp_path, monkeypatch, capsys):
-    import homeo.cli as cli
+    import sim.cli as cli
 
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     monkeypatch.setattr(cli.tempfile, "tempdir", None)

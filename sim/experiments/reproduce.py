@@ -12,6 +12,7 @@ figure. `fast=True` (or HOMEO_FAST=1) runs the short version of the same code.
 
 import dataclasses
 import time
+from pathlib import Path
 
 from homeo.errors import HomeoError
 from homeo.fast import fast as fast_env
