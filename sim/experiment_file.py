@@ -30,7 +30,6 @@ from pathlib import Path
 from homeo.errors import HomeoError
 from sim.config import (
     MEMORY_LIMIT,
-    REWARDS,
     ROW_COLUMNS,
     SCHEMA,
     Key,
@@ -42,6 +41,7 @@ from sim.config import (
     type_name,
 )
 from sim.config import shown as brief
+from sim.world import REWARDS
 
 SHARED = {
     k: spec
