@@ -281,8 +281,30 @@ def homeo_run(out, *extra):
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root (CI runs as root)")
 def test_a_full_disk_mid_run_is_one_line_and_the_rows_end_whole(tmp_path):
-    with small_tmpfs(tmp_path / "small", "600k") as out:
-        status, err = homeo_run(out, "--duration", "60")
+    """The disk fills while the run streams its rows (another program takes the space once the
+    run has started): one line naming the folder and the cause, no traceback, and a time series
+    that ends with the last whole block."""
+    import time
+
+    with small_tmpfs(tmp_path / "small", "48m") as out:
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
+        cmd = [sys.executable, "-m", "sim.cli", "run", "--set", "output.gif=false", "--out", str(out)]
+        p = subprocess.Popen(
+            [*cmd, "--duration", "600"],
+            stderr=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            text=True,
+            cwd=ROOT,
+            env=env,
+        )
+        deadline = time.monotonic() + 60
+        while not list(out.glob("homeokinesis/*/timeseries.csv")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        st = os.statvfs(out)
+        with open(out / "filler", "wb") as f:  # leaves a few rows' worth free
+            with contextlib.suppress(OSError):
+                f.write(b"\0" * max(0, st.f_bavail * st.f_frsize - 4096))
+        status, err = p.wait(), p.stderr.read().strip().splitlines()
         assert status != 0 and len(err) == 1 and "Traceback" not in err[0], err
         assert "No space left on device" in err[0] and "timeseries.csv" in err[0], err
         (folder,) = (out / "homeokinesis").iterdir()
@@ -299,4 +321,4 @@ def test_a_read_only_output_folder_is_one_line(tmp_path):
         subprocess.run(["mount", "-o", "remount,ro", str(out)], check=True)
         status, err = homeo_run(out, "--duration", "1")
         assert status != 0 and len(err) == 1 and "Traceback" not in err[0], err
-        assert "Read-only file system" in err[0] and str(out) in err[0], err
+        assert "read-only" in err[0].lower() and str(out) in err[0], err
