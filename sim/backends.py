@@ -21,6 +21,7 @@ from homeo.homeokinetic import Homeokinetic
 from homeo.homeokinetic_legs import HomeokineticLegs
 from homeo.linear_controller import LinearController
 from homeo.sox import Sox
+from sim.isolation import TIMEOUT, IsolatedUnit, isolated
 from sim.units import ActorCriticFmu, FmuUnit, NumpyUnit
 
 BACKENDS = ("fmu", "numpy")
@@ -62,6 +63,8 @@ def make_unit(
     seed=None,
     h=None,
     where=None,
+    isolation="none",
+    timeout=TIMEOUT,
 ):
     """`rule` ('linear_controller', 'homeokinetic', 'actor_critic', 'correlation') with n sensors,
     m motors and `params` (scalars and matrices by the rule's names) as a unit of the master.
@@ -72,8 +75,12 @@ def make_unit(
 
     `rule` None: the unit is the FMU `fmu` itself, whatever it computes (an environment's
     [units.<name>]); `seed` and `h` are given to a unit with `seed` and `dt` parameters that
-    `params` do not set (`sim.units.FmuUnit`), `where` names the settings file in messages."""
+    `params` do not set (`sim.units.FmuUnit`), `where` names the settings file in messages;
+    `isolation` ('auto', 'process', 'none') and `timeout` say whether it runs in a child process
+    (`sim.isolation`)."""
     if rule is None:
+        if isolated(fmu, isolation):
+            return IsolatedUnit(name, fmu, params, role=role, seed=seed, where=where, h=h, timeout=timeout)
         return FmuUnit(name, fmu, params, role=role, seed=seed, where=where, h=h)
     if rule not in RULES:
         raise HomeoError(f"unit rule {rule!r}: expected one of {', '.join(RULES)}")

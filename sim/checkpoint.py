@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from homeo.errors import HomeoError
+from sim.isolation import interrupted_by
 from sim.master import COLUMNS
 
 CHECKPOINT = "checkpoint"
@@ -72,12 +73,14 @@ class StopSignals:
         self.signum = signum
 
     def __enter__(self):
+        interrupted_by(self)  # an isolated unit that hangs stops waiting on a signal
         if threading.current_thread() is threading.main_thread():
             for s in (signal.SIGINT, signal.SIGTERM):
                 self._old[s] = signal.signal(s, self._handle)
         return self
 
     def __exit__(self, *exc):
+        interrupted_by(None)
         for s, old in self._old.items():
             signal.signal(s, old)
         self._old.clear()

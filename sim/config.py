@@ -174,6 +174,21 @@ UNIT_KEYS = {
         choices=("direct", "virtual_leg"),
         description="direct: x[i] ← sensor i, y[j] → motor j; virtual_leg: 2 × 2 unit",
     ),
+    "isolation": Key(
+        str,
+        "auto",
+        choices=("auto", "process", "none"),
+        description="process: the FMU runs in a child process (its crash or hang ends the run in one line); "
+        "none: in this process; auto: process for an FMU that homeo did not build (not one of fmus/dist)",
+    ),
+    "timeout": Key(
+        float,
+        10.0,
+        0.0,
+        3600.0,
+        open_low=True,
+        description="seconds one call of an isolated unit may take before it is taken as hung",
+    ),
 }
 
 
@@ -314,6 +329,8 @@ def _check_units(where, units, base_dir):
         u["fmu"] = fmu_file(where, f"units.{name}.fmu", u["fmu"], base_dir)
         u.setdefault("role", "controller")
         u.setdefault("wiring", "direct")
+        u.setdefault("isolation", "auto")
+        u.setdefault("timeout", 10.0)
         u.setdefault("parameters", {})
         resolved[name] = u
     controllers = [n for n, u in resolved.items() if u["role"] == "controller"]

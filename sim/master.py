@@ -23,6 +23,7 @@ from homeo.errors import HomeoError
 from sim import cstep
 from sim.faults import LearnedCheck, call_failed, check_outputs
 from sim.hexapod import N_JOINTS
+from sim.isolation import UnitCrashed
 from sim.world import HEXAPOD_COLUMNS
 
 COLUMNS = HEXAPOD_COLUMNS
@@ -163,9 +164,14 @@ class Master:
                     check_outputs(unit.name, self.k, t, out)
         except FMICallException as e:  # an error status: name the unit, the step and the FMI call
             raise call_failed(unit.name, self.k, t, e, getattr(unit, "log", None)) from None
+        except UnitCrashed as e:  # an isolated unit died or hung (sim.isolation)
+            raise e.at(self.k, t) from None
         if self.k % self.check_every == 0:
-            for check in self._learned_checks:
-                check(self.k, t)
+            try:
+                for check in self._learned_checks:
+                    check(self.k, t)
+            except UnitCrashed as e:
+                raise e.at(self.k, t) from None
         if self.controller is not None:
             out = self.controller.outputs
             if self._M is None:

@@ -129,6 +129,7 @@ def unit_record(unit, wiring):
         "model_identifier": unit.info.model_identifier,
         "role": unit.role,
         "wiring": wiring,
+        "isolation": "process" if getattr(unit, "isolated", False) else "none",
         "parameters": unit.parameters,
     }
 

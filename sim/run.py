@@ -100,6 +100,8 @@ def load_units(config, unit_seeds, where):
                 seed=unit_seeds[name],
                 h=config["control_interval"],
                 where=where,
+                isolation=u["isolation"],
+                timeout=u["timeout"],
             )
             units.append((unit, u["wiring"]))
     except Exception:

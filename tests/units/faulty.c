@@ -5,11 +5,16 @@
  * `use_inf` is 1); from step `error_step` on, fmi2DoStep returns fmi2Error; the "learned" local `w`
  * (start 1) is multiplied by `growth` every step, so growth > 1 makes learning diverge. Compiled with -DBUG_OVERRUN
  * it writes one element past its output array in fmi2GetReal, with -DBUG_LEAK fmi2FreeInstance
- * frees nothing (for testing that the fuzz harness detects memory errors and leaks). All state is in the instance; the FMU state is the whole instance copy.
+ * frees nothing (for testing that the fuzz harness detects memory errors and leaks). At step
+ * `crash_step` it misbehaves in native code as `crash_kind` says: 1 a segfault, 2 abort(), 3 exit(0),
+ * 4 a doStep that never returns (for testing that such a unit, run out of process, ends the run in
+ * one line). All state is in the instance; the FMU state is the whole instance copy.
  */
+#define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -19,7 +24,7 @@
 #define MAGIC 0x46415554u /* "FAUT" */
 
 enum { VR_X = 0, VR_Y = VR_X + N, VR_R = VR_Y + N, VR_GAIN, VR_NAN_STEP, VR_NAN_INDEX, VR_USE_INF, VR_ERROR_STEP,
-       VR_GROWTH, VR_W, N_VR };
+       VR_GROWTH, VR_CRASH_STEP, VR_CRASH_KIND, VR_W, N_VR };
 
 typedef struct {
     unsigned magic;
@@ -48,7 +53,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     strncpy(u->name, name ? name : "faulty", sizeof u->name - 1);
     u->s.magic = MAGIC;
     u->s.v[VR_GAIN] = 1.0;
-    u->s.v[VR_NAN_STEP] = u->s.v[VR_ERROR_STEP] = -1;
+    u->s.v[VR_NAN_STEP] = u->s.v[VR_ERROR_STEP] = u->s.v[VR_CRASH_STEP] = -1;
     u->s.v[VR_GROWTH] = u->s.v[VR_W] = 1.0;
     return u;
 }
@@ -78,7 +83,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     memset(&u->s, 0, sizeof u->s);
     u->s.magic = MAGIC;
     u->s.v[VR_GAIN] = 1.0;
-    u->s.v[VR_NAN_STEP] = u->s.v[VR_ERROR_STEP] = -1;
+    u->s.v[VR_NAN_STEP] = u->s.v[VR_ERROR_STEP] = u->s.v[VR_CRASH_STEP] = -1;
     u->s.v[VR_GROWTH] = u->s.v[VR_W] = 1.0;
     return fmi2OK;
 }
@@ -118,6 +123,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     if (s->v[VR_ERROR_STEP] >= 0 && s->k >= (long)s->v[VR_ERROR_STEP]) {
         log_error(u, "fmi2DoStep: deliberate failure");
         return fmi2Error;
+    }
+    if (s->v[VR_CRASH_STEP] >= 0 && s->k == (long)s->v[VR_CRASH_STEP]) {
+        switch ((int)s->v[VR_CRASH_KIND]) {
+        case 1: *(volatile int *)0 = 1; break; /* segfault */
+        case 2: abort();
+        case 3: exit(0);
+        case 4: for (;;) sleep(1); /* never returns */
+        default: break;
+        }
     }
     for (int j = 0; j < N; j++) s->v[VR_Y + j] = s->v[VR_GAIN] * s->v[VR_X + j];
     if (s->v[VR_NAN_STEP] >= 0 && s->k == (long)s->v[VR_NAN_STEP]) {

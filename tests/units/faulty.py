@@ -3,7 +3,8 @@
 y = gain·x, N inputs and outputs plus the reward input r (the port convention), with parameters
 that make it misbehave at a chosen step: `nan_step`/`nan_index`/`use_inf` (an output turns NaN or
 Inf), `error_step` (fmi2DoStep returns fmi2Error from that step on), `growth` (the local `w` is
-multiplied by it every step: learning that diverges).
+multiplied by it every step: learning that diverges), `crash_step`/`crash_kind` (at that step: 1 a
+segfault, 2 abort(), 3 exit(0), 4 a doStep that never returns).
 """
 
 import subprocess
@@ -21,6 +22,8 @@ PARAMETERS = [
     ("use_inf", 0),
     ("error_step", -1),
     ("growth", 1.0),
+    ("crash_step", -1),
+    ("crash_kind", 0),
 ]
 
 

@@ -1,0 +1,207 @@
+"""A foreign unit runs out of process (sim.isolation): its segfault, abort, exit or hang in native
+code ends `homeo run` in one line naming the unit, the call and the step, with error.txt, every row
+before it kept and a non-zero exit; SIGINT works while it hangs; homeo's own units stay in process
+and an isolated unit computes exactly what it computes in process."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent / "units"))
+from faulty import build_faulty_fmu  # noqa: E402
+
+ROOT = Path(__file__).parent.parent
+
+ENV = """name = "foreign"
+duration = {duration}
+seed = 3
+control_interval = 0.02
+
+[physics]
+settle_time = 0.1
+
+[output]
+plots = false
+gif = false
+
+[units.controller]
+fmu = "{fmu}"
+isolation = "{isolation}"
+timeout = {timeout}
+
+[units.controller.parameters]
+gain = 0.5
+crash_step = {crash_step}
+crash_kind = {crash_kind}
+"""
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory):
+    return build_faulty_fmu(tmp_path_factory.mktemp("unit"))
+
+
+def environment(tmp_path, fmu, crash_kind=0, crash_step=60, isolation="auto", timeout=10.0, duration=2.0):
+    path = tmp_path / "environment.toml"
+    path.write_text(
+        ENV.format(
+            fmu=fmu,
+            isolation=isolation,
+            timeout=timeout,
+            crash_step=crash_step,
+            crash_kind=crash_kind,
+            duration=duration,
+        )
+    )
+    return path
+
+
+def homeo(*args):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
+    cmd = [sys.executable, "-m", "sim.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
+
+
+def folder_of(out):
+    (folder,) = (out / "foreign").iterdir()
+    return folder
+
+
+@pytest.mark.parametrize(
+    "kind, why",
+    [(1, "crashed (SIGSEGV)"), (2, "crashed (SIGABRT)"), (3, "exited with status 0")],
+    ids=["segfault", "abort", "exit0"],
+)
+def test_a_crash_in_native_code_is_one_line_and_keeps_the_rows(tmp_path, fmu, kind, why):
+    r = homeo("run", str(environment(tmp_path, fmu, crash_kind=kind)), "--out", str(tmp_path / "runs"))
+    err = r.stderr.strip().splitlines()
+    assert r.returncode not in (0, 139, 134) and len(err) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "unit 'controller'" in err[0] and why in err[0] and "at step 60" in err[0], err
+    assert "DoStep" in err[0], err
+    folder = folder_of(tmp_path / "runs")
+    rows = np.loadtxt(folder / "timeseries.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] == 60  # every step before the crash
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["complete"] is False and why in summary["error"]
+    assert why in (folder / "error.txt").read_text()
+
+
+def test_a_hang_becomes_one_line_after_the_timeout(tmp_path, fmu):
+    start = time.monotonic()
+    r = homeo(
+        "run", str(environment(tmp_path, fmu, crash_kind=4, timeout=1.5)), "--out", str(tmp_path / "runs")
+    )
+    err = r.stderr.strip().splitlines()
+    assert r.returncode != 0 and len(err) == 1 and "did not answer within 1.5 s" in err[0], r.stderr
+    assert "at step 60" in err[0] and time.monotonic() - start < 30
+    rows = np.loadtxt(folder_of(tmp_path / "runs") / "timeseries.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] == 60
+
+
+def test_sigint_while_the_unit_hangs_ends_the_run(tmp_path, fmu):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
+    path = environment(tmp_path, fmu, crash_kind=4, timeout=600.0)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "sim.cli", "run", str(path), "--out", str(tmp_path / "runs")],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        env=env,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # until the rows before the hang are on disk
+        csv = list((tmp_path / "runs").glob("foreign/*/timeseries.csv"))
+        if csv and len(csv[0].read_text().splitlines()) > 50:
+            break
+        time.sleep(0.1)
+    time.sleep(1.0)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    lines = err.strip().splitlines()
+    assert p.returncode == 128 + signal.SIGINT and len(lines) == 1, err
+    assert "stopped by SIGINT" in lines[0] and "unit 'controller'" in lines[0], err
+    rows = np.loadtxt(folder_of(tmp_path / "runs") / "timeseries.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] == 60
+
+
+def test_isolated_and_in_process_runs_are_bit_identical(tmp_path, fmu):
+    """The same foreign unit (no crash) in a child process and in this one: the same rows."""
+    out = {}
+    for isolation in ("process", "none"):
+        path = environment(tmp_path, fmu, crash_step=-1, isolation=isolation)
+        r = homeo("run", str(path), "--out", str(tmp_path / isolation))
+        assert r.returncode == 0, r.stderr
+        folder = folder_of(tmp_path / isolation)
+        out[isolation] = (folder / "timeseries.csv").read_bytes()
+        meta = json.loads((folder / "meta.json").read_text())
+        assert meta["units"]["controller"]["isolation"] == isolation
+    assert out["process"] == out["none"]
+
+
+def test_homeos_own_unit_runs_in_process_under_auto(tmp_path):
+    r = homeo(
+        "run",
+        "--duration",
+        "0.5",
+        "--set",
+        "output.gif=false",
+        "--set",
+        "output.plots=false",
+        "--out",
+        str(tmp_path),
+    )
+    assert r.returncode == 0, r.stderr
+    (folder,) = (tmp_path / "homeokinesis").iterdir()
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["units"]["controller"]["isolation"] == "none"
+
+
+def test_a_foreign_unit_is_isolated_under_auto(tmp_path, fmu):
+    r = homeo(
+        "run", str(environment(tmp_path, fmu, crash_step=-1, duration=0.5)), "--out", str(tmp_path / "runs")
+    )
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((folder_of(tmp_path / "runs") / "meta.json").read_text())
+    assert meta["units"]["controller"]["isolation"] == "process"
+
+
+def test_an_isolated_unit_is_checkpointed_and_resumed_exactly(tmp_path, fmu):
+    """SIGTERM mid-run with the unit in a child process: the checkpoint holds its state, and the
+    resumed run equals the uninterrupted one byte for byte."""
+    path = environment(tmp_path, fmu, crash_step=-1, isolation="process", duration=6.0)
+    full = homeo("run", str(path), "--out", str(tmp_path / "full"))
+    assert full.returncode == 0, full.stderr
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
+    p = subprocess.Popen(
+        [sys.executable, "-m", "sim.cli", "run", str(path), "--out", str(tmp_path / "cut")],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        cwd=ROOT,
+        env=env,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        csv = list((tmp_path / "cut").glob("foreign/*/timeseries.csv"))
+        if csv and len(csv[0].read_text().splitlines()) > 20:
+            break
+        time.sleep(0.02)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    folder = folder_of(tmp_path / "cut")
+    if p.returncode == 0:
+        pytest.skip("the run ended before the signal arrived")
+    assert p.returncode == 128 + signal.SIGTERM and (folder / "checkpoint").is_dir(), err
+    r = homeo("run", "--resume", str(folder))
+    assert r.returncode == 0, r.stderr
+    assert (folder / "timeseries.csv").read_bytes() == (
+        folder_of(tmp_path / "full") / "timeseries.csv"
+    ).read_bytes()
