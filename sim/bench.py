@@ -93,7 +93,16 @@ def _one_repeat(config, line, wall, cpu, pairs):
         with_csv = run_environment(config, folder=tmp, progress=False)
     wall["full_csv"].append(sim_time / with_csv.summary["wall_time"])
     cpu["full_csv"].append(sim_time / with_csv.summary["cpu_time"])
-    return same_pose and np.array_equal(rows, with_csv.rows), kind
+    line.say("the same loop with every unit in a child process")
+    isolated = copy.deepcopy(config)
+    for u in isolated["units"].values():
+        u["isolation"] = "process"
+    with tempfile.TemporaryDirectory(prefix="homeo_bench_") as tmp:
+        in_child = run_environment(isolated, folder=tmp, progress=False)
+    wall["isolated_csv"].append(sim_time / in_child.summary["wall_time"])
+    cpu["isolated_csv"].append(sim_time / in_child.summary["cpu_time"])
+    same = np.array_equal(rows, with_csv.rows) and np.array_equal(rows, in_child.rows)
+    return same_pose and same, kind
 
 
 def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overrides=()):
@@ -107,11 +116,13 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
     wall clock and by the loop thread's CPU time; the headline ratio is the median, over all pairs
     of adjacent one-second chunks, of bare time / full time (robust to load that changes over
     seconds), beside the ratio of the median real-time factors. Also timed: `homeo run`'s loop
-    streaming timeseries.csv into a run folder (wall clock and CPU, from its summary).
+    streaming timeseries.csv into a run folder (wall clock and CPU, from its summary), and the same
+    with every unit in a child process (sim.isolation, as a foreign FMU runs): by wall clock, the
+    cost of one round trip per step; its CPU figure counts this process's thread only.
     """
     config = copy.deepcopy(load_config(config_path, overrides=overrides, duration=duration))
     config["output"].update(plots=False, gif=False)
-    keys = ("full", "bare", "full_csv")
+    keys = ("full", "bare", "full_csv", "isolated_csv")
     wall, cpu = {k: [] for k in keys}, {k: [] for k in keys}
     pairs = {"wall": [], "cpu": []}
     same, kinds = True, set()
@@ -138,6 +149,7 @@ def bench_cosim(config_path="environment.toml", duration=60.0, repeats=3, overri
             for c, p in pairs.items()
         },
         "ratio_csv": {c: med[c]["full_csv"] / med[c]["bare"] for c in med},
+        "ratio_isolated": med["wall"]["isolated_csv"] / med["wall"]["full_csv"],
         "load_average": os.getloadavg()[0],
         "cores": os.cpu_count(),
         "same_trajectory": same,
@@ -179,6 +191,12 @@ def format_cosim(r):
     lines.append(
         f"per control step (CPU): bare loop {bare_us:.0f} µs, the units and the master add {extra_us:.0f} µs "
         f"(from the paired median)"
+    )
+    iso = r["median"]["wall"]["isolated_csv"]
+    lines.append(
+        f"units in a child process (isolation = 'process', as a foreign FMU runs): homeo run's loop "
+        f"{iso:.1f}x by wall clock, {r['ratio_isolated']:.3f} of the in-process loop's real-time factor "
+        f"(runs: {', '.join(f'{v:.0f}' for v in r['wall']['isolated_csv'])})"
     )
     lines.append(f"same trajectory in all loops: {'yes' if r['same_trajectory'] else 'NO'}")
     return "\n".join(lines)

@@ -58,3 +58,4 @@ def test_bench_cosim_prints_ratios_of_loops_on_the_same_trajectory():
     assert "ratio full / bare = " in r.stdout
     assert "same trajectory in all loops: yes" in r.stdout
     assert "the master's step: compiled (" in r.stdout  # the one FMU controller, wired directly
+    assert "units in a child process" in r.stdout and "of the in-process loop" in r.stdout

@@ -201,7 +201,7 @@ def test_two_resumes_at_once_give_one_complete_run(stopped, tmp_path):
     ]
     outs = [(p.wait(), p.stderr.read()) for p in procs]
     ok = [s for s, _ in outs if s == 0]
-    assert len(ok) >= 1, outs
+    assert len(ok) == 1, outs  # the other found the folder locked or its checkpoint used up
     for s, err in outs:
         if s != 0:  # the loser: one line, either the lock or the checkpoint the winner used up
             assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
