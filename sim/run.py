@@ -35,7 +35,7 @@ from sim import progress as progress_lines
 from sim import results
 from sim.backends import make_unit
 from sim.checkpoint import CHECKPOINT, load_checkpoint, remove_checkpoint, restore, write_checkpoint
-from sim.config import physics_params, robot_params, to_toml
+from sim.config import load_config, physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS
 from sim.metrics import coordination
@@ -283,7 +283,8 @@ class RunFolder:
         if self.csv is not None:
             with self.writing(f"the checkpoint (the previous one, if any, is kept in {CHECKPOINT}/)"):
                 self.csv.flush()
-                write_checkpoint(self.folder, master, units, self.config)
+                # the settings as a resume reads them back from config.toml (paths resolved)
+                write_checkpoint(self.folder, master, units, load_config(self.folder / "config.toml"))
 
     def finish(self, summary, learned, error):
         """summary.json; error.txt when the loop stopped on `error` (removed when a resumed run
@@ -506,8 +507,6 @@ def _plot_run(result, folder):
 
 def resume_run(folder, progress=None, physics="replay"):
     """`homeo run --resume DIR`: continue the interrupted run in the run folder DIR."""
-    from sim.config import load_config
-
     folder = Path(folder)
     if not (folder / "config.toml").is_file():
         raise HomeoError(f"{folder}: no config.toml; expected the run folder of an interrupted `homeo run`")
