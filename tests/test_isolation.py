@@ -205,3 +205,46 @@ def test_an_isolated_unit_is_checkpointed_and_resumed_exactly(tmp_path, fmu):
     assert (folder / "timeseries.csv").read_bytes() == (
         folder_of(tmp_path / "full") / "timeseries.csv"
     ).read_bytes()
+
+
+@pytest.mark.parametrize("isolation", ["process", "none"])
+def test_a_binary_without_fmi2dostep_is_one_line(tmp_path, isolation):
+    """The faulty unit compiled without its fmi2DoStep: refused before the run, naming the function."""
+    import subprocess as sp
+    import zipfile
+
+    import fmpy
+    from faulty import model_description
+
+    source = (Path(__file__).parent / "units/faulty.c").read_text()
+    (tmp_path / "nostep.c").write_text(source.replace("fmi2Status fmi2DoStep(", "fmi2Status unused_step("))
+    headers = Path(fmpy.__file__).parent / "c-code"
+    lib = tmp_path / "Faulty.so"
+    sp.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-shared",
+            "-fPIC",
+            f"-I{headers}",
+            str(tmp_path / "nostep.c"),
+            "-lm",
+            "-o",
+            str(lib),
+        ],
+        check=True,
+    )
+    fmu = tmp_path / "NoStep.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", model_description(12))
+        z.write(lib, "binaries/linux64/Faulty.so")
+    r = homeo(
+        "run",
+        str(environment(tmp_path, fmu, crash_step=-1, isolation=isolation)),
+        "--out",
+        str(tmp_path / "runs"),
+    )
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "NoStep.fmu" in err[0] and "does not export fmi2DoStep" in err[0], err
+    assert not (tmp_path / "runs").exists()  # refused before any folder was made

@@ -60,12 +60,21 @@ class Instance:
         self.last_message, self.refusal = "", ""
         self._log = log
         cls = FMU2Slave if self.version == 2 else FMU3Slave
-        self.fmu = cls(
-            guid=token or (md.guid if self.version == 2 else md.instantiationToken),
-            unzipDirectory=str(folder),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
+        try:
+            self.fmu = cls(
+                guid=token or (md.guid if self.version == 2 else md.instantiationToken),
+                unzipDirectory=str(folder),
+                modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=name,
+            )
+        except AttributeError as e:  # ctypes: "<library>: undefined symbol: fmi2DoStep"
+            missing = str(e).rpartition("undefined symbol: ")[2] or str(e)
+            raise HomeoError(
+                f"{where or md.modelName}: its binary does not export {missing}, an FMI {md.fmiVersion} "
+                "function every co-simulation unit must have; refused"
+            ) from None
+        except OSError as e:  # the library cannot be loaded (wrong architecture, missing dependency)
+            raise HomeoError(f"{where or md.modelName}: its binary cannot be loaded ({e}); refused") from None
         self._functions = self.fmu._functions
         self._instantiate(logging_on, where or md.modelName)
 
