@@ -354,6 +354,21 @@ WORLD_KEYS = {
         description="gauss-seidel: the plant steps with the commands of this step (as the hexapod); "
         "jacobi: with those of the last communication point (as FMPy's SSP runner)",
     ),
+    "isolation": Key(
+        str,
+        "auto",
+        choices=("auto", "process", "none"),
+        description="process: the plant FMU runs in a child process (its crash or hang ends the run in one "
+        "line); none: in this process; auto: process for an FMU that homeo did not build (not in fmus/dist)",
+    ),
+    "timeout": Key(
+        float,
+        10.0,
+        0.0,
+        3600.0,
+        open_low=True,
+        description="seconds one call of an isolated plant may take before it is taken as hung",
+    ),
 }
 
 
@@ -379,6 +394,8 @@ def _check_world(where, world, base_dir):
     out["fmu"] = fmu_file(where, "world.fmu", out["fmu"], base_dir)
     out.setdefault("sensor_noise", WORLD_KEYS["sensor_noise"].default)
     out.setdefault("coupling", WORLD_KEYS["coupling"].default)
+    out.setdefault("isolation", WORLD_KEYS["isolation"].default)
+    out.setdefault("timeout", WORLD_KEYS["timeout"].default)
     out.setdefault("parameters", {})
     return out
 

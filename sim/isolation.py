@@ -3,8 +3,8 @@
 An FMU is native code: a segfault, an abort, an `exit()` or a `doStep` that never returns would take
 the whole run with it. `IsolatedUnit` offers the master the interface of `sim.units.FmuUnit`
 (set_inputs, do_step, outputs, read_local, set_parameter, the checkpoint's saved state) and runs the
-FMU itself in a child process (`python -m sim.isolation`, an `FmuUnit` there), one round trip per
-control step. When the child dies or a call takes longer than `timeout` seconds, the child is killed
+FMU itself in a spawned child process (an `FmuUnit` there), one round trip per control step;
+`IsolatedWorld` does the same for a plant FMU as the world (`sim.world.PlantWorld`). When the child dies or a call takes longer than `timeout` seconds, the child is killed
 and `UnitCrashed` names the unit, the call and, through the master, the step: the run ends in one
 line, its rows kept. SIGINT or SIGTERM while the unit hangs end the wait too.
 
@@ -93,45 +93,27 @@ class _Instance:
         self._unit._call("restore_saved_state", data)
 
 
-class IsolatedUnit:
-    """An FMU unit in a child process, with `sim.units.FmuUnit`'s interface (its arguments too),
-    every call answered within `timeout` seconds or the unit is taken as hung."""
+class _Child:
+    """An FMU in a child process: `_call(op, …)` sends one call and waits for its answer, at most
+    `timeout` seconds, watching the child; `close` ends it. `name`, `path` and `fmi3` name it in
+    messages."""
 
     isolated = True
+    fmi3 = False
 
-    def __init__(
-        self, name, path, parameters=None, role="controller", seed=None, where=None, h=None, timeout=TIMEOUT
-    ):
-        self.name, self.path, self.role, self.timeout = name, Path(path), role, float(timeout)
-        self.info = inspect_fmu(path, require_ports=(role == "controller"))
-        self.fmi3 = self.info.fmi_version == "3.0"
-        self.fmu = None
-        self.log = None
-        self.instance = _Instance(self)
+    def _start(self, what, timeout):
+        """Start the child process and open the FMU there (`what`: the 'open' call's arguments)."""
+        self.timeout, self.log = float(timeout), None
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(child,), daemon=True, name=f"homeo unit {name}")
+        self._proc = ctx.Process(target=_serve, args=(child,), daemon=True, name=f"homeo {self.name}")
         self._proc.start()
         child.close()
         try:
-            answer = self._call(
-                "open",
-                dict(
-                    name=name, path=str(path), parameters=parameters, role=role, seed=seed, where=where, h=h
-                ),
-                timeout=START_TIMEOUT,
-            )
+            return self._call("open", what, timeout=START_TIMEOUT)
         except BaseException:
             self.close()
             raise
-        self.md = answer["md"]
-        self.parameters = answer["parameters"]
-        self.n_inputs, self.n_outputs = answer["n_inputs"], answer["n_outputs"]
-        self.outputs = np.zeros(self.n_outputs)
-        self.y_in = find_port(self.md, "y", "input")
-        self.fmu = True  # checkpointable: its state is serialized in the child
-        self._x = np.zeros(self.n_inputs)
-        self._y, self._r = None, 0.0
 
     def _call(self, op, *args, timeout=None):
         """Send `op` with `args` to the child and return its answer; raise what the call raised
@@ -193,12 +175,54 @@ class IsolatedUnit:
             "set_parameter": f"{v}Set{'Float64' if self.fmi3 else 'Real'} (a parameter)",
             "saved_state": f"{v}GetFMUState or {v}SerializeFMUState",
             "restore_saved_state": f"{v}DeserializeFMUState or {v}SetFMUState",
+            "observe": f"{get} (its sensor outputs)",
+            "act": f"{v}DoStep (or the setting of its motor inputs)",
         }.get(op, op)
 
     def _kill(self):
         if self._proc.is_alive():
             self._proc.kill()
         self._proc.join(5.0)
+
+    def close(self):
+        """Terminate the unit in the child (briefly), then end the child."""
+        proc = getattr(self, "_proc", None)
+        if proc is None:
+            return
+        if proc.is_alive():
+            try:
+                self._conn.send(("close", ()))
+                if self._conn.poll(2.0):
+                    self._conn.recv()
+            except (OSError, EOFError):
+                pass
+        self._kill()
+        self._conn.close()
+        self._proc = None
+
+
+class IsolatedUnit(_Child):
+    """An FMU unit in a child process, with `sim.units.FmuUnit`'s interface (its arguments too),
+    every call answered within `timeout` seconds or the unit is taken as hung."""
+
+    def __init__(
+        self, name, path, parameters=None, role="controller", seed=None, where=None, h=None, timeout=TIMEOUT
+    ):
+        self.name, self.path, self.role = name, Path(path), role
+        self.info = inspect_fmu(path, require_ports=(role == "controller"))
+        self.fmi3 = self.info.fmi_version == "3.0"
+        self.fmu = None
+        self.instance = _Instance(self)
+        what = dict(name=name, path=str(path), parameters=parameters, role=role, seed=seed, where=where, h=h)
+        answer = self._start(("unit", what), timeout)
+        self.md = answer["md"]
+        self.parameters = answer["parameters"]
+        self.n_inputs, self.n_outputs = answer["n_inputs"], answer["n_outputs"]
+        self.outputs = np.zeros(self.n_outputs)
+        self.y_in = find_port(self.md, "y", "input")
+        self.fmu = True  # checkpointable: its state is serialized in the child
+        self._x = np.zeros(self.n_inputs)
+        self._y, self._r = None, 0.0
 
     # -- the master's interface -------------------------------------------------------------------
 
@@ -234,21 +258,62 @@ class IsolatedUnit:
             if v.causality == "parameter" and v.variability in ("fixed", "tunable")
         }
 
-    def close(self):
-        """Terminate the unit in the child (briefly), then end the child."""
-        proc = getattr(self, "_proc", None)
-        if proc is None:
-            return
-        if proc.is_alive():
-            try:
-                self._conn.send(("close", ()))
-                if self._conn.poll(2.0):
-                    self._conn.recv()
-            except (OSError, EOFError):
-                pass
-        self._kill()
-        self._conn.close()
-        self._proc = None
+
+class IsolatedWorld(_Child):
+    """A plant FMU world (`sim.world.PlantWorld`) in a child process, with its interface: one round
+    trip to observe, one to act, every call answered within `timeout` seconds."""
+
+    kind = "plant"
+    tail_columns = ()
+    tail = ()
+    bounded = False
+
+    def __init__(self, path, parameters=None, t0=0.0, where="environment.toml", timeout=TIMEOUT):
+        from sim.world import columns
+
+        self.name, self.path, self.where = "world", Path(path), where
+        self.info = inspect_fmu(path, require_ports=False)
+        self.fmi3 = self.info.fmi_version == "3.0"
+        answer = self._start(
+            ("world", dict(path=str(path), parameters=parameters, t0=t0, where=where)), timeout
+        )
+        self.sensor_names, self.motor_names = answer["sensor_names"], answer["motor_names"]
+        self.reward_name, self.parameters = answer["reward_name"], answer["parameters"]
+        self.n_sensors, self.n_motors = len(self.sensor_names), len(self.motor_names)
+        self.columns = columns(self.n_sensors, self.n_motors)
+
+    def start(self, h):
+        self.h = float(h)
+
+    def wiring(self, kind, unit, where):
+        from sim.world import PlantWorld
+
+        return PlantWorld.wiring(self, kind, unit, where)
+
+    def observe(self, q):
+        x, r = self._call("observe")
+        q[:] = x
+        return r
+
+    def act(self, y, t, h):
+        self._call("act", np.array(y, dtype=float), float(t), float(h))
+
+    def forget(self):
+        """A plant's reward is its own output: nothing to forget."""
+
+    def get_state(self):
+        return {}
+
+    def set_state(self, d):
+        pass
+
+    def save(self, folder):
+        """The plant's serialized FMU state (from the child) into `folder`/world.state."""
+        (Path(folder) / "world.state").write_bytes(self._call("saved_state"))
+        return "world.state"
+
+    def restore(self, folder, name, motors, mode="replay", on_replay=None):
+        self._call("restore_saved_state", (Path(folder) / name).read_bytes())
 
 
 _stop = []  # the active sim.checkpoint.StopSignals, set through `interrupted_by`
@@ -276,15 +341,29 @@ def _serve(conn):
         except (EOFError, OSError):
             break
         try:
-            if op == "open":
-                kw = args[0]
-                unit = FmuUnit(**kw)
+            if op == "open" and args[0][0] == "unit":
+                unit = FmuUnit(**args[0][1])
                 answer = {
                     "md": unit.md,
                     "parameters": unit.parameters,
                     "n_inputs": unit.n_inputs,
                     "n_outputs": unit.n_outputs,
                 }
+            elif op == "open":  # a plant world
+                from sim.world import PlantWorld
+
+                unit = PlantWorld(**args[0][1])
+                answer = {
+                    "sensor_names": unit.sensor_names,
+                    "motor_names": unit.motor_names,
+                    "reward_name": unit.reward_name,
+                    "parameters": unit.parameters,
+                }
+            elif op == "observe":
+                q = np.zeros(unit.n_sensors)
+                answer = (q, unit.observe(q))
+            elif op == "act":
+                answer = unit.act(*args)
             elif op == "step":
                 x, y, r, t, h = args
                 unit.set_inputs(x, y, r)

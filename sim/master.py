@@ -141,7 +141,10 @@ class Master:
         t = self.t0 + self.k * h
         x, y = row[self._x], row[self._y]
         q = row[self._q] if self._q is not None else self._q_scratch
-        r = world.observe(q)
+        try:
+            r = world.observe(q)
+        except UnitCrashed as e:  # an isolated plant died or hung (sim.isolation)
+            raise e.at(self.k, t) from None
         i = self._next_noise_row()
         if i >= 0:
             np.add(q, self._noise_rows[i], out=x)
@@ -187,6 +190,8 @@ class Master:
             world.act(y, t, h)
         except FMICallException as e:
             raise call_failed("world", self.k, t, e, getattr(world, "log", None)) from None
+        except UnitCrashed as e:
+            raise e.at(self.k, t) from None
         self._motors = y_new if self.jacobi else y.copy()
         row[0] = t
         row[self._r :] = (r, *world.tail)  # r, then the hexapod's px, py, pz, roll, pitch, yaw, up

@@ -143,8 +143,9 @@ def world_record(world):
         "model_identifier": world.info.model_identifier,
         "sensors": world.sensor_names,
         "motors": world.motor_names,
-        "reward": world.reward_var.name if world.reward_var else None,
+        "reward": world.reward_name,
         "parameters": world.parameters,
+        "isolation": "process" if getattr(world, "isolated", False) else "none",
     }
 
 

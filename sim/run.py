@@ -41,8 +41,7 @@ from sim.master import COLUMNS
 from sim.metrics import coordination
 from sim.plant import plot_plant_run, summarise_plant
 from sim.results import new_folder, unit_record, world_record
-from sim.runner import drive, open_master
-from sim.world import open_world
+from sim.runner import drive, open_master, open_world
 
 
 @dataclass

@@ -1,7 +1,8 @@
 """The one runner: every way of running builds its master here and drives it through one loop.
 
 `open_master(world, units, h, …)` is the one place a `sim.master.Master` is made; `hexapod_loop(…)`
-does it on a fresh hexapod (closed on exit). `drive(master, steps, …)` is the one loop over control
+does it on a fresh hexapod (closed on exit); `open_world(config, …)` makes a resolved environment's
+world (the hexapod, or its plant FMU, in a child process when it is foreign). `drive(master, steps, …)` is the one loop over control
 steps, with its hooks: the rows it fills, `on_step(i)` after every step, `on_block(rows)` with every
 block of new rows (the CSV writer), `on_window(i)` after every `window` steps (learning curves; it
 may restart the master, `Master.restart`), `should_stop()` before every step, SIGINT/SIGTERM
@@ -17,8 +18,9 @@ import numpy as np
 from sim import progress
 from sim.checkpoint import RunInterrupted, StopSignals
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
+from sim.isolation import IsolatedWorld, isolated
 from sim.master import Master
-from sim.world import HexapodWorld
+from sim.world import HexapodWorld, PlantWorld
 
 
 def open_master(
@@ -117,3 +119,21 @@ def _loop(master, steps, rows, on_step, on_block, block, window, on_window, shou
             on_block(rows[start : master.completed])
         if report is not None:
             report.close()
+
+
+def open_world(config, hexapod_factory, where="environment.toml"):
+    """The world of a resolved environment: its `[world] fmu` plant (in a child process when its
+    `isolation` says so, sim.isolation), or the hexapod that `hexapod_factory()` builds, paying
+    `task.reward` (forward_x when the config has no task)."""
+    if "world" in config:
+        w = config["world"]
+        if isolated(w["fmu"], w.get("isolation", "auto")):
+            return IsolatedWorld(w["fmu"], w["parameters"], where=where, timeout=w.get("timeout", 10.0))
+        return PlantWorld(w["fmu"], w["parameters"], where=where)
+    reward = config.get("task", {}).get("reward", "forward_x")
+    hexapod = hexapod_factory()
+    try:
+        return HexapodWorld(hexapod, reward)
+    except Exception:
+        hexapod.close()
+        raise

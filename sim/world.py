@@ -244,6 +244,11 @@ class PlantWorld:
         self._x_refs = [v.valueReference for v in self.sensors]
         self._y_refs = [v.valueReference for v in self.motors]
 
+    @property
+    def reward_name(self):
+        """The name of the reward output, or None."""
+        return self.reward_var.name if self.reward_var is not None else None
+
     def start(self, h):
         """Any control interval > 0 suits a plant: it integrates over whatever h doStep asks for."""
         self.h = float(h)
@@ -302,18 +307,3 @@ class PlantWorld:
             self.instance.close()
         self.fmu = self.instance = None
         shutil.rmtree(self._dir, ignore_errors=True)
-
-
-def open_world(config, hexapod_factory, where="environment.toml"):
-    """The world of a resolved environment: its `[world] fmu` plant, or the hexapod that
-    `hexapod_factory()` builds, paying `task.reward` (forward_x when the config has no task)."""
-    if "world" in config:
-        w = config["world"]
-        return PlantWorld(w["fmu"], w["parameters"], where=where)
-    reward = config.get("task", {}).get("reward", "forward_x")
-    hexapod = hexapod_factory()
-    try:
-        return HexapodWorld(hexapod, reward)
-    except Exception:
-        hexapod.close()
-        raise

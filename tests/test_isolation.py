@@ -248,3 +248,76 @@ def test_a_binary_without_fmi2dostep_is_one_line(tmp_path, isolation):
     assert r.returncode == 2 and len(err) == 1 and "Traceback" not in r.stderr, r.stderr
     assert "NoStep.fmu" in err[0] and "does not export fmi2DoStep" in err[0], err
     assert not (tmp_path / "runs").exists()  # refused before any folder was made
+
+
+PLANT = ROOT / "fmus/dist/fmi2/CoupledPendulums.fmu"
+
+
+def plant_environment(tmp_path, isolation, duration=4.0):
+    text = (ROOT / "environments/pendulums.toml").read_text()
+    text = text.replace(
+        'fmu = "../fmus/dist/fmi2/CoupledPendulums.fmu"', f'fmu = "{PLANT}"\nisolation = "{isolation}"'
+    )
+    text = text.replace(
+        'fmu = "../fmus/dist/fmi2/Homeokinetic2.fmu"', f'fmu = "{ROOT}/fmus/dist/fmi2/Homeokinetic2.fmu"'
+    )
+    path = tmp_path / f"plant_{isolation}.toml"
+    path.write_text(text)
+    return path
+
+
+def test_an_isolated_plant_world_gives_the_same_rows(tmp_path):
+    out = {}
+    for isolation in ("process", "none"):
+        r = homeo(
+            "run",
+            str(plant_environment(tmp_path, isolation)),
+            "--duration",
+            "4",
+            "--out",
+            str(tmp_path / isolation),
+        )
+        assert r.returncode == 0, r.stderr
+        (folder,) = (tmp_path / isolation / "pendulums").iterdir()
+        out[isolation] = (folder / "timeseries.csv").read_bytes()
+        assert json.loads((folder / "meta.json").read_text())["world"]["isolation"] == isolation
+    assert out["process"] == out["none"]
+
+
+def test_a_plant_worlds_child_killed_mid_run_is_one_line(tmp_path):
+    """The plant's process dies under it (SIGKILL from outside, as a crash would end it): one line
+    naming the world and the step, the rows before it kept."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
+    path = plant_environment(tmp_path, "process", duration=600.0)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sim.cli",
+            "run",
+            str(path),
+            "--duration",
+            "600",
+            "--out",
+            str(tmp_path / "runs"),
+        ],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        cwd=ROOT,
+        env=env,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list((tmp_path / "runs").glob("pendulums/*/timeseries.csv")):
+        time.sleep(0.05)
+    children = Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()
+    spawned = [c for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+    assert spawned, children
+    for c in spawned:
+        os.kill(int(c), signal.SIGKILL)
+    _, err = p.communicate(timeout=60)
+    lines = err.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert "unit 'world' crashed (SIGKILL)" in lines[0] and "at step" in lines[0], err
+    (folder,) = (tmp_path / "runs" / "pendulums").iterdir()
+    assert "crashed (SIGKILL)" in (folder / "error.txt").read_text()
