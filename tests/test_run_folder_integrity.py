@@ -322,3 +322,37 @@ def test_a_read_only_output_folder_is_one_line(tmp_path):
         status, err = homeo_run(out, "--duration", "1")
         assert status != 0 and len(err) == 1 and "Traceback" not in err[0], err
         assert "read-only" in err[0].lower() and str(out) in err[0], err
+
+
+@pytest.mark.parametrize("fmi", ["fmi2", "fmi3"])
+def test_sigkill_during_resumes_then_resume_is_bit_identical(tmp_path, monkeypatch, fmi):
+    """A resume killed with SIGKILL at several points (no checkpoint of its own, its CSV longer than
+    the checkpoint's rows, perhaps a half-written checkpoint.tmp) resumes again from the checkpoint it
+    started from, and the run ends bit-identical to one never interrupted (FMI 2.0 and 3.0)."""
+    import time
+
+    cfg = config(seed=5, duration=20.0)
+    cfg["units"]["controller"]["fmu"] = str(ROOT / f"fmus/dist/{fmi}/Homeokinetic.fmu")
+    full = tmp_path / "full"
+    run_environment(cfg, full, progress=False)
+    folder = interrupted(tmp_path / "run", monkeypatch, cfg)
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
+    cmd = [sys.executable, "-m", "sim.cli", "run", "--resume", str(folder)]
+    killed = 0
+    for rows in (K + 60, K + 300, K + 600):  # kill each resume once the CSV holds this many rows
+        p = subprocess.Popen(cmd, stderr=subprocess.DEVNULL, stdout=subprocess.DEVNULL, cwd=ROOT, env=env)
+        deadline = time.monotonic() + 60
+        while p.poll() is None and time.monotonic() < deadline:
+            if len((folder / "timeseries.csv").read_bytes().splitlines()) > rows:
+                p.send_signal(signal.SIGKILL)
+                killed += 1
+                break
+            time.sleep(0.005)
+        p.wait()
+        if not (folder / "checkpoint").exists():  # that resume had finished before the kill
+            break
+    assert killed >= 2  # at least two resumes died mid-run
+    if (folder / "checkpoint").exists():
+        status, err, _ = resume(folder)
+        assert status == 0, err
+    assert (folder / "timeseries.csv").read_bytes() == (full / "timeseries.csv").read_bytes()
