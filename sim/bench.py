@@ -278,7 +278,7 @@ def bench_sweep(tasks=8, seconds=40.0, repeats=2):
     load average.
     """
     from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
-    from sim.sweep import _map, open_executor, warm_up
+    from sim.sweep import LocalPool, warm_up
 
     task = config_dict(LowDimConfig(duration=seconds, pretrain=seconds / 2))
     work = [(task, seed, "H") for seed in range(int(tasks))]
@@ -287,10 +287,10 @@ def bench_sweep(tasks=8, seconds=40.0, repeats=2):
     reference, same = None, True
     for _ in range(int(repeats)):
         for workers in (1, 2):
-            with open_executor(workers) as ex:
-                _map(ex, warm_up, [run_task.__module__] * (2 * workers))
+            with LocalPool(workers) as pool:
+                pool.map(warm_up, [run_task.__module__] * (2 * workers))
                 start = time.perf_counter()
-                timed = _map(ex, timed_run_task, work)
+                timed = pool.map(timed_run_task, work)
                 rates[workers].append(len(work) / (time.perf_counter() - start))
             cpu[workers] += [c for c, _ in timed]
             results = [r for _, r in timed]

@@ -187,6 +187,8 @@ def _reproduce(args):
         seeds=args.seeds,
         workers=args.workers,
         scheduler=args.scheduler,
+        connect_timeout=args.connect_timeout,
+        worker_timeout=args.worker_timeout,
         settings=args.set,
         config=args.config,
     )
@@ -344,10 +346,28 @@ def build_parser():
         help="fig3: seeds per condition (default 10); fig8: seeds (default 6); direction: seeds (default 10)",
     )
     p.add_argument(
-        "--workers", type=int, default=2, metavar="W", help="fig3, fig8, direction: local worker processes"
+        "--workers",
+        type=int,
+        metavar="W",
+        help="run the tasks on W local worker processes (at most one per task; default: 2 for the "
+        "experiments that sweep seeds or candidates, none — this process — for the others)",
     )
     p.add_argument(
-        "--scheduler", metavar="ADDRESS", help="fig3: run on a Dask scheduler, e.g. tcp://host:8786"
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the tasks on the Dask cluster at ADDRESS, e.g. tcp://host:8786 (every experiment)",
+    )
+    p.add_argument(
+        "--connect-timeout",
+        type=float,
+        metavar="S",
+        help="with --scheduler: seconds for the scheduler to answer (default 10)",
+    )
+    p.add_argument(
+        "--worker-timeout",
+        type=float,
+        metavar="S",
+        help="with --scheduler: seconds the cluster may have no worker before the run stops (default 60)",
     )
     p.add_argument(
         "--set",

@@ -77,13 +77,6 @@ CORRELATION_KEYS = {
     "seeds": Key(
         int, None, 1, SEEDS, description="how many seeds (seed, seed + 1, …) a multi-seed figure runs"
     ),
-    "workers": Key(
-        int,
-        None,
-        1,
-        256,
-        description="worker processes of a multi-seed figure, as --workers (not its results)",
-    ),
     "gain": Key(
         float,
         None,

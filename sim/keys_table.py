@@ -21,7 +21,6 @@ END = "<!-- END keys table -->"
 TYPES = {float: "float", int: "int", str: "str", bool: "bool", tuple: "list"}
 # experiments that share a module share a name in the table
 GROUPS = {"fig5": "fig5–7", "fig6": "fig5–7", "fig7": "fig5–7"}
-WORKERS = 2  # the command line's --workers default: what `homeo reproduce NAME` runs with
 UNITS = {  # the unit an experiment's `units.<unit>.fmu` replaces (sim.backends)
     "linear_controller": "LinearController, y = tanh(Hx)",
     "homeokinetic": "Homeokinetic, 12 × 12 (in fig2, fig3, pretraining: Homeokinetic2, 2 × 2)",
@@ -116,7 +115,7 @@ def experiments():
         else:
             units = tuple(FMU_KEYS[u].removeprefix("fmu_") for u in exp.units)
             keys = KEYS.only(name, exp.reads, units)
-            values = asdict(make_config(False, **experiment_settings(exp, False, workers=WORKERS)))
+            values = asdict(make_config(False, **experiment_settings(exp, False)))
         out[name] = (exp, keys, values)
     return out
 

@@ -19,7 +19,6 @@ def study(built_units, tmp_path_factory):
         "exploration",
         out=out,
         fast=True,
-        workers=1,
         settings=["candidates=hk_stiff,dep_lpz,dep_lpz_1nm,hk_legs_pd"],
     )
     return folder, summary, figure

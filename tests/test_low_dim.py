@@ -13,7 +13,7 @@ from homeo.errors import HomeoError
 from sim.experiments import fig2 as fig2_mod
 from sim.experiments import fig3 as fig3_mod
 from sim.experiments.low_dim import LowDimConfig, config_dict, run_condition, run_task
-from sim.sweep import run_sweep
+from sim.sweep import Sweep, map_tasks
 
 SHORT = LowDimConfig(duration=10.0, pretrain=5.0)
 
@@ -94,14 +94,15 @@ def test_bad_settings_are_one_line_errors():
 def test_sweep_results_do_not_depend_on_workers_or_dask():
     task = config_dict(SHORT)
     tasks = [(task, s, c) for s in (0, 1) for c in ("R", "H")]
-    one = run_sweep(run_task, tasks, workers=1)
-    two = run_sweep(run_task, tasks, workers=2)
+    here = map_tasks(run_task, tasks)
+    one = map_tasks(run_task, tasks, Sweep(workers=1))
+    two = map_tasks(run_task, tasks, Sweep(workers=2))
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
-        dask = run_sweep(run_task, tasks, scheduler=cluster.scheduler_address)
-    for a, b, c in zip(one, two, dask):
-        assert _same(a, b) and _same(a, c)
+        dask = map_tasks(run_task, tasks, Sweep(scheduler=cluster.scheduler_address))
+    for a, b, c, d in zip(one, two, dask, here):
+        assert _same(a, b) and _same(a, c) and _same(a, d)
     assert not _same(one[0], one[2])  # different seeds differ
 
 
@@ -112,7 +113,7 @@ def test_fast_pipeline_fig2_and_fig3(tmp_path):
     toy, walk = s2["rewards"]["lift"], s2["rewards"]["speed"]
     assert walk["flipped_centres"] == 0 and walk["V_range"][0] > 0  # |v| ≥ 0: V > 0 everywhere
     assert 0 < toy["flipped_centres"] < toy["of_centres"]  # the toy reward changes sign
-    res3 = fig3_mod.fig3(fig3_mod.Fig3Config.fast(workers=2))
+    res3 = fig3_mod.fig3(fig3_mod.Fig3Config.fast(), Sweep(workers=2))
     s3, p3 = fig3_mod.write_fig3(res3, tmp_path / "fig3")
     assert p3.is_file()
     saved = json.loads((tmp_path / "fig3" / "summary.json").read_text())

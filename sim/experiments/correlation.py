@@ -45,7 +45,6 @@ class Config:
 
     seed: int = 0  # root seed (one SeedSequence per component)
     seeds: int = 1  # how many seeds (seed, seed + 1, …) the multi-seed figures run
-    workers: int = 1  # worker processes for multi-seed figures (results do not depend on it)
     control_interval: float = 0.02  # h (s): 50 Hz control, a whole multiple of physics.dt
     robot: dict = field(default_factory=lambda: defaults("robot"))  # the robot every phase runs on
     physics: dict = field(default_factory=lambda: defaults("physics"))
@@ -445,7 +444,6 @@ def experiment_file(cfg, units):
     out = {k: d.pop(k) for k in SHARED_FIELDS}
     for name in UNIT_NAMES:
         d.pop(name)
-    d.pop("workers")  # how it ran, not what: --workers
     if cfg.backend == "fmu":
         out["units"] = {
             FMU_KEYS[(rule, size)].removeprefix("fmu_"): {

@@ -46,8 +46,6 @@ class Fig3Config:
     final: float = 300.0
     smooth: float = 60.0
     threshold_frac: float = 0.9
-    workers: int = 2
-    scheduler: str | None = None
 
     @classmethod
     def fast(cls, **kw):

@@ -134,11 +134,11 @@ def one_seed(cfg):
     return out
 
 
-def run(cfg):
-    """`cfg.seeds` seeds from `cfg.seed` on `cfg.workers` processes (`sim.sweep.map_tasks`; every
-    seed's configuration carries its seed, so the table does not depend on the workers)."""
+def run(cfg, sweep=None):
+    """`cfg.seeds` seeds from `cfg.seed`, one task each, where `sweep` says (`sim.sweep.map_tasks`;
+    every seed's configuration carries its seed, so the table does not depend on where they ran)."""
     cfgs = [replace(cfg, seed=cfg.seed + i) for i in range(cfg.seeds)]
-    per_seed = map_tasks(one_seed, cfgs, cfg.workers, labels=[f"seed {c.seed}" for c in cfgs])
+    per_seed = map_tasks(one_seed, cfgs, sweep, labels=[f"seed {c.seed}" for c in cfgs])
     seeds = [c.seed for c in cfgs]
     keys = [c[0] for c in CANDIDATES] + ["faster_of_H_HT"]
     table = {key: _over_seeds([r[key] for r in per_seed], [r["designed"] for r in per_seed]) for key in keys}

@@ -343,12 +343,13 @@ def verdict(speed, reference):
 # ---------------------------------------------------------------------------------------------
 
 
-def run(cfg):
-    """Every selected candidate on seeds cfg.seed … cfg.seed + seeds − 1, on `cfg.workers`."""
+def run(cfg, sweep=None):
+    """Every selected candidate on seeds cfg.seed … cfg.seed + seeds − 1, one task each, where
+    `sweep` says (`sim.sweep.map_tasks`)."""
     cands = selected(cfg)
     seeds = [cfg.seed + i for i in range(cfg.seeds)]
     tasks = [(replace(cfg, seed=s), c.key) for c in cands for s in seeds]
-    results = map_tasks(one_task, tasks, cfg.workers, labels=[f"{k} seed {c.seed}" for c, k in tasks])
+    results = map_tasks(one_task, tasks, sweep, labels=[f"{k} seed {c.seed}" for c, k in tasks])
     per = {c.key: {} for c in cands}
     for (c, key), res in zip(tasks, results):
         per[key][str(c.seed)] = res

@@ -1,7 +1,8 @@
 """Seed Fig. 3: learning curves of actor-critic RL from a random actor (R) and after homeokinetic
 pre-training (H), on the same time axis, over several seeds.
 
-`fig3(config)` runs the sweep and returns a `Fig3Result`; `write_fig3(result, folder)` writes the
+`fig3(config, sweep)` runs the sweep (`sim.sweep.map_tasks`: here, on local processes or on Dask)
+and returns a `Fig3Result`; `write_fig3(result, folder)` writes the
 statistics (summary.json) and the figure; `describe(summary)` gives the lines to print. The
 statistics and the figure are `sim.experiments.curves` (their definitions are there).
 """
@@ -22,20 +23,19 @@ from sim.experiments.curves import (  # noqa: F401 — re-exported: the figure's
 )
 from sim.experiments.low_dim import config_dict, run_task
 from sim.results import write_summary
-from sim.sweep import run_sweep
+from sim.sweep import map_tasks
 
 
-def fig3(config=None, progress=None):
-    """Run `config.seeds` seeds of conditions R and H (through `sim.sweep`); returns a Fig3Result."""
+def fig3(config=None, sweep=None):
+    """Run `config.seeds` seeds of conditions R and H where `sweep` (a `sim.sweep.Sweep`) says;
+    returns a Fig3Result."""
     if config is None:
         config = Fig3Config.fast() if fast() else Fig3Config()
     config.task.check()
     task = config_dict(config.task)
     tasks = [(task, s, c) for c in ("R", "H") for s in range(config.seeds)]
     labels = [f"{c} seed {s}" for _, s, c in tasks]
-    out = run_sweep(
-        run_task, tasks, workers=config.workers, scheduler=config.scheduler, progress=progress, labels=labels
-    )
+    out = map_tasks(run_task, tasks, sweep, labels=labels)
     n = config.seeds
     return Fig3Result(config, {"R": out[:n], "H": out[n:]})
 

@@ -71,10 +71,10 @@ def one_seed(cfg):
     return {"curves": {name: _per_second(rec) for name, rec in recs.items()}, "summary": summary}
 
 
-def run(cfg):
-    """`cfg.seeds` seeds (cfg.seed, cfg.seed + 1, …) on `cfg.workers` processes."""
+def run(cfg, sweep=None):
+    """`cfg.seeds` seeds (cfg.seed, cfg.seed + 1, …), one task each, where `sweep` says."""
     cfgs = [replace(cfg, seed=cfg.seed + i) for i in range(cfg.seeds)]
-    per_seed = map_tasks(one_seed, cfgs, cfg.workers, labels=[f"seed {c.seed}" for c in cfgs])
+    per_seed = map_tasks(one_seed, cfgs, sweep, labels=[f"seed {c.seed}" for c in cfgs])
     seeds = [c.seed for c in cfgs]
     speeds = {name: [r["summary"][name]["mean_speed"] for r in per_seed] for name in CONDITIONS}
     if all("fixed_lag_10" in r["summary"] for r in per_seed):

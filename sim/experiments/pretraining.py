@@ -37,7 +37,7 @@ from homeo.errors import HomeoError
 from homeo.fast import fast
 from sim.experiments.curves import Fig3Config, Fig3Result, plot_fig3, summarise
 from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
-from sim.sweep import run_sweep
+from sim.sweep import map_tasks
 
 # name → (what it changes, changes of the task of condition H: under "actor_critic" the ActorCritic
 # unit's parameters; "pretrain_scale" multiplies the pre-training time)
@@ -107,7 +107,6 @@ class PretrainingConfig:
     # the study's base is the seed's set-up (600 s of pre-training), whatever Fig. 3's default is
     figure: Fig3Config = field(default_factory=lambda: Fig3Config(task=LowDimConfig(pretrain=600.0)))
     span: float = 60.0
-    workers: int = 2
 
     @classmethod
     def fast(cls, **kw):
@@ -196,8 +195,17 @@ def frozen_actor(task_W):
     }
 
 
-def run(config=None, progress=None):
-    """Run the study; returns {"R": [RunOutcome], candidate: [RunOutcome], ...} and the config."""
+def run_and_probe(task):
+    """`run_task(task)`, its final actor probed on its own (`frozen_actor`, kept as `.frozen`):
+    one task of the study's sweep."""
+    run = run_task(task)
+    run.frozen = frozen_actor((task[0], run.W_A_final))
+    return run
+
+
+def run(config=None, sweep=None):
+    """Run the study, every run and the probe of its final actor one task, where `sweep` (a
+    `sim.sweep.Sweep`) says; returns the config and {"R": [RunOutcome], candidate: [RunOutcome], …}."""
     config = (config or (PretrainingConfig.fast() if fast() else PretrainingConfig())).check()
     base = config.figure.task
     tasks = [(config_dict(base), s, "R") for s in range(config.seeds)]
@@ -205,18 +213,9 @@ def run(config=None, progress=None):
     for name in config.candidates:
         tasks += [(config_dict(candidate_task(base, name)), s, "H") for s in range(config.seeds)]
         labels += [f"H {name} seed {s}" for s in range(config.seeds)]
-    out = run_sweep(run_task, tasks, workers=config.workers, progress=progress, labels=labels)
+    out = map_tasks(run_and_probe, tasks, sweep, labels=labels)
     n = config.seeds
     runs = {"R": out[:n], **{c: out[n * (i + 1) : n * (i + 2)] for i, c in enumerate(config.candidates)}}
-    probes = run_sweep(
-        frozen_actor,
-        [(task, r.W_A_final) for (task, _, _), r in zip(tasks, out)],
-        workers=config.workers,
-        progress=progress,
-        labels=[f"final actor of {label}" for label in labels],
-    )
-    for r, probe in zip(out, probes):
-        r.frozen = probe
     return config, runs
 
 

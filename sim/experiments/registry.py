@@ -4,8 +4,10 @@ Each entry names its figure module — a leaf: nothing in homeo or sim imports i
 by name, when the experiment runs — and the functions it provides: for the high-dimensional family
 (`sim.experiments.correlation`'s `Config`) `run(cfg) -> {"summary": …}`, `plot(result, folder) ->
 path` and `describe(summary) -> text`; the low-dimensional figures (fig2, fig3) keep their own
-config classes and are run by `sim.experiments.reproduce`. The command line takes its choices
-from `EXPERIMENTS`; importing this module imports no experiment.
+config classes and are run by `sim.experiments.reproduce`. An experiment that runs several tasks
+(seeds, conditions, candidates: `sweeps`) takes a `sim.sweep.Sweep` and dispatches them through
+`sim.sweep.map_tasks`; the others are one task, which `reproduce` dispatches the same way. The
+command line takes its choices from `EXPERIMENTS`; importing this module imports no experiment.
 """
 
 import importlib
@@ -18,7 +20,8 @@ from homeo.errors import HomeoError
 @dataclass(frozen=True)
 class Experiment:
     """One experiment: `name` (the command's argument), its `module`, its `family` ('low_dim' or
-    'correlation'), the name of its plotting function and a one-line description."""
+    'correlation'), the name of its plotting function, a one-line description, and whether it
+    `sweeps` several tasks (its run takes a `sim.sweep.Sweep`)."""
 
     name: str
     module: str
@@ -27,6 +30,7 @@ class Experiment:
     plot_name: str = "plot"
     units: tuple = ()  # (rule, size) of every unit it runs (sim.backends), for meta.json
     reads: tuple | None = None  # the [experiment] keys its run reads (None: every key of its family)
+    sweeps: bool = False  # several tasks: `run(cfg, sweep)` spreads them (sim.sweep.map_tasks)
 
     @property
     def settings_file(self):
@@ -61,20 +65,28 @@ ALL = (("linear_controller", 12), ("homeokinetic", 12), ("homeokinetic", 2), ("c
 LEARN = ("backend", "gain", "theta", "c", "eval_noise", "tau_W", "eps_W", "window")
 EVALUATE = ("explore_seconds", "eval_seconds", "eval_skip", "lag_candidates", "target_angle")
 GAITS = LEARN + EVALUATE + ("reward", "lag", "hk_eps_C", "hk_noise", "vl_eps_C", "vl_noise")
-SWEEP = ("seeds", "workers")
+SWEEP = ("seeds",)
 EXPERIMENTS = {
     e.name: e
     for e in (
         Experiment(
             "fig2", "sim.experiments.fig2", "low_dim", "pre-training's actor and critic", units=LOW_DIM
         ),
-        Experiment("fig3", "sim.experiments.fig3", "low_dim", "RL from random vs pre-trained", units=LOW_DIM),
+        Experiment(
+            "fig3",
+            "sim.experiments.fig3",
+            "low_dim",
+            "RL from random vs pre-trained",
+            units=LOW_DIM,
+            sweeps=True,
+        ),
         Experiment(
             "pretraining",
             "sim.experiments.pretraining",
             "low_dim",
             "how the switch from pre-training to RL is made",
             units=LOW_DIM,
+            sweeps=True,
         ),
         Experiment(
             "fig4",
@@ -98,6 +110,7 @@ EXPERIMENTS = {
             "speeds over seeds",
             units=ALL,
             reads=GAITS + SWEEP + ("closed_loop_seconds",),
+            sweeps=True,
         ),
         Experiment(
             "fig9",
@@ -114,6 +127,7 @@ EXPERIMENTS = {
             "which reward walks forward",
             units=(("linear_controller", 12), ("homeokinetic", 2), ("correlation", 12)),
             reads=LEARN + EVALUATE + SWEEP + ("vl_eps_C", "vl_noise"),
+            sweeps=True,
         ),
         Experiment(
             "exploration",
@@ -122,6 +136,7 @@ EXPERIMENTS = {
             "coherent 12-DoF exploration: candidates, Eq. 14, closed loop",
             units=(("linear_controller", 12), ("homeokinetic", 12), ("correlation", 12)),
             reads=LEARN + EVALUATE + SWEEP + ("hk_eps_C", "hk_noise", "candidates", "long_lags"),
+            sweeps=True,
         ),
     )
 }
