@@ -23,8 +23,8 @@ from pathlib import Path
 import distributed
 import pytest
 
-from sim.cli import main
 from homeo.errors import HomeoError, check_scalar
+from sim.cli import main
 from sim.sweep import THREAD_VARIABLES, Sweep, map_tasks
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -314,3 +314,34 @@ def test_a_task_error_names_its_task_and_keeps_the_others(tmp_path):
         f"{tmp_path / 'run' / 'partial.json'}"
     )
     assert json.loads((tmp_path / "run" / "partial.json").read_text())["unfinished"] == ["b"]
+
+
+def test_an_interrupted_experiment_keeps_its_finished_seeds_in_its_folder(tmp_path):
+    """Ctrl-C once the first of three fig8 seeds is done (the progress line counts it): exit 130, and
+    the run's folder `<out>/fig8/<stamp>_s0/` holds that seed's result in partial.json."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sim.cli", "reproduce", "fig8", "--fast", "--seeds", "3", "--workers", "1",
+         "--progress", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
+    seen, deadline = b"", time.monotonic() + 240
+    while b"1/3 [" not in seen and proc.poll() is None and time.monotonic() < deadline:
+        seen += os.read(proc.stderr.fileno(), 4096)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    [folder] = (tmp_path / "fig8").iterdir()
+    partial = folder / "partial.json"
+    assert proc.returncode == 130, err.decode()[-2000:]
+    last = err.decode().strip().splitlines()[-1].split("\r")[-1]
+    assert last == f"homeo reproduce: interrupted; 1 of 3 tasks had finished: their results are in {partial}"
+    assert re.fullmatch(r"\d{8}T\d{6}Z_s0", folder.name)
+    saved = json.loads(partial.read_text())
+    assert [t["label"] for t in saved["finished"]] == ["seed 0"] and saved["unfinished"] == [
+        "seed 1",
+        "seed 2",
+    ]
+    assert saved["finished"][0]["result"]["summary"]["designed"]["mean_speed"] != 0
+    assert (folder / "error.txt").read_text() == "interrupted\n"
