@@ -154,17 +154,19 @@ def test_on_a_terminal_the_line_is_shown_and_quiet_silences_it_in_the_workers_to
 
 
 @pytest.mark.parametrize(
-    "args",
+    "args, shown_text",
     [
-        ("run", "--duration", "20", "--set", "output.gif=false"),
-        ("run", "environments/pendulums.toml", "--duration", "20"),
-        ("reproduce", "fig4", "--fast"),
-        ("demo", "--story", "--duration", "5"),
+        (("run", "--duration", "20", "--set", "output.gif=false"), "s simulated"),
+        (("run", "environments/pendulums.toml", "--duration", "20"), "s simulated"),
+        (("reproduce", "fig2", "--fast"), "s simulated"),
+        (("reproduce", "fig4", "--fast"), "s simulated"),
+        (("reproduce", "fig8", "--fast"), "tasks:"),  # a sweep: its tasks, and what each worker runs
+        (("demo", "--story", "--duration", "5"), "s simulated"),
     ],
-    ids=["run", "run-plant", "reproduce-fig4", "demo-story"],
+    ids=["run", "run-plant", "reproduce-fig2", "reproduce-fig4", "reproduce-fig8", "demo-story"],
 )
-def test_an_unsized_terminal_shows_the_line_too(tmp_path, args):
+def test_an_unsized_terminal_shows_the_line_too(tmp_path, args, shown_text):
     """A pseudo-terminal that reports 0 rows and 0 columns still gets the line (tqdm alone would
     draw nothing there: it reads the height as below one row)."""
     status, shown = on_a_terminal(*args, "--out", str(tmp_path), size=(0, 0), fast=args[0] == "demo")
-    assert status == 0 and "s simulated" in shown, shown
+    assert status == 0 and shown_text in shown, shown
