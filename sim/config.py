@@ -187,7 +187,7 @@ UNIT_KEYS = {
         0.0,
         3600.0,
         open_low=True,
-        description="seconds one call of an isolated unit may take before it is taken as hung",
+        description="seconds one call of an isolated FMU may take before it is taken as hung",
     ),
 }
 
@@ -354,21 +354,8 @@ WORLD_KEYS = {
         description="gauss-seidel: the plant steps with the commands of this step (as the hexapod); "
         "jacobi: with those of the last communication point (as FMPy's SSP runner)",
     ),
-    "isolation": Key(
-        str,
-        "auto",
-        choices=("auto", "process", "none"),
-        description="process: the plant FMU runs in a child process (its crash or hang ends the run in one "
-        "line); none: in this process; auto: process for an FMU that homeo did not build (not in fmus/dist)",
-    ),
-    "timeout": Key(
-        float,
-        10.0,
-        0.0,
-        3600.0,
-        open_low=True,
-        description="seconds one call of an isolated plant may take before it is taken as hung",
-    ),
+    "isolation": UNIT_KEYS["isolation"],  # the same rule for a plant FMU as for a unit
+    "timeout": UNIT_KEYS["timeout"],
 }
 
 

@@ -25,6 +25,7 @@ from fmpy.fmi1 import FMICallException
 from homeo.errors import HomeoError
 from homeo.fmu.access import find_port
 from homeo.fmu.archive import inspect_fmu
+from sim.world import Plant, columns
 
 ISOLATIONS = ("auto", "process", "none")
 TIMEOUT = 10.0  # seconds a unit's call may take before the unit is taken as hung
@@ -259,18 +260,11 @@ class IsolatedUnit(_Child):
         }
 
 
-class IsolatedWorld(_Child):
+class IsolatedWorld(_Child, Plant):
     """A plant FMU world (`sim.world.PlantWorld`) in a child process, with its interface: one round
     trip to observe, one to act, every call answered within `timeout` seconds."""
 
-    kind = "plant"
-    tail_columns = ()
-    tail = ()
-    bounded = False
-
     def __init__(self, path, parameters=None, t0=0.0, where="environment.toml", timeout=TIMEOUT):
-        from sim.world import columns
-
         self.name, self.path, self.where = "world", Path(path), where
         self.info = inspect_fmu(path, require_ports=False)
         self.fmi3 = self.info.fmi_version == "3.0"
@@ -282,14 +276,6 @@ class IsolatedWorld(_Child):
         self.n_sensors, self.n_motors = len(self.sensor_names), len(self.motor_names)
         self.columns = columns(self.n_sensors, self.n_motors)
 
-    def start(self, h):
-        self.h = float(h)
-
-    def wiring(self, kind, unit, where):
-        from sim.world import PlantWorld
-
-        return PlantWorld.wiring(self, kind, unit, where)
-
     def observe(self, q):
         x, r = self._call("observe")
         q[:] = x
@@ -297,15 +283,6 @@ class IsolatedWorld(_Child):
 
     def act(self, y, t, h):
         self._call("act", np.array(y, dtype=float), float(t), float(h))
-
-    def forget(self):
-        """A plant's reward is its own output: nothing to forget."""
-
-    def get_state(self):
-        return {}
-
-    def set_state(self, d):
-        pass
 
     def save(self, folder):
         """The plant's serialized FMU state (from the child) into `folder`/world.state."""

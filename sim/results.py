@@ -11,6 +11,7 @@ plus what each computes (timeseries.csv, figures, hexapod.gif). Every file is wr
 at all: into a temporary file beside it, then renamed (`write_atomic`).
 """
 
+import dataclasses
 import datetime
 import json
 import os
@@ -60,17 +61,25 @@ def write_json(path, obj):
     return write_atomic(path, json.dumps(jsonable(obj), indent=2) + "\n")
 
 
-def jsonable(v):
-    """`v` with numpy arrays and scalars turned into lists and Python numbers (dicts, lists kept)."""
-    if isinstance(v, dict):
-        return {k: jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return jsonable(v.tolist())
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
+def jsonable(value):
+    """`value` as JSON data: dataclasses as dicts, numpy arrays as lists, numpy scalars as numbers;
+    anything else JSON cannot hold as its repr."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        fields = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+        return jsonable({**fields, **getattr(value, "__dict__", {})})  # with attributes set later
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if hasattr(value, "__dict__"):
+        return {"type": type(value).__name__, **jsonable(vars(value))}
+    return repr(value)
 
 
 def write_config(folder, text):

@@ -33,11 +33,9 @@ from contextlib import contextmanager, nullcontext
 from multiprocessing.connection import wait
 from pathlib import Path
 
-import numpy as np
-
 from homeo.errors import HomeoError
 from sim import progress
-from sim.results import write_atomic
+from sim.results import jsonable, write_atomic
 
 CONNECT_TIMEOUT = 10.0  # seconds for a Dask scheduler to answer
 WORKER_TIMEOUT = 60.0  # seconds a Dask cluster may have no worker before the sweep ends
@@ -198,27 +196,6 @@ class _Run:
         write_atomic(path, json.dumps(partial, indent=2) + "\n")
         write_atomic(folder / "error.txt", message + "\n")
         return f"{n} of {total} tasks had finished: their results are in {path}"
-
-
-def jsonable(value):
-    """`value` as JSON data: dataclasses as dicts, numpy arrays as lists, numpy scalars as numbers;
-    anything else JSON cannot hold as its repr."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        fields = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
-        return jsonable({**fields, **getattr(value, "__dict__", {})})  # with attributes set later
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    if hasattr(value, "__dict__"):
-        return {"type": type(value).__name__, **jsonable(vars(value))}
-    return repr(value)
 
 
 # ---------------------------------------------------------------------------------------------

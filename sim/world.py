@@ -193,18 +193,50 @@ def world_ports(md, path):
     return sensors, ins, reward
 
 
-class PlantWorld:
+class Plant:
+    """What every plant world shares, in this process or in a child one (`sim.isolation`): its row
+    has no q and no tail, its sensors are not clipped, its reward is its own output (no memory), its
+    units are wired directly; `path`, `n_sensors` and `n_motors` are set by the world."""
+
+    kind = "plant"
+    tail_columns = ()
+    tail = ()
+    bounded = False
+
+    def start(self, h):
+        """Any control interval > 0 suits a plant: it integrates over whatever h doStep asks for."""
+        self.h = float(h)
+
+    def wiring(self, kind, unit, where):
+        """Only 'direct', and the unit's ports must match the plant's: n inputs = its sensors, and a
+        controller's m outputs = its motors."""
+        if kind != "direct":
+            raise HomeoError(f"{where}: wiring {kind!r}; a plant world takes wiring 'direct'")
+        n, m = self.n_sensors, self.n_motors
+        if unit.n_inputs != n or (unit.role == "controller" and unit.n_outputs != m):
+            raise HomeoError(
+                f"{where}: the world {self.path.name} has {n} sensors and {m} motors; the unit has "
+                f"{unit.n_inputs} inputs x and {unit.n_outputs} outputs y (expected {n} and {m})"
+            )
+        return None, None
+
+    def forget(self):
+        """A plant's reward is its own output: nothing to forget."""
+
+    def get_state(self):
+        return {}
+
+    def set_state(self, d):
+        pass
+
+
+class PlantWorld(Plant):
     """A plant FMU as the world: its outputs are the sensors x, its inputs the motors y, its output
     `r` (if any) the reward; the row is t, x1..xn, y1..ym, r.
 
     `parameters` (name → number) are set before initialisation; unknown names and values outside
     the declared range are refused, naming `where: world.parameters.<name>`.
     """
-
-    kind = "plant"
-    tail_columns = ()
-    tail = ()
-    bounded = False
 
     def __init__(self, path, parameters=None, t0=0.0, where="environment.toml"):
         self.path, self.where = Path(path), where
@@ -249,23 +281,6 @@ class PlantWorld:
         """The name of the reward output, or None."""
         return self.reward_var.name if self.reward_var is not None else None
 
-    def start(self, h):
-        """Any control interval > 0 suits a plant: it integrates over whatever h doStep asks for."""
-        self.h = float(h)
-
-    def wiring(self, kind, unit, where):
-        """Only 'direct', and the unit's ports must match the plant's: n inputs = its sensors, and a
-        controller's m outputs = its motors."""
-        if kind != "direct":
-            raise HomeoError(f"{where}: wiring {kind!r}; a plant world takes wiring 'direct'")
-        n, m = self.n_sensors, self.n_motors
-        if unit.n_inputs != n or (unit.role == "controller" and unit.n_outputs != m):
-            raise HomeoError(
-                f"{where}: the world {self.path.name} has {n} sensors and {m} motors; the unit has "
-                f"{unit.n_inputs} inputs x and {unit.n_outputs} outputs y (expected {n} and {m})"
-            )
-        return None, None
-
     def sense(self):
         """The sensors x: every Float64 output but the reward, in order."""
         return np.asarray(self.instance.get_real(self._x_refs, self.n_sensors), dtype=float)
@@ -282,15 +297,6 @@ class PlantWorld:
         FMPy's FMICallException: the master names the world, the step and the call)."""
         self.instance.set_real(self._y_refs, y)
         self.instance.do_step(t, h)
-
-    def forget(self):
-        """A plant's reward is its own output: nothing to forget."""
-
-    def get_state(self):
-        return {}
-
-    def set_state(self, d):
-        pass
 
     def save(self, folder):
         """The plant's serialized FMU state into `folder`/world.state (exact, as the units')."""
