@@ -183,7 +183,12 @@ def verify(folder, state, config, columns=COLUMNS):
     folder = Path(folder)
     cp = folder / CHECKPOINT
     where = f"{cp / 'state.json'}"
-    if "state_sha256" not in state or state["state_sha256"] != _state_sha256(state):
+    if not isinstance(state, dict) or "state_sha256" not in state:
+        raise HomeoError(
+            f"{where}: no integrity record (damaged, or written by a homeo without one); the run cannot "
+            "be resumed from it"
+        )
+    if state["state_sha256"] != _state_sha256(state):
         raise HomeoError(
             f"{where}: damaged (its content does not match its sha256); the run cannot be resumed"
         )

@@ -356,3 +356,17 @@ def test_sigkill_during_resumes_then_resume_is_bit_identical(tmp_path, monkeypat
         status, err, _ = resume(folder)
         assert status == 0, err
     assert (folder / "timeseries.csv").read_bytes() == (full / "timeseries.csv").read_bytes()
+
+
+@pytest.mark.parametrize("content", ["42", "[1, 2]", '{"k": 150}'], ids=["number", "list", "no-record"])
+def test_a_state_json_without_its_record_is_refused(stopped, tmp_path, content):
+    folder = copy(stopped, tmp_path)
+    (folder / "checkpoint/state.json").write_text(content)
+    refused(folder, "state.json", "no integrity record")
+
+
+def test_a_checkpoint_that_is_a_file_is_refused(stopped, tmp_path):
+    folder = copy(stopped, tmp_path)
+    shutil.rmtree(folder / "checkpoint")
+    (folder / "checkpoint").write_text("not a folder")
+    refused(folder, "no checkpoint")
