@@ -14,7 +14,9 @@ the units built in fmus/dist (homeo's own run in process, where the benchmarks a
 
 import hashlib
 import multiprocessing
+import pickle
 import signal
+import struct
 import sys
 import time
 from pathlib import Path
@@ -121,7 +123,7 @@ class _Child:
         there, or `UnitCrashed` when the child died or did not answer within the timeout."""
         timeout = self.timeout if timeout is None else timeout
         try:
-            self._conn.send((op, args))
+            self._conn.send_bytes(_encode(op, args))
         except (BrokenPipeError, OSError):
             raise self._crashed(op) from None
         deadline = time.monotonic() + timeout
@@ -148,7 +150,7 @@ class _Child:
                 e.exit_status = 128 + signum
                 raise e
         try:
-            kind, value = self._conn.recv()
+            kind, value = _decode_answer(self._conn.recv_bytes())
         except (EOFError, OSError):
             raise self._crashed(op) from None
         if kind == "ok":
@@ -192,9 +194,9 @@ class _Child:
             return
         if proc.is_alive():
             try:
-                self._conn.send(("close", ()))
+                self._conn.send_bytes(_encode("close", ()))
                 if self._conn.poll(2.0):
-                    self._conn.recv()
+                    self._conn.recv_bytes()
             except (OSError, EOFError):
                 pass
         self._kill()
@@ -277,9 +279,10 @@ class IsolatedWorld(_Child, Plant):
         self.columns = columns(self.n_sensors, self.n_motors)
 
     def observe(self, q):
-        x, r = self._call("observe")
-        q[:] = x
-        return r
+        """The plant's sensors into q; returns its reward (one round trip: n sensors and r)."""
+        values = self._call("observe")
+        q[:] = values[:-1]
+        return float(values[-1])
 
     def act(self, y, t, h):
         self._call("act", np.array(y, dtype=float), float(t), float(h))
@@ -314,7 +317,7 @@ def _serve(conn):
     unit = None
     while True:
         try:
-            op, args = conn.recv()
+            op, args = _decode(conn.recv_bytes())
         except (EOFError, OSError):
             break
         try:
@@ -337,8 +340,9 @@ def _serve(conn):
                     "parameters": unit.parameters,
                 }
             elif op == "observe":
-                q = np.zeros(unit.n_sensors)
-                answer = (q, unit.observe(q))
+                q = np.zeros(unit.n_sensors + 1)
+                q[-1] = unit.observe(q[:-1])
+                answer = q
             elif op == "act":
                 answer = unit.act(*args)
             elif op == "step":
@@ -358,15 +362,67 @@ def _serve(conn):
                 answer = unit.instance.restore_saved_state(args[0])
             elif op == "close":
                 unit.close()
-                conn.send(("ok", None))
+                conn.send_bytes(_answer("ok", None))
                 break
             else:
                 raise HomeoError(f"isolated unit: unknown call {op!r}")
-            conn.send(("ok", answer))
+            conn.send_bytes(_answer("ok", answer))
         except FMICallException as e:
-            conn.send(
-                ("fmi", (getattr(e, "function", "?"), getattr(e, "status", 3), getattr(unit, "log", None)))
-            )
+            log = getattr(unit, "log", None)
+            conn.send_bytes(_answer("fmi", (getattr(e, "function", "?"), getattr(e, "status", 3), log)))
         except Exception as e:  # a HomeoError (a refused parameter, a fault) or anything else
-            conn.send(("error", str(e) or type(e).__name__))
+            conn.send_bytes(_answer("error", str(e) or type(e).__name__))
     sys.exit(0)
+
+
+# -- messages: the hot calls as raw float64 bytes, everything else pickled ---------------------------
+
+_HEAD = struct.Struct("<3dI")  # t, h, r and the number of x values (the y values follow them)
+
+
+def _encode(op, args):
+    """A call as bytes: 'S' (step: t, h, r, x, y) and 'A' (act: t, h, y) as raw float64 values,
+    'O' (observe) alone, anything else 'P' + its pickle."""
+    if op == "step":
+        x, y, r, t, h = args
+        return b"S" + _HEAD.pack(t, h, r, x.size) + x.tobytes() + (y.tobytes() if y is not None else b"")
+    if op == "act":
+        y, t, h = args
+        return b"A" + _HEAD.pack(t, h, 0.0, 0) + y.tobytes()
+    if op == "observe":
+        return b"O"
+    return b"P" + pickle.dumps((op, args))
+
+
+def _decode(data):
+    """The (op, args) of `_encode`'s bytes (in the child)."""
+    tag, body = data[:1], data[1:]
+    if tag == b"P":
+        return pickle.loads(body)
+    if tag == b"O":
+        return "observe", ()
+    t, h, r, nx = _HEAD.unpack_from(body)
+    values = np.frombuffer(body, dtype=float, offset=_HEAD.size)
+    if tag == b"A":
+        return "act", (values, t, h)
+    return "step", (values[:nx], values[nx:] if values.size > nx else None, r, t, h)
+
+
+def _answer(kind, value):
+    """An answer as bytes: 'F' + raw float64 values for an array answered 'ok', 'N' for None, else
+    'P' + the pickle of (kind, value)."""
+    if kind == "ok" and isinstance(value, np.ndarray) and value.dtype == float and value.ndim == 1:
+        return b"F" + value.tobytes()
+    if kind == "ok" and value is None:
+        return b"N"
+    return b"P" + pickle.dumps((kind, value))
+
+
+def _decode_answer(data):
+    """(kind, value) of `_answer`'s bytes (in the parent)."""
+    tag = data[:1]
+    if tag == b"F":
+        return "ok", np.frombuffer(data, dtype=float, offset=1)
+    if tag == b"N":
+        return "ok", None
+    return pickle.loads(data[1:])
