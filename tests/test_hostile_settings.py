@@ -283,6 +283,17 @@ def test_seeds_for_a_one_seed_figure(homeo):
     )
 
 
+def test_seeds_for_fig2_which_runs_one_seed(homeo):
+    homeo(
+        "reproduce",
+        "fig2",
+        "--fast",
+        "--seeds",
+        "3",
+        fragments=("--seeds 3: `homeo reproduce fig2` runs one seed",),
+    )
+
+
 def test_the_fmu_of_a_unit_the_experiment_does_not_run(homeo):
     homeo(
         "reproduce",

@@ -292,11 +292,14 @@ def reproduce(
     sweep = sweep_settings(name, workers, scheduler, connect_timeout, worker_timeout)
     if exp.family == "low_dim":
         fast = fast or fast_env()
+        if seeds is not None and name == "fig2":
+            raise HomeoError(
+                f"--seeds {seeds}: `homeo reproduce fig2` runs one seed (`--set seed=N` chooses it); "
+                "fig3 and pretraining take --seeds"
+            )
         if seeds is not None and seeds < 2:
             raise HomeoError(f"--seeds: expected at least 2 seeds per condition, got {seeds}")
-        found = canonical_settings(
-            exp, low_dim_keys(name), fast, config, seeds if name != "fig2" else None, settings
-        )
+        found = canonical_settings(exp, low_dim_keys(name), fast, config, seeds, settings)
         return LOW_DIM[name](out=out, fast=fast, settings=found, sweep=sweep)
     folder, summary, path = reproduce_correlation(
         name, out=out, fast=fast, seeds=seeds, settings=settings, config=config, sweep=sweep
