@@ -161,9 +161,22 @@ def test_on_a_terminal_the_line_is_shown_and_quiet_silences_it_in_the_workers_to
         (("reproduce", "fig2", "--fast"), "s simulated"),
         (("reproduce", "fig4", "--fast"), "s simulated"),
         (("reproduce", "fig8", "--fast"), "tasks:"),  # a sweep: its tasks, and what each worker runs
+        (("reproduce", "fig3", "--fast"), "tasks:"),
+        (("reproduce", "pretraining", "--fast"), "tasks:"),
+        (("reproduce", "fig9", "--fast"), "s simulated"),
         (("demo", "--story", "--duration", "5"), "s simulated"),
     ],
-    ids=["run", "run-plant", "reproduce-fig2", "reproduce-fig4", "reproduce-fig8", "demo-story"],
+    ids=[
+        "run",
+        "run-plant",
+        "reproduce-fig2",
+        "reproduce-fig4",
+        "reproduce-fig8",
+        "reproduce-fig3",
+        "reproduce-pretraining",
+        "reproduce-fig9",
+        "demo-story",
+    ],
 )
 def test_an_unsized_terminal_shows_the_line_too(tmp_path, args, shown_text):
     """A pseudo-terminal that reports 0 rows and 0 columns still gets the line (tqdm alone would
