@@ -174,7 +174,7 @@ def _differs(a, b, prefix=""):
     return None if a == b else prefix.rstrip(".")
 
 
-def verify(folder, state, config, columns=COLUMNS):
+def verify(folder, state, config):
     """Refuse, in one line naming what differs, a checkpoint that does not belong to this folder
     or was damaged: state.json's own hash, the settings of `config` (the folder's config.toml),
     the time series' first k rows, every unit state and the physics file."""
@@ -255,7 +255,7 @@ def restore(folder, state, master, units, config, physics="replay", on_replay=No
     frames of the steps before the interruption again: the world is the same).
     """
     folder = Path(folder)
-    verify(folder, state, config, master.columns)
+    verify(folder, state, config)
     k = int(state["k"])
     rows = read_rows(folder, k, master.columns)
     for unit, _ in units:

@@ -220,7 +220,6 @@ class RunFolder:
         self.folder = None if folder is None else Path(folder)
         self.columns = tuple(columns)
         self.csv = None
-        self.config = None
         self._lock = None
 
     def lock(self):
@@ -244,7 +243,6 @@ class RunFolder:
     def start(self, config, units, noise_ss, unit_seeds, k0=0, world=None):
         """config.toml, meta.json (with the plant FMU of a `world`) and the time series' header
         (a new run) or its first k0 rows."""
-        self.config = config
         if self.folder is None:
             return
         with self.writing("timeseries.csv"):

@@ -69,6 +69,26 @@ def homeo(*args):
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
 
 
+def start_run(*args):
+    """`homeo run ARGS` started in the background (stderr captured, as a user sees it)."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
+    cmd = [sys.executable, "-m", "sim.cli", "run", *map(str, args)]
+    return subprocess.Popen(
+        cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=ROOT, env=env
+    )
+
+
+def wait_for_rows(out, pattern, lines):
+    """Wait (at most 60 s) until a time series under `out` matching `pattern` has more than `lines`
+    lines on disk."""
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        csv = list(out.glob(pattern))
+        if csv and len(csv[0].read_text().splitlines()) > lines:
+            return
+        time.sleep(0.02)
+
+
 def folder_of(out):
     (folder,) = (out / "foreign").iterdir()
     return folder
@@ -106,25 +126,12 @@ def test_a_hang_becomes_one_line_after_the_timeout(tmp_path, fmu):
 
 
 def test_sigint_while_the_unit_hangs_ends_the_run(tmp_path, fmu):
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
     path = environment(tmp_path, fmu, crash_kind=4, timeout=600.0)
-    p = subprocess.Popen(
-        [sys.executable, "-m", "sim.cli", "run", str(path), "--out", str(tmp_path / "runs")],
-        stderr=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-        cwd=ROOT,
-        env=env,
-    )
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:  # until the rows before the hang are on disk
-        csv = list((tmp_path / "runs").glob("foreign/*/timeseries.csv"))
-        if csv and len(csv[0].read_text().splitlines()) > 50:
-            break
-        time.sleep(0.1)
+    p = start_run(path, "--out", tmp_path / "runs")
+    wait_for_rows(tmp_path / "runs", "foreign/*/timeseries.csv", 50)  # the rows before the hang
     time.sleep(1.0)
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=30)
+    _, err = p.communicate(timeout=30)
     lines = err.strip().splitlines()
     assert p.returncode == 128 + signal.SIGINT and len(lines) == 1, err
     assert "stopped by SIGINT" in lines[0] and "unit 'controller'" in lines[0], err
@@ -179,21 +186,8 @@ def test_an_isolated_unit_is_checkpointed_and_resumed_exactly(tmp_path, fmu):
     path = environment(tmp_path, fmu, crash_step=-1, isolation="process", duration=6.0)
     full = homeo("run", str(path), "--out", str(tmp_path / "full"))
     assert full.returncode == 0, full.stderr
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
-    p = subprocess.Popen(
-        [sys.executable, "-m", "sim.cli", "run", str(path), "--out", str(tmp_path / "cut")],
-        stderr=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        text=True,
-        cwd=ROOT,
-        env=env,
-    )
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        csv = list((tmp_path / "cut").glob("foreign/*/timeseries.csv"))
-        if csv and len(csv[0].read_text().splitlines()) > 20:
-            break
-        time.sleep(0.02)
+    p = start_run(path, "--out", tmp_path / "cut")
+    wait_for_rows(tmp_path / "cut", "foreign/*/timeseries.csv", 20)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=60)
     folder = folder_of(tmp_path / "cut")
@@ -287,29 +281,9 @@ def test_an_isolated_plant_world_gives_the_same_rows(tmp_path):
 def test_a_plant_worlds_child_killed_mid_run_is_one_line(tmp_path):
     """The plant's process dies under it (SIGKILL from outside, as a crash would end it): one line
     naming the world and the step, the rows before it kept."""
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "HOMEO_PROGRESS": "0"}
     path = plant_environment(tmp_path, "process", duration=600.0)
-    p = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "sim.cli",
-            "run",
-            str(path),
-            "--duration",
-            "600",
-            "--out",
-            str(tmp_path / "runs"),
-        ],
-        stderr=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        text=True,
-        cwd=ROOT,
-        env=env,
-    )
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not list((tmp_path / "runs").glob("pendulums/*/timeseries.csv")):
-        time.sleep(0.05)
+    p = start_run(path, "--duration", "600", "--out", tmp_path / "runs")
+    wait_for_rows(tmp_path / "runs", "pendulums/*/timeseries.csv", 0)
     children = Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()
     spawned = [c for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
     assert spawned, children
