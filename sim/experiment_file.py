@@ -128,6 +128,7 @@ CORRELATION_KEYS = {
         tuple, None, 0, MAX_LAG, description="lags added to lag_candidates for slower explorations (steps)"
     ),
     "walk_seconds": _seconds("the story's closed-loop walk"),
+    "rounds": Key(int, None, 1, 100, description="guided study: rounds of exploration, Eq. 14 and blending"),
 }
 
 # The `[experiment]` keys of the low-dimensional family: the task's (sim.experiments.low_dim.LowDimConfig)

@@ -82,6 +82,7 @@ class Config:
     candidates: str = ""  # exploration study: comma-separated candidate keys ("" = all)
     # exploration study, second readout: lags added to lag_candidates for slower explorations
     long_lags: tuple = (12, 15, 20, 25, 30)
+    rounds: int = 4  # guided study: rounds of exploration and exploitation
 
     @property
     def control_every(self):

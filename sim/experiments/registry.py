@@ -138,6 +138,15 @@ EXPERIMENTS = {
             reads=LEARN + EVALUATE + SWEEP + ("hk_eps_C", "hk_noise", "candidates", "long_lags"),
             sweeps=True,
         ),
+        Experiment(
+            "guided",
+            "sim.experiments.guided",
+            "correlation",
+            "guided 12-DoF self-organisation: rounds of exploration, Eq. 14 and blending",
+            units=(("linear_controller", 12), ("correlation", 12)),
+            reads=LEARN + EVALUATE + SWEEP + ("candidates", "rounds"),
+            sweeps=True,
+        ),
     )
 }
 CORRELATION = tuple(name for name, e in EXPERIMENTS.items() if e.family == "correlation")
