@@ -863,3 +863,50 @@ def check_tripod_gait(fn, trials=4, seed=11):
         what="tanh(g/(1 + c) · P x)",
         rtol=1e-9,
     )
+
+
+# 14 · guided self-organisation: the blended command -----------------------------------------------
+
+
+def blended_command(C, c, H, x, gamma):
+    """The reference of notebook 14: y = tanh((1 − γ)(C x + c) + γ H x) (`homeo.guided`)."""
+    return np.tanh((1.0 - gamma) * (C @ x + c) + gamma * (H @ x))
+
+
+def check_blended_command(fn, trials=4, seed=14):
+    """Check `fn(C, c, H, x, gamma) -> y` against `blended_command`, naming the slips: the two
+    commands blended after tanh, γ on the wrong matrix, the bias c dropped."""
+    rng = np.random.default_rng(seed)
+    draws = [
+        (
+            rng.normal(size=(12, 12)),
+            rng.normal(size=12) * 0.3,
+            rng.normal(size=(12, 12)),
+            rng.uniform(-1, 1, 12),
+            g,
+        )
+        for g in (0.5, 0.2, 0.8, 0.35)[:trials]
+    ]
+    return check_values(
+        fn,
+        draws,
+        blended_command,
+        "y",
+        dims=lambda *a: "12 motor commands",
+        slips=[
+            (
+                "the commands are blended after tanh: blend the pre-activations, then squash once",
+                lambda C, c, H, x, g: (1 - g) * np.tanh(C @ x + c) + g * np.tanh(H @ x),
+            ),
+            (
+                "γ weighs the homeokinetic controller: (1 − γ) belongs to C x + c, γ to H x",
+                lambda C, c, H, x, g: blended_command(C, c, H, x, 1.0 - g),
+            ),
+            (
+                "the bias c of the homeokinetic controller is missing",
+                lambda C, c, H, x, g: blended_command(C, np.zeros_like(c), H, x, g),
+            ),
+        ],
+        what="tanh((1 − γ)(C x + c) + γ H x)",
+        rtol=1e-9,
+    )

@@ -128,3 +128,10 @@ def tripod_gait(x, gain, theta, c):
         [np.cos(theta) * lift - np.sin(theta) * swing, np.sin(theta) * lift + np.cos(theta) * swing]
     )
     return np.tanh(gain / (1 + c) * turned).ravel()  # ρ(P) = 1 + c: the loop gain is g
+
+
+# 14 · guided self-organisation: the blended command
+def blended_command(C, c, H, x, gamma):
+    homeokinetic = C @ x + c  # the exploring controller's pre-activation
+    learned = H @ x  # the matrix Eq. 14 read out of the previous round
+    return np.tanh((1 - gamma) * homeokinetic + gamma * learned)

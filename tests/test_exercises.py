@@ -283,6 +283,7 @@ LESSONS = {
     "09 difference": (ex.check_difference, solutions.difference, "vector"),
     "10 normal_modes": (ex.check_normal_modes, solutions.normal_modes, "vector"),
     "11 tripod_gait": (ex.check_tripod_gait, solutions.tripod_gait, "vector"),
+    "14 blended_command": (ex.check_blended_command, solutions.blended_command, "vector"),
 }
 
 

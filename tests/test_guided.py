@@ -15,24 +15,23 @@ def study(built_units, tmp_path_factory):
     from sim.experiments.reproduce import reproduce_correlation
 
     out = tmp_path_factory.mktemp("runs")
-    return reproduce_correlation(
-        "guided", out=out, fast=True, settings=["candidates=legs_reward_iterate,once,iterate"]
-    )
+    return reproduce_correlation("guided", out=out, fast=True, settings=["candidates=iterate,once"])
 
 
 def test_the_summary_reports_the_default_candidates_rounds_and_speeds(study):
     folder, s, figure = study
     assert figure.is_file() and (folder / "config.toml").is_file() and (folder / "meta.json").is_file()
     on_disk = json.loads((folder / "summary.json").read_text())
-    assert on_disk["fast"] is True and on_disk["candidate"] == "legs_reward_iterate"
-    run = s["per_seed"]["legs_reward_iterate"]["0"]
+    assert on_disk["fast"] is True and on_disk["candidate"] == "iterate"
+    run = s["per_seed"]["iterate"]["0"]
     assert on_disk["final_speed"] == run["final_speed"] == run["rounds"][-1]["closed_loop"]["mean_speed"]
     assert on_disk["designed_speed"] == run["designed"]["mean_speed"] > 0.5  # P walks, even in 12 s
     assert [r["round"] for r in on_disk["rounds"]] == [1, 2]  # fast mode: two rounds
     assert on_disk["rounds"][0]["gamma"] == 0.0 and on_disk["rounds"][1]["gamma"] == 0.5
     assert len(s["per_seed"]["once"]["0"]["rounds"]) == 1
     # one round of a candidate is the first round of its iterated form: the same rule, seeds, noise
-    assert s["per_seed"]["once"]["0"]["rounds"][0] == s["per_seed"]["iterate"]["0"]["rounds"][0]
+    first = [s["per_seed"][k]["0"]["rounds"][0] for k in ("once", "iterate")]
+    assert json.dumps(first[0], sort_keys=True) == json.dumps(first[1], sort_keys=True)
 
 
 def test_the_verdicts_follow_from_the_speeds(study):

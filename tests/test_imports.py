@@ -25,6 +25,7 @@ LEAVES = {
     "sim.experiments.fig9",
     "sim.experiments.direction",
     "sim.experiments.exploration",
+    "sim.experiments.guided",
     "sim.experiments.pretraining",
     "sim.experiments.story",
 }
