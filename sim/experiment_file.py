@@ -63,10 +63,6 @@ def _steps(description):
     return Key(int, None, 1, 10**8, description=description, unit="steps")
 
 
-def _rate(description):
-    return Key(float, None, 0.0, 10.0, description=description)
-
-
 def _noise(description):
     return Key(float, None, 0.0, 1.0, description=description)
 
@@ -97,15 +93,10 @@ CORRELATION_KEYS = {
     "eval_seconds": _seconds("each closed-loop evaluation of a learned matrix"),
     "eval_skip": _seconds("start-up left out of the speed measurements", low_open=False),
     "explore_seconds": _seconds("exploration recorded for learning"),
-    "hk_eps_C": _rate("12-DoF homeokinesis: ε_C"),
     "hk_noise": _noise("12-DoF homeokinesis: sensor noise"),
-    "vl_eps_C": _rate("virtual-leg homeokinesis: ε_C"),
     "vl_noise": _noise("virtual-leg homeokinesis: sensor noise"),
     "tau_W": Key(float, None, 1.0, 1e7, description="Eq. 13 time constant (control steps)"),
     "eps_W": Key(float, None, 0.0, 1.0, description="Eq. 15 rate"),
-    "backend": Key(
-        str, None, choices=("fmu", "numpy"), description="every unit: its FMU (fmus/dist) or its numpy rule"
-    ),
     "reward": Key(
         str, None, choices=REWARDS, description="the learner's r: along the trunk's heading or the world's +x"
     ),
@@ -149,10 +140,6 @@ LOW_DIM_KEYS = {
         choices=("speed", "lift"),
         description="the critic's reward: |forward speed| or the lift sensor",
     ),
-    "driver": Key(
-        str, None, choices=("fmu", "numpy"), description="condition H's homeokinetic controller: FMU or numpy"
-    ),
-    "learner": Key(str, None, choices=("fmu", "numpy"), description="the actor-critic: FMU or numpy"),
     "reset_up": Key(
         float,
         None,
@@ -174,6 +161,41 @@ LOW_DIM_KEYS = {
 }
 
 
+# `[units.<unit>] backend`: how an experiment runs the unit (the shorthand `backend` sets every unit's).
+BACKEND = Key(
+    str,
+    "fmu",
+    choices=("fmu", "numpy"),
+    description="the unit's FMU (fmus/dist, or its `fmu`) or its numpy rule",
+)
+
+
+def parameter_check(specs, owner):
+    """A `Keys` parameter check for a unit whose parameters are `specs` (a rule's `Param` list, the
+    one place their names, defaults and ranges are written): the name known, the value a number
+    (an integer where the parameter is) in range; `owner` names the rule in the message."""
+    from homeo.params import resolve_params
+
+    by_name = {p.name: p for p in specs}
+
+    def check(where, key, name, value):
+        if name not in by_name:
+            raise HomeoError(f"{where}: unknown key {key!r}; expected a parameter of {', '.join(by_name)}")
+        p = by_name[name]
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or (p.integer and value != int(value))
+        ):
+            kind = "an integer" if p.integer else "a number"
+            raise HomeoError(f"{where}: {key}: expected {kind}, got {value!r}")
+        value = int(value) if p.integer else float(value)
+        resolve_params(specs, {name: value}, f"{where}: {owner}")  # the range check, one line
+        return value
+
+    return check
+
+
 @dataclass(frozen=True)
 class Keys:
     """What one family of experiments reads.
@@ -181,7 +203,8 @@ class Keys:
     `experiment` maps each `[experiment]` key to its type (float, int, str or tuple: a TOML array
     or a comma-separated string); `units` names the units whose `fmu` may be set; `parameters` maps
     a unit whose parameters may be set to a function (where, key, name, value) → checked value;
-    `aliases` maps a flat shorthand of `--set` to its canonical key or keys."""
+    `aliases` maps a flat shorthand of `--set` to its canonical key or keys. Every unit of `units`
+    has `[units.<unit>] fmu` and `backend`."""
 
     experiment: dict
     units: tuple
@@ -192,20 +215,22 @@ class Keys:
     )  # [experiment] key → its Key (range, meaning): CORRELATION_KEYS, LOW_DIM_KEYS
     name: str = ""  # the one experiment these keys are narrowed to (`only`)
     unused: frozenset = frozenset()  # the family's canonical keys that experiment does not read
+    idle: tuple = ()  # the family's units that experiment does not run: none of their keys is read
 
     def only(self, name, reads=None, units=None):
         """These keys narrowed to experiment `name`, which reads the `[experiment]` keys `reads` and
         runs the units `units` (None: all of the family's): any other is refused in one line."""
         unused = {f"experiment.{k}" for k in self.experiment if reads is not None and k not in reads}
-        unused |= {f"units.{u}.fmu" for u in self.units if units is not None and u not in units}
-        return replace(self, name=name, unused=frozenset(unused))
+        idle = tuple(u for u in self.units if units is not None and u not in units)
+        return replace(self, name=name, unused=frozenset(unused), idle=idle)
 
     def canonical(self, key):
         """The canonical keys a `--set` key stands for: itself when canonical, else its alias
         (`gain` → `experiment.gain`, `actor_critic.eta_V` → `units.actor_critic.parameters.eta_V`)."""
         if key in self.aliases:
             target = self.aliases[key]
-            return target if isinstance(target, tuple) else (target,)
+            targets = target if isinstance(target, tuple) else (target,)
+            return tuple(t for t in targets if not self.is_idle(t)) or targets
         head, _, rest = key.partition(".")
         if rest and head in self.parameters:
             return (f"units.{head}.parameters.{rest}",)
@@ -214,6 +239,21 @@ class Keys:
         if key in self.experiment:
             return (f"experiment.{key}",)
         return (key,)
+
+    def is_idle(self, key):
+        """Whether canonical `key` belongs to a unit this experiment does not run."""
+        parts = key.split(".")
+        return parts[0] == "units" and len(parts) > 2 and parts[1] in self.idle
+
+
+# Keys that earlier experiment files (and result folders' config.toml) spelt another way.
+MOVED = {
+    "experiment.hk_eps_C": "units.homeokinetic.parameters.eps_C",
+    "experiment.vl_eps_C": "units.virtual_leg.parameters.eps_C",
+    "experiment.backend": "units.<unit>.backend (the shorthand backend=… sets every unit's)",
+    "experiment.driver": "units.homeokinetic.backend",
+    "experiment.learner": "units.actor_critic.backend",
+}
 
 
 def _expected(keys, key):
@@ -224,8 +264,8 @@ def _expected(keys, key):
     if head == "experiment":
         return ", ".join(f"experiment.{k}" for k in keys.experiment)
     if head == "units":
-        units = [f"units.{u}.fmu" for u in keys.units]
-        units += [f"units.{u}.parameters.<name>" for u in keys.parameters]
+        units = [f"units.{u}.{k}" for u in keys.units if u not in keys.idle for k in ("fmu", "backend")]
+        units += [f"units.{u}.parameters.<name>" for u in keys.parameters if u not in keys.idle]
         return ", ".join(units)
     return "seed, control_interval, [physics], [robot], [units.<unit>], [experiment], [full]"
 
@@ -279,7 +319,7 @@ def check_setting(where, key, value, keys, base_dir, shown=None):
     shown = shown or key
     if key in SHARED:
         return check_value(where, shown, SHARED[key], value)
-    if key in keys.unused:
+    if key in keys.unused or keys.is_idle(key):
         raise HomeoError(
             f"{where}: {shown}: `homeo reproduce {keys.name}` does not use this key "
             "(docs/environment.md lists the keys each experiment reads)"
@@ -290,8 +330,13 @@ def check_setting(where, key, value, keys, base_dir, shown=None):
         return _in_range(where, shown, keys.specs.get(parts[1]), value)
     if parts[0] == "units" and len(parts) == 3 and parts[1] in keys.units and parts[2] == "fmu":
         return _fmu(where, shown, value, base_dir)
+    if parts[0] == "units" and len(parts) == 3 and parts[1] in keys.units and parts[2] == "backend":
+        return check_value(where, shown, BACKEND, value)
     if parts[0] == "units" and len(parts) == 4 and parts[1] in keys.parameters and parts[2] == "parameters":
         return keys.parameters[parts[1]](where, shown, parts[3], value)
+    moved = MOVED.get(key) or MOVED.get(f"experiment.{key}")
+    if moved:
+        raise HomeoError(f"{where}: {shown}: this key is now {moved}")
     raise HomeoError(f"{where}: unknown key {brief(shown)}; expected one of {_expected(keys, key)}")
 
 

@@ -21,7 +21,7 @@ END = "<!-- END keys table -->"
 TYPES = {float: "float", int: "int", str: "str", bool: "bool", tuple: "list"}
 # experiments that share a module share a name in the table
 GROUPS = {"fig5": "fig5–7", "fig6": "fig5–7", "fig7": "fig5–7"}
-UNITS = {  # the unit an experiment's `units.<unit>.fmu` replaces (sim.backends)
+UNITS = {  # the unit an experiment's `units.<unit>` table is about (sim.backends)
     "linear_controller": "LinearController, y = tanh(Hx)",
     "homeokinetic": "Homeokinetic, 12 × 12 (in fig2, fig3, pretraining: Homeokinetic2, 2 × 2)",
     "virtual_leg": "Homeokinetic2 on the virtual leg",
@@ -184,31 +184,49 @@ def table():
 
 
 def unit_rows(every):
-    """`units.<unit>.fmu` of every unit an experiment runs, and the low-dimensional units' parameters."""
+    """`units.<unit>.backend` and `.fmu` of every unit an experiment runs, and the units' parameters."""
     units, params = {}, {}
     for name, (_, keys, _) in every.items():
         for unit in keys.units:
-            if f"units.{unit}.fmu" not in keys.unused:
+            if unit not in keys.idle:
                 units.setdefault(unit, []).append(name)
         for unit in keys.parameters:
-            params.setdefault(unit, []).append(name)
-    lines = [
-        row(
-            f"units.{unit}.fmu",
-            "str",
-            '"" (homeo\'s own)',
-            "",
-            f"another FMU with the port convention in place of homeo's {UNITS.get(unit, unit)} (relative to the file's folder)",
-            f"reproduce {experiment_names(names)}",
+            if unit not in keys.idle:
+                params.setdefault(unit, []).append(name)
+    lines = []
+    for unit, names in units.items():
+        lines.append(
+            row(
+                f"units.{unit}.backend",
+                "str",
+                '"fmu"',
+                "fmu, numpy",
+                f"how the experiment runs {UNITS.get(unit, unit)}: its FMU or its numpy rule "
+                "(the shorthand backend=… sets every unit's)",
+                f"reproduce {experiment_names(names)}",
+            )
         )
-        for unit, names in units.items()
-    ]
-    owner = {"homeokinetic": "homeo.homeokinetic.PARAMS", "actor_critic": "homeo.actor_critic.PARAMS"}
+        lines.append(
+            row(
+                f"units.{unit}.fmu",
+                "str",
+                '"" (homeo\'s own)',
+                "",
+                f"another FMU with the port convention in place of homeo's {UNITS.get(unit, unit)} (relative to the file's folder)",
+                f"reproduce {experiment_names(names)}",
+            )
+        )
+    owner = {
+        "homeokinetic": "homeo.homeokinetic.PARAMS",
+        "virtual_leg": "homeo.homeokinetic.PARAMS",
+        "actor_critic": "homeo.actor_critic.PARAMS",
+    }
     lines += [
         row(
             f"units.{unit}.parameters.<p>",
             "number",
-            "sim.experiments.low_dim's",
+            "the experiment's (sim.experiments.low_dim, sim.experiments.correlation.UNIT_PARAMETERS), "
+            "else the rule's",
             "the parameter's min/max",
             f"a parameter of the unit ({owner.get(unit, unit)})",
             f"reproduce {experiment_names(names)}",

@@ -85,11 +85,6 @@ def _size():
         return 0, 0
 
 
-def _columns():
-    """The width of the terminal on stderr, 0 when unknown."""
-    return _size()[0]
-
-
 class Bar:
     """One progress line (a tqdm bar), or nothing when progress is not shown."""
 

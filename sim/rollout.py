@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.hexapod import PhysicsParams, RobotParams
+from sim.hexapod import PhysicsParams, RobotParams, check_interval
 from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS
 from sim.runner import drive, hexapod_loop
 from sim.units import NumpyUnit
@@ -60,7 +60,7 @@ def rollout(
     seconds,
     seed,
     *,
-    control_every=2,
+    control_interval=0.02,
     noise=0.05,
     observers=(),
     hooks=(),
@@ -76,14 +76,15 @@ def rollout(
     `sim.backends.make_unit`) or a numpy rule (the step contract `step(x, y, r) -> y`, `n`, `m`),
     which is wrapped in a `NumpyUnit`; `wiring` is how its ports meet
     the robot's 12 signals (`sim.wiring`: 'direct', or 'virtual_leg' for a 2 × 2 controller). The
-    record always holds the robot's 12 sensors and 12 motor commands. `seed` (an int or a numpy
+    record always holds the robot's 12 sensors and 12 motor commands; the controller steps every
+    `control_interval` seconds (a whole multiple of `physics.dt`). `seed` (an int or a numpy
     `SeedSequence`) seeds the sensor noise of std `noise` on each joint. `keep_rows` keeps the
     master's rows in the record (for `sim.animation`). `reward` is how r is measured
     (`sim.world.forward_reward`: 'forward_x' along the world's +x, 'heading' along the trunk's own
     heading).
     """
     unit = controller if hasattr(controller, "do_step") else NumpyUnit(controller)
-    h = control_every * physics.dt
+    h = check_interval("rollout", control_interval, physics.dt) * physics.dt  # a whole number of dt
     steps = int(round(seconds / h))
     feet = np.zeros((steps, len(FEET)))
     with hexapod_loop([(unit, wiring)], h, noise, seed, reward, robot, physics) as master:

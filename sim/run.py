@@ -42,6 +42,7 @@ from sim.metrics import coordination
 from sim.plant import plot_plant_run, summarise_plant
 from sim.results import new_folder, unit_record, world_record
 from sim.runner import drive, open_master, open_world
+from sim.seeds import spawn
 
 
 @dataclass
@@ -68,13 +69,12 @@ class RunResult:
 
 def component_seeds(config):
     """The root SeedSequence spawned per component: (noise SeedSequence, {unit name: 32-bit seed})."""
-    root = np.random.SeedSequence(config["seed"])
-    children = root.spawn(1 + len(config["units"]))
+    noise, *children = spawn(config["seed"], 1 + len(config["units"]))
     unit_seeds = {
         name: int(child.generate_state(1, dtype=np.uint32)[0] & 0x7FFFFFFF)
-        for name, child in zip(config["units"], children[1:])
+        for name, child in zip(config["units"], children)
     }
-    return children[0], unit_seeds
+    return noise, unit_seeds
 
 
 def new_run_folder(config, root=None):

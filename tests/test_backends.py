@@ -159,7 +159,9 @@ def test_low_dimensional_fig2_on_fmus_and_on_numpy():
 
     def run(learner, driver):
         c = Fig2Config.fast()
-        return summarise(fig2(replace(c, task=replace(c.task, learner=learner, driver=driver))))
+        return summarise(
+            fig2(replace(c, task=replace(c.task, backends={"homeokinetic": driver, "actor_critic": learner})))
+        )
 
     fmu, mixed, ref = run("fmu", "fmu"), run("numpy", "fmu"), run("numpy", "numpy")
     for r in ("lift", "speed"):
@@ -180,7 +182,11 @@ def test_low_dimensional_runs_on_fmus_and_on_numpy_agree():
     for condition in ("R", "H"):
         fmu = run_condition(LowDimConfig(duration=15.0, pretrain=5.0), 1, condition)
         ref = run_condition(
-            LowDimConfig(duration=15.0, pretrain=5.0, driver="numpy", learner="numpy"), 1, condition
+            LowDimConfig(
+                duration=15.0, pretrain=5.0, backends=dict.fromkeys(("homeokinetic", "actor_critic"), "numpy")
+            ),
+            1,
+            condition,
         )
         assert (fmu.switch_time, fmu.flipped) == (ref.switch_time, ref.flipped)
         assert np.max(np.abs(fmu.v5 - ref.v5)) <= 0.05

@@ -159,7 +159,11 @@ def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
     for name in ("story.png", "hexapod.gif", "summary.json"):
         assert (tmp_path / name).stat().st_size > 500
     config, meta = assert_result_folder(tmp_path, "story", backend="fmu")
-    assert config["experiment"]["walk_seconds"] == 8.0 and config["experiment"]["backend"] == "fmu"
+    assert config["experiment"]["walk_seconds"] == 8.0
+    assert {u: t["backend"] for u, t in config["units"].items()} == dict.fromkeys(
+        ("virtual_leg", "correlation", "linear_controller"), "fmu"
+    )
+    assert config["units"]["virtual_leg"]["parameters"] == {"eps_C": 0.2}
     assert json.loads((tmp_path / "summary.json").read_text())["lag"] == summary["lag"]
     text = describe_story(summary, tmp_path)
     assert "closed loop" in text

@@ -72,17 +72,32 @@ def test_the_defaults_have_one_home():
 def test_shorthands_map_to_the_canonical_keys(tmp_path):
     fmu = tmp_path / "Mine.fmu"
     fmu.write_bytes(b"not read here")
-    assert read_sets(["gain=2.5", "backend=numpy", f"fmu_correlation={fmu}", "seed=3"], KEYS) == {
+    sets = ["gain=2.5", "backend=numpy", f"fmu_correlation={fmu}", "seed=3", "virtual_leg.eps_C=0.1"]
+    assert read_sets(sets, KEYS) == {
         "experiment.gain": 2.5,
-        "experiment.backend": "numpy",
+        **{f"units.{u}.backend": "numpy" for u in ("linear_controller", "homeokinetic", "virtual_leg")},
+        "units.correlation.backend": "numpy",
         "units.correlation.fmu": str(fmu),
         "seed": 3,
+        "units.virtual_leg.parameters.eps_C": 0.1,
     }
+    # narrowed to an experiment, the shorthand sets only the units it runs; another unit's key is refused
+    fig9 = KEYS.only("fig9", (), ("linear_controller", "correlation"))
+    assert read_sets(["backend=numpy"], fig9) == {
+        "units.linear_controller.backend": "numpy",
+        "units.correlation.backend": "numpy",
+    }
+    with pytest.raises(HomeoError) as e:
+        read_sets(["virtual_leg.eps_C=0.1"], fig9)
+    one_line(e, "`homeo reproduce fig9` does not use this key")
+    with pytest.raises(HomeoError) as e:  # the spelling of earlier files is pointed to its key
+        read_sets(["hk_eps_C=0.1"], KEYS)
+    one_line(e, "hk_eps_C: this key is now units.homeokinetic.parameters.eps_C")
     assert read_sets(
         ["backend=numpy", "actor_critic.propagate_mode=1", "pretrain=300"], low_dim_keys("fig3")
     ) == {
-        "experiment.driver": "numpy",
-        "experiment.learner": "numpy",
+        "units.homeokinetic.backend": "numpy",
+        "units.actor_critic.backend": "numpy",
         "units.actor_critic.parameters.propagate_mode": 1,
         "experiment.pretrain": 300.0,
     }
@@ -128,11 +143,19 @@ def test_set_robot_servo_reaches_the_hexapod_of_a_correlation_and_a_low_dim_expe
     assert robot.sensor_noise == pytest.approx(0.05 * 6**0.5)  # the task's virtual_noise·√6 wins
 
 
-def test_control_every_is_derived_from_the_interval_and_the_step():
+def test_the_control_interval_is_a_whole_number_of_physics_steps():
+    from sim.backends import make_unit
     from sim.experiments.correlation import make_config
+    from sim.rollout import rollout
 
-    assert make_config().control_every == 2
-    assert make_config(control_interval=0.03, physics={"dt": 0.005}).control_every == 6
+    def still():
+        return make_unit("linear_controller", 12, 12, {"H": [[0.0] * 12] * 12}, "numpy")
+
+    rec = rollout(still(), 0.06, 0, control_interval=0.03, physics=PhysicsParams(dt=0.005))
+    assert rec.h == 6 * 0.005 and len(rec.t) == 2
+    with pytest.raises(HomeoError) as e:
+        rollout(still(), 0.06, 0, control_interval=0.025)
+    one_line(e, "rollout: control_interval: expected a whole multiple of physics.dt")
     with pytest.raises(HomeoError) as e:
         make_config(control_interval=0.025)
     one_line(e, "control_interval: expected a whole multiple of physics.dt")

@@ -55,7 +55,7 @@ def test_a_tipped_robot_is_put_back_and_the_run_continues():
 
 
 def test_numpy_and_fmu_drivers_both_run():
-    cfg = LowDimConfig(duration=10.0, pretrain=5.0, driver="numpy")
+    cfg = LowDimConfig(duration=10.0, pretrain=5.0, backends={"homeokinetic": "numpy", "actor_critic": "fmu"})
     a = run_condition(cfg, 0, "H")
     b = run_condition(SHORT, 0, "H")
     assert a.v5.shape == b.v5.shape and np.all(np.isfinite(a.v5)) and np.all(np.isfinite(b.v5))
@@ -66,7 +66,11 @@ def test_actor_critic_unit_in_the_loop_matches_numpy_through_pretraining():
     driver moves the robot, so the physics is identical and the learned weights agree to rounding.
     After the switch the learner drives: 1e-17 differences grow through the contacts (chaos), so
     the runs are compared only up to the switch."""
-    a = run_condition(LowDimConfig(duration=10.0, pretrain=5.0, learner="numpy"), 2, "H")
+    a = run_condition(
+        LowDimConfig(duration=10.0, pretrain=5.0, backends={"homeokinetic": "fmu", "actor_critic": "numpy"}),
+        2,
+        "H",
+    )
     b = run_condition(SHORT, 2, "H")  # the default: the ActorCritic2 unit
     assert np.array_equal(a.v5[:1], b.v5[:1]) and np.array_equal(a.C_switch, b.C_switch)
     assert np.max(np.abs(a.W_A_switch - b.W_A_switch)) < 1e-12
@@ -167,7 +171,7 @@ def test_reproduce_fig2_writes_config_meta_and_summary(tmp_path):
     assert "propagation negated" in text
     config = tomllib.loads((folder / "config.toml").read_text())
     meta = json.loads((folder / "meta.json").read_text())
-    assert config["experiment"]["learner"] == "fmu" and config["experiment"]["pretrain"] == 20.0
+    assert config["units"]["actor_critic"]["backend"] == "fmu" and config["experiment"]["pretrain"] == 20.0
     assert set(meta["units"]) == {"homeokinetic2", "actor_critic2"}
     assert all(len(u["sha256"]) == 64 for u in meta["units"].values())
     assert json.loads((folder / "summary.json").read_text())["rewards"]
@@ -182,7 +186,7 @@ def test_reproduce_fig2_on_the_numpy_backend_and_bad_settings(tmp_path):
     (folder,) = (tmp_path / "fig2").iterdir()
     config = tomllib.loads((folder / "config.toml").read_text())
     meta = json.loads((folder / "meta.json").read_text())
-    assert (config["experiment"]["driver"], config["experiment"]["learner"]) == ("numpy", "numpy")
+    assert [config["units"][u]["backend"] for u in ("homeokinetic", "actor_critic")] == ["numpy", "numpy"]
     assert "fmu" not in config["units"]["actor_critic"]  # the numpy backend runs no FMU
     assert meta["units"] == {} and set(meta["backends"].values()) == {"numpy"}
     with pytest.raises(HomeoError, match="unknown key 'eps_W'; expected one of seed, control_interval"):
@@ -191,6 +195,8 @@ def test_reproduce_fig2_on_the_numpy_backend_and_bad_settings(tmp_path):
         HomeoError, match="--set 'backend=c': backend: expected one of 'fmu', 'numpy', got 'c'"
     ):
         reproduce("fig2", out=tmp_path, fast=True, settings=["backend=c"])
+    with pytest.raises(HomeoError, match="experiment.driver: this key is now units.homeokinetic.backend"):
+        reproduce("fig2", out=tmp_path, fast=True, settings=["experiment.driver=numpy"])
 
 
 def test_actor_critic_settings_reach_the_run_and_the_panel(tmp_path):
@@ -230,7 +236,10 @@ def test_panel_d_under_mode_3_flips_where_the_observers_advantage_is_negative():
     reward = critic_reward("lift")
     maps, advantages = {}, {}
     for backend in ("numpy", "fmu"):
-        task = LowDimConfig(learner=backend, actor_critic={"propagate_mode": 3, "advantage_tau": 5.0})
+        task = LowDimConfig(
+            backends={"homeokinetic": "fmu", "actor_critic": backend},
+            actor_critic={"propagate_mode": 3, "advantage_tau": 5.0},
+        )
         ac = learner(task, 7, 0, reward, "observer")
         W_init = np.array(ac.W_A)
         for k in range(len(t)):

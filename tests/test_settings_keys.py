@@ -93,10 +93,13 @@ def accepted_keys():
     for name, exp in EXPERIMENTS.items():
         if exp.family == "low_dim":
             k = low_dim_keys(name)
-            keys |= {f"units.{u}.fmu" for u in k.units} | {f"units.{u}.parameters.<p>" for u in k.parameters}
+            keys |= {f"units.{u}.{k}" for u in k.units for k in ("fmu", "backend")}
+            keys |= {f"units.{u}.parameters.<p>" for u in k.parameters}
             keys |= {f"experiment.{e}" for e in k.experiment}
         else:
-            keys |= {f"units.{FMU_KEYS[u].removeprefix('fmu_')}.fmu" for u in exp.units}
+            units = {FMU_KEYS[u].removeprefix("fmu_") for u in exp.units}
+            keys |= {f"units.{u}.{k}" for u in units for k in ("fmu", "backend")}
+            keys |= {f"units.{u}.parameters.<p>" for u in units if u in KEYS.parameters}
             keys |= {f"experiment.{e}" for e in exp.reads}
             assert set(exp.reads) <= set(KEYS.experiment), name
     return keys
@@ -128,10 +131,10 @@ def source_reads(module):
     """The `Config` fields read as `cfg.<field>` in the functions the figure module's `run` reaches
     (its own and sim.experiments.correlation's, followed by name), less the fields the module
     itself sets with `replace(cfg, field=…)` before passing the copy on, and the shared keys."""
-    from sim.experiments.correlation import SHARED_FIELDS, Config
+    from sim.experiments.correlation import SHARED_FIELDS, UNIT_FIELDS, Config
 
     names = {f.name for f in fields(Config)}
-    properties = {"control_every": (), "robot_params": (), "physics_params": ()}
+    properties = {"robot_params": (), "physics_params": ()}
 
     def functions(path):
         tree = ast.parse(path.read_text(encoding="utf-8"))
@@ -160,7 +163,7 @@ def source_reads(module):
         for k in n.keywords
         if k.arg != "seed"
     }
-    return reads - overridden - set(SHARED_FIELDS)
+    return reads - overridden - set(SHARED_FIELDS) - set(UNIT_FIELDS)
 
 
 @pytest.mark.parametrize("name", ["fig4", "fig5", "fig8", "fig9", "direction", "exploration"])

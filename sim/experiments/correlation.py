@@ -15,7 +15,7 @@ Three ways of learning, each a set of `CorrelationLearner` parameters:
   angle nearest `target_angle` (no closed-loop trial, no reward beyond the learner's own).
 - `NO_REWARD`: Eq. 13 (no reward weighting), x_t with y_t.
 
-Seeds flow from one root: `streams(seed)` spawns one numpy `SeedSequence` per named component.
+Seeds flow from one root: `streams(seed)` spawns one numpy `SeedSequence` per named phase (`sim.seeds`).
 """
 
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -25,14 +25,22 @@ import numpy as np
 
 from homeo.correlation import describe, leading_angle, sign_agreement
 from homeo.errors import HomeoError
+from homeo.homeokinetic import PARAMS as HK_PARAMS
 from homeo.linear_controller import closed_loop_matrix, designed_matrix, normalise
 from sim import results
 from sim.backends import make_unit
 from sim.config import check_interval
-from sim.experiment_file import CORRELATION_KEYS, Keys, defaults, section
+from sim.experiment_file import CORRELATION_KEYS, Keys, defaults, parameter_check, section
 from sim.hexapod import PhysicsParams, RobotParams
 from sim.rollout import FEET, rollout
+from sim.seeds import spawn
 from sim.world import REWARDS
+
+# The units of the family, by the name their `[units.<unit>]` table has, and the parameters the
+# homeokinetic ones run with over homeo.homeokinetic.PARAMS: 12-DoF ε_C·f_ctrl = 5 s⁻¹, the stable
+# limit; the virtual leg's 0.2.
+UNITS = ("linear_controller", "homeokinetic", "virtual_leg", "correlation")
+UNIT_PARAMETERS = {"homeokinetic": {"eps_C": 0.1}, "virtual_leg": {"eps_C": 0.2}}
 
 
 @dataclass(frozen=True)
@@ -41,7 +49,8 @@ class Config:
 
     `seed`, `control_interval`, `robot` and `physics` are the experiment file's shared keys (the
     environment schema's; `robot` and `physics` hold every `robot.*` / `physics.*` key, defaults
-    filled); the others are its `[experiment]` table, and `fmu_<unit>` its `[units.<unit>] fmu`."""
+    filled); `backends` and `parameters` its `[units.<unit>] backend` and `[units.<unit>.parameters]`,
+    `fmu_<unit>` its `[units.<unit>] fmu`; the others are its `[experiment]` table."""
 
     seed: int = 0  # root seed (one SeedSequence per component)
     seeds: int = 1  # how many seeds (seed, seed + 1, …) the multi-seed figures run
@@ -55,13 +64,14 @@ class Config:
     eval_seconds: float = 60.0  # closed-loop evaluation of a learned matrix
     eval_skip: float = 20.0  # start-up excluded from speed measurements
     explore_seconds: float = 1200.0  # exploration recorded for learning (the seed's 20 minutes)
-    hk_eps_C: float = 0.1  # 12-DoF homeokinesis (ε_C·f_ctrl = 5 s⁻¹, the stable limit)
     hk_noise: float = 0.05  # its sensor noise (without noise nothing is learned)
-    vl_eps_C: float = 0.2  # virtual-leg homeokinesis
     vl_noise: float = 0.1  # its sensor noise (0.05 gave no cycles at 50 Hz here)
     tau_W: float = 500.0  # Eq. 13 time constant (control steps)
     eps_W: float = 1e-4  # Eq. 15 rate
-    backend: str = "fmu"  # every unit (controllers, learner): "fmu" (fmus/dist) or "numpy" (reference)
+    # Each unit's backend, "fmu" (fmus/dist or its fmu_<unit>) or "numpy" (the reference rule), and
+    # the parameters it is given over its rule's defaults (`[units.<unit>]` of the experiment file).
+    backends: dict = field(default_factory=lambda: dict.fromkeys(UNITS, "fmu"))
+    parameters: dict = field(default_factory=lambda: {u: dict(p) for u, p in UNIT_PARAMETERS.items()})
     # Another FMU in place of a unit of fmus/dist ("" = homeo's): the port convention, and the
     # parameters homeo's unit takes (e.g. the LinearController's tunable H[i,j]); see docs/backends.md.
     fmu_linear_controller: str = ""
@@ -82,11 +92,6 @@ class Config:
     candidates: str = ""  # exploration study: comma-separated candidate keys ("" = all)
     # exploration study, second readout: lags added to lag_candidates for slower explorations
     long_lags: tuple = (12, 15, 20, 25, 30)
-
-    @property
-    def control_every(self):
-        """Physics steps per control step: control_interval / physics.dt."""
-        return check_interval("experiment config", self.control_interval, self.physics["dt"])
 
     def robot_params(self, sensor_noise):
         """The `RobotParams` of `robot`, its sensor noise that of the phase (hk_noise, vl_noise,
@@ -113,18 +118,28 @@ def fast_config(**changes):
     return replace(Config(), **{**short, **changes})
 
 
-def make_config(fast=False, **changes):
-    """`Config` (the fast one with `fast`) with `changes`; `robot` and `physics` changes are merged
-    into the defaults; unknown names are a `HomeoError` naming them."""
+def make_config(fast=False, backend=None, **changes):
+    """`Config` (the fast one with `fast`) with `changes`; `robot`, `physics`, `backends` and each
+    unit's `parameters` changes are merged into the defaults; `backend` (like `--set backend=…`)
+    sets every unit's; unknown names are a `HomeoError` naming them."""
     known = {f.name for f in fields(Config)}
     for table in ("robot", "physics"):
         if table in changes:
             changes[table] = {**defaults(table), **changes[table]}
-    unknown = sorted(set(changes) - known)
+    if backend is not None:
+        changes["backends"] = {**dict.fromkeys(UNITS, backend), **changes.get("backends", {})}
+    if "backends" in changes:
+        changes["backends"] = {**Config().backends, **changes["backends"]}
+    if "parameters" in changes:
+        given = changes["parameters"]
+        changes["parameters"] = {u: {**p, **given.get(u, {})} for u, p in Config().parameters.items()}
+        changes["parameters"].update({u: p for u, p in given.items() if u not in UNIT_PARAMETERS})
+    unknown = sorted(set(changes) - known) or sorted(set(changes.get("backends", {})) - set(UNITS))
     if unknown:
         raise HomeoError(f"experiment config: unknown key {unknown[0]!r}; expected one of {sorted(known)}")
-    if changes.get("backend", "fmu") not in ("fmu", "numpy"):
-        raise HomeoError(f"experiment config: backend {changes['backend']!r}; expected fmu or numpy")
+    for unit, b in changes.get("backends", {}).items():
+        if b not in ("fmu", "numpy"):
+            raise HomeoError(f"experiment config: units.{unit}.backend {b!r}; expected fmu or numpy")
     if changes.get("reward", "heading") not in REWARDS:
         raise HomeoError(
             f"experiment config: reward {changes['reward']!r}; expected one of {', '.join(REWARDS)}"
@@ -161,7 +176,7 @@ STREAMS = (
 
 def streams(seed):
     """One SeedSequence per named component, spawned from the root `seed` in a fixed order."""
-    return dict(zip(STREAMS, np.random.SeedSequence(seed).spawn(len(STREAMS))))
+    return dict(zip(STREAMS, spawn(seed, len(STREAMS))))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -182,19 +197,32 @@ FMU_KEYS = {
 }
 
 
+def unit_name(rule, size):
+    """The name of the family's unit that runs `rule` of `size` (its `[units.<unit>]` table)."""
+    return FMU_KEYS[(rule, size)].removeprefix("fmu_")
+
+
 def unit_fmu(cfg, rule, size):
     """The FMU `cfg` names for `rule` of `size` (its `fmu_*` key), or None for homeo's own."""
     return getattr(cfg, FMU_KEYS[(rule, size)]) or None
 
 
+def unit_backend(cfg, rule, size):
+    """The backend ('fmu' or 'numpy') `cfg` runs `rule` of `size` on."""
+    return cfg.backends[unit_name(rule, size)]
+
+
 def config_unit(cfg, rule, size, params, role="controller"):
-    """`rule` (n = m = `size`) with `params` as a unit of `cfg.backend`: its FMU (homeo's or the one
-    `cfg` names) or its numpy rule (`sim.backends.make_unit`)."""
-    return make_unit(rule, size, size, params, cfg.backend, role=role, fmu=unit_fmu(cfg, rule, size))
+    """`rule` (n = m = `size`) as a unit of its backend: its FMU (homeo's or the one `cfg` names) or
+    its numpy rule (`sim.backends.make_unit`), with the unit's `cfg.parameters` and then `params`."""
+    params = {**cfg.parameters.get(unit_name(rule, size), {}), **params}
+    return make_unit(
+        rule, size, size, params, unit_backend(cfg, rule, size), role=role, fmu=unit_fmu(cfg, rule, size)
+    )
 
 
 def run_unit(cfg, rule, size, params, seed, seconds, noise, robot=None, **kw):
-    """`rollout` of `rule` (n = m = `size`) with `params`, as a unit of `cfg.backend`: its FMU
+    """`rollout` of `rule` (n = m = `size`) with `params`, as a unit of its backend: its FMU
     (default) or its numpy rule (`config_unit`), on `cfg`'s robot (or `robot`, a dict of changes
     to it) and physics with sensor noise `noise`; the unit is closed afterwards."""
     unit = config_unit(cfg, rule, size, params)
@@ -208,7 +236,7 @@ def rollout_world(cfg, noise, robot=None):
     """The keywords of `sim.rollout.rollout` that `cfg` fixes: the control step, the robot (the
     phase's sensor noise `noise`, `robot` changes on top of `cfg.robot`) and the physics."""
     return {
-        "control_every": cfg.control_every,
+        "control_interval": cfg.control_interval,
         "robot": replace(cfg.robot_params(noise), **(robot or {})),
         "physics": cfg.physics_params(),
     }
@@ -223,8 +251,7 @@ def run_designed(cfg, seed, seconds, **kw):
 
 def run_homeokinetic(cfg, seed, seconds):
     """The 12 × 12 homeokinetic controller on the robot's joints for `seconds`."""
-    params = {"eps_C": cfg.hk_eps_C}
-    return run_unit(cfg, "homeokinetic", 12, params, seed, seconds, noise=cfg.hk_noise, reward=cfg.reward)
+    return run_unit(cfg, "homeokinetic", 12, {}, seed, seconds, noise=cfg.hk_noise, reward=cfg.reward)
 
 
 def run_virtual_leg(cfg, seed, seconds):
@@ -235,7 +262,7 @@ def run_virtual_leg(cfg, seed, seconds):
         cfg,
         "homeokinetic",
         2,
-        {"eps_C": cfg.vl_eps_C},
+        {},
         seed,
         seconds,
         noise=cfg.vl_noise,
@@ -254,7 +281,7 @@ def learn(record, cfg, options, r=None):
     (`.W`, `.W_bar`, `.W_best`, n × m arrays). `r` replaces the record's rewards (e.g. measured
     another way, `sim.rollout.rewards`); `options` may override τ_W and ε_W.
 
-    `cfg.backend` 'fmu' runs the CorrelationLearner FMU (FMI 2.0, built by `homeo fmu build`) as an
+    The correlation unit's backend 'fmu' runs the CorrelationLearner FMU (FMI 2.0, built by `homeo fmu build`) as an
     observer unit; 'numpy' the numpy rule `homeo.correlation.CorrelationLearner` through the same
     adapter (the reference; both give the same numbers, tests/test_fmu_correlation.py)."""
     params = {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **options}
@@ -391,9 +418,11 @@ def write_summary(out_dir, name, cfg, summary):
 
 
 # The keys of an experiment file of this family (sim.experiment_file): the shared keys, the units'
-# FMUs and [experiment] = every other Config field; a flat `--set KEY=VALUE` shorthand (gain=2.5,
-# fmu_correlation=…) stands for its canonical key (experiment.gain, units.correlation.fmu).
+# tables (`fmu`, `backend`, the homeokinetic ones' `parameters`) and [experiment] = every other
+# Config field; a flat `--set KEY=VALUE` shorthand (gain=2.5, fmu_correlation=…, backend=numpy,
+# virtual_leg.eps_C=0.1) stands for its canonical key or keys.
 SHARED_FIELDS = ("seed", "control_interval", "robot", "physics")
+UNIT_FIELDS = ("backends", "parameters")
 UNIT_NAMES = tuple(FMU_KEYS.values())
 
 
@@ -405,10 +434,14 @@ KEYS = Keys(
     experiment={
         f.name: _field_type(f)
         for f in fields(Config)
-        if f.name not in SHARED_FIELDS and not f.name.startswith("fmu_")
+        if f.name not in SHARED_FIELDS + UNIT_FIELDS and not f.name.startswith("fmu_")
     },
-    units=tuple(name.removeprefix("fmu_") for name in UNIT_NAMES),
-    aliases={name: f"units.{name.removeprefix('fmu_')}.fmu" for name in UNIT_NAMES},
+    units=UNITS,
+    parameters={unit: parameter_check(HK_PARAMS, "Homeokinetic") for unit in UNIT_PARAMETERS},
+    aliases={
+        **{name: f"units.{name.removeprefix('fmu_')}.fmu" for name in UNIT_NAMES},
+        "backend": tuple(f"units.{u}.backend" for u in UNITS),
+    },
     specs=CORRELATION_KEYS,
 )
 
@@ -416,14 +449,21 @@ KEYS = Keys(
 def config_changes(settings):
     """The `Config` changes (for `make_config`) of canonical settings (`sim.experiment_file`):
     'seed' → seed, 'robot.servo' → robot['servo'], 'units.correlation.fmu' → fmu_correlation,
-    'experiment.gain' → gain."""
+    'units.virtual_leg.backend' → backends['virtual_leg'], 'units.homeokinetic.parameters.eps_C' →
+    parameters['homeokinetic']['eps_C'], 'experiment.gain' → gain."""
     out = {k: settings[k] for k in ("seed", "control_interval") if k in settings}
     for table in ("robot", "physics"):
         if section(settings, table + "."):
             out[table] = section(settings, table + ".")
-    for key, path in section(settings, "units.").items():
-        name = f"fmu_{key.removesuffix('.fmu')}"
-        out[name] = "" if path == homeo_fmu(name) else path  # homeo's own unit: ""
+    for unit in UNITS:
+        own = section(settings, f"units.{unit}.")
+        if "fmu" in own:
+            name = f"fmu_{unit}"
+            out[name] = "" if own["fmu"] == homeo_fmu(name) else own["fmu"]  # homeo's own unit: ""
+        if "backend" in own:
+            out.setdefault("backends", {})[unit] = own["backend"]
+        if section(own, "parameters."):
+            out.setdefault("parameters", {})[unit] = section(own, "parameters.")
     out.update(section(settings, "experiment."))
     return out
 
@@ -438,19 +478,21 @@ def homeo_fmu(name):
 
 def experiment_file(cfg, units):
     """`cfg` as an experiment file's tables (written as the result folder's config.toml, which
-    `--config` reads back): the shared keys, `[units.<unit>] fmu` for every FMU of the (rule, size)
-    `units` run (homeo's own or the one `cfg` names; none for the numpy backend) and `[experiment]`."""
+    `--config` reads back): the shared keys, `[units.<unit>]` of every (rule, size) in `units` (its
+    backend; its FMU, homeo's own or the one `cfg` names, on the FMU backend; its parameters) and
+    `[experiment]`."""
     d = asdict(cfg)
     out = {k: d.pop(k) for k in SHARED_FIELDS}
-    for name in UNIT_NAMES:
+    for name in UNIT_NAMES + UNIT_FIELDS:
         d.pop(name)
-    if cfg.backend == "fmu":
-        out["units"] = {
-            FMU_KEYS[(rule, size)].removeprefix("fmu_"): {
-                "fmu": unit_fmu(cfg, rule, size) or homeo_fmu(FMU_KEYS[(rule, size)])
-            }
-            for rule, size in units
-        }
+    out["units"] = {}
+    for rule, size in units:
+        unit = unit_name(rule, size)
+        table = out["units"][unit] = {"backend": unit_backend(cfg, rule, size)}
+        if table["backend"] == "fmu":
+            table["fmu"] = unit_fmu(cfg, rule, size) or homeo_fmu(FMU_KEYS[(rule, size)])
+        if cfg.parameters.get(unit):
+            table["parameters"] = dict(cfg.parameters[unit])
     out["experiment"] = d
     return out
 

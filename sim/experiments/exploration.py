@@ -28,6 +28,7 @@ from sim.experiments.correlation import (
     measure,
     rollout_world,
     streams,
+    unit_backend,
     variant,
 )
 from sim.master import _Q
@@ -137,9 +138,9 @@ def explore(cfg, cand, seed):
     """The candidate's exploration for `explore_seconds` (heading reward, the master's rows kept),
     on the config's robot with the candidate's changes and the config's physics."""
     if cand.rule == "homeokinetic":
-        unit = config_unit(cfg, "homeokinetic", 12, {"eps_C": cfg.hk_eps_C, **cand.params})
-    elif RULES[cand.rule][1]:  # a unit is built for the rule (homeokinetic_legs): the config's backend
-        unit = make_unit(cand.rule, 12, 12, cand.params, cfg.backend)
+        unit = config_unit(cfg, "homeokinetic", 12, cand.params)
+    elif RULES[cand.rule][1]:  # a unit is built for the rule (homeokinetic_legs): the 12-DoF unit's backend
+        unit = make_unit(cand.rule, 12, 12, cand.params, unit_backend(cfg, "homeokinetic", 12))
     else:
         unit = make_unit(cand.rule, 12, 12, cand.params, "numpy")  # DEP, Sox: no unit yet, the numpy rule
     noise = cfg.hk_noise if cand.noise is None else cand.noise

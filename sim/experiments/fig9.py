@@ -26,6 +26,7 @@ from sim.experiments.correlation import (
     streams,
     tripod_phase,
 )
+from sim.hexapod import check_interval
 from sim.rollout import rollout
 
 
@@ -42,12 +43,12 @@ def gamma_schedule(k, cfg):
 def blend_run(cfg, continue_learning):
     """One blending run; returns (record, final H).
 
-    The LinearController and the CorrelationLearner are units of `cfg.backend` (their FMUs by
+    The LinearController and the CorrelationLearner are units of their backends (their FMUs by
     default, `sim.experiments.correlation.config_unit`): γ and H are the controller unit's tunable parameters, set
     before each step; the learner unit observes each (x_k, y_k, r_k) once r_k is known."""
     P = designed(cfg)
     E = cfg.blend_end_steps
-    h = cfg.control_every * cfg.physics["dt"]
+    h = check_interval("fig9", cfg.control_interval, cfg.physics["dt"]) * cfg.physics["dt"]
     ctrl = config_unit(cfg, "linear_controller", 12, {"P": P, "gamma": 0.0})
     learner = config_unit(
         cfg, "correlation", 12, {"tau_W": cfg.tau_W, "eps_W": cfg.eps_W, **PRINTED}, role="observer"

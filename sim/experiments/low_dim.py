@@ -32,9 +32,10 @@ from homeo.homeokinetic import PARAMS as HK_PARAMS
 from homeo.params import resolve_params
 from sim.backends import make_unit
 from sim.config import check_interval
-from sim.experiment_file import defaults
+from sim.experiment_file import defaults, parameter_check
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
 from sim.runner import drive, open_master
+from sim.seeds import spawn
 from sim.units import NumpyUnit
 from sim.world import HexapodWorld
 
@@ -75,10 +76,10 @@ class LowDimConfig:
     six legs brings it back to virtual_noise (0.05: the prototype's setting; with 0.05 per joint,
     i.e. 0.02 on the virtual leg, homeokinesis found no limit cycle).
 
-    `driver` is how the homeokinetic controller runs in condition H: 'fmu' (the Homeokinetic2 unit,
-    FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a `sim.units.NumpyUnit`, the
-    reference); `learner` likewise for the actor-critic: 'fmu' (the ActorCritic2 unit) or 'numpy'
-    (homeo.actor_critic).
+    `backends` says how each unit runs: the homeokinetic controller of condition H 'fmu' (the
+    Homeokinetic2 unit, FMI 2.0, from fmus/dist) or 'numpy' (homeo.homeokinetic in a
+    `sim.units.NumpyUnit`, the reference); the actor-critic likewise, 'fmu' (the ActorCritic2 unit)
+    or 'numpy' (homeo.actor_critic) — the experiment file's `[units.<unit>] backend`.
 
     `robot` and `physics` (every `robot.*` / `physics.*` key of the environment schema, defaults
     filled) are the hexapod the runs build; its sensor noise is always `joint_noise` (the task's
@@ -99,8 +100,7 @@ class LowDimConfig:
     reward: str = "speed"
     homeokinetic: dict = field(default_factory=dict)
     actor_critic: dict = field(default_factory=dict)
-    driver: str = "fmu"
-    learner: str = "fmu"
+    backends: dict = field(default_factory=lambda: {"homeokinetic": "fmu", "actor_critic": "fmu"})
     reset_up: float = 0.5
     root_seed: int = 0
     robot: dict = field(default_factory=lambda: defaults("robot"))
@@ -124,10 +124,9 @@ class LowDimConfig:
 
     def check(self):
         """Refuse inconsistent settings with one line naming the key."""
-        if self.driver not in ("fmu", "numpy"):
-            raise HomeoError(f"driver: expected 'fmu' or 'numpy', got {self.driver!r}")
-        if self.learner not in ("fmu", "numpy"):
-            raise HomeoError(f"learner: expected 'fmu' or 'numpy', got {self.learner!r}")
+        for unit, backend in self.backends.items():
+            if unit not in ("homeokinetic", "actor_critic") or backend not in ("fmu", "numpy"):
+                raise HomeoError(f"units.{unit}.backend: expected 'fmu' or 'numpy', got {backend!r}")
         if self.switch not in ("fixed", "rule"):
             raise HomeoError(f"switch: expected 'fixed' or 'rule', got {self.switch!r}")
         if self.reward not in CRITIC_REWARDS:
@@ -164,7 +163,7 @@ def component_seeds(root_seed, seed):
     """Seeds of one run from SeedSequence([root, seed]), spawned in a fixed order:
     (sensor-noise Generator seed sequence, homeokinetic seed, actor-critic seed). The two conditions
     of one seed share them: same noise stream, same initial actor."""
-    noise, homeo, ac = np.random.SeedSequence([int(root_seed), int(seed)]).spawn(3)
+    noise, homeo, ac = spawn([int(root_seed), int(seed)], 3)
     return noise, int(homeo.generate_state(1)[0] >> 1), int(ac.generate_state(1)[0] >> 1)
 
 
@@ -173,12 +172,14 @@ def homeokinetic_driver(config, seed):
     (`sim.backends.make_unit`)."""
     params = {**HOMEOKINETIC, **config.homeokinetic, "seed": seed % 2**31}
     fmu = config.homeokinetic_fmu or None
-    return make_unit("homeokinetic", 2, 2, params, config.driver, name="homeokinetic", fmu=fmu)
+    return make_unit(
+        "homeokinetic", 2, 2, params, config.backends["homeokinetic"], name="homeokinetic", fmu=fmu
+    )
 
 
 def learner(config, seed, phase, reward, role, name="actor_critic"):
     """The actor-critic for a run: a numpy ActorCritic (wrapped later) or the ActorCritic2 unit."""
-    if config.learner == "numpy":
+    if config.backends["actor_critic"] == "numpy":
         return _actor_critic(config, seed, phase=phase)
     params = {
         **ACTOR_CRITIC,
@@ -198,7 +199,7 @@ def learner(config, seed, phase, reward, role, name="actor_critic"):
 def as_unit(config, ac, reward, role, name="actor_critic"):
     """The actor-critic `ac` from `learner` as a unit of the master: the ActorCritic2 unit as it is,
     a numpy ActorCritic in a `sim.units.NumpyUnit` with its reward."""
-    return ac if config.learner == "fmu" else NumpyUnit(ac, name, role=role, reward=reward)
+    return ac if config.backends["actor_critic"] == "fmu" else NumpyUnit(ac, name, role=role, reward=reward)
 
 
 def actor_critic_params(config):
@@ -328,7 +329,7 @@ def run_condition(config, seed, condition):
                 ac.fit_error,
             )
             driver.close()
-            if config.learner == "fmu":
+            if config.backends["actor_critic"] == "fmu":
                 ac.switch()  # propagates at the unit's next step
                 ac.role = "controller"
                 unit = ac
@@ -340,7 +341,7 @@ def run_condition(config, seed, condition):
             _run_windows(master, n_windows - len(out), window_steps, out, reset)
         W_final, w_V_final = ac.W_A.copy(), ac.w_V.copy()
         flipped = ac.flipped if condition == "H" else -1
-        if config.learner == "fmu":
+        if config.backends["actor_critic"] == "fmu":
             ac.close()
         hexapod.client.removeState(snapshot)
     t, v5, r, up = (np.array(c) for c in zip(*out))
@@ -387,35 +388,12 @@ UNIT_FIELDS = {
     "homeokinetic": "units.homeokinetic.parameters.",
     "actor_critic": "units.actor_critic.parameters.",
 }
-NOT_EXPERIMENT = ("control_interval", "robot", "physics", *UNIT_FIELDS)
+NOT_EXPERIMENT = ("control_interval", "robot", "physics", "backends", *UNIT_FIELDS)
 
 
 def task_keys():
     """The [experiment] keys of the task: every LowDimConfig field but the shared and unit ones."""
     return {f.name: type(f.default) for f in fields(LowDimConfig) if f.name not in NOT_EXPERIMENT}
-
-
-def parameter_check(specs, owner):
-    """A `sim.experiment_file.Keys` parameter check for the unit whose parameters are `specs`:
-    the name known, the value a number (an integer where the parameter is) in range."""
-
-    def check(where, key, name, value):
-        by_name = {p.name: p for p in specs}
-        if name not in by_name:
-            raise HomeoError(f"{where}: unknown key {key!r}; expected a parameter of {', '.join(by_name)}")
-        p = by_name[name]
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float))
-            or (p.integer and value != int(value))
-        ):
-            kind = "an integer" if p.integer else "a number"
-            raise HomeoError(f"{where}: {key}: expected {kind}, got {value!r}")
-        value = int(value) if p.integer else float(value)
-        resolve_params(specs, {name: value}, f"{where}: {owner}")  # the range check, one line
-        return value
-
-    return check
 
 
 PARAMETERS = {
@@ -426,15 +404,18 @@ PARAMETERS = {
 
 def with_task_settings(task, settings):
     """`task` with the canonical settings (`sim.experiment_file`) that concern it: control_interval,
-    robot.*, physics.* (merged into the task's), the units' FMUs and parameters (merged into the
-    task's parameter dicts) and the `[experiment]` keys that are task fields."""
+    robot.*, physics.* (merged into the task's), the units' FMUs, backends and parameters (merged
+    into the task's parameter dicts) and the `[experiment]` keys that are task fields."""
     from sim.experiment_file import section
 
     changes = {k: settings[k] for k in ("control_interval",) if k in settings}
-    for table in ("robot", "physics", "homeokinetic", "actor_critic"):
+    for table in ("robot", "physics", "homeokinetic", "actor_critic"):  # merged into the task's
         prefix = UNIT_FIELDS.get(table, table + ".")
         if section(settings, prefix):
             changes[table] = {**getattr(task, table), **section(settings, prefix)}
+    for unit in ("homeokinetic", "actor_critic"):
+        if f"units.{unit}.backend" in settings:
+            changes.setdefault("backends", dict(task.backends))[unit] = settings[f"units.{unit}.backend"]
     for name, own in (("homeokinetic_fmu", HOMEOKINETIC2_FMU), ("actor_critic_fmu", ACTOR_CRITIC2_FMU)):
         if UNIT_FIELDS[name] in settings:
             path = settings[UNIT_FIELDS[name]]
@@ -454,9 +435,10 @@ def task_tables(task):
         "robot": d.pop("robot"),
     }
     units = {}
-    for unit, backend in (("homeokinetic", task.driver), ("actor_critic", task.learner)):
+    backends = d.pop("backends")
+    for unit, backend in backends.items():
         fmu = d.pop(f"{unit}_fmu")
-        table = {"parameters": d.pop(unit)}
+        table = {"backend": backend, "parameters": d.pop(unit)}
         if backend == "fmu":
             table["fmu"] = fmu or str(
                 (HOMEOKINETIC2_FMU if unit == "homeokinetic" else ACTOR_CRITIC2_FMU).resolve()

@@ -62,9 +62,9 @@ ALL = (("linear_controller", 12), ("homeokinetic", 12), ("homeokinetic", 2), ("c
 # The [experiment] keys each high-dimensional experiment reads (sim.experiments.correlation.Config's
 # fields; tests/test_settings_keys.py checks them against the figure modules' source): a key another
 # experiment reads is refused, not recorded and ignored.
-LEARN = ("backend", "gain", "theta", "c", "eval_noise", "tau_W", "eps_W", "window")
+LEARN = ("gain", "theta", "c", "eval_noise", "tau_W", "eps_W", "window")
 EVALUATE = ("explore_seconds", "eval_seconds", "eval_skip", "lag_candidates", "target_angle")
-GAITS = LEARN + EVALUATE + ("reward", "lag", "hk_eps_C", "hk_noise", "vl_eps_C", "vl_noise")
+GAITS = LEARN + EVALUATE + ("reward", "lag", "hk_noise", "vl_noise")
 SWEEP = ("seeds",)
 EXPERIMENTS = {
     e.name: e
@@ -126,7 +126,7 @@ EXPERIMENTS = {
             "correlation",
             "which reward walks forward",
             units=(("linear_controller", 12), ("homeokinetic", 2), ("correlation", 12)),
-            reads=LEARN + EVALUATE + SWEEP + ("vl_eps_C", "vl_noise"),
+            reads=LEARN + EVALUATE + SWEEP + ("vl_noise",),
             sweeps=True,
         ),
         Experiment(
@@ -135,7 +135,7 @@ EXPERIMENTS = {
             "correlation",
             "coherent 12-DoF exploration: candidates, Eq. 14, closed loop",
             units=(("linear_controller", 12), ("homeokinetic", 12), ("correlation", 12)),
-            reads=LEARN + EVALUATE + SWEEP + ("hk_eps_C", "hk_noise", "candidates", "long_lags"),
+            reads=LEARN + EVALUATE + SWEEP + ("hk_noise", "candidates", "long_lags"),
             sweeps=True,
         ),
     )

@@ -64,7 +64,7 @@ def _without_none(d):
 
 def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None, sweep=None):
     """config.toml (the resolved `config`, a dataclass or a dict) and meta.json of the result folder
-    of experiment `name`; `units` are the (rule, size) it ran, `backends` maps each rule to 'fmu' or
+    of experiment `name`; `units` are the (rule, size) it ran, `backends` maps each to 'fmu' or
     'numpy' (only FMUs have a sha256 to record), `fmus` maps (rule, size) to an FMU used instead of
     homeo's, `sweep` (a `sim.sweep.Sweep`) where its tasks ran."""
     from sim.backends import fmu_path
@@ -75,11 +75,16 @@ def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None
     used = {
         f"{rule}{size}": (fmus or {}).get((rule, size)) or fmu_path(rule, size, size)
         for rule, size in units
-        if backends[rule] == "fmu"
+        if backends[(rule, size)] == "fmu"
     }
     where = {"sweep": sweep.describe()} if sweep is not None else {}
     write_meta(
-        folder, seed, {n: fmu_record(p) for n, p in used.items()}, experiment=name, backends=backends, **where
+        folder,
+        seed,
+        {n: fmu_record(p) for n, p in used.items()},
+        experiment=name,
+        backends={f"{rule}{size}": b for (rule, size), b in backends.items()},
+        **where,
     )
 
 
@@ -120,7 +125,7 @@ def low_dim_keys(name):
     from sim.experiments.low_dim import PARAMETERS, task_keys
 
     experiment = {**task_keys(), **LOW_DIM_FIGURE_KEYS[name]}
-    aliases = {"backend": ("experiment.driver", "experiment.learner")}
+    aliases = {"backend": ("units.homeokinetic.backend", "units.actor_critic.backend")}
     if name != "fig2":
         experiment.pop("root_seed")
         aliases["root_seed"] = "seed"
@@ -171,8 +176,8 @@ def low_dim_file(name, config):
 
 def write_low_dim_meta(folder, name, config, task, seed, sweep=None):
     """config.toml (the resolved experiment file) and meta.json of a low-dimensional experiment
-    whose task is `task` (its driver and learner backends name the units used), run on `sweep`."""
-    backends = {"homeokinetic": task.driver, "actor_critic": task.learner}
+    whose task is `task` (its units' backends name the FMUs used), run on `sweep`."""
+    backends = {(rule, size): task.backends[rule] for rule, size in experiment(name).units}
     fmus = {("homeokinetic", 2): task.homeokinetic_fmu, ("actor_critic", 2): task.actor_critic_fmu}
     write_config_and_meta(
         folder, name, low_dim_file(name, config), seed, experiment(name).units, backends, fmus, sweep
@@ -250,7 +255,13 @@ def reproduce_correlation(
     settings come from the experiment's file, the user's experiment file `config`, `seed`, `seeds`
     and `settings` ("key=value" strings), in that order (`experiment_settings`)."""
     from sim.experiment_file import CORRELATION_KEYS, check_memory
-    from sim.experiments.correlation import experiment_file, make_config, unit_fmu, write_summary
+    from sim.experiments.correlation import (
+        experiment_file,
+        make_config,
+        unit_backend,
+        unit_fmu,
+        write_summary,
+    )
     from sim.sweep import map_tasks
 
     exp = experiment(name)
@@ -263,7 +274,7 @@ def reproduce_correlation(
     folder = _folder(out, name, cfg.seed)  # only now: a failed run leaves no folder (but partial.json)
     path = exp.plot(result, folder)
     write_summary(folder, name, cfg, {"fast": bool(fast), **result["summary"]})
-    backends = {rule: cfg.backend for rule, _ in exp.units}
+    backends = {(rule, size): unit_backend(cfg, rule, size) for rule, size in exp.units}
     fmus = {(rule, size): unit_fmu(cfg, rule, size) for rule, size in exp.units}
     resolved = experiment_file(cfg, exp.units)
     if exp.reads is not None:  # config.toml holds what the experiment read: --config reads it back

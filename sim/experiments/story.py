@@ -30,6 +30,7 @@ from sim.experiments.correlation import (
     run_unit,
     run_virtual_leg,
     streams,
+    unit_backend,
     unit_fmu,
     walk_verdict,
 )
@@ -103,7 +104,13 @@ def story(out, seed=0, fast=False, walk_seconds=None, config=None, settings=()):
     resolved["experiment"]["walk_seconds"] = walk_seconds
     fmus = {(rule, size): unit_fmu(cfg, rule, size) for rule, size in UNITS}
     write_config_and_meta(
-        folder, "story", resolved, seed, UNITS, {rule: cfg.backend for rule, _ in UNITS}, fmus
+        folder,
+        "story",
+        resolved,
+        seed,
+        UNITS,
+        {(rule, size): unit_backend(cfg, rule, size) for rule, size in UNITS},
+        fmus,
     )
     return summary
 
