@@ -156,6 +156,14 @@ LOW_DIM_KEYS = {
     "threshold_frac": Key(
         float, None, 0.0, 1.0, description="fig3: the fraction of the final speed a run must reach"
     ),
+    "threshold_speed": Key(
+        float,
+        None,
+        0.0,
+        10.0,
+        description="fig3: a threshold fixed before the run (m/s; 0: none)",
+        unit="m/s",
+    ),
     "candidates": Key(tuple, None, description="pretraining: the switch candidates compared"),
     "span": _seconds("pretraining: the stretch after the switch compared"),
 }

@@ -16,7 +16,16 @@ docs/theory/actor_critic.md):
   Cohen's d with the pooled standard deviation;
 - statistics on the times to threshold from t = 0 (a run that never reaches it counts as the run's
   length): medians, their ratio H / R, Mann–Whitney U (two-sided) and Cliff's δ (negative: H sooner);
-- flipped: basis centres the propagation negated, per H seed.
+- flipped: basis centres the propagation negated, per H seed;
+- fixed threshold (`threshold_speed` m/s, when > 0): a speed fixed before the run, independent of the
+  seeds compared; the time to it counted from t = 0 (never: the run's length) and from the switch
+  (for R the switch is t = 0), on the RL time every run has (duration − the latest switch; never, or
+  later: that horizon), and how many runs reach it within that horizon;
+- area under the learning curve: ∫|v5| dt over the whole run and over the part after the switch (m);
+- stuck: runs whose final actor, driving on its own, moves the leg less than
+  `sim.experiments.pretraining.STUCK` on both axes (only when the runs were probed);
+- intervals: a bootstrap 95 % percentile interval (BOOTSTRAP resamples, a fixed generator) of each
+  condition's mean or median and of the difference H − R; for a count, the Wilson 95 % interval.
 """
 
 import math
@@ -46,6 +55,7 @@ class Fig3Config:
     final: float = 300.0
     smooth: float = 60.0
     threshold_frac: float = 0.9
+    threshold_speed: float = 0.0  # a fixed threshold (m/s) for the intervals' time metrics; 0: none
 
     @classmethod
     def fast(cls, **kw):
@@ -91,6 +101,92 @@ def band(matrix, level=0.95):
         return mean, mean, mean
     half = stats.t.ppf(0.5 + level / 2, n - 1) * matrix.std(axis=0, ddof=1) / math.sqrt(n)
     return mean, mean - half, mean + half
+
+
+BOOTSTRAP = 10000  # resamples of every bootstrap interval
+BOOTSTRAP_SEED = 0  # their generator's seed: the intervals are as reproducible as the runs
+
+
+def bootstrap(values, statistic=np.mean, other=None, level=0.95):
+    """(statistic, lower, upper): the statistic of `values` (or of `values` minus that of `other`,
+    each group resampled on its own) with its bootstrap percentile interval."""
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    a = np.asarray(values, dtype=float)
+    draws = statistic(rng.choice(a, (BOOTSTRAP, a.size)), axis=1)
+    point = statistic(a)
+    if other is not None:
+        b = np.asarray(other, dtype=float)
+        draws = draws - statistic(rng.choice(b, (BOOTSTRAP, b.size)), axis=1)
+        point = point - statistic(b)
+    lo, hi = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
+    return float(point), float(lo), float(hi)
+
+
+def wilson(k, n, z=1.959963984540054):
+    """(k, lower, upper): the Wilson 95 % score interval of the proportion k / n, as counts of n."""
+    if n == 0:
+        return k, 0.0, 0.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return k, float(n * (centre - half)), float(n * (centre + half))
+
+
+def compared(values, statistic=np.mean):
+    """Each condition's statistic with its interval, H − R with its interval, Mann–Whitney p and
+    Cliff's δ (positive: H larger) of `values` = {"R": [...], "H": [...]}."""
+    u = stats.mannwhitneyu(values["H"], values["R"], alternative="two-sided")
+    out = {c: dict(zip(("value", "low", "high"), bootstrap(values[c], statistic))) for c in ("R", "H")}
+    out["H_minus_R"] = dict(zip(("value", "low", "high"), bootstrap(values["H"], statistic, values["R"])))
+    out["mann_whitney_p"] = float(u.pvalue)
+    out["cliffs_delta"] = float(2 * u.statistic / (len(values["H"]) * len(values["R"])) - 1)
+    return out
+
+
+def area(run, after=0.0):
+    """∫|v5| dt over the windows that end after `after` (m): the area under the learning curve."""
+    return float(np.sum(np.abs(run.v5[run.t > after + 1e-9])) * (run.t[1] - run.t[0]))
+
+
+def intervals(result, fin):
+    """The intervals of the comparison (see the module docstring): final speed, area under the
+    curve, the fixed threshold's times and how many runs end stuck."""
+    cfg = result.config
+    runs = result.runs
+    out = {
+        "final_speed": compared(fin),
+        "area": compared({c: [area(r) for r in rs] for c, rs in runs.items()}),
+        "area_after_switch": compared({c: [area(r, r.switch_time) for r in rs] for c, rs in runs.items()}),
+    }
+    if cfg.threshold_speed > 0:
+        v, win = cfg.threshold_speed, cfg.task.window
+        end = float(cfg.task.duration)
+        start = {c: [time_to_threshold(r, v, cfg.smooth, win) for r in rs] for c, rs in runs.items()}
+        # from the switch, on the RL time every run has: a time past it counts as never
+        horizon = end - max(r.switch_time for rs in runs.values() for r in rs)
+        after = {}
+        for c, rs in runs.items():
+            ts = [time_to_threshold(r, v, cfg.smooth, win, after=r.switch_time) for r in rs]
+            after[c] = [horizon if t is None else min(t - r.switch_time, horizon) for r, t in zip(rs, ts)]
+        out["threshold"] = {
+            "speed": v,
+            "horizon_after_switch": horizon,
+            "reached": {
+                c: dict(zip(("count", "low", "high"), wilson(sum(t < horizon for t in ts), len(ts))))
+                for c, ts in after.items()
+            },
+            "time_from_start": compared(
+                {c: [end if t is None else t for t in ts] for c, ts in start.items()}, np.median
+            ),
+            "time_from_switch": compared(after, np.median),
+        }
+    probed = [getattr(r, "frozen", None) for rs in runs.values() for r in rs]
+    if all(p is not None for p in probed):
+        out["stuck"] = {
+            c: dict(zip(("count", "low", "high"), wilson(sum(r.frozen["stuck"] for r in rs), len(rs))))
+            for c, rs in runs.items()
+        }
+    return out
 
 
 def summarise(result):
@@ -165,6 +261,7 @@ def summarise(result):
         "speed_by_period": bands,
         "propagation_flipped_centres": [r["flipped_centres"] for r in per_seed["H"]],
         "resets_after_tipping": {c: [len(r["resets"]) for r in rows] for c, rows in per_seed.items()},
+        "intervals": intervals(result, fin),
         "per_seed": per_seed,
     }
 

@@ -21,21 +21,23 @@ from sim.experiments.curves import (  # noqa: F401 — re-exported: the figure's
     summarise,
     time_to_threshold,
 )
-from sim.experiments.low_dim import config_dict, run_task
+from sim.experiments.low_dim import config_dict
+from sim.experiments.pretraining import run_and_probe
 from sim.results import write_summary
 from sim.sweep import map_tasks
 
 
 def fig3(config=None, sweep=None):
-    """Run `config.seeds` seeds of conditions R and H where `sweep` (a `sim.sweep.Sweep`) says;
-    returns a Fig3Result."""
+    """Run `config.seeds` seeds of conditions R and H where `sweep` (a `sim.sweep.Sweep`) says, each
+    run's final actor then probed on its own (`sim.experiments.pretraining.frozen_actor`); returns a
+    Fig3Result."""
     if config is None:
         config = Fig3Config.fast() if fast() else Fig3Config()
     config.task.check()
     task = config_dict(config.task)
     tasks = [(task, s, c) for c in ("R", "H") for s in range(config.seeds)]
     labels = [f"{c} seed {s}" for _, s, c in tasks]
-    out = map_tasks(run_task, tasks, sweep, labels=labels)
+    out = map_tasks(run_and_probe, tasks, sweep, labels=labels)  # each final actor probed: stuck or not
     n = config.seeds
     return Fig3Result(config, {"R": out[:n], "H": out[n:]})
 
@@ -52,6 +54,48 @@ def write_fig3(result, folder):
         **{f"v5_{c}": np.array([r.v5 for r in runs]) for c, runs in result.runs.items()},
     )
     return summary, plot_fig3(result, folder / "fig3.png", summary)
+
+
+def _interval(d, fmt="{:.3f}"):
+    """'value [low, high]' of an interval dict."""
+    return f"{fmt.format(d['value'])} [{fmt.format(d['low'])}, {fmt.format(d['high'])}]"
+
+
+def _comparison(name, d, fmt="{:.3f}"):
+    """One line of `curves.compared`: both conditions, H − R, p and δ."""
+    return (
+        f"{name}: R {_interval(d['R'], fmt)}, H {_interval(d['H'], fmt)}; H − R {_interval(d['H_minus_R'], fmt)}; "
+        f"Mann–Whitney p = {d['mann_whitney_p']:.3g}, Cliff's δ = {d['cliffs_delta']:+.2f}"
+    )
+
+
+def describe_intervals(iv):
+    """The lines of the intervals (bootstrap 95 %, Wilson 95 % for counts)."""
+    lines = [
+        "with 95 % intervals (bootstrap; counts: Wilson):",
+        "  " + _comparison("final speed, mean (m/s)", iv["final_speed"]),
+        "  " + _comparison("area under the curve, whole run (m)", iv["area"], "{:.0f}"),
+        "  " + _comparison("area under the curve after the switch (m)", iv["area_after_switch"], "{:.0f}"),
+    ]
+    if "threshold" in iv:
+        t = iv["threshold"]
+        reached = ", ".join(
+            f"{c} {t['reached'][c]['count']} [{t['reached'][c]['low']:.1f}, {t['reached'][c]['high']:.1f}]"
+            for c in ("R", "H")
+        )
+        lines += [
+            f"  fixed threshold {t['speed']:g} m/s reached within {t['horizon_after_switch']:g} s of the switch "
+            f"by {reached} runs",
+            "  " + _comparison("  time to it from t = 0, median (s)", t["time_from_start"], "{:.0f}"),
+            "  " + _comparison("  time to it from the switch, median (s)", t["time_from_switch"], "{:.0f}"),
+        ]
+    if "stuck" in iv:
+        st = iv["stuck"]
+        lines.append(
+            "  runs ending stuck: "
+            + ", ".join(f"{c} {st[c]['count']} [{st[c]['low']:.1f}, {st[c]['high']:.1f}]" for c in ("R", "H"))
+        )
+    return lines
 
 
 def describe(summary):
@@ -71,6 +115,7 @@ def describe(summary):
         f"robot put back after tipping (per seed): R {summary['resets_after_tipping']['R']}, "
         f"H {summary['resets_after_tipping']['H']}",
     ]
+    lines += describe_intervals(summary["intervals"])
     for c in ("R", "H"):
         for r in ps[c]:
             t0, ts = r["time_to_threshold"], r["time_to_threshold_after_switch"]

@@ -114,7 +114,13 @@ def canonical_settings(exp, keys, fast, config=None, seeds=None, settings=(), se
 # figure's own; `seed` is Fig. 2's run seed and the root seed of Fig. 3 and of the study.
 LOW_DIM_FIGURE_KEYS = {
     "fig2": {"grid": int, "trail": float},
-    "fig3": {"seeds": int, "final": float, "smooth": float, "threshold_frac": float},
+    "fig3": {
+        "seeds": int,
+        "final": float,
+        "smooth": float,
+        "threshold_frac": float,
+        "threshold_speed": float,
+    },
     "pretraining": {"seeds": int, "candidates": tuple, "span": float},
 }
 
