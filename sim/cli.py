@@ -134,7 +134,11 @@ def _fmu_build(args):
             force=args.force,
         )
     else:
-        built = build_all(force=args.force) + build_shipped(force=args.force)
+        from sim.hexapod_fmu import build_hexapod
+
+        built = (
+            build_all(force=args.force) + build_shipped(force=args.force) + [build_hexapod(force=args.force)]
+        )
     for b in built:
         if not args.quiet or b.rebuilt:
             print(f"{'built  ' if b.rebuilt else 'current'} {b.path}")

@@ -191,6 +191,22 @@ def check_interval(where, control_interval, dt):
     return int(n)
 
 
+def forward_reward(prev_pose, pose, h, kind="forward_x"):
+    """The reward r of one control interval from the trunk poses (x, y, z, roll, pitch, yaw) at its
+    start and end: the forward displacement / h.
+
+    'forward_x': along the world's +x axis (the direction the robot faces at t = 0).
+    'heading': along the trunk's own heading at the start of the interval, (Δx cos ψ + Δy sin ψ)/h.
+    A controller that sees only joint angles cannot know which way the world's +x lies; once the
+    robot has turned, 'forward_x' pays for walking backward, 'heading' still pays for walking forward.
+    """
+    dx, dy = pose[0] - prev_pose[0], pose[1] - prev_pose[1]
+    if kind == "forward_x":
+        return dx / h
+    yaw = prev_pose[5]
+    return (dx * math.cos(yaw) + dy * math.sin(yaw)) / h
+
+
 # ---------------------------------------------------------------------------------------------
 # The URDF, generated from the parameters
 # ---------------------------------------------------------------------------------------------

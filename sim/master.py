@@ -89,6 +89,10 @@ class Master:
         self.noise_rng = noise_rng
         if self.noise_std > 0 and noise_rng is None:
             raise HomeoError("sensor noise > 0 needs a random generator")
+        if self.noise_std > 0 and world.noise_inside:
+            raise HomeoError(
+                "sensor noise: this world draws its own (its noise parameter); the master adds none"
+            )
         self._noise_block = np.zeros((NOISE_BLOCK, n))
         self._noise_rows = list(self._noise_block)  # row views made once; refills write in place
         # Learned locals are checked for divergence every `check_every` steps (sim.faults).
@@ -146,7 +150,9 @@ class Master:
         except UnitCrashed as e:  # an isolated plant died or hung (sim.isolation)
             raise e.at(self.k, t) from None
         i = self._next_noise_row()
-        if i >= 0:
+        if world.noise_inside:  # the world's sensors carry their noise (the hexapod FMU)
+            x[:] = world.x
+        elif i >= 0:
             np.add(q, self._noise_rows[i], out=x)
         else:
             x[:] = q

@@ -37,6 +37,7 @@ from sim.backends import make_unit
 from sim.checkpoint import CHECKPOINT, load_checkpoint, remove_checkpoint, restore, write_checkpoint
 from sim.config import load_config, physics_params, robot_params, to_toml
 from sim.hexapod import Hexapod
+from sim.hexapod_fmu import is_hexapod_fmu
 from sim.master import COLUMNS
 from sim.metrics import coordination
 from sim.plant import plot_plant_run, summarise_plant
@@ -404,16 +405,22 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
     out = config["output"]
-    plant = "world" in config
-    noise_std = config["world"]["sensor_noise"] if plant else config["robot"]["sensor_noise"]
-    coupling = config["world"]["coupling"] if plant else "gauss-seidel"
-    want_gif = not plant and folder is not None and out["gif"]  # a function counts: it will make the folder
+    has_world = "world" in config
+    hexapod_fmu = has_world and is_hexapod_fmu(config["world"]["fmu"])  # the hexapod's rows and summary
+    plant = has_world and not hexapod_fmu
+    noise_std = (
+        config["world"]["sensor_noise"] if plant else 0.0 if hexapod_fmu else config["robot"]["sensor_noise"]
+    )
+    coupling = config["world"]["coupling"] if has_world else "gauss-seidel"
+    want_gif = (
+        not has_world and folder is not None and out["gif"]
+    )  # a function counts: it will make the folder
     frame_every = max(1, math.ceil(steps / out["gif_frames"])) if want_gif else 0
     gif_size = (out["gif_width"], out["gif_width"] * 3 // 4)
 
     world, units, files = None, [], RunFolder(None)
     try:
-        if plant:  # a bad plant FMU is named before the units are opened
+        if has_world:  # a bad plant FMU is named before the units are opened
             world = open_world(config, None, where)
         units = load_units(config, unit_seeds, where)
         if world is None:
@@ -442,7 +449,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
                 on_replay=render_replayed,
             )
             k0 = before.shape[0]
-        files.start(config, units, noise_ss, unit_seeds, k0, world=world if plant else None)
+        files.start(config, units, noise_ss, unit_seeds, k0, world=world if has_world else None)
 
         render_time = [0.0, 0.0]  # wall, CPU: the GIF frames' rendering, not counted as the loop's
 
@@ -457,8 +464,8 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
         def summarise_run(done, wall, cpu):
             if plant:
                 return summarise_plant(config, done, master.columns, wall, steps)
-            hx = world.hexapod
-            summary = summarise(config, done, (*hx.pose(), hx.up_z()), wall - render_time[0], steps)
+            final = world.final_pose() if hexapod_fmu else (*world.hexapod.pose(), world.hexapod.up_z())
+            summary = summarise(config, done, final, wall - render_time[0], steps)
             summary["render_time"] = render_time[0]
             summary["cpu_time"] = (
                 cpu - render_time[1]

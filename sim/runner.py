@@ -15,12 +15,14 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from homeo.errors import HomeoError
 from sim import progress
 from sim.checkpoint import RunInterrupted, StopSignals
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams
+from sim.hexapod_fmu import is_hexapod_fmu, world_parameters
 from sim.isolation import IsolatedWorld, isolated
 from sim.master import Master
-from sim.world import HexapodWorld, PlantWorld
+from sim.world import HexapodFmuWorld, HexapodWorld, PlantWorld
 
 
 def open_master(
@@ -127,6 +129,12 @@ def open_world(config, hexapod_factory, where="environment.toml"):
     `task.reward` (forward_x when the config has no task)."""
     if "world" in config:
         w = config["world"]
+        if is_hexapod_fmu(w["fmu"]):
+            if w.get("isolation", "auto") == "process":
+                raise HomeoError(
+                    f"{where}: world.isolation: the hexapod FMU runs in this process ('auto' or 'none')"
+                )
+            return HexapodFmuWorld(w["fmu"], world_parameters(config), where=where)
         if isolated(w["fmu"], w.get("isolation", "auto")):
             return IsolatedWorld(w["fmu"], w["parameters"], where=where, timeout=w.get("timeout", 10.0))
         return PlantWorld(w["fmu"], w["parameters"], where=where)

@@ -20,7 +20,6 @@ x[1..n]; its Float64 inputs, in order, the motors y[1..m]; a scalar Float64 outp
 is one, is the reward and not a sensor. `environment.toml` chooses a plant with `[world] fmu = "…"`.
 """
 
-import math
 import shutil
 import tempfile
 from pathlib import Path
@@ -32,7 +31,7 @@ from homeo.fmu.access import read_description
 from homeo.fmu.archive import safe_extract
 from homeo.fmu.instance import Instance
 from sim.faults import UnitLog
-from sim.hexapod import N_JOINTS, check_interval
+from sim.hexapod import N_JOINTS, check_interval, forward_reward
 from sim.units import check_parameters
 from sim.wiring import wiring_matrices
 
@@ -40,22 +39,6 @@ REWARDS = ("forward_x", "heading")
 POSE = ("px", "py", "pz", "roll", "pitch", "yaw")
 _FLOATS = ("Real", "Float64")
 REWARD = "r"
-
-
-def forward_reward(prev_pose, pose, h, kind="forward_x"):
-    """The reward r of one control interval from the trunk poses (x, y, z, roll, pitch, yaw) at its
-    start and end: the forward displacement / h.
-
-    'forward_x': along the world's +x axis (the direction the robot faces at t = 0).
-    'heading': along the trunk's own heading at the start of the interval, (Δx cos ψ + Δy sin ψ)/h.
-    A controller that sees only joint angles cannot know which way the world's +x lies; once the
-    robot has turned, 'forward_x' pays for walking backward, 'heading' still pays for walking forward.
-    """
-    dx, dy = pose[0] - prev_pose[0], pose[1] - prev_pose[1]
-    if kind == "forward_x":
-        return dx / h
-    yaw = prev_pose[5]
-    return (dx * math.cos(yaw) + dy * math.sin(yaw)) / h
 
 
 def columns(n_sensors, n_motors, q=False, tail=()):
@@ -86,6 +69,7 @@ class HexapodWorld:
     columns = HEXAPOD_COLUMNS
     tail_columns = POSE + ("up",)
     bounded = True
+    noise_inside = False  # the master adds the sensor noise
 
     def __init__(self, hexapod, reward="forward_x"):
         if reward not in REWARDS:
@@ -199,9 +183,11 @@ class Plant:
     units are wired directly; `path`, `n_sensors` and `n_motors` are set by the world."""
 
     kind = "plant"
+    columns = None  # (t, x1..xn, y1..ym, r), set from the plant's ports
     tail_columns = ()
     tail = ()
     bounded = False
+    noise_inside = False  # the master adds the sensor noise
 
     def start(self, h):
         """Any control interval > 0 suits a plant: it integrates over whatever h doStep asks for."""
@@ -246,16 +232,21 @@ class PlantWorld(Plant):
             self.info = safe_extract(path, self._dir, require_ports=False)
             self.md = read_description(self._dir, self.path)
             self.fmi3 = self.info.fmi_version == "3.0"
-            self.sensors, self.motors, self.reward_var = world_ports(self.md, self.path)
+            self.sensors, self.motors, self.reward_var = self._ports()
             self.sensor_names = [n for v in self.sensors for n in _element_names(v)]
             self.motor_names = [n for v in self.motors for n in _element_names(v)]
             self.n_sensors, self.n_motors = len(self.sensor_names), len(self.motor_names)
-            self.columns = columns(self.n_sensors, self.n_motors)
+            if self.columns is None:
+                self.columns = columns(self.n_sensors, self.n_motors)
             self.parameters = self._check_parameters(dict(parameters or {}))
             self._open(t0)
         except Exception:
             self.close()
             raise
+
+    def _ports(self):
+        """(sensor variables, motor variables, reward variable or None): `world_ports`."""
+        return world_ports(self.md, self.path)
 
     def _check_parameters(self, given):
         params = {v.name: v for v in self.md.modelVariables if v.causality == "parameter"}
@@ -313,3 +304,43 @@ class PlantWorld(Plant):
             self.instance.close()
         self.fmu = self.instance = None
         shutil.rmtree(self._dir, ignore_errors=True)
+
+
+class HexapodFmuWorld(PlantWorld):
+    """The hexapod world FMU (sim.hexapod_fmu, Hexapod.fmu) as a world, with the native hexapod's
+    row: t, x1..x12, q1..q12, y1..y12, r, then the trunk pose and `up`.
+
+    Its sensors x carry their noise already (drawn in the FMU from the root seed,
+    `noise_inside`): the master adds none. Its reward is its output r (the parameter `reward`
+    chooses forward_x or heading), its wirings those of the native hexapod.
+    """
+
+    kind = "hexapod-fmu"
+    columns = HEXAPOD_COLUMNS
+    tail_columns = POSE + ("up",)
+    bounded = True
+    noise_inside = True
+    wiring = HexapodWorld.wiring
+
+    def _ports(self):
+        by_name = {v.name: v for v in self.md.modelVariables}
+        self._read = [by_name[c if c in POSE + ("up", "r") else f"{c[0]}[{c[1:]}]"].valueReference
+                      for c in HEXAPOD_COLUMNS[1:25] + ("r",) + POSE + ("up",)]  # fmt: skip
+        sensors = [by_name[f"x[{i}]"] for i in range(1, N_JOINTS + 1)]
+        motors = [by_name[f"y[{i}]"] for i in range(1, N_JOINTS + 1)]
+        return sensors, motors, by_name["r"]
+
+    def observe(self, q):
+        """x (with noise) into `self.x`, q into q, the pose and up into `tail`; returns r."""
+        values = self.instance.get_real(self._read, len(self._read))
+        n = N_JOINTS
+        self.x = np.asarray(values[:n], dtype=float)
+        q[:] = values[n : 2 * n]
+        self.tail = tuple(float(v) for v in values[2 * n + 1 :])
+        return float(values[2 * n])
+
+    def final_pose(self):
+        """(x, y, z, roll, pitch, yaw, up) of the trunk now (what `tail` holds after `observe`)."""
+        q = np.zeros(N_JOINTS)
+        self.observe(q)
+        return self.tail

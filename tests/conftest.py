@@ -30,3 +30,11 @@ def built_units():
     from homeo.fmu.build import build_all
 
     return build_all()
+
+
+@pytest.fixture(scope="session")
+def hexapod_fmu():
+    """The hexapod world FMU, fmus/dist/fmi2/Hexapod.fmu (sim.hexapod_fmu), built once per session."""
+    from sim.hexapod_fmu import build_hexapod
+
+    return build_hexapod().path
