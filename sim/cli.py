@@ -165,6 +165,14 @@ def _ssp_export(args):
     return 0
 
 
+def _ssp_run(args):
+    from sim.ssp_run import run_ssp
+
+    c = run_ssp(args.file, args.tool, stop_time=args.stop_time, coupling=args.coupling)
+    print(c.line(args.file))
+    return 0
+
+
 def _fmu_check(args):
     from homeo.fmu.check import check_all
 
@@ -306,15 +314,26 @@ def build_parser():
     q = fmu.add_parser("docs", help="rewrite the unit tables of docs/fmu_reference.md from the declarations")
     q.set_defaults(func=_fmu_docs)
 
-    p = sub.add_parser("ssp", help="the co-simulation system as an SSP file (a plant world and its units)")
+    p = sub.add_parser("ssp", help="the co-simulation system as an SSP file that other masters run")
     ssp = p.add_subparsers(dest="ssp_command", required=True, parser_class=_Parser)
     q = ssp.add_parser(
-        "export", help="write the environment's plant, units, connections and parameters as .ssp"
+        "export", help="write the environment's world, units, connections and parameters as .ssp"
     )
-    q.add_argument("config", help="environment file with [world] fmu")
+    q.add_argument("config", help="environment file (the hexapod, or a [world] fmu)")
     q.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write")
     q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any key")
     q.set_defaults(func=_ssp_export)
+    q = ssp.add_parser("run", help="run an exported .ssp in FMPy, libcosim or homeo and compare with homeo")
+    q.add_argument("file", metavar="FILE.ssp", help="an SSP file written by homeo ssp export")
+    q.add_argument("--tool", required=True, choices=("fmpy", "libcosim", "homeo"), help="the master")
+    q.add_argument("--stop-time", type=float, default=None, help="seconds (default: its DefaultExperiment)")
+    q.add_argument(
+        "--coupling",
+        default="jacobi",
+        choices=("gauss-seidel", "jacobi", "jacobi-from-zero"),
+        help="--tool homeo: homeo's coupling on the SSP's files, against homeo run of its environment",
+    )
+    q.set_defaults(func=_ssp_run)
 
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
     p.add_argument(

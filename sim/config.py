@@ -350,9 +350,10 @@ WORLD_KEYS = {
     "coupling": Key(
         str,
         "gauss-seidel",
-        choices=("gauss-seidel", "jacobi"),
-        description="gauss-seidel: the plant steps with the commands of this step (as the hexapod); "
-        "jacobi: with those of the last communication point (as FMPy's SSP runner)",
+        choices=("gauss-seidel", "jacobi", "jacobi-from-zero"),
+        description="gauss-seidel: the world steps with the commands of this step (as the native hexapod); "
+        "jacobi: with those of the last communication point (as libcosim's SSP runner); jacobi-from-zero: "
+        "jacobi with every connection starting at 0 (as FMPy's simulate_ssp)",
     ),
     "isolation": UNIT_KEYS["isolation"],  # the same rule for a plant FMU as for a unit
     "timeout": UNIT_KEYS["timeout"],

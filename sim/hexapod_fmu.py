@@ -211,9 +211,11 @@ def is_hexapod_fmu(path):
     return root.get("modelName") == NAME and root.get("fmiVersion") == "2.0" and need <= names
 
 
-def world_parameters(config):
+def world_parameters(config, where="environment.toml"):
     """The hexapod FMU's parameters from a resolved environment: its robot.* and physics.* keys,
-    `sensor_noise` = world.sensor_noise, `seed` = the root seed; then world.parameters over them."""
+    `sensor_noise` (world.sensor_noise with a `[world]` table, else robot.sensor_noise), `seed`
+    (the root seed), `reward` (task.reward, when the environment has a task); then
+    world.parameters over them."""
     table = {v["name"]: v for v in variable_table() if v["causality"] == "parameter"}
     values = {}
     for name, v in table.items():
@@ -221,12 +223,15 @@ def world_parameters(config):
         if group in ("robot", "physics"):
             value = config[group][key]
             values[name] = v["choices"].index(value) if "choices" in v else value
-    values["sensor_noise"] = config["world"]["sensor_noise"]
+    world = config.get("world", {})
+    values["sensor_noise"] = world["sensor_noise"] if world else config["robot"]["sensor_noise"]
     if config["seed"] > table["seed"]["max"]:
         raise HomeoError(
-            f"seed: the hexapod FMU takes a root seed of at most {table['seed']['max']} "
+            f"{where}: seed: the hexapod FMU takes a root seed of at most {table['seed']['max']} "
             f"(an FMI 2.0 Integer), got {config['seed']}"
         )
     values["seed"] = config["seed"]
-    values.update(config["world"]["parameters"])
+    if "task" in config:
+        values["reward"] = REWARDS.index(config["task"]["reward"])
+    values.update(world.get("parameters", {}))
     return values

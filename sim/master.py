@@ -37,6 +37,7 @@ _POSE = slice(38, 44)
 _UP = 44
 
 
+COUPLINGS = ("gauss-seidel", "jacobi", "jacobi-from-zero")
 NOISE_BLOCK = 500  # sensor noise is drawn 500 control steps at a time (same stream, fewer calls)
 
 
@@ -54,6 +55,8 @@ class Master:
     Gaussian sensor noise. Each recorded row (columns `self.columns`, the world's) holds t, x (what
     the units saw), the hexapod's q (noise-free normalised angles), y (motor commands sent), r and
     the world's tail (the hexapod's trunk pose and its up-axis z component). `coupling` 'jacobi'
+    (libcosim's fixed-step algorithm) or 'jacobi-from-zero' (FMPy's `simulate_ssp`, whose
+    connections start at 0: the units' inputs at step 0 are 0, not the world's first outputs)
     advances the world with the commands of the previous communication point ('gauss-seidel': with
     the new ones).
 
@@ -65,11 +68,12 @@ class Master:
     def __init__(
         self, world, units, h, noise_std=0.0, noise_rng=None, t0=0.0, coupling="gauss-seidel", compiled=True
     ):
-        if coupling not in ("gauss-seidel", "jacobi"):
-            raise HomeoError(f"coupling {coupling!r}: expected 'gauss-seidel' or 'jacobi'")
+        if coupling not in COUPLINGS:
+            raise HomeoError(f"coupling {coupling!r}: expected one of {', '.join(map(repr, COUPLINGS))}")
         self.world, self.h = world, float(h)
         world.start(self.h)
-        self.jacobi = coupling == "jacobi"
+        self.jacobi = coupling != "gauss-seidel"
+        self.from_zero = coupling == "jacobi-from-zero"
         self.columns = world.columns
         n, m = world.n_sensors, world.n_motors
         self._x = slice(1, 1 + n)
@@ -159,6 +163,8 @@ class Master:
         if world.bounded:  # x = clip(θ/limit + n), q = clip(θ/limit)
             unit_clip(x)
             unit_clip(q)
+        if self.from_zero and self.k == 0:  # the connections' start values: the units see 0 first
+            x[:], r = 0.0, 0.0
         y_prev = self._motors
         try:
             for unit, S in self.units:

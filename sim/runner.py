@@ -134,7 +134,7 @@ def open_world(config, hexapod_factory, where="environment.toml"):
                 raise HomeoError(
                     f"{where}: world.isolation: the hexapod FMU runs in this process ('auto' or 'none')"
                 )
-            return HexapodFmuWorld(w["fmu"], world_parameters(config), where=where)
+            return HexapodFmuWorld(w["fmu"], world_parameters(config, where), where=where)
         if isolated(w["fmu"], w.get("isolation", "auto")):
             return IsolatedWorld(w["fmu"], w["parameters"], where=where, timeout=w.get("timeout", 10.0))
         return PlantWorld(w["fmu"], w["parameters"], where=where)

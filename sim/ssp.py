@@ -1,27 +1,34 @@
-"""An environment with a plant world as an SSP file (System Structure and Parameterization 1.0).
+"""An environment as an SSP file (System Structure and Parameterization 1.0) that other masters run.
 
 `export_ssp(config, out)` writes `out` (a zip): `SystemStructure.ssd` and the FMUs under
-`resources/` — the plant as component `world`, every unit as a component of its name, one
-connection per signal (world sensor i → unit x[i], controller y[j] → world motor j, world r → unit
-r when both have it, controller y → an observer's y inputs) and the parameter values homeo sets
-(the environment's, the units' seeds) as one parameter set bound to the system, named
-`<component>.<parameter>`. It validates against the SSD schema FMPy ships.
+`resources/` — the world as component `world` (the hexapod world FMU, sim.hexapod_fmu, or a
+`[world]` plant FMU), every unit as a component of its name, one connection per signal (world
+sensor i → unit x[i], controller y[j] → world motor j, world r → unit r when both have it,
+controller y → an observer's y inputs) — and `resources/homeo/environment.toml`, the resolved
+environment it came from (what `homeo ssp run --tool homeo` runs).
 
-What SSP cannot carry, and how it is handled:
-- sensor noise (SSP has no noise element): the SSP system is noise-free; `export_ssp` says so in its
-  notes and in an annotation of the SSD; compare with homeo's master at `world.sensor_noise = 0`;
-- the master algorithm: SSP describes connections, not when they are exchanged. FMPy's
-  `simulate_ssp` steps every component with the values exchanged at the last communication point
-  (Jacobi) and starts every connection at 0: homeo's master does the same with
-  `world.coupling = "jacobi"` and a plant whose outputs start at 0;
-- the hexapod is not an FMU: only environments with `[world] fmu` can be exported;
-- the reward of a plant world is a plant output, so it is carried as a connection.
+Where other masters find what homeo sets:
+- the parameters: per component, in the component's own `ParameterBindings` (libcosim applies
+  those, not system-level ones; FMPy's `simulate_ssp` applies none by itself, so `simulate_in_fmpy`
+  passes them as its parameter set) — the environment's values, the units' seeds, and for the
+  hexapod its robot.*, physics.* keys, sensor noise, root seed and reward;
+- the step size and stop time: `DefaultExperiment` (startTime, stopTime = duration) with the Open
+  Simulation Platform's fixed-step annotation `baseStepSize` (libcosim reads it; FMPy reads neither,
+  so `simulate_in_fmpy` passes them);
+- the sensor noise: the hexapod world FMU draws it itself from the root seed, so the SSP carries it.
+  A plant FMU's noise is added by homeo's master and SSP has no noise element: that system is
+  noise-free (a note says so);
+- the coupling: SSP says nothing of when values are exchanged. Both FMPy's `simulate_ssp` and
+  libcosim's fixed-step algorithm step every component with the values of the last communication
+  point (Jacobi): homeo's master does the same with `world.coupling = "jacobi"`.
 
-`simulate_in_fmpy(path, stop_time, step_size)` runs the file in FMPy's `simulate_ssp`, passing the
-SSD's own parameter set (FMPy reads parameter bindings but applies only the set it is given).
+`simulate_in_fmpy(path)` runs the file in FMPy's `simulate_ssp`; `sim.ssp_run` runs it in libcosim
+or homeo and compares.
 """
 
+import xml.etree.ElementTree as ET
 import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -30,76 +37,90 @@ from homeo.errors import HomeoError
 NS = (
     'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
     'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
+    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+    'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"'
 )
+SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+ENVIRONMENT = "resources/homeo/environment.toml"
+
+
+@dataclass
+class Component:
+    """One element of the system: its name, its FMU file, FMPy's modelDescription, the parameter
+    values homeo sets (name → value) and its role ('world', 'controller', 'observer')."""
+
+    name: str
+    path: Path
+    md: object
+    parameters: dict = field(default_factory=dict)
+    role: str = "world"
+
+    @property
+    def source(self):
+        return f"resources/{self.name}.fmu"
 
 
 def _type_element(md_type):
-    return {
-        "Real": "ssc:Real",
-        "Float64": "ssc:Real",
-        "Integer": "ssc:Integer",
-        "Int32": "ssc:Integer",
-        "Boolean": "ssc:Boolean",
-    }.get(md_type, "ssc:Real")
-
-
-def _scalar_ports(md):
-    """(name, causality, type) of every input and output, FMI 2.0 names (one per element)."""
-    return [(v.name, v.causality, v.type) for v in md.modelVariables if v.causality in ("input", "output")]
-
-
-def _component(name, source, md, parameters_note=""):
-    lines = [
-        f'      <ssd:Component name="{name}" source="{source}" type="application/x-fmu-sharedlibrary">',
-        "        <ssd:Connectors>",
-    ]
-    for port, causality, type_ in _scalar_ports(md):
-        lines.append(
-            f'          <ssd:Connector name={quoteattr(port)} kind="{causality}">'
-            f"<{_type_element(type_)}/></ssd:Connector>"
-        )
-    lines += ["        </ssd:Connectors>", "      </ssd:Component>"]
-    return lines
+    return {"Integer": "ssc:Integer", "Boolean": "ssc:Boolean"}.get(md_type, "ssc:Real")
 
 
 def _parameter(name, value, md_type):
-    kind = "Integer" if md_type in ("Integer", "Int32") else "Real"
-    text = str(int(value)) if kind == "Integer" else repr(float(value))
-    return f'            <ssv:Parameter name={quoteattr(name)}><ssv:{kind} value="{text}"/></ssv:Parameter>'
+    if md_type == "Boolean":
+        return f'<ssv:Parameter name={quoteattr(name)}><ssv:Boolean value="{str(bool(value)).lower()}"/></ssv:Parameter>'
+    if md_type in ("Integer", "Enumeration"):
+        return f'<ssv:Parameter name={quoteattr(name)}><ssv:Integer value="{int(value)}"/></ssv:Parameter>'
+    return f'<ssv:Parameter name={quoteattr(name)}><ssv:Real value="{float(value)!r}"/></ssv:Parameter>'
 
 
-def system_description(config, world, units):
-    """The SystemStructure.ssd text of a loaded world (sim.world.PlantWorld) and units (FmuUnit)."""
-    name = config["name"]
-    types = {"world": {v.name: v.type for v in world.md.modelVariables}}
-    values = [("world", k, v) for k, v in world.parameters.items()]
-    for unit, _ in units:
-        types[unit.name] = {v.name: v.type for v in unit.md.modelVariables}
-        values += [(unit.name, k, v) for k, v in unit.parameters.items()]
+def _component(c):
+    """The ssd:Component of `c`: its connectors (every input and output) and its parameter set."""
+    types = {v.name: v.type for v in c.md.modelVariables}
+    lines = [
+        f"      <ssd:Component name={quoteattr(c.name)} source={quoteattr(c.source)} "
+        'type="application/x-fmu-sharedlibrary">',
+        "        <ssd:Connectors>",
+    ]
+    for v in c.md.modelVariables:
+        if v.causality in ("input", "output"):
+            lines.append(
+                f'          <ssd:Connector name={quoteattr(v.name)} kind="{v.causality}">'
+                f"<{_type_element(v.type)}/></ssd:Connector>"
+            )
+    lines.append("        </ssd:Connectors>")
+    if c.parameters:
+        lines += [
+            "        <ssd:ParameterBindings>",
+            "          <ssd:ParameterBinding>",
+            "            <ssd:ParameterValues>",
+            f'              <ssv:ParameterSet version="1.0" name={quoteattr(c.name)}>',
+            "                <ssv:Parameters>",
+            *[f"                  {_parameter(k, v, types[k])}" for k, v in c.parameters.items()],
+            "                </ssv:Parameters>",
+            "              </ssv:ParameterSet>",
+            "            </ssd:ParameterValues>",
+            "          </ssd:ParameterBinding>",
+            "        </ssd:ParameterBindings>",
+        ]
+    lines.append("      </ssd:Component>")
+    return lines
+
+
+def system_description(config, components, links, notes=()):
+    """The SystemStructure.ssd text of `components` (world first) and `links` (start element,
+    connector, end element, connector)."""
+    name, h = config["name"], config["control_interval"]
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<ssd:SystemStructureDescription {NS} version="1.0" name={quoteattr(name)}>',
         f"  <ssd:System name={quoteattr(name)}>",
-        "    <ssd:ParameterBindings>",
-        "      <ssd:ParameterBinding>",
-        "        <ssd:ParameterValues>",
-        '          <ssv:ParameterSet version="1.0" name="homeo">',
-        "            <ssv:Parameters>",
-        *[_parameter(f"{c}.{k}", v, types[c][k]) for c, k, v in values],
-        "            </ssv:Parameters>",
-        "          </ssv:ParameterSet>",
-        "        </ssd:ParameterValues>",
-        "      </ssd:ParameterBinding>",
-        "    </ssd:ParameterBindings>",
         "    <ssd:Elements>",
     ]
-    lines += _component("world", f"resources/{Path(world.path).name}", world.md)
-    for unit, _ in units:
-        lines += _component(unit.name, f"resources/{unit.name}.fmu", unit.md)
+    for c in components:
+        lines += _component(c)
     lines += ["    </ssd:Elements>", "    <ssd:Connections>"]
-    for a, ap, b, bp in connections(world, units):
+    for a, ap, b, bp in links:
         lines.append(
             f'      <ssd:Connection startElement="{a}" startConnector={quoteattr(ap)} '
             f'endElement="{b}" endConnector={quoteattr(bp)}/>'
@@ -107,16 +128,21 @@ def system_description(config, world, units):
     lines += [
         "    </ssd:Connections>",
         "  </ssd:System>",
-        f'  <ssd:DefaultExperiment startTime="0" stopTime="{config["duration"]!r}"/>',
+        f'  <ssd:DefaultExperiment startTime="0" stopTime="{float(config["duration"])!r}">',
+        "    <ssd:Annotations>",
+        '      <ssc:Annotation type="com.opensimulationplatform">',
+        f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{float(h)!r}"/></osp:Algorithm>',
+        "      </ssc:Annotation>",
+        "    </ssd:Annotations>",
+        "  </ssd:DefaultExperiment>",
         "  <ssd:Annotations>",
         '    <ssc:Annotation type="org.homeo.environment">',
         '      <homeo:Environment xmlns:homeo="https://homeo.invalid/ssp" '
-        f'stepSize="{config["control_interval"]!r}" droppedSensorNoise="{config["world"]["sensor_noise"]!r}" '
-        'coupling="jacobi"/>',
+        f'stepSize="{float(h)!r}" coupling="jacobi" notes={quoteattr("; ".join(notes))}/>',
         "    </ssc:Annotation>",
         "  </ssd:Annotations>",
+        "</ssd:SystemStructureDescription>",
     ]
-    lines.append("</ssd:SystemStructureDescription>")
     return "\n".join(lines) + "\n"
 
 
@@ -129,20 +155,25 @@ def _port_names(md, base, causality):
     ]
 
 
-def connections(world, units):
-    """(start element, connector, end element, connector) for every signal of the closed loop."""
+def connections(world, sensors, motors, reward, units):
+    """(start element, connector, end element, connector) for every signal of the closed loop:
+    `sensors`, `motors` and `reward` (or None) are the world's connector names."""
     out = []
-    for unit, _ in units:
+    for unit in units:
         xs = _port_names(unit.md, "x", "input")
-        for s, x in zip(world.sensor_names, xs, strict=True):
-            out.append(("world", s, unit.name, x))
-        if world.reward_var is not None and _port_names(unit.md, "r", "input"):
-            out.append(("world", world.reward_var.name, unit.name, "r"))
+        if len(xs) != len(sensors):
+            raise HomeoError(
+                f"units.{unit.name}: {len(xs)} inputs x, the world has {len(sensors)} sensors; "
+                "an SSP connects them one to one"
+            )
+        out += [(world.name, s, unit.name, x) for s, x in zip(sensors, xs, strict=True)]
+        if reward is not None and _port_names(unit.md, "r", "input"):
+            out.append((world.name, reward, unit.name, "r"))
         if unit.role == "controller":
             ys = _port_names(unit.md, "y", "output")
-            out += [(unit.name, y, "world", m) for y, m in zip(ys, world.motor_names, strict=True)]
-    controller = next((u for u, _ in units if u.role == "controller"), None)
-    for unit, _ in units:
+            out += [(unit.name, y, world.name, m) for y, m in zip(ys, motors, strict=True)]
+    controller = next((u for u in units if u.role == "controller"), None)
+    for unit in units:
         if unit.role == "observer" and controller is not None:
             ins = _port_names(unit.md, "y", "input")
             outs = _port_names(controller.md, "y", "output")
@@ -150,41 +181,76 @@ def connections(world, units):
     return out
 
 
-def export_ssp(config, out, where="environment.toml"):
-    """Write the SSP file `out` of a resolved environment with `[world] fmu`; returns notes (lines
-    saying what the file does not carry)."""
-    from sim.run import component_seeds, load_units
-    from sim.world import PlantWorld
+def _hexapod_world(config, where):
+    """The hexapod world FMU as the component `world` (built if missing), with the parameters of
+    the environment's robot, physics, noise, root seed and task reward."""
+    from fmpy import read_model_description
 
-    if "world" not in config:
-        raise HomeoError(
-            f"{where}: the world is the PyBullet hexapod, which is not an FMU; an SSP export needs "
-            '[world] fmu = "…" (a plant FMU)'
-        )
-    units = []
-    world = PlantWorld(config["world"]["fmu"], config["world"]["parameters"], where=where)
+    from sim.hexapod_fmu import build_hexapod, is_hexapod_fmu, world_parameters
+
+    path = Path(config["world"]["fmu"]) if "world" in config else build_hexapod().path
+    if not is_hexapod_fmu(path):
+        return None
+    return Component("world", path, read_model_description(path), world_parameters(config, where))
+
+
+def export_ssp(config, out, where="environment.toml"):
+    """Write the SSP file `out` of a resolved environment (the hexapod, or `[world] fmu`); returns
+    notes (lines saying what the file does not carry)."""
+    from sim.config import to_toml
+    from sim.run import component_seeds, load_units
+
+    notes, units, plant = [], [], None
     try:
+        world = _hexapod_world(config, where)
+        if world is not None:
+            sensors, motors, reward = (
+                [f"x[{i}]" for i in range(1, 13)],
+                [f"y[{i}]" for i in range(1, 13)],
+                "r",
+            )
+        else:
+            from sim.world import PlantWorld
+
+            plant = PlantWorld(config["world"]["fmu"], config["world"]["parameters"], where=where)
+            world = Component("world", plant.path, plant.md, dict(plant.parameters))
+            sensors, motors = plant.sensor_names, plant.motor_names
+            reward = plant.reward_var.name if plant.reward_var is not None else None
+            if plant.fmi3:
+                raise HomeoError(f"{where}: SSP export takes FMI 2.0 FMUs; {plant.path} is FMI 3.0")
+            if config["world"]["sensor_noise"] > 0:
+                notes.append(
+                    f"sensor noise {config['world']['sensor_noise']:g} left out: homeo's master adds a "
+                    "plant's noise and SSP has no noise element, the SSP system is noise-free"
+                )
         _, seeds = component_seeds(config)
         units = load_units(config, seeds, where)
+        components = [world]
         for unit, wiring in units:
-            if unit.fmi3 or world.fmi3:
-                raise HomeoError(
-                    f"{where}: SSP export takes FMI 2.0 FMUs (FMPy's SSP runner); "
-                    f"{unit.path if unit.fmi3 else world.path} is FMI 3.0"
-                )
+            if unit.fmi3:
+                raise HomeoError(f"{where}: SSP export takes FMI 2.0 FMUs; {unit.path} is FMI 3.0")
             if wiring != "direct":
-                raise HomeoError(f"{where}: units.{unit.name}.wiring: a plant world takes 'direct'")
-        text = system_description(config, world, units)
-        entries = {
-            "SystemStructure.ssd": text.encode(),
-            f"resources/{Path(world.path).name}": Path(world.path).read_bytes(),
-        }
-        for unit, _ in units:
-            entries[f"resources/{unit.name}.fmu"] = Path(unit.path).read_bytes()
+                raise HomeoError(
+                    f"{where}: units.{unit.name}.wiring: {wiring!r}; an SSP connects the world's ports to "
+                    "the unit's one to one ('direct')"
+                )
+            components.append(Component(unit.name, unit.path, unit.md, dict(unit.parameters), unit.role))
+        links = connections(world, sensors, motors, reward, components[1:])
+        coupling = config["world"]["coupling"] if "world" in config else "gauss-seidel"
+        if coupling != "jacobi":
+            notes.append(
+                f"homeo runs this environment with coupling {coupling}; SSP masters (FMPy, libcosim) "
+                'exchange values as world.coupling = "jacobi" does (the world gets each command one step later)'
+            )
+        text = system_description(config, components, links, notes)
+        entries = {"SystemStructure.ssd": text.encode(), ENVIRONMENT: to_toml(config).encode()}
+        for c in components:
+            entries[c.source] = Path(c.path).read_bytes()
     finally:
         for unit, _ in units:
             unit.close()
-        world.close()
+        if plant is not None:
+            plant.close()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(out, "w") as z:
@@ -192,26 +258,47 @@ def export_ssp(config, out, where="environment.toml"):
             info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             z.writestr(info, entries[name])
-    notes = []
-    if config["world"]["sensor_noise"] > 0:
-        notes.append(
-            f"sensor noise {config['world']['sensor_noise']:g} left out: SSP has no noise element, "
-            "the SSP system is noise-free"
-        )
-    if config["world"]["coupling"] != "jacobi":
-        notes.append(
-            "world.coupling is gauss-seidel: FMPy's SSP runner exchanges values as "
-            'world.coupling = "jacobi" does (the plant gets each command one step later)'
-        )
     return notes
 
 
-def simulate_in_fmpy(path, stop_time, step_size):
-    """FMPy's `simulate_ssp` of the file, with the parameter set its SSD binds to the system."""
-    from fmpy.ssp.simulation import simulate_ssp
-    from fmpy.ssp.ssd import read_ssd
+def read_system(path):
+    """(parameters, stop time, step size) of an SSP file: parameters as 'component.name' → value
+    from every component's parameter bindings, the DefaultExperiment's stopTime and the fixed-step
+    annotation's baseStepSize (None where absent)."""
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    values = {}
+    for comp in root.iter(f"{SSD}Component"):
+        for p in comp.iter(f"{SSV}Parameter"):
+            (v,) = list(p)
+            kind, text = v.tag[len(SSV) :], v.get("value")
+            value = (text == "true") if kind == "Boolean" else int(text) if kind == "Integer" else float(text)
+            values[f"{comp.get('name')}.{p.get('name')}"] = value
+    ex = root.find(f"{SSD}DefaultExperiment")
+    stop = float(ex.get("stopTime")) if ex is not None and ex.get("stopTime") else None
+    algo = root.find(".//{http://opensimulationplatform.com/SSP/OSPAnnotations}FixedStepAlgorithm")
+    step = float(algo.get("baseStepSize")) if algo is not None else None
+    return values, stop, step
 
-    ssd = read_ssd(str(path))
-    bindings = ssd.system.parameterBindings
-    parameter_set = bindings[0].parameterValues[0] if bindings else None
+
+@dataclass
+class _Parameter:
+    name: str
+    value: object
+
+
+@dataclass
+class _ParameterSet:
+    parameters: list
+
+
+def simulate_in_fmpy(path, stop_time=None, step_size=None):
+    """FMPy's `simulate_ssp` of the file, with its components' parameter bindings as the parameter
+    set and (unless given) its DefaultExperiment's stop time and fixed-step size."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    values, stop, step = read_system(path)
+    stop_time = stop if stop_time is None else stop_time
+    step_size = step if step_size is None else step_size
+    parameter_set = _ParameterSet([_Parameter(k, v) for k, v in values.items()])
     return simulate_ssp(str(path), stop_time=stop_time, step_size=step_size, parameter_set=parameter_set)

@@ -158,14 +158,11 @@ def test_the_ssp_export_runs_in_fmpy_as_in_homeo(tmp_path, world, capsys):
     assert np.max(np.abs(fx[:n] - x[1:])) < 1e-9 and np.max(np.abs(fy[:n] - y[1:])) < 1e-9
 
 
-def test_ssp_export_says_what_it_leaves_out_and_refuses_the_hexapod(tmp_path, world, capsys):
+def test_ssp_export_says_what_it_leaves_out(tmp_path, world, capsys):
     env = environment(tmp_path, world, noise=0.05)
     notes = export_ssp(load_config(env), tmp_path / "a.ssp")
     assert any("sensor noise 0.05 left out" in n for n in notes)
     assert any("jacobi" in n for n in notes)
-    assert main(["ssp", "export", str(ROOT / "environment.toml"), "--out", str(tmp_path / "b.ssp")]) == 2
-    assert "PyBullet hexapod, which is not an FMU" in capsys.readouterr().err
-    assert not (tmp_path / "b.ssp").exists()
 
 
 def test_the_hexapod_environment_has_no_world_table():
