@@ -165,6 +165,25 @@ def _ssp_export(args):
     return 0
 
 
+def _ssp_gait(args):
+    from sim.experiments.story import gait
+    from sim.gait_ssp import export_gait
+
+    H, cfg, walk = gait(seed=args.seed, fast=args.fast, config=args.config, settings=args.set)
+    seconds = walk if args.walk_seconds is None else args.walk_seconds
+    env = dict(
+        control_interval=cfg.control_interval, robot=cfg.robot, physics=cfg.physics, noise=cfg.eval_noise
+    )
+    notes = export_gait(H, args.out, seconds=seconds, seed=cfg.seed, **env)
+    print(
+        f"wrote {args.out} (the story's learned H, {cfg.explore_seconds:g} s of exploration, seed {cfg.seed})"
+    )
+    print(f"wrote {Path(args.out).with_suffix('.toml')} (the same closed loop for homeo run)")
+    for note in notes:
+        print(f"  note: {note}")
+    return 0
+
+
 def _ssp_run(args):
     from sim.ssp_run import run_ssp
 
@@ -323,6 +342,16 @@ def build_parser():
     q.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write")
     q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any key")
     q.set_defaults(func=_ssp_export)
+    q = ssp.add_parser("gait", help="learn the story's gait H and write its closed loop as .ssp")
+    q.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write (and FILE.toml)")
+    q.add_argument("--seed", type=int, default=0, help="root seed of the exploration and the walk")
+    q.add_argument("--fast", action="store_true", help="the story's short version (seconds)")
+    q.add_argument("--config", default=None, metavar="FILE.toml", help="an experiment file for the story")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a story setting")
+    q.add_argument(
+        "--walk-seconds", type=float, default=None, help="the walk's duration (default: the story's)"
+    )
+    q.set_defaults(func=_ssp_gait)
     q = ssp.add_parser("run", help="run an exported .ssp in FMPy, libcosim or homeo and compare with homeo")
     q.add_argument("file", metavar="FILE.ssp", help="an SSP file written by homeo ssp export")
     q.add_argument("--tool", required=True, choices=("fmpy", "libcosim", "homeo"), help="the master")

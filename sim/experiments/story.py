@@ -59,6 +59,20 @@ def story_config(fast, seed=None, config=None, settings=()):
     return make_config(fast, **config_changes(found)), walk
 
 
+def learn_gait(cfg, st):
+    """Steps 1 and 2: the virtual-leg exploration, then W̄ (Eq. 14), the lag chosen and its table,
+    and H = g·W̄ᵀ/ρ(W̄) — (explore, W̄, lag, table, H); `st` the seed's streams."""
+    explore = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
+    W_bar, lag, table = learn_variant(explore, cfg)
+    return explore, W_bar, lag, table, closed_loop_matrix(W_bar, cfg.gain)
+
+
+def gait(seed=0, fast=False, config=None, settings=()):
+    """The story's learned gait: (H, its `Config`, walk seconds), settings as `story`'s."""
+    cfg, walk = story_config(fast or fast_env(), seed, config, settings)
+    return learn_gait(cfg, streams(cfg.seed))[-1], cfg, walk
+
+
 def story(out, seed=0, fast=False, walk_seconds=None, config=None, settings=()):
     """Run the three steps for `seed`; write the folder `out`; return the summary dict. The
     settings are story.toml's, then those of the experiment file `config`, `seed`, `walk_seconds`
@@ -72,9 +86,7 @@ def story(out, seed=0, fast=False, walk_seconds=None, config=None, settings=()):
     st = streams(seed)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    explore = run_virtual_leg(cfg, st["virtual_leg"], cfg.explore_seconds)
-    W_bar, lag, table = learn_variant(explore, cfg)
-    H = closed_loop_matrix(W_bar, cfg.gain)
+    explore, W_bar, lag, table, H = learn_gait(cfg, st)
     walk = run_unit(
         cfg,
         "linear_controller",
