@@ -98,7 +98,8 @@ def _bench(args):
 
         print(format_bench(bench_fmu()))
     if args.what in ("cosim", "all"):
-        print(format_cosim(bench_cosim(args.config, duration=args.duration, repeats=args.repeats)))
+        duration = 60.0 if args.duration is None else args.duration
+        print(format_cosim(bench_cosim(args.config, duration=duration, repeats=args.repeats)))
     if args.what in ("sweep", "all"):
         from sim.bench import bench_sweep, format_bench_sweep
 
@@ -107,6 +108,11 @@ def _bench(args):
         from sim.bench import bench_experiment, format_experiment
 
         print(format_experiment(bench_experiment(args.figure, fast=not args.full)))
+    if args.what in ("world-fmu", "all"):
+        from sim.world_fmu_bench import bench_world_fmu, format_world_fmu
+
+        duration = 20.0 if args.duration is None else args.duration
+        print(format_world_fmu(bench_world_fmu(args.config, duration=duration, repeats=args.repeats)))
     return 0
 
 
@@ -367,9 +373,10 @@ def build_parser():
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
     p.add_argument(
         "what",
-        choices=["fmu", "cosim", "sweep", "experiment", "all"],
+        choices=["fmu", "cosim", "sweep", "experiment", "world-fmu", "all"],
         help="fmu: the 12×12 unit vs the numpy step; cosim: full loop vs bare physics loop; "
-        "sweep: 2 worker processes vs 1; experiment: one figure on the FMU backend vs the numpy backend",
+        "sweep: 2 worker processes vs 1; experiment: one figure on the FMU backend vs the numpy backend; "
+        "world-fmu: the hexapod world FMU vs the native world",
     )
     p.add_argument(
         "--figure",
@@ -379,7 +386,9 @@ def build_parser():
     )
     p.add_argument("--full", action="store_true", help="experiment: the full figure, not fast mode")
     p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
+    p.add_argument(
+        "--duration", type=float, default=None, help="simulated seconds per repeat (cosim 60, world-fmu 20)"
+    )
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
     _progress_options(p)
     p.set_defaults(func=_bench)
