@@ -45,9 +45,10 @@ class Comparison:
 
     def line(self, path):
         n, m = self.reference.shape
+        who = f"homeo run of the environment in {path}" if self.tool == "homeo" else f"{self.tool} ran {path}"
         return (
-            f"{self.tool} ran {path} ({n + 1} steps of {self.h:g} s): controller outputs y against homeo's "
-            f"master (coupling {self.coupling}): max |Δ| = {self.max_abs:.3g} over {n} steps × {m}; "
+            f"{who} ({n + 1} steps of {self.h:g} s): controller outputs y against homeo's master on the "
+            f"SSP's files (coupling {self.coupling}): max |Δ| = {self.max_abs:.3g} over {n} steps × {m}; "
             f"the world's x travelled {self.distance:.4g} m"
         )
 
