@@ -194,6 +194,19 @@ def build_hexapod(dist=None, build=None, force=False):
     return Built(out, True, token)
 
 
+def host_environment(environ=None):
+    """The environment variables a host that is not Python (fmuCheck, fmusim, a C++ master) needs to
+    run the FMU in this Python: `LD_PRELOAD` of its libpython and `PYTHONPATH` with its
+    site-packages (numpy, pybullet), over `environ` (default: os.environ)."""
+    import os
+    import site
+    import sysconfig
+
+    lib = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    paths = os.pathsep.join(site.getsitepackages())
+    return {**(os.environ if environ is None else environ), "LD_PRELOAD": str(lib), "PYTHONPATH": paths}
+
+
 def is_hexapod_fmu(path):
     """Whether the file at `path` is this hexapod world's FMU: an FMI 2.0 model Hexapod with the
     variables y, x, q, the pose, up and r (False for anything else, a broken file included: the

@@ -7,10 +7,7 @@ see them). The hexapod FMU runs in fmusim with the host set-up of docs/fmu_refer
 (LD_PRELOAD of libpython, PYTHONPATH with numpy and pybullet)."""
 
 import csv
-import os
-import site
 import subprocess
-import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
@@ -21,6 +18,7 @@ from fmpy import read_model_description
 
 from homeo.fmu.check import _Instance
 from homeo.fmu.check import test_inputs as smooth_inputs
+from sim.hexapod_fmu import host_environment
 from tests.test_fmi_conformance import THIRD
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,12 +44,6 @@ def fmus(built_units, hexapod_fmu):
         **{(n, v): DIST / f"fmi{v}" / f"{n}.fmu" for n in UNITS for v in (2, 3)},
         ("Hexapod", 2): hexapod_fmu,
     }
-
-
-def python_host():
-    """The environment a non-Python host needs to run a pythonfmu FMU (docs/fmu_reference.md)."""
-    lib = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-    return {**os.environ, "LD_PRELOAD": str(lib), "PYTHONPATH": os.pathsep.join(site.getsitepackages())}
 
 
 def float_inputs(md):
@@ -101,7 +93,7 @@ def fmusim_run(fmu, md, us, tmp):
            "--final-fmu-state-file", str(state), "--output-file", str(out)]  # fmt: skip
     if ins:
         cmd += ["--input-file", str(path)]
-    env = python_host() if md.modelName == "Hexapod" else None
+    env = host_environment() if md.modelName == "Hexapod" else None
     r = subprocess.run([*cmd, str(fmu)], capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
     with open(out) as f:

@@ -72,3 +72,23 @@ def test_a_run_on_the_world_fmu_resumes_exactly(hexapod_fmu, tmp_path, monkeypat
 def test_a_seed_beyond_an_fmi_integer_is_one_line(hexapod_fmu):
     with pytest.raises(HomeoError, match="at most 2147483647"):
         run_environment(environment(0.1, hexapod_fmu, seed=3_000_000_000), None, progress=False)
+
+
+def test_the_compliance_checker_runs_it_with_the_documented_host(hexapod_fmu, tmp_path):
+    import csv
+    import subprocess
+
+    from sim.hexapod_fmu import host_environment
+    from tests.test_fmi_conformance import CHECKER
+
+    if not CHECKER.exists():
+        pytest.skip(f"no {CHECKER}")
+    out = tmp_path / "out.csv"
+    cmd = [str(CHECKER), "-h", "0.02", "-s", "2", "-o", str(out), str(hexapod_fmu)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=host_environment())
+    report = r.stdout + r.stderr
+    assert "0 Warning(s)" in report and "0 Error(s)" in report, report
+    with open(out) as f:
+        table = list(csv.reader(f))
+    up = np.array([float(row[table[0].index("up")]) for row in table[1:]])
+    assert len(up) == 101 and np.all(up > 0.9)  # 2 s of the robot standing, upright
