@@ -15,16 +15,14 @@ The host needs CPython 3.11 with numpy and pybullet importable: the binary runs 
 Python of the process that loads it (docs/fmu_reference.md, "The hexapod FMU").
 """
 
-import hashlib
-import json
-import uuid
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 from homeo.errors import HomeoError
+from sim.python_fmu import pack
 
 ROOT = Path(__file__).resolve().parents[1]
 NAME = "Hexapod"
+DESCRIPTION = "The PyBullet hexapod world: motor commands y in; sensors x, pose and rewards out"
 SLAVE = ROOT / "fmus" / "hexapod" / "homeo_hexapod.py"
 PHYSICS = ROOT / "sim" / "hexapod.py"
 N = 12
@@ -88,48 +86,6 @@ def variable_table():
     return table
 
 
-def _start(v):
-    if "start" not in v:
-        return ""
-    s = v["start"]
-    text = ("true" if s else "false") if v["type"] == "Boolean" else repr(s)
-    return f' start="{text}"'
-
-
-def model_description(table, token):
-    """modelDescription.xml of the variable table, with GUID `token`."""
-    lines = [
-        '<?xml version="1.0" encoding="UTF-8"?>',
-        f'<fmiModelDescription fmiVersion="2.0" modelName="{NAME}" guid="{token}"',
-        '  description="The PyBullet hexapod world: motor commands y in; sensors x, pose and rewards out"',
-        '  generationTool="homeo (pythonfmu 0.7.0 runtime)" variableNamingConvention="structured"'
-        ' numberOfEventIndicators="0">',
-        f'  <CoSimulation modelIdentifier="{NAME}" needsExecutionTool="true"'
-        ' canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true"'
-        ' canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>',
-        "  <LogCategories>",
-        '    <Category name="logStatusError" description="Log messages with fmi2Error status."/>',
-        '    <Category name="logAll" description="Log all messages."/>',
-        "  </LogCategories>",
-        f'  <DefaultExperiment startTime="0" stopTime="10" stepSize="{STEP!r}"/>',
-        "  <ModelVariables>",
-    ]
-    for vr, v in enumerate(table):
-        attrs = f'name={quoteattr(v["name"])} valueReference="{vr}" causality="{v["causality"]}"'
-        attrs += f' variability="{v["variability"]}" description={quoteattr(v["description"])}'
-        if v["causality"] == "parameter":
-            attrs += ' initial="exact"'
-        bounds = "".join(f' {b}="{v[b]!r}"' for b in ("min", "max") if b in v)
-        lines.append(f"    <ScalarVariable {attrs}><{v['type']}{_start(v)}{bounds}/></ScalarVariable>")
-    outputs = [i + 1 for i, v in enumerate(table) if v["causality"] == "output"]
-    lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
-    lines += [f'      <Unknown index="{i}" dependencies=""/>' for i in outputs]
-    lines += ["    </Outputs>", "    <InitialUnknowns>"]
-    lines += [f'      <Unknown index="{i}"/>' for i in outputs]
-    lines += ["    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>"]
-    return "\n".join(lines) + "\n"
-
-
 def physics_source():
     """sim/hexapod.py as the FMU ships it: its one homeo import replaced by a local exception."""
     text = PHYSICS.read_text()
@@ -139,38 +95,13 @@ def physics_source():
     return text.replace(_NOISE_FREE, local, 1)
 
 
-def _pythonfmu():
-    """The folder of the installed pythonfmu package (its Python files and prebuilt binaries)."""
-    try:
-        import pythonfmu
-    except ImportError:
-        raise HomeoError("building Hexapod.fmu needs pythonfmu (pip install pythonfmu==0.7.0)") from None
-    return Path(pythonfmu.__file__).parent
-
-
 def contents():
     """{path in the .fmu: bytes} of the whole FMU, and its GUID."""
-    package = _pythonfmu()
-    table = variable_table()
-    files = {
-        "resources/homeo_hexapod.py": SLAVE.read_bytes(),
-        "resources/homeo_hexapod_physics.py": physics_source().encode(),
-        "resources/variables.json": (json.dumps(table, indent=1) + "\n").encode(),
-        "resources/slavemodule.txt": b"homeo_hexapod",
+    resources = {
+        "homeo_hexapod.py": SLAVE.read_bytes(),
+        "homeo_hexapod_physics.py": physics_source().encode(),
     }
-    for f in sorted(package.glob("*.py")):
-        files[f"resources/pythonfmu/{f.name}"] = f.read_bytes()
-    binaries = package / "resources" / "binaries"
-    files["binaries/linux64/Hexapod.so"] = (binaries / "linux64" / "libpythonfmu-export.so").read_bytes()
-    files["binaries/win64/Hexapod.dll"] = (binaries / "win64" / "pythonfmu-export.dll").read_bytes()
-    from homeo.fmu.build import TOKEN_NAMESPACE
-
-    digest = hashlib.sha256()
-    for name in sorted(files):
-        digest.update(name.encode() + b"\0" + files[name] + b"\0")
-    token = "{" + str(uuid.uuid5(TOKEN_NAMESPACE, digest.hexdigest())) + "}"
-    files["modelDescription.xml"] = model_description(table, token).encode()
-    return files, token
+    return pack(NAME, DESCRIPTION, variable_table(), resources, "homeo_hexapod", step=STEP)
 
 
 def build_hexapod(dist=None, build=None, force=False):

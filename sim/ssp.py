@@ -15,9 +15,9 @@ Where other masters find what homeo sets:
 - the step size and stop time: `DefaultExperiment` (startTime, stopTime = duration) with the Open
   Simulation Platform's fixed-step annotation `baseStepSize` (libcosim reads it; FMPy reads neither,
   so `simulate_in_fmpy` passes them);
-- the sensor noise: the hexapod world FMU draws it itself from the root seed, so the SSP carries it.
-  A plant FMU's noise is added by homeo's master and SSP has no noise element: that system is
-  noise-free (a note says so);
+- the sensor noise: the hexapod world FMU draws it itself from the root seed; a plant FMU, whose
+  noise homeo's master adds, goes into the SSP wrapped in `NoisyWorld` (sim.noisy_world), which adds
+  the same noise from the same seed: the SSP carries it either way;
 - the coupling: SSP says nothing of when values are exchanged. Both FMPy's `simulate_ssp` and
   libcosim's fixed-step algorithm step every component with the values of the last communication
   point (Jacobi): homeo's master does the same with `world.coupling = "jacobi"`.
@@ -26,6 +26,7 @@ Where other masters find what homeo sets:
 or homeo and compares.
 """
 
+import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
@@ -194,6 +195,19 @@ def _hexapod_world(config, where):
     return Component("world", path, read_model_description(path), world_parameters(config, where))
 
 
+def _noisy(world, config, folder):
+    """The plant component `world` wrapped with homeo's sensor noise (sim.noisy_world), its
+    parameters the plant's with sensor_noise = world.sensor_noise and seed = the root seed."""
+    from fmpy import read_model_description
+
+    from sim.noisy_world import noisy_world
+
+    path = folder / "world.fmu"
+    path.write_bytes(noisy_world(world.path))
+    values = {**world.parameters, "sensor_noise": config["world"]["sensor_noise"], "seed": config["seed"]}
+    return Component("world", path, read_model_description(str(path)), values)
+
+
 def export_ssp(config, out, where="environment.toml"):
     """Write the SSP file `out` of a resolved environment (the hexapod, or `[world] fmu`); returns
     notes (lines saying what the file does not carry)."""
@@ -201,6 +215,7 @@ def export_ssp(config, out, where="environment.toml"):
     from sim.run import component_seeds, load_units
 
     notes, units, plant = [], [], None
+    tmp = tempfile.TemporaryDirectory(prefix="homeo-ssp-export-")
     try:
         world = _hexapod_world(config, where)
         if world is not None:
@@ -219,10 +234,7 @@ def export_ssp(config, out, where="environment.toml"):
             if plant.fmi3:
                 raise HomeoError(f"{where}: SSP export takes FMI 2.0 FMUs; {plant.path} is FMI 3.0")
             if config["world"]["sensor_noise"] > 0:
-                notes.append(
-                    f"sensor noise {config['world']['sensor_noise']:g} left out: homeo's master adds a "
-                    "plant's noise and SSP has no noise element, the SSP system is noise-free"
-                )
+                world = _noisy(world, config, Path(tmp.name))
         _, seeds = component_seeds(config)
         units = load_units(config, seeds, where)
         components = [world]
@@ -251,6 +263,7 @@ def export_ssp(config, out, where="environment.toml"):
             unit.close()
         if plant is not None:
             plant.close()
+        tmp.cleanup()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(out, "w") as z:

@@ -65,12 +65,8 @@ def _extract(path, folder):
         inspect_fmu(fmu, require_ports=False)
 
 
-def carried_environment(path, folder, coupling):
-    """The environment the SSP carries, its FMUs taken from the SSP extracted in `folder`, its world
-    the SSP's world FMU at `coupling` (a plant's noise left out, as in the SSP)."""
-    from sim.config import validate
-    from sim.hexapod_fmu import is_hexapod_fmu
-
+def _carried(path, folder):
+    """The environment the SSP carries (parsed TOML), its units' FMUs taken from the SSP."""
     try:
         raw = tomllib.loads((Path(folder) / ENVIRONMENT).read_text())
     except FileNotFoundError:
@@ -79,43 +75,63 @@ def carried_environment(path, folder, coupling):
         ) from None
     for name, unit in raw.get("units", {}).items():
         unit["fmu"] = str(Path(folder) / "resources" / f"{name}.fmu")
+    raw.setdefault("output", {}).update(gif=False, plots=False)
+    return raw
+
+
+def carried_environment(path, folder, coupling):
+    """The environment the SSP carries, its FMUs taken from the SSP extracted in `folder`, its world
+    the SSP's world FMU at `coupling` with the SSP's parameters (its noise drawn inside it)."""
+    from sim.config import validate
+    from sim.hexapod_fmu import is_hexapod_fmu
+
+    raw = _carried(path, folder)
     world = raw.get("world")
     if world is None:  # the hexapod: its FMU, with the noise and reward of the environment
         task = raw.pop("task", {})
-        world = raw["world"] = {
-            "sensor_noise": raw.get("robot", {}).get("sensor_noise", 0.05),
-            "parameters": {},
-        }
-        world["parameters"]["reward"] = ("forward_x", "heading").index(task.get("reward", "forward_x"))
+        world = raw["world"] = {"sensor_noise": raw.get("robot", {}).get("sensor_noise", 0.05)}
+        world["parameters"] = {"reward": ("forward_x", "heading").index(task.get("reward", "forward_x"))}
     world["fmu"] = str(Path(folder) / "resources" / "world.fmu")
-    if not is_hexapod_fmu(world["fmu"]):  # a plant: its noise is homeo's master's, not in the SSP
+    if not is_hexapod_fmu(world["fmu"]):  # a plant: its parameters (and noise) as the SSP binds them
+        values, _, _ = read_system(path)
+        world["parameters"] = {k[len("world.") :]: v for k, v in values.items() if k.startswith("world.")}
         world["sensor_noise"] = 0.0
     world["coupling"] = coupling
-    raw.setdefault("output", {}).update(gif=False, plots=False)
+    return validate(raw, f"{path}: {ENVIRONMENT}", Path(folder))
+
+
+def native_environment(path, folder):
+    """The environment the SSP carries as `homeo run` runs it: the native hexapod, or the plant FMU
+    (unwrapped from its NoisyWorld, whose noise homeo's master adds again)."""
+    from sim.config import validate
+
+    raw = _carried(path, folder)
+    if "world" in raw:
+        world = Path(folder) / "resources" / "world.fmu"
+        with zipfile.ZipFile(world) as z:
+            if "resources/plant.fmu" in z.namelist():
+                world = Path(folder) / "plant.fmu"
+                world.write_bytes(z.read("resources/plant.fmu"))
+        raw["world"]["fmu"] = str(world)
     return validate(raw, f"{path}: {ENVIRONMENT}", Path(folder))
 
 
 def homeo_outputs(path, coupling, stop_time=None, native=False):
     """homeo's run of the SSP's system: (controller outputs y_0 … y_{K−2}, x travel, h); `native`:
     of the environment it carries, as `homeo run` runs it."""
-    from sim.config import validate
     from sim.run import run_environment
 
     with tempfile.TemporaryDirectory(prefix="homeo-ssp-") as tmp:
         _extract(path, tmp)
-        if native:
-            raw = tomllib.loads((Path(tmp) / ENVIRONMENT).read_text())
-            raw.setdefault("output", {}).update(gif=False, plots=False)
-            config = validate(raw, f"{path}: {ENVIRONMENT}", Path(tmp))
-        else:
-            config = carried_environment(path, tmp, coupling)
+        config = native_environment(path, tmp) if native else carried_environment(path, tmp, coupling)
         if stop_time is not None:
             config["duration"] = float(stop_time)
         result = run_environment(config, None, progress=False)
     y = result.block("y")
     px = result.columns.index("px") if "px" in result.columns else None
     travel = float(result.rows[-1, px] - result.rows[0, px]) if px is not None else 0.0
-    jacobi = not native and coupling != "gauss-seidel"  # the row holds y_{k−1} (jacobi) or y_k
+    coupling = config["world"]["coupling"] if native and "world" in config else coupling
+    jacobi = coupling not in (None, "gauss-seidel")  # the row holds y_{k−1} (jacobi) or y_k
     return (y[1:] if jacobi else y[:-1]), travel, config["control_interval"]
 
 

@@ -158,11 +158,10 @@ def test_the_ssp_export_runs_in_fmpy_as_in_homeo(tmp_path, world, capsys):
     assert np.max(np.abs(fx[:n] - x[1:])) < 1e-9 and np.max(np.abs(fy[:n] - y[1:])) < 1e-9
 
 
-def test_ssp_export_says_what_it_leaves_out(tmp_path, world, capsys):
+def test_ssp_export_says_which_coupling_other_masters_use(tmp_path, world, capsys):
     env = environment(tmp_path, world, noise=0.05)
     notes = export_ssp(load_config(env), tmp_path / "a.ssp")
-    assert any("sensor noise 0.05 left out" in n for n in notes)
-    assert any("jacobi" in n for n in notes)
+    assert len(notes) == 1 and "jacobi" in notes[0]  # the noise goes along (tests/test_ssp_export.py)
 
 
 def test_the_hexapod_environment_has_no_world_table():

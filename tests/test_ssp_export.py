@@ -1,7 +1,8 @@
 """The hexapod experiment as an SSP file (sim.ssp, sim.ssp_run): it validates against FMPy's SSD
 schema, carries its parameters per component, its step and stop time where FMPy and libcosim find
 them, and its sensor noise (in the hexapod world FMU); FMPy's simulate_ssp and libcosim run it and
-their controller outputs equal homeo's master at their coupling."""
+their controller outputs equal homeo's master at their coupling. The same for a plant world, whose
+noise goes along in the NoisyWorld wrapper (sim.noisy_world)."""
 
 import zipfile
 from pathlib import Path
@@ -53,3 +54,37 @@ def test_homeos_master_on_the_ssp_files_is_homeo_run(system):
     assert c.max_abs == 0.0 and np.std(c.outputs) > 0.01
     jacobi = run_ssp(system, "homeo", coupling="jacobi")
     assert jacobi.max_abs > 1e-3  # the coupling matters: the comparison can fail
+
+
+@pytest.fixture(scope="module")
+def pendulums(tmp_path_factory):
+    from homeo.units.modelica_plant import build_shipped
+
+    build_shipped()
+    out = tmp_path_factory.mktemp("ssp") / "p.ssp"
+    env = ROOT / "environments" / "pendulums.toml"
+    assert main(["ssp", "export", str(env), "--set", "duration=6", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.parametrize("tool", ["fmpy", "libcosim"])
+def test_a_plant_world_goes_out_with_its_noise(pendulums, tool):
+    values, _, _ = read_system(pendulums)
+    assert values["world.sensor_noise"] == 0.05 and values["world.seed"] == 0
+    c = run_ssp(pendulums, tool)
+    assert c.max_abs <= 1e-9, c.line(pendulums)
+    assert np.std(c.outputs[-100:], axis=0).max() > 0.01  # the noise moved the pendulums
+
+
+def test_the_noisy_wrapper_adds_the_noise_homeos_master_adds(pendulums):
+    c = run_ssp(pendulums, "homeo", coupling="gauss-seidel")  # the wrapper vs the plant + master noise
+    assert c.max_abs == 0.0 and np.std(c.outputs) > 0.01
+
+
+def test_the_noisy_wrapper_passes_the_checker(pendulums, tmp_path):
+    from homeo.fmu.check import check_fmu
+
+    world = tmp_path / "world.fmu"
+    world.write_bytes(zipfile.ZipFile(pendulums).read("resources/world.fmu"))
+    v = check_fmu(world)
+    assert v.ok and "state round trip (serialized too)" in v.passed, v.line()
