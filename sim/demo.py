@@ -58,7 +58,7 @@ def demo(out=None, environment=DEFAULT_ENVIRONMENT, overrides=(), duration=None,
 
 def describe(result):
     """A few lines a user reads after a run: where the results are and what emerged."""
-    if "world" in result.config:  # a plant FMU as the world
+    if "px" not in result.columns:  # a plant FMU as the world (the hexapod FMU's rows are the hexapod's)
         from sim.plant import describe_plant
 
         return describe_plant(result)

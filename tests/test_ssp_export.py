@@ -49,6 +49,20 @@ def test_another_master_gives_homeos_controller_outputs(system, tool):
     assert np.std(c.outputs[-50:], axis=0).max() > 0.01  # the legs move: the noise was carried
 
 
+@pytest.mark.parametrize(("tool", "coupling"), [("fmpy", "jacobi-from-zero"), ("libcosim", "jacobi")])
+def test_homeo_run_at_the_masters_coupling_gives_their_outputs(system, tool, coupling, tmp_path, capsys):
+    world = f'world.fmu="{ROOT / "fmus/dist/fmi2/Hexapod.fmu"}"'
+    sets = ["duration=3", world, f'world.coupling="{coupling}"', "output.plots=false"]
+    args = ["run", str(ROOT / "environment.toml"), "--out", str(tmp_path)]
+    assert main([*args, *[a for s in sets for a in ("--set", s)]]) == 0
+    (csv,) = tmp_path.glob("*/*/timeseries.csv")
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    y = rows[1:, 25:37]  # y1..y12 of rows 1…: the commands y_0 … the world got one step late
+    theirs = run_ssp(system, tool).outputs
+    assert np.max(np.abs(theirs - y)) <= 1e-9 and np.std(y) > 0.01
+    assert "run folder" in capsys.readouterr().out
+
+
 def test_homeos_master_on_the_ssp_files_is_homeo_run(system):
     c = run_ssp(system, "homeo", coupling="gauss-seidel")
     assert c.max_abs == 0.0 and np.std(c.outputs) > 0.01
