@@ -128,3 +128,13 @@ def tripod_gait(x, gain, theta, c):
         [np.cos(theta) * lift - np.sin(theta) * swing, np.sin(theta) * lift + np.cos(theta) * swing]
     )
     return np.tanh(gain / (1 + c) * turned).ravel()  # ρ(P) = 1 + c: the loop gain is g
+
+
+# 13 · the whole experiment leaves homeo: what the world gets under each coupling
+def world_commands(ys, coupling):
+    ys = np.asarray(ys, dtype=float)
+    if coupling == "gauss-seidel":
+        return ys.copy()  # the world steps right after the controller, with this step's command
+    previous = np.zeros_like(ys)  # jacobi: the values of the last communication point
+    previous[1:] = ys[:-1]  # step k gets y_{k−1}; before the first step the command is 0
+    return previous

@@ -304,6 +304,19 @@ class Master:
         return " + ".join(names) or "physics"
 
 
+def world_commands(outputs, coupling):
+    """The commands the world steps with in control steps 0 … K−1, given the controller's outputs
+    y_0 … y_{K−1} (K × m, y_k read after doStep(t_k, h)): y_k under 'gauss-seidel'; y_{k−1}, with
+    y_{−1} = 0, under 'jacobi' and 'jacobi-from-zero' (the world gets the values of the last
+    communication point)."""
+    if coupling not in COUPLINGS:
+        raise HomeoError(f"coupling {coupling!r}: expected one of {', '.join(map(repr, COUPLINGS))}")
+    y = np.asarray(outputs, dtype=float)
+    if coupling == "gauss-seidel":
+        return y.copy()
+    return np.vstack([np.zeros((1, y.shape[1])), y[:-1]])
+
+
 def bare_loop(hexapod, motors, h):
     """The physics loop alone at the same control rate: read the sensors and trunk pose, send the
     precomputed commands `motors` (steps × 12), advance h — no units, no noise, no recording.

@@ -1,4 +1,4 @@
-"""Checks for the exercises of the lessons about the world (notebooks 00, 02 and 04): a learner's
+"""Checks for the exercises of the lessons about the world (notebooks 00, 02, 04 and 13): a learner's
 function against sim's own on a few draws, with the same messages as `homeo.exercises` (which holds
 the checks of the maths and `check_values`, the comparison they all use)."""
 
@@ -125,4 +125,41 @@ def check_pc1_share(fn, trials=4, seed=4):
         ],
         what="λ₁/Σλ of the joints' covariance",
         rtol=1e-6,
+    )
+
+
+# 13 · the commands the world gets under each coupling ---------------------------------------------
+
+
+def check_world_commands(fn):
+    """Check `fn(ys, coupling) -> commands` (K × m) against `sim.master.world_commands` on a few
+    controller records ys (K × m) and the three couplings."""
+    from sim.master import world_commands
+
+    rng = np.random.default_rng(13)
+    draws = [
+        (rng.uniform(-1, 1, (7, 3)), "jacobi"),
+        (rng.uniform(-1, 1, (9, 2)), "gauss-seidel"),
+        (rng.uniform(-1, 1, (5, 4)), "jacobi-from-zero"),
+    ]
+
+    def one_step_early(ys, coupling):  # y_{k+1} in place of y_{k−1}
+        ys = np.asarray(ys, dtype=float)
+        return ys.copy() if coupling == "gauss-seidel" else np.vstack([ys[1:], np.zeros((1, ys.shape[1]))])
+
+    def wrapped_around(ys, coupling):  # the last command in place of the rest command 0
+        ys = np.asarray(ys, dtype=float)
+        return ys.copy() if coupling == "gauss-seidel" else np.roll(ys, 1, axis=0)
+
+    return check_values(
+        fn,
+        draws,
+        world_commands,
+        "commands",
+        dims=lambda ys, coupling: f"rows: {len(ys)} control steps, columns: {np.shape(ys)[1]} motors",
+        slips=[
+            ("shifted the wrong way: under jacobi step k gets y_{k−1}, the command before", one_step_early),
+            ("the first command under jacobi is the rest command 0, not the last one", wrapped_around),
+        ],
+        what="the commands the world steps with",
     )

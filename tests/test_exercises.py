@@ -283,6 +283,7 @@ LESSONS = {
     "09 difference": (ex.check_difference, solutions.difference, "vector"),
     "10 normal_modes": (ex.check_normal_modes, solutions.normal_modes, "vector"),
     "11 tripod_gait": (ex.check_tripod_gait, solutions.tripod_gait, "vector"),
+    "13 world_commands": (wx.check_world_commands, solutions.world_commands, "matrix"),
 }
 
 
