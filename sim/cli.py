@@ -98,7 +98,8 @@ def _bench(args):
 
         print(format_bench(bench_fmu()))
     if args.what in ("cosim", "all"):
-        print(format_cosim(bench_cosim(args.config, duration=args.duration, repeats=args.repeats)))
+        duration = 60.0 if args.duration is None else args.duration
+        print(format_cosim(bench_cosim(args.config, duration=duration, repeats=args.repeats)))
     if args.what in ("sweep", "all"):
         from sim.bench import bench_sweep, format_bench_sweep
 
@@ -107,6 +108,11 @@ def _bench(args):
         from sim.bench import bench_experiment, format_experiment
 
         print(format_experiment(bench_experiment(args.figure, fast=not args.full)))
+    if args.what in ("world-fmu", "all"):
+        from sim.world_fmu_bench import bench_world_fmu, format_world_fmu
+
+        duration = 20.0 if args.duration is None else args.duration
+        print(format_world_fmu(bench_world_fmu(args.config, duration=duration, repeats=args.repeats)))
     return 0
 
 
@@ -134,7 +140,11 @@ def _fmu_build(args):
             force=args.force,
         )
     else:
-        built = build_all(force=args.force) + build_shipped(force=args.force)
+        from sim.hexapod_fmu import build_hexapod
+
+        built = (
+            build_all(force=args.force) + build_shipped(force=args.force) + [build_hexapod(force=args.force)]
+        )
     for b in built:
         if not args.quiet or b.rebuilt:
             print(f"{'built  ' if b.rebuilt else 'current'} {b.path}")
@@ -158,6 +168,33 @@ def _ssp_export(args):
     print(f"wrote {args.out}")
     for note in notes:
         print(f"  note: {note}")
+    return 0
+
+
+def _ssp_gait(args):
+    from sim.experiments.story import gait
+    from sim.gait_ssp import export_gait
+
+    H, cfg, walk = gait(seed=args.seed, fast=args.fast, config=args.config, settings=args.set)
+    seconds = walk if args.walk_seconds is None else args.walk_seconds
+    env = dict(
+        control_interval=cfg.control_interval, robot=cfg.robot, physics=cfg.physics, noise=cfg.eval_noise
+    )
+    notes = export_gait(H, args.out, seconds=seconds, seed=cfg.seed, **env)
+    print(
+        f"wrote {args.out} (the story's learned H, {cfg.explore_seconds:g} s of exploration, seed {cfg.seed})"
+    )
+    print(f"wrote {Path(args.out).with_suffix('.toml')} (the same closed loop for homeo run)")
+    for note in notes:
+        print(f"  note: {note}")
+    return 0
+
+
+def _ssp_run(args):
+    from sim.ssp_run import run_ssp
+
+    c = run_ssp(args.file, args.tool, stop_time=args.stop_time, coupling=args.coupling)
+    print(c.line(args.file))
     return 0
 
 
@@ -302,22 +339,44 @@ def build_parser():
     q = fmu.add_parser("docs", help="rewrite the unit tables of docs/fmu_reference.md from the declarations")
     q.set_defaults(func=_fmu_docs)
 
-    p = sub.add_parser("ssp", help="the co-simulation system as an SSP file (a plant world and its units)")
+    p = sub.add_parser("ssp", help="the co-simulation system as an SSP file that other masters run")
     ssp = p.add_subparsers(dest="ssp_command", required=True, parser_class=_Parser)
     q = ssp.add_parser(
-        "export", help="write the environment's plant, units, connections and parameters as .ssp"
+        "export", help="write the environment's world, units, connections and parameters as .ssp"
     )
-    q.add_argument("config", help="environment file with [world] fmu")
+    q.add_argument("config", help="environment file (the hexapod, or a [world] fmu)")
     q.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write")
     q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any key")
     q.set_defaults(func=_ssp_export)
+    q = ssp.add_parser("gait", help="learn the story's gait H and write its closed loop as .ssp")
+    q.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write (and FILE.toml)")
+    q.add_argument("--seed", type=int, default=0, help="root seed of the exploration and the walk")
+    q.add_argument("--fast", action="store_true", help="the story's short version (seconds)")
+    q.add_argument("--config", default=None, metavar="FILE.toml", help="an experiment file for the story")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a story setting")
+    q.add_argument(
+        "--walk-seconds", type=float, default=None, help="the walk's duration (default: the story's)"
+    )
+    q.set_defaults(func=_ssp_gait)
+    q = ssp.add_parser("run", help="run an exported .ssp in FMPy, libcosim or homeo and compare with homeo")
+    q.add_argument("file", metavar="FILE.ssp", help="an SSP file written by homeo ssp export")
+    q.add_argument("--tool", required=True, choices=("fmpy", "libcosim", "homeo"), help="the master")
+    q.add_argument("--stop-time", type=float, default=None, help="seconds (default: its DefaultExperiment)")
+    q.add_argument(
+        "--coupling",
+        default="jacobi",
+        choices=("gauss-seidel", "jacobi", "jacobi-from-zero"),
+        help="--tool homeo: homeo's coupling on the SSP's files, against homeo run of its environment",
+    )
+    q.set_defaults(func=_ssp_run)
 
     p = sub.add_parser("bench", help="benchmarks printed as ratios measured side by side")
     p.add_argument(
         "what",
-        choices=["fmu", "cosim", "sweep", "experiment", "all"],
+        choices=["fmu", "cosim", "sweep", "experiment", "world-fmu", "all"],
         help="fmu: the 12×12 unit vs the numpy step; cosim: full loop vs bare physics loop; "
-        "sweep: 2 worker processes vs 1; experiment: one figure on the FMU backend vs the numpy backend",
+        "sweep: 2 worker processes vs 1; experiment: one figure on the FMU backend vs the numpy backend; "
+        "world-fmu: the hexapod world FMU vs the native world",
     )
     p.add_argument(
         "--figure",
@@ -327,7 +386,9 @@ def build_parser():
     )
     p.add_argument("--full", action="store_true", help="experiment: the full figure, not fast mode")
     p.add_argument("--config", default="environment.toml", help="environment file (cosim)")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per repeat (cosim)")
+    p.add_argument(
+        "--duration", type=float, default=None, help="simulated seconds per repeat (cosim 60, world-fmu 20)"
+    )
     p.add_argument("--repeats", type=int, default=3, help="alternating repeats (cosim)")
     _progress_options(p)
     p.set_defaults(func=_bench)

@@ -37,6 +37,7 @@ _POSE = slice(38, 44)
 _UP = 44
 
 
+COUPLINGS = ("gauss-seidel", "jacobi", "jacobi-from-zero")
 NOISE_BLOCK = 500  # sensor noise is drawn 500 control steps at a time (same stream, fewer calls)
 
 
@@ -54,6 +55,8 @@ class Master:
     Gaussian sensor noise. Each recorded row (columns `self.columns`, the world's) holds t, x (what
     the units saw), the hexapod's q (noise-free normalised angles), y (motor commands sent), r and
     the world's tail (the hexapod's trunk pose and its up-axis z component). `coupling` 'jacobi'
+    (libcosim's fixed-step algorithm) or 'jacobi-from-zero' (FMPy's `simulate_ssp`, whose
+    connections start at 0: the units' inputs at step 0 are 0, not the world's first outputs)
     advances the world with the commands of the previous communication point ('gauss-seidel': with
     the new ones).
 
@@ -65,11 +68,12 @@ class Master:
     def __init__(
         self, world, units, h, noise_std=0.0, noise_rng=None, t0=0.0, coupling="gauss-seidel", compiled=True
     ):
-        if coupling not in ("gauss-seidel", "jacobi"):
-            raise HomeoError(f"coupling {coupling!r}: expected 'gauss-seidel' or 'jacobi'")
+        if coupling not in COUPLINGS:
+            raise HomeoError(f"coupling {coupling!r}: expected one of {', '.join(map(repr, COUPLINGS))}")
         self.world, self.h = world, float(h)
         world.start(self.h)
-        self.jacobi = coupling == "jacobi"
+        self.jacobi = coupling != "gauss-seidel"
+        self.from_zero = coupling == "jacobi-from-zero"
         self.columns = world.columns
         n, m = world.n_sensors, world.n_motors
         self._x = slice(1, 1 + n)
@@ -89,6 +93,10 @@ class Master:
         self.noise_rng = noise_rng
         if self.noise_std > 0 and noise_rng is None:
             raise HomeoError("sensor noise > 0 needs a random generator")
+        if self.noise_std > 0 and world.noise_inside:
+            raise HomeoError(
+                "sensor noise: this world draws its own (its noise parameter); the master adds none"
+            )
         self._noise_block = np.zeros((NOISE_BLOCK, n))
         self._noise_rows = list(self._noise_block)  # row views made once; refills write in place
         # Learned locals are checked for divergence every `check_every` steps (sim.faults).
@@ -146,13 +154,17 @@ class Master:
         except UnitCrashed as e:  # an isolated plant died or hung (sim.isolation)
             raise e.at(self.k, t) from None
         i = self._next_noise_row()
-        if i >= 0:
+        if world.noise_inside:  # the world's sensors carry their noise (the hexapod FMU)
+            x[:] = world.x
+        elif i >= 0:
             np.add(q, self._noise_rows[i], out=x)
         else:
             x[:] = q
         if world.bounded:  # x = clip(θ/limit + n), q = clip(θ/limit)
             unit_clip(x)
             unit_clip(q)
+        if self.from_zero and self.k == 0:  # the connections' start values: the units see 0 first
+            x[:], r = 0.0, 0.0
         y_prev = self._motors
         try:
             for unit, S in self.units:
@@ -290,6 +302,19 @@ class Master:
             info = getattr(unit, "info", None)
             names.append(info.model_identifier if info is not None else unit.name)
         return " + ".join(names) or "physics"
+
+
+def world_commands(outputs, coupling):
+    """The commands the world steps with in control steps 0 … K−1, given the controller's outputs
+    y_0 … y_{K−1} (K × m, y_k read after doStep(t_k, h)): y_k under 'gauss-seidel'; y_{k−1}, with
+    y_{−1} = 0, under 'jacobi' and 'jacobi-from-zero' (the world gets the values of the last
+    communication point)."""
+    if coupling not in COUPLINGS:
+        raise HomeoError(f"coupling {coupling!r}: expected one of {', '.join(map(repr, COUPLINGS))}")
+    y = np.asarray(outputs, dtype=float)
+    if coupling == "gauss-seidel":
+        return y.copy()
+    return np.vstack([np.zeros((1, y.shape[1])), y[:-1]])
 
 
 def bare_loop(hexapod, motors, h):
