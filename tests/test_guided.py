@@ -15,15 +15,17 @@ def study(built_units, tmp_path_factory):
     from sim.experiments.reproduce import reproduce_correlation
 
     out = tmp_path_factory.mktemp("runs")
-    return reproduce_correlation("guided", out=out, fast=True, settings=["candidates=iterate,once"])
+    return reproduce_correlation(
+        "guided", out=out, fast=True, settings=["candidates=legs_reward_iterate,once,iterate"]
+    )
 
 
 def test_the_summary_reports_the_default_candidates_rounds_and_speeds(study):
     folder, s, figure = study
     assert figure.is_file() and (folder / "config.toml").is_file() and (folder / "meta.json").is_file()
     on_disk = json.loads((folder / "summary.json").read_text())
-    assert on_disk["fast"] is True and on_disk["candidate"] == "iterate"
-    run = s["per_seed"]["iterate"]["0"]
+    assert on_disk["fast"] is True and on_disk["candidate"] == "legs_reward_iterate"
+    run = s["per_seed"]["legs_reward_iterate"]["0"]
     assert on_disk["final_speed"] == run["final_speed"] == run["rounds"][-1]["closed_loop"]["mean_speed"]
     assert on_disk["designed_speed"] == run["designed"]["mean_speed"] > 0.5  # P walks, even in 12 s
     assert [r["round"] for r in on_disk["rounds"]] == [1, 2]  # fast mode: two rounds
@@ -62,6 +64,9 @@ def test_the_winner_is_most_walks_then_the_ratio_then_the_shorter_time():
     assert winner({"a": t(3, 0.9, 100), "b": t(4, 0.1, 900)}) == "b"
     assert winner({"a": t(4, 0.9, 900), "b": t(4, 0.8, 100)}) == "a"
     assert winner({"a": t(4, 0.9, 900), "b": t(4, 0.9, 100)}) == "b"
+    # a ratio the designed matrix cannot give (it does not walk on that body) ranks below any number
+    assert winner({"a": t(0, float("nan"), 100), "b": t(0, -0.2, 900)}) == "b"
+    assert winner({"b": t(0, -0.2, 900), "a": t(0, float("nan"), 100)}) == "b"
 
 
 def test_without_blend_or_reward_the_guided_rule_is_the_base_rule():

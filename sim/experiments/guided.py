@@ -74,14 +74,12 @@ def walks(final_speed, designed_speed):
 
 def winner(table):
     """The key of the winning candidate of {key: over_seeds(...)} (`METRICS['winner']`)."""
-    return max(
-        table,
-        key=lambda k: (
-            table[k]["walks"],
-            table[k]["median_over_designed"],
-            -table[k]["simulated_seconds"],
-        ),
-    )
+
+    def ratio(k):  # undefined where the designed matrix does not walk: ranked below every number
+        v = table[k]["median_over_designed"]
+        return v if np.isfinite(v) else -np.inf
+
+    return max(table, key=lambda k: (table[k]["walks"], ratio(k), -table[k]["simulated_seconds"]))
 
 
 # ---------------------------------------------------------------------------------------------
