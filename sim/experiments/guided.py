@@ -408,7 +408,8 @@ def describe(s):
 
 
 def plot(result, out_dir):
-    """Per candidate: the closed-loop speed of each round's H over the designed matrix's, per seed."""
+    """Per candidate: the closed-loop speed along +x of each round's H, per seed, against half the
+    designed matrix's median speed on the same body (the walking line)."""
     import matplotlib.pyplot as plt
 
     s = result["summary"]
@@ -416,16 +417,17 @@ def plot(result, out_dir):
     fig, axes = plt.subplots(1, len(keys), figsize=(2.6 * len(keys) + 1, 3.4), sharey=True, squeeze=False)
     for ax, key in zip(axes[0], keys):
         for run in s["per_seed"][key].values():
-            v = [
-                r.get("closed_loop", {}).get("mean_speed", 0.0) / run["designed_speed"] for r in run["rounds"]
-            ]
+            v = [r.get("closed_loop", {}).get("mean_speed", 0.0) for r in run["rounds"]]
             ax.plot(range(1, len(v) + 1), v, "o-", ms=3, lw=0.8, alpha=0.7)
-        ax.axhline(WALK_RATIO, color="k", lw=0.6, ls="--")
+        ax.axhline(WALK_RATIO * s["table"][key]["median_designed"], color="k", lw=0.6, ls="--")
         ax.axhline(0.0, color="k", lw=0.4)
         ax.set(title=key, xlabel="round")
         ax.title.set_fontsize(8)
-    axes[0][0].set(ylabel="H's speed / designed (same body)")
-    fig.suptitle(f"guided 12-DoF self-organisation, seeds {s['seeds'][0]}–{s['seeds'][-1]}")
+    axes[0][0].set(ylabel="H's closed loop along +x (m/s)")
+    fig.suptitle(
+        f"guided 12-DoF self-organisation, seeds {s['seeds'][0]}–{s['seeds'][-1]} "
+        f"(dashed: {WALK_RATIO:g} × the designed matrix's median on the same body)"
+    )
     fig.tight_layout()
     path = Path(out_dir) / "guided.png"
     fig.savefig(path, dpi=110)
