@@ -318,13 +318,16 @@ class ActorCritic:
     `step(x, y_prev=None, r=0.0) -> u` learns (the module docstring's steps; the step contract
     every rule shares); `step_no_learning(x)` returns the deterministic command u_max s(A(x)). In
     phase 0 the caller passes `y_prev`, the command the driving controller sent at the previous step.
+    `td(r, V, V_prev, dt, tau) -> δ`, when given, replaces `td_error` (a learner's own Eq. 4 in the
+    loop, lesson 06).
     """
 
-    def __init__(self, n_sensors, n_motors, **params):
+    def __init__(self, n_sensors, n_motors, td=None, **params):
         if int(n_sensors) < 1 or int(n_motors) < 1:
             raise HomeoError(f"ActorCritic: expected n_sensors, n_motors ≥ 1, got {n_sensors}, {n_motors}")
         self.n, self.m = int(n_sensors), int(n_motors)
         self.params = self._resolve(params)
+        self.td = td_error if td is None else td
         p = self.params
         self.net = NGnet(self.n, p["grid"], p["x_low"], p["x_high"], p["width"])
         self.rng = SplitMix64(p["seed"])
@@ -445,7 +448,7 @@ class ActorCritic:
     def _learn_critic(self, r, V):
         """δ_t (Eq. 4) and the critic step (Eq. 5), TD(0) or with the eligibility trace."""
         p = self.params
-        self.delta = td_error(r, V, self.V_prev, p["dt"], p["tau"])
+        self.delta = float(self.td(r, V, self.V_prev, p["dt"], p["tau"]))
         if p["kappa"] > 0:
             self.e = (1.0 - p["dt"] / p["kappa"]) * self.e + p["dt"] * self.b_prev
             self.w_V = self.w_V + p["eta_V"] * p["dt"] * self.delta * self.e

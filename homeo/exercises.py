@@ -165,6 +165,21 @@ def _call(fn, args):
     return out, None
 
 
+def _scalar(name, out, what):
+    """The learner's result as one finite float, or a message saying why it is not (`what` says
+    what the number is)."""
+    try:
+        a = np.asarray(out, dtype=float)
+    except (TypeError, ValueError):
+        return None, f"{name}: expected a number ({what}), got {type(out).__name__}"
+    if a.size != 1:
+        return None, f"{name}: expected a scalar, got an array of shape {a.shape} ({what})"
+    value = float(a.reshape(()))
+    if not np.isfinite(value):
+        return None, f"{name}: your function returned {value} ({what})"
+    return value, None
+
+
 def _not_attempted(msg):
     return (
         Check(False, "your function returned nothing yet — fill in the missing lines", attempted=False)
@@ -343,10 +358,10 @@ def check_time_loop_error(fn, trials=6, seed=1):
         out, msg = _call(fn, (C, c, D, x, eta))
         if msg:
             return _not_attempted(msg)
-        a = np.asarray(out, dtype=float)
-        if a.size != 1:
-            return Check(False, f"E: expected a scalar, got an array of shape {a.shape} (E is one number)")
-        got.append(float(a.reshape(())))
+        value, msg = _scalar("E", out, "E is one number")
+        if msg:
+            return Check(False, msg)
+        got.append(value)
         ref.append(hk.time_loop_error(C, c, D, x, eta))
         g = np.tanh(C @ x + c)
         R = C @ D
@@ -389,7 +404,10 @@ def check_td_error(fn, trials=200, seed=2):
     rng = np.random.default_rng(seed)
     got, ref, variants, draws = [], [], {}, []
     slips = {
-        "the time derivative V̇ is (V − V_prev)/Δt, not (V_prev − V)/Δt": lambda r, V, Vp, dt, tau: (
+        "the sign of V̇ is flipped: V̇ = (V − V_prev)/Δt, not (V_prev − V)/Δt": lambda r, V, Vp, dt, tau: (
+            r - V / tau - (V - Vp) / dt
+        ),
+        "V̇ and the discount are both turned around (this is r + V_prev/τ + (V_prev − V)/Δt): δ = r − V/τ + (V − V_prev)/Δt": lambda r, V, Vp, dt, tau: (
             r + ((1 + dt / tau) * Vp - V) / dt
         ),
         "the discount term −V/τ is missing (δ = r + V̇ would not discount the future)": lambda r, V, Vp, dt, tau: (
@@ -420,10 +438,10 @@ def check_td_error(fn, trials=200, seed=2):
         out, msg = _call(fn, args)
         if msg:
             return _not_attempted(msg)
-        a = np.asarray(out, dtype=float)
-        if a.size != 1:
-            return Check(False, f"δ: expected a scalar, got shape {a.shape}")
-        got.append(float(a.reshape(())))
+        value, msg = _scalar("δ", out, "δ is one number per step")
+        if msg:
+            return Check(False, msg)
+        got.append(value)
         ref.append(td_error(*args))
         for words, slip in slips.items():
             variants.setdefault(words, []).append(slip(*args))
@@ -804,14 +822,9 @@ def _gait_variant(x, gain, theta, c, coupling=None, scale=None, squash=np.tanh):
     return squash((gain / (1.0 + c) if scale is None else scale) * P @ np.asarray(x, dtype=float))
 
 
-def check_tripod_gait(fn, trials=4, seed=11):
-    """Check `fn(x, gain, theta, c) -> y` (12 motor commands) against `tripod_gait`, naming the
-    slips: R(θ)ᵀ for R(θ), the coupling c dropped, no division by ρ(P) = 1 + c, no tanh, the tripod
-    signs or the diagonal of T missing."""
-    from homeo.correlation import TRIPOD_SIGN
-
+def _gait_draws(trials, seed):
     rng = np.random.default_rng(seed)
-    draws = [(rng.uniform(-1, 1, 12), 2.0, 0.8, 0.5)] + [
+    return [(rng.uniform(-1, 1, 12), 2.0, 0.8, 0.5)] + [
         (
             rng.uniform(-1, 1, 12),
             float(rng.uniform(0.5, 3)),
@@ -820,46 +833,126 @@ def check_tripod_gait(fn, trials=4, seed=11):
         )
         for _ in range(trials - 1)
     ]
+
+
+def _gait_slips():
+    """The usual slips of the tripod gait's step, each as (words, the gait with that slip)."""
+    from homeo.correlation import TRIPOD_SIGN
+
     s = TRIPOD_SIGN
+    return [
+        (
+            "each leg turns the other way: that is R(θ)ᵀ = R(−θ), and this robot would walk backward "
+            "(R(θ) = [[cos θ, −sin θ], [sin θ, cos θ]] maps (lift, swing) to (lift cos θ − swing sin θ, …))",
+            lambda x, g, th, c: tripod_gait(x, g, -th, c),
+        ),
+        (
+            "the legs are not coupled: the c·T term is missing (each leg's u_a = x_a + c Σ_b T_ab x_b)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.zeros((6, 6))),
+        ),
+        (
+            "c is dropped altogether: this is the gait with c = 0, uncoupled legs "
+            "(each leg's u_a = x_a + c Σ_b T_ab x_b, scaled by g/(1 + c))",
+            lambda x, g, th, c: tripod_gait(x, g, th, 0.0),
+        ),
+        (
+            "the gain is not divided by ρ(P) = 1 + c (the loop gain would be g(1 + c), not g)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, scale=g),
+        ),
+        (
+            "tanh is missing: the commands must stay in [−1, 1]",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, squash=lambda z: z),
+        ),
+        (
+            "every pair of legs is coupled with +c/5: the tripod signs are missing "
+            "(T_ab = s_a s_b / 5: +1/5 within a tripod, −1/5 across)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=(np.ones((6, 6)) - np.eye(6)) / 5),
+        ),
+        (
+            "each leg is coupled to itself too: T = s sᵀ/5 where (s sᵀ − I)/5 is meant (T_aa = 0)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.outer(s, s) / 5),
+        ),
+        (
+            "each leg's two commands are swapped: y[2a] is leg a's lift, y[2a + 1] its swing",
+            lambda x, g, th, c: tripod_gait(x, g, th, c).reshape(6, 2)[:, ::-1].ravel(),
+        ),
+    ]
+
+
+def check_tripod_gait(fn, trials=4, seed=11):
+    """Check `fn(x, gain, theta, c) -> y` (12 motor commands) against `tripod_gait`, naming the
+    slips of `_gait_slips`: R(θ)ᵀ for R(θ), the coupling c dropped, no division by ρ(P) = 1 + c,
+    no tanh, the tripod signs or the diagonal of T missing, lift and swing swapped."""
     return check_values(
         fn,
-        draws,
+        _gait_draws(trials, seed),
         tripod_gait,
         "y",
         dims=lambda *a: "12 motor commands, [lift0, swing0, …, lift5, swing5]",
-        slips=[
-            (
-                "each leg turns the other way: that is R(θ)ᵀ = R(−θ), and this robot would walk backward "
-                "(R(θ) = [[cos θ, −sin θ], [sin θ, cos θ]] maps (lift, swing) to (lift cos θ − swing sin θ, …))",
-                lambda x, g, th, c: tripod_gait(x, g, -th, c),
-            ),
-            (
-                "the legs are not coupled: the c·T term is missing (each leg's u_a = x_a + c Σ_b T_ab x_b)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.zeros((6, 6))),
-            ),
-            (
-                "c is dropped altogether: this is the gait with c = 0, uncoupled legs "
-                "(each leg's u_a = x_a + c Σ_b T_ab x_b, scaled by g/(1 + c))",
-                lambda x, g, th, c: tripod_gait(x, g, th, 0.0),
-            ),
-            (
-                "the gain is not divided by ρ(P) = 1 + c (the loop gain would be g(1 + c), not g)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, scale=g),
-            ),
-            (
-                "tanh is missing: the commands must stay in [−1, 1]",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, squash=lambda z: z),
-            ),
-            (
-                "every pair of legs is coupled with +c/5: the tripod signs are missing "
-                "(T_ab = s_a s_b / 5: +1/5 within a tripod, −1/5 across)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=(np.ones((6, 6)) - np.eye(6)) / 5),
-            ),
-            (
-                "each leg is coupled to itself too: T = s sᵀ/5 where (s sᵀ − I)/5 is meant (T_aa = 0)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.outer(s, s) / 5),
-            ),
-        ],
+        slips=_gait_slips(),
         what="tanh(g/(1 + c) · P x)",
         rtol=1e-9,
     )
+
+
+NOT_WRITTEN = "model_step is not written yet"  # the reason the skeleton of lesson 11's step gives
+
+
+def _first_lines(text, count=3):
+    """The compiler's first error lines (gcc prints the file, line and what is wrong on each)."""
+    lines = [line.strip() for line in text.splitlines() if "error" in line]
+    return "; ".join((lines or text.splitlines())[:count])
+
+
+def check_tripod_step(declaration, trials=4, seed=11):
+    """Check lesson 11's C step: build the unit that the file `declaration` declares (FMI 2.0, into
+    a temporary folder, with homeo's builder), step a fresh instance once per draw of
+    `check_tripod_gait` with that draw's gain, θ and c, and compare its commands with
+    `tripod_gait`, naming the same slips. A build that fails is one finding (the compiler's first
+    error lines); the skeleton's step, which refuses with NOT_WRITTEN, is "not attempted"."""
+    import tempfile
+    from pathlib import Path
+
+    from homeo.errors import HomeoError
+    from homeo.fmu.build import build_unit, load_declaration
+    from homeo.fmu.session import Session
+
+    with tempfile.TemporaryDirectory(prefix="homeo-step-") as tmp:
+        try:
+            unit = load_declaration(declaration)
+            built = build_unit(unit, 2, dist=Path(tmp), build=Path(tmp) / "build", force=True)
+        except HomeoError as e:
+            text = str(e)
+            if "failed:" in text:
+                head, errors = text.split("failed:", 1)
+                return Check(False, f"the C code does not compile ({head.strip()}): {_first_lines(errors)}")
+            return Check(False, text)
+
+        def step(x, gain, theta, c):
+            session = Session(
+                built.path, params={"gain": gain, "theta": theta, "c": c}, h=0.02, logging_on=True
+            )
+            try:
+                return session.step(x)
+            except Exception as e:  # FMPy's or homeo's: the unit's own reason is in its log
+                reasons = " ".join(text for _, _, text in session.messages)
+                if NOT_WRITTEN in reasons:
+                    return None  # the skeleton: not attempted
+                raise HomeoError(f"the unit refused the step: {reasons or e}") from None
+            finally:
+                try:
+                    session.close()
+                except Exception:
+                    pass  # an instance that refused a step may refuse to terminate: it is freed
+
+        return check_values(
+            step,
+            _gait_draws(trials, seed),
+            tripod_gait,
+            "y",
+            dims=lambda *a: "12 motor commands, [lift0, swing0, …, lift5, swing5]",
+            slips=_gait_slips(),
+            passed=f"the C step of {unit.name} agrees with tanh(g/(1 + c) · P x) on {trials} draws",
+            what="tanh(g/(1 + c) · P x)",
+            rtol=1e-9,
+        )

@@ -156,13 +156,17 @@ class Homeokinetic:
     does not. Attributes `C, c, D, d` are the learned controller and model.
 
     Parameters are those of `PARAMS` (name, default, range, meaning); `params` holds their values.
+    `update(C, c, D, x, eta) -> (dC, dc)`, when given, replaces the learning rule's
+    `regularised_update` (a learner's own Eq. 11/12 in the loop, lesson 03); the learning rates and
+    the safeguards still apply.
     """
 
-    def __init__(self, n_sensors, n_motors, **params):
+    def __init__(self, n_sensors, n_motors, update=None, **params):
         if int(n_sensors) < 1 or int(n_motors) < 1:
             raise HomeoError(f"Homeokinetic: expected n_sensors, n_motors ≥ 1, got {n_sensors}, {n_motors}")
         self.n, self.m = int(n_sensors), int(n_motors)
         self.params = resolve_params(PARAMS, params, "Homeokinetic")
+        self.update = update
         p = self.params
         n, m = self.n, self.m
         noise = np.array(uniform_pm1(p["seed"], m * n)).reshape(m, n)
@@ -203,7 +207,10 @@ class Homeokinetic:
         p = self.params
         xi = prediction_error(self.D, self.d, x, self.y_prev)
         eta = _clip(motor_error(self.D, xi, p["lam"]), p["eta_clip"])
-        dC, dc = regularised_update(self.C, self.c, self.D, self.x_prev, eta, p["lam"], p["z_clip"])
+        if self.update is None:
+            dC, dc = regularised_update(self.C, self.c, self.D, self.x_prev, eta, p["lam"], p["z_clip"])
+        else:
+            dC, dc = self.update(self.C, self.c, self.D, self.x_prev, eta)
         dD = np.outer(xi, self.y_prev)
         self.C = self.C + _clip(p["eps_C"] * dC, p["dC_clip"])
         self.c = self.c + _clip(p["eps_C"] * dc, p["dc_clip"])

@@ -128,3 +128,52 @@ def tripod_gait(x, gain, theta, c):
         [np.cos(theta) * lift - np.sin(theta) * swing, np.sin(theta) * lift + np.cos(theta) * swing]
     )
     return np.tanh(gain / (1 + c) * turned).ravel()  # ρ(P) = 1 + c: the loop gain is g
+
+
+# 11 · your own unit: the step in C (my_unit/model.c)
+TRIPOD_STEP_C = r"""/* TripodGait: y_a = tanh(g/(1 + c) R(theta) u_a), u_a = x_a + c sum_{b != a} s_a s_b / 5 x_b. */
+#include <math.h>
+#include <string.h>
+
+#include "unit.h"
+
+static const double SIGN[6] = {+1.0, -1.0, -1.0, +1.0, +1.0, -1.0}; /* tripods {0, 3, 4}, {1, 2, 5} */
+
+void model_initialize(Variables *v, ModelState *s) {
+    (void)s;
+    memset(v->y, 0, sizeof v->y);
+}
+
+int model_step(Variables *v, ModelState *s, ModelScratch *w, uint64_t k, char *why, size_t why_len) {
+    const double co = cos(v->theta), si = sin(v->theta), scale = v->gain / (1.0 + v->c);
+    int a, b;
+    (void)s; (void)w; (void)k; (void)why; (void)why_len;
+    for (a = 0; a < 6; a++) {
+        double lift = v->x[2 * a], swing = v->x[2 * a + 1]; /* u_a, from leg a's own pair */
+        for (b = 0; b < 6; b++) {
+            if (b != a) { /* + within a tripod, - across */
+                double t = v->c * SIGN[a] * SIGN[b] / 5.0;
+                lift += t * v->x[2 * b];
+                swing += t * v->x[2 * b + 1];
+            }
+        }
+        v->y[2 * a] = tanh(scale * (co * lift - si * swing)); /* R(theta) u_a, then tanh */
+        v->y[2 * a + 1] = tanh(scale * (si * lift + co * swing));
+    }
+    return 0;
+}
+"""
+
+
+def write_tripod_step(path):
+    """Write TRIPOD_STEP_C to `path` (lesson 11's model.c), keeping the file that was there as
+    `<path>.yours`; returns the path of the kept file (None if there was none)."""
+    from pathlib import Path
+
+    path = Path(path)
+    kept = None
+    if path.exists():
+        kept = path.with_name(path.name + ".yours")
+        kept.write_text(path.read_text())
+    path.write_text(TRIPOD_STEP_C)
+    return kept

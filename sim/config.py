@@ -604,8 +604,21 @@ def read_toml(path, what="environment file"):
     return table
 
 
+class Environment(dict):
+    """A resolved environment: the config dict, and `where`, the file it was read from (what a
+    refusal of its units or world names; a plain dict is taken to be environment.toml)."""
+
+    where = "environment.toml"
+
+
+def source_of(config):
+    """The file the resolved `config` was read from, for messages."""
+    return getattr(config, "where", "environment.toml")
+
+
 def load_config(path="environment.toml", overrides=(), controller=None, duration=None, seed=None):
-    """Load, override and check the environment at `path`; return the resolved config dict.
+    """Load, override and check the environment at `path`; return the resolved config dict (an
+    `Environment`, which remembers `path`).
 
     `overrides` are 'key=value' strings (`--set`); `controller` replaces the FMU of the controller
     unit (its parameters then start from the new FMU's own defaults); `duration` and `seed` override
@@ -632,7 +645,9 @@ def load_config(path="environment.toml", overrides=(), controller=None, duration
         raw["duration"] = duration
     if seed is not None:
         raw["seed"] = seed
-    return validate(raw, where, path.resolve().parent)
+    config = Environment(validate(raw, where, path.resolve().parent))
+    config.where = where
+    return config
 
 
 def _toml_value(v):

@@ -6,7 +6,9 @@ Who does what:
 
 - the command line decides whether the line is shown: `configure(True)` (`--progress`),
   `configure(False)` (`--quiet`) or `configure(None)`: shown when stderr is a terminal or the code
-  runs in a Jupyter kernel (there through `tqdm.auto`, the notebook display); the environment
+  runs in a Jupyter kernel that a Jupyter server started (JupyterLab, the notebook: there through
+  `tqdm.auto`, the notebook display) — not in one that `jupyter nbconvert --execute`, nbclient,
+  myst-nb or papermill started, whose saved outputs would keep a frozen line; the environment
   variable HOMEO_PROGRESS=0 or 1 sets the default (e.g. for a docs build);
 - `bar(label, total, unit)` opens the line of a command, a benchmark or a sweep;
 - the co-simulation master's loop (`sim.runner.drive`) opens `loop(...)` and reports once per
@@ -61,7 +63,35 @@ def shown():
     env = os.environ.get("HOMEO_PROGRESS", "")
     if env in ("0", "1"):
         return env == "1"
-    return _in_jupyter() or sys.stderr.isatty()
+    if _in_jupyter():
+        return _started_by_a_server()
+    return sys.stderr.isatty()
+
+
+SERVERS = (
+    "jupyter-lab",
+    "jupyter-notebook",
+    "jupyter-server",
+    "jupyterlab",
+    "jupyter_server",
+    "notebook.app",
+)
+
+
+def _started_by_a_server():
+    """Whether this kernel's parent process is a Jupyter server (someone is watching); True where
+    the parent's command line cannot be read (no way to tell: shown, as in a terminal)."""
+    command = _parent_command()
+    return command is None or any(name in command for name in SERVERS)
+
+
+def _parent_command():
+    """The command line of this process's parent (from /proc), or None where it cannot be read."""
+    try:
+        with open(f"/proc/{os.getppid()}/cmdline", "rb") as f:
+            return f.read().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return None
 
 
 def _in_jupyter():

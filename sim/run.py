@@ -35,7 +35,7 @@ from sim import progress as progress_lines
 from sim import results
 from sim.backends import make_unit
 from sim.checkpoint import CHECKPOINT, load_checkpoint, remove_checkpoint, restore, write_checkpoint
-from sim.config import load_config, physics_params, robot_params, to_toml
+from sim.config import load_config, physics_params, robot_params, source_of, to_toml
 from sim.hexapod import Hexapod
 from sim.master import COLUMNS
 from sim.metrics import coordination
@@ -386,7 +386,7 @@ def run_loop(master, units, steps, files, summarise, k0=0, before=None, on_step=
     return done, summary, learned
 
 
-def run_environment(config, folder=None, progress=None, where="environment.toml", resume=None):
+def run_environment(config, folder=None, progress=None, where=None, resume=None):
     """Run the resolved `config`; write the run folder `folder` (a Path, a function that makes and
     returns it — called only once the units and the master accepted the configuration, so that a
     refused FMU leaves nothing behind — or None for no files) through a `RunFolder`.
@@ -400,6 +400,7 @@ def run_environment(config, folder=None, progress=None, where="environment.toml"
     step boundary, a checkpoint is written into the folder and `RunInterrupted` is raised;
     `resume` ("replay" or "snapshot", see sim.checkpoint) continues such a run in `folder`.
     """
+    where = where or source_of(config)
     h = config["control_interval"]
     steps = int(round(config["duration"] / h))
     noise_ss, unit_seeds = component_seeds(config)
@@ -530,7 +531,7 @@ def write_gif(frames, path, frame_seconds):
     return path
 
 
-def run(config, out=None, progress=None, where="environment.toml", on_start=None):
+def run(config, out=None, progress=None, where=None, on_start=None):
     """`homeo run`: make a new run folder under `out` (or output.dir), run, return the RunResult.
 
     `on_start(folder)` is called once the folder exists (the CLI prints it, so that a user who
@@ -543,7 +544,7 @@ def run(config, out=None, progress=None, where="environment.toml", on_start=None
             on_start(folder)
         return folder
 
-    return run_environment(config, make_folder, progress=progress, where=where)
+    return run_environment(config, make_folder, progress=progress, where=where or source_of(config))
 
 
 __all__ = [

@@ -3,13 +3,17 @@ that names the mistake and shows numbers (the shapes, or the expected value agai
 where they differ most)."""
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from homeo import exercises as ex
 from homeo import homeokinetic as hk
+from homeo import solutions as sol
 from homeo.symbolic import homeokinetic as sym
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _parts(C, c, D, x, eta, zeta_rule=lambda eta, gp: eta / gp):
@@ -196,7 +200,8 @@ def test_td_error_check():
     cases = [
         (lambda r, V, Vp, dt, tau: r + (V - Vp) / dt, "the discount term −V/τ is missing"),
         (lambda r, V, Vp, dt, tau: r + (1 - dt / tau) * V - Vp, "discrete TD error"),
-        (lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * Vp - V) / dt, "not (V_prev − V)/Δt"),
+        (lambda r, V, Vp, dt, tau: r - V / tau - (V - Vp) / dt, "the sign of V̇ is flipped"),
+        (lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * Vp - V) / dt, "are both turned around"),
         (
             lambda r, V, Vp, dt, tau: r + ((1 + dt / tau) * V - Vp) / dt,
             "the discount term has the wrong sign",
@@ -384,3 +389,123 @@ def test_the_gait_check_passes_the_written_out_gait_and_names_each_slip_with_num
         result = ex.check_tripod_gait(slip)
         assert not result.passed and words in result.message.splitlines()[0], (words, result.message)
         assert "the largest deviation" in result.message and "expected" in result.message, result.message
+
+
+@pytest.mark.parametrize(
+    "answer, expected",
+    [
+        (lambda *a: "abc", "expected a number"),
+        (lambda *a: {}, "expected a number"),
+        (lambda *a: [[1, 2], [3]], "expected a number"),
+        (lambda *a: float("nan"), "returned nan"),
+        (lambda *a: [1.0, 2.0], "expected a scalar"),
+    ],
+)
+@pytest.mark.parametrize("check", [ex.check_td_error, ex.check_time_loop_error], ids=["td", "E"])
+def test_a_number_that_is_not_one_is_named_not_raised(check, answer, expected):
+    result = check(answer)
+    assert not result.passed and expected in result.message, result.message
+
+
+# 11 · the step in C: every slip below is built, stepped and named (never a raw exception)
+C_SLIPS = [
+    (
+        lambda s: s.replace("co * lift - si * swing", "co * lift + si * swing").replace(
+            "si * lift + co * swing", "-si * lift + co * swing"
+        ),
+        "each leg turns the other way",
+    ),
+    (
+        lambda s: s.replace("scale = v->gain / (1.0 + v->c)", "scale = v->gain"),
+        "the gain is not divided by ρ(P)",
+    ),
+    (
+        lambda s: s.replace("double t = v->c * SIGN[a] * SIGN[b] / 5.0", "double t = 0.0"),
+        "the c·T term is missing",
+    ),
+    (lambda s: s.replace("SIGN[a] * SIGN[b]", "1.0"), "the tripod signs are missing"),
+    (lambda s: s.replace("if (b != a)", "if (1)"), "each leg is coupled to itself too"),
+    (
+        lambda s: (
+            s.replace("v->y[2 * a] = tanh", "v->y[2 * a + 9] = tanh")
+            .replace("v->y[2 * a + 1] = tanh", "v->y[2 * a] = tanh")
+            .replace("v->y[2 * a + 9] = tanh", "v->y[2 * a + 1] = tanh")
+        ),
+        "each leg's two commands are swapped",
+    ),
+    (lambda s: s.replace("return 0;\n}", "return 0\n}"), "the C code does not compile"),
+    (lambda s: s.replace("v->theta", "v->angle"), "has no member named"),
+    (
+        lambda s: s.replace(
+            "return 0;\n}", 'snprintf(why, why_len, "model_step is not written yet");\n    return 1;\n}'
+        ).replace("#include <math.h>", "#include <math.h>\n#include <stdio.h>"),
+        "not attempted",
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def my_unit(tmp_path_factory):
+    """Lesson 11's unit folder: its declaration (from the committed notebook) and model.h."""
+    import nbformat
+
+    folder = tmp_path_factory.mktemp("lesson11") / "my_unit"
+    folder.mkdir()
+    nb = nbformat.read(ROOT / "notebooks" / "11_your_own_unit.ipynb", as_version=4)
+    for cell in nb.cells:
+        first, _, body = cell.source.partition("\n")
+        if first.startswith("%%writefile my_unit/") and not first.endswith("model.c"):
+            (folder / first.split("/")[-1]).write_text(body)
+    return folder
+
+
+def test_the_c_step_check_passes_the_solution(my_unit):
+    (my_unit / "model.c").write_text(sol.TRIPOD_STEP_C)
+    assert ex.check_tripod_step(my_unit / "declaration.py").passed
+
+
+@pytest.mark.parametrize("slip, expected", C_SLIPS, ids=[e for _, e in C_SLIPS])
+def test_each_slip_of_the_c_step_is_named(my_unit, slip, expected):
+    wrong = slip(sol.TRIPOD_STEP_C)
+    assert wrong != sol.TRIPOD_STEP_C, "the slip did not change the solution"
+    (my_unit / "model.c").write_text(wrong)
+    result = ex.check_tripod_step(my_unit / "declaration.py")
+    assert not result.passed and expected in str(result), str(result)
+
+
+# The learner's functions in the loop (lessons 03, 06, 08): named lines, never a raw exception
+
+
+def test_the_learners_update_in_the_loop_is_named_when_it_fails():
+    from homeo.homeokinetic import closed_form_update
+    from sim import world_exercises as we
+
+    cases = [
+        (lambda *a: None, "returned nothing yet"),
+        (lambda *a: 1 / 0, "raised ZeroDivisionError at call 1"),
+        (lambda C, c, D, x, eta: (C, c[:, None]), "dc has shape"),
+        (lambda C, c, D, x, eta: C, "expected the pair (dC, dc)"),
+        (lambda C, c, D, x, eta: (C * np.nan, c), "NaN or Inf"),
+    ]
+    for update, expected in cases:
+        run = we.homeokinesis_on_the_hexapod(update, 0.2)
+        assert run.stopped and expected in run.stopped, run.describe()
+    right = we.homeokinesis_on_the_hexapod(closed_form_update, 0.2)
+    assert right.stopped is None and len(right.t) == 10
+
+
+def test_the_learners_td_error_and_correlation_in_the_loop_are_named_when_they_fail():
+    from sim import world_exercises as we
+    from sim.experiments import correlation as cx
+
+    for td, expected in ((lambda *a: None, "returned nothing yet"), (lambda *a: "x", "δ should be")):
+        run = we.actor_critic_on_the_lag_plant(td, 1.0)
+        assert run.stopped and expected in run.stopped, run.describe()
+    cfg = cx.make_config(fast=True)
+    for fn, expected in (
+        (lambda x, y, r: None, "returned nothing yet"),
+        (lambda x, y, r: np.zeros((12, 11)), "W has shape"),
+        (lambda x, y, r: np.zeros((12, 12)), "all zeros"),
+    ):
+        run = we.correlation_gait(fn, cfg, 1.0)
+        assert run.stopped and expected in run.stopped, run.describe()

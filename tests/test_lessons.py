@@ -1,7 +1,12 @@
 """The tutorial series as a course, read from the committed notebooks (nothing is executed here):
 every lesson has an exercise whose skeleton states the task, not the formula, and a hidden solution;
 every lesson links to the lessons before and after it and to a docs page, and every relative link
-resolves from notebooks/ (what JupyterLab follows; the site rewrites ../docs/, docs/_ext)."""
+resolves from notebooks/ (what JupyterLab follows; the site rewrites ../docs/, docs/_ext).
+
+And the prose cannot drift from the runs: a Markdown cell that states a quantity or a comparison
+("tenfold", "doubles", "faster than", "more than", "above 0.5", "3 ×", …) must be followed by a code
+cell that asserts it (the notebook tests run every lesson in fast mode, `make docs-full` at full
+length, so the assertion holds at both lengths or the build fails)."""
 
 import re
 from pathlib import Path
@@ -12,6 +17,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+# Words that state a quantity or a comparison of outcomes. An "N × M" shape is not one.
+QUANTITY = re.compile(
+    r"""(?ix)\b(
+    \w+fold | twice | double[sd]? | doubling | halve[sd]? | triple[sd]?
+    | (?:faster|slower|more|less|fewer|larger|smaller|greater|higher|lower|longer|shorter|better|worse)\s+than
+    | at\s+least | at\s+most | as\s+(?:fast|often|much|many|far)\s+as
+    | (?:above|below|within|near|about|nearly|almost|around|exceeds?)\s+[−+-]?\$?\d+(?:\.\d+)?
+    | \d+(?:\.\d+)?\s*(?:%|×(?!\s*\$?\d)|times\b)
+    | several\s+times | orders?\s+of\s+magnitude
+    )"""
+)
 
 
 def _cells(path, kind=None):
@@ -56,3 +73,34 @@ def test_every_lesson_links_its_neighbours_and_a_docs_page(path):
             continue
         target = (path.parent / link.split("#")[0]).resolve()
         assert target.exists(), f"{path.name}: the link {link} leads nowhere"
+
+
+def _prose(source):
+    """A Markdown cell's sentences: code spans, fenced blocks and link targets removed."""
+    source = re.sub(r"```.*?```", " ", source, flags=re.S)
+    source = re.sub(r"`[^`]*`", " ", source)
+    return re.sub(r"\]\([^)]*\)", "]", source)
+
+
+def quantity_words(source):
+    """The quantity and comparison words of a Markdown cell (what the drift test looks for)."""
+    return [m.group(0) for m in QUANTITY.finditer(_prose(source))]
+
+
+def test_quantity_words_are_found():
+    assert quantity_words("grows more than tenfold") == ["more than", "tenfold"]
+    assert quantity_words("halves the step; 3 × the speed, above 0.5 m/s") == ["halves", "3 ×", "above 0.5"]
+    assert quantity_words("a 12 × 12 matrix, `x more than y`, [a](more_than_2.md)") == []
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_every_stated_quantity_is_asserted_by_the_next_code_cell(path):
+    cells = _cells(path)
+    loose = []
+    for i, cell in enumerate(cells):
+        words = quantity_words(cell.source) if cell.cell_type == "markdown" else []
+        if words:
+            after = next((c for c in cells[i + 1 :] if c.cell_type == "code"), None)
+            if after is None or not re.search(r"^\s*assert\b", after.source, re.M):
+                loose.append(f"Markdown cell {i} ({cell.get('id')}) says {words} but no assertion follows")
+    assert not loose, f"{path.name}: " + "; ".join(loose)

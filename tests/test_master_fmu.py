@@ -230,6 +230,14 @@ def test_bad_unit_parameters_name_the_key(setting, expected):
     assert expected in str(e.value) and "\n" not in str(e.value)
 
 
+def test_a_refused_parameter_names_the_file_it_was_read_from(tmp_path):
+    mine = tmp_path / "my_environment.toml"
+    mine.write_text(ENV.read_text().replace('fmu = "fmus/', f'fmu = "{ROOT}/fmus/'))
+    with pytest.raises(HomeoError) as e:
+        run(load_config(mine, overrides=[*QUIET, "units.controller.parameters.eps_Z=1"], duration=1.0))
+    assert str(e.value).startswith(f"{mine}: units.controller.parameters.eps_Z:"), str(e.value)
+
+
 def test_missing_fmu_names_the_key():
     with pytest.raises(HomeoError, match="units.controller.fmu: file not found"):
         config('units.controller.fmu="fmus/dist/fmi2/Nope.fmu"')

@@ -183,3 +183,19 @@ def test_an_unsized_terminal_shows_the_line_too(tmp_path, args, shown_text):
     draw nothing there: it reads the height as below one row)."""
     status, shown = on_a_terminal(*args, "--out", str(tmp_path), size=(0, 0), fast=args[0] == "demo")
     assert status == 0 and shown_text in shown, shown
+
+
+def test_progress_is_off_in_a_kernel_no_server_started(monkeypatch):
+    # `jupyter nbconvert --execute`, nbclient, myst-nb: the saved outputs would keep a frozen line
+    monkeypatch.delenv("HOMEO_PROGRESS", raising=False)
+    progress.configure(None)
+    monkeypatch.setattr(progress, "_in_jupyter", lambda: True)
+    for command, shown in (
+        ("/work/.venv/bin/python /work/.venv/bin/jupyter-nbconvert --to notebook --execute x.ipynb", False),
+        ("/usr/bin/python -m pytest tests/test_notebooks.py", False),
+        ("/work/.venv/bin/python /work/.venv/bin/jupyter-lab --notebook-dir=.", True),
+    ):
+        monkeypatch.setattr(progress, "_parent_command", lambda c=command: c)
+        assert progress.shown() is shown, command
+    monkeypatch.setenv("HOMEO_PROGRESS", "1")
+    assert progress.shown()
