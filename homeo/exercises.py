@@ -956,3 +956,61 @@ def check_tripod_step(declaration, trials=4, seed=11):
             what="tanh(g/(1 + c) · P x)",
             rtol=1e-9,
         )
+
+
+# 12 · Modelica plants: the period of the damped pendulum -----------------------------------------
+
+
+def damped_period(g, length, m, d):
+    """The period of small oscillations of lesson 12's pendulum, φ̈ = (−m g l φ − d φ̇)/(m l²):
+    T = 2π/ω_d, ω_d = √(ω₀² − γ²/4), ω₀² = g/l, γ = d/(m l²)."""
+    omega0_sq, gamma = g / length, d / (m * length**2)
+    return 2 * np.pi / np.sqrt(omega0_sq - gamma**2 / 4)
+
+
+def check_damped_period(fn, trials=4, seed=12):
+    """Check `fn(g, length, m, d) -> T` (seconds) against `damped_period` on underdamped draws,
+    naming the usual slips: ω for T, Hz for s, the damping left out or with the wrong sign, γ = d/m."""
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(trials):
+        g, length, m = 9.81, float(rng.uniform(0.1, 1.0)), float(rng.uniform(0.05, 1.0))
+        gamma = float(rng.uniform(0.3, 1.2)) * np.sqrt(g / length)  # γ/2 < ω₀: it oscillates
+        draws.append((g, length, m, gamma * m * length**2))
+
+    def parts(g, length, m, d):
+        return g / length, d / (m * length**2)
+
+    return check_values(
+        fn,
+        draws,
+        damped_period,
+        "T",
+        slips=[
+            ("this is ω_d (rad/s), not the period: T = 2π/ω_d", lambda *a: 2 * np.pi / damped_period(*a)),
+            (
+                "2π is missing: ω_d is in rad/s, the period is 2π/ω_d",
+                lambda *a: damped_period(*a) / (2 * np.pi),
+            ),
+            ("this is the frequency in Hz, 1/T; the period is its inverse", lambda *a: 1 / damped_period(*a)),
+            (
+                "the damping is left out: that is the undamped period 2π√(l/g); damping slows the swing, "
+                "ω_d = √(ω₀² − γ²/4)",
+                lambda g, length, m, d: 2 * np.pi * np.sqrt(length / g),
+            ),
+            (
+                "γ²/4 has the wrong sign: damping lowers the frequency, ω_d = √(ω₀² − γ²/4)",
+                lambda *a: 2 * np.pi / np.sqrt(parts(*a)[0] + parts(*a)[1] ** 2 / 4),
+            ),
+            (
+                "γ is d/(m l²) — the torque d·φ̇ divided by the inertia m l² — not d/m",
+                lambda g, length, m, d: (
+                    2 * np.pi / np.sqrt(g / length - (d / m) ** 2 / 4 + 0j).real
+                    if g / length > (d / m) ** 2 / 4
+                    else np.nan
+                ),
+            ),
+        ],
+        what="2π/√(g/l − γ²/4), γ = d/(m l²)",
+        rtol=1e-9,
+    )

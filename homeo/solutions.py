@@ -130,6 +130,14 @@ def tripod_gait(x, gain, theta, c):
     return np.tanh(gain / (1 + c) * turned).ravel()  # ρ(P) = 1 + c: the loop gain is g
 
 
+# 12 · Modelica plants: the period of the damped pendulum
+def damped_period(g, length, m, d):
+    omega0_sq = g / length  # the undamped pendulum, small angles: φ̈ = −(g/l) φ
+    gamma = d / (m * length**2)  # the damping torque d·φ̇ over the inertia m l²
+    omega_d = np.sqrt(omega0_sq - gamma**2 / 4)  # φ ∝ e^(−γt/2) cos(ω_d t)
+    return 2 * np.pi / omega_d
+
+
 # 11 · your own unit: the step in C (my_unit/model.c)
 TRIPOD_STEP_C = r"""/* TripodGait: y_a = tanh(g/(1 + c) R(theta) u_a), u_a = x_a + c sum_{b != a} s_a s_b / 5 x_b. */
 #include <math.h>

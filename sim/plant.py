@@ -3,6 +3,9 @@
 The plant world itself (its port convention: outputs are the sensors, inputs the motors, an output
 `r` the reward) is `sim.world.PlantWorld`; the run is `sim.run.run_environment`, the same master,
 loop and run folder as the hexapod's, with the plant's columns t, x1..xn, y1..ym, r.
+
+`swing_period` measures an oscillating signal's period and `driven_amplitude` a plant FMU's
+response to a sinusoidal input: the checks of a plant against its equations (lesson 12).
 """
 
 from pathlib import Path
@@ -102,3 +105,32 @@ def describe_plant(result):
     if result.folder:
         lines.append(f"  files: {', '.join(sorted(p.name for p in Path(result.folder).iterdir()))}")
     return "\n".join(lines)
+
+
+def swing_period(t, x):
+    """The mean time between the upward zero crossings of `x` sampled at times `t` (each crossing
+    interpolated linearly between its two samples); NaN with fewer than two crossings."""
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    k = np.where((x[:-1] < 0) & (x[1:] >= 0))[0]
+    if len(k) < 2:
+        return float("nan")
+    crossings = t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])
+    return float(np.mean(np.diff(crossings)))
+
+
+def driven_amplitude(fmu, omega, seconds, h=0.02, input="u", output="phi1"):
+    """Step the plant FMU `fmu` from rest for `seconds` with `input` = sin(ω t_k) (ω in rad/s, held
+    over each step of `h`, t_k = k·h) and return the largest |`output`| over the second half."""
+    from homeo.fmu.session import Session
+
+    steps = int(round(seconds / h))
+    session = Session(fmu, h=h)
+    values = np.zeros(steps)
+    try:
+        for k in range(steps):
+            session.set(input, np.sin(omega * k * h))
+            session.do_step(k * h, h)
+            values[k] = session.get(output)
+    finally:
+        session.close()
+    return float(np.max(np.abs(values[steps // 2 :])))

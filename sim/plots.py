@@ -38,6 +38,7 @@ def plot_legs(result, fig, seconds=10.0):
         a.plot(t[sel], q[sel, lift_index(leg)], lw=0.8, label="lift")
         a.plot(t[sel], q[sel, swing_index(leg)], lw=0.8, label="swing")
         a.set_title(f"leg {leg} {LEG_NAMES[leg]}", fontsize=9)
+        a.set_xlabel("time (s)", fontsize=8)
         b.plot(q[sel, swing_index(leg)], q[sel, lift_index(leg)], lw=0.5)
         b.set(xlim=(-1.05, 1.05), ylim=(-1.05, 1.05))
         b.set_xlabel("swing", fontsize=8)

@@ -104,3 +104,43 @@ def test_every_stated_quantity_is_asserted_by_the_next_code_cell(path):
             if after is None or not re.search(r"^\s*assert\b", after.source, re.M):
                 loose.append(f"Markdown cell {i} ({cell.get('id')}) says {words} but no assertion follows")
     assert not loose, f"{path.name}: " + "; ".join(loose)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_every_lesson_opens_with_objectives_and_closes_with_a_recap_and_its_sources(path):
+    cells = _cells(path)
+    markdown = [c for c in cells if c.cell_type == "markdown"]
+    assert any(c.source.startswith("## What you will learn") for c in markdown[:3]), (
+        f"{path.name}: no '## What you will learn' near the top"
+    )
+    recap = [i for i, c in enumerate(cells) if c.cell_type == "markdown" and c.source.startswith("## Recap")]
+    assert recap, f"{path.name}: no '## Recap'"
+    after = [c for c in cells[recap[-1] + 1 :] if c.cell_type == "code"]
+    assert after and re.search(r"^\s*assert\b", after[0].source, re.M), (
+        f"{path.name}: the recap's numbers are not printed and asserted by the next code cell"
+    )
+    assert "../docs/references.md" in _links(path), f"{path.name}: no link to the references"
+
+
+ALGORITHMS = {
+    "Algorithm 1": ("03_homeokinesis.ipynb", "homeokinesis.md"),
+    "Algorithm 2": ("07_pretraining.ipynb", "actor_critic.md"),
+    "Algorithm 3": ("08_correlation.ipynb", "correlation.md"),
+}
+FENCE = re.compile(r"```text\n(Algorithm \d.*?)```", re.S)
+
+
+@pytest.mark.parametrize("name", ALGORITHMS)
+def test_each_algorithm_has_one_pseudocode_box_in_its_lesson_and_on_its_theory_page(name):
+    lesson, page = ALGORITHMS[name]
+    in_lesson = [b for c in _cells(ROOT / "notebooks" / lesson, "markdown") for b in FENCE.findall(c.source)]
+    on_page = FENCE.findall((ROOT / "docs" / "theory" / page).read_text(encoding="utf-8"))
+    ours = [b for b in in_lesson if b.startswith(name)]
+    assert len(ours) == 1, f"{lesson}: {len(ours)} boxes for {name}"
+    assert ours == [b for b in on_page if b.startswith(name)], f"{page}: not the box of {lesson}"
+
+
+def test_the_references_give_at_least_four_dois():
+    text = (ROOT / "docs" / "references.md").read_text(encoding="utf-8")
+    dois = set(re.findall(r"https://doi\.org/(10\.\d{4,}/[^)\s]+)", text))
+    assert len(dois) >= 4, dois

@@ -197,7 +197,8 @@ def plot_fig3(result, path, summary=None):
         ax.plot(t, mean, color=COLOURS[c], lw=2, label=LABELS[c])
     switch = np.median([r.switch_time for r in result.runs["H"]])
     ax.axvline(switch, color="k", ls=":", lw=1)
-    ax.text(switch, ax.get_ylim()[1] * 0.95, "  switch to RL (H)", va="top", fontsize=8)
+    # at the foot of the line: the legend holds the top left corner, where the switch usually is
+    ax.text(switch, 0.03, "  switch to RL (H)", transform=ax.get_xaxis_transform(), va="bottom", fontsize=8)
     ax.axhline(summary["threshold"], color="grey", ls="--", lw=0.8)
     ax.set_ylim(bottom=0.0)
     ax.set(
@@ -238,6 +239,7 @@ def plot_fig3(result, path, summary=None):
     ax.set_yticks([0, 1, 2], ["R from 0", "H from 0", "H from switch"])
     ax.set(
         xlabel="time to threshold (s)",
+        ylabel="condition (× never)",
         title=f"threshold {summary['threshold']:.3f} m/s ({cfg.threshold_frac:.0%} of R's final mean)",
     )
     fig.tight_layout()
