@@ -185,3 +185,13 @@ def write_tripod_step(path):
         kept.write_text(path.read_text())
     path.write_text(TRIPOD_STEP_C)
     return kept
+
+
+# 13 · the whole experiment leaves homeo: what the world gets under each coupling
+def world_commands(ys, coupling):
+    ys = np.asarray(ys, dtype=float)
+    if coupling == "gauss-seidel":
+        return ys.copy()  # the world steps right after the controller, with this step's command
+    previous = np.zeros_like(ys)  # jacobi: the values of the last communication point
+    previous[1:] = ys[:-1]  # step k gets y_{k−1}; before the first step the command is 0
+    return previous
