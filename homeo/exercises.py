@@ -678,6 +678,21 @@ def check_test_inputs(fn):
                     )
                 ),
             ),
+            (
+                "the phase + i is missing: input i starts at sin(i), not at 0",
+                lambda n, steps: (
+                    0.5 * np.sin(2 * np.pi * np.arange(steps)[:, None] / (50 + 7 * np.arange(n)))
+                ),
+            ),
+            (
+                "the steps are counted from 1; the first row is step k = 0",
+                lambda n, steps: (
+                    0.5
+                    * np.sin(
+                        2 * np.pi * np.arange(1, steps + 1)[:, None] / (50 + 7 * np.arange(n)) + np.arange(n)
+                    )
+                ),
+            ),
         ],
         what="x_k[i] of the rollouts",
     )
@@ -718,6 +733,11 @@ def check_propagate(fn, trials=4, seed=5):
             (
                 "negated where V is below its mean: that is mode 1; the seed's rule compares V with 0",
                 lambda W_A, V: W_A * np.where(V < V.mean(), -1.0, 1.0),
+            ),
+            (
+                "set to zero where V < 0: the propagation negates the command there (the opposite move), "
+                "it does not switch it off",
+                lambda W_A, V: W_A * (V >= 0),
             ),
         ],
         what="the seed's propagation",
@@ -795,6 +815,10 @@ def check_normal_modes(fn, trials=4, seed=7):
             (
                 "the modes are in the wrong order: the in-phase mode does not stretch the spring, so it is the slower",
                 lambda g, length, m, k: reference(g, length, m, k)[::-1],
+            ),
+            (
+                "the spring's term is 2k/(m l²) — its torque over the inertia m l² — not 2k/m",
+                lambda g, length, m, k: np.sqrt([g / length, g / length + 2 * k / m]) / (2 * np.pi),
             ),
         ],
         what="the linearised normal modes",

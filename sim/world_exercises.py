@@ -128,6 +128,13 @@ def check_pc1_share(fn, trials=4, seed=4):
                 no_centring,
             ),
             (
+                "this is the share of the standard deviation, √λ₁/Σ√λ; the share of the variance is λ₁/Σλ",
+                lambda q: (
+                    np.sqrt(np.linalg.eigvalsh(np.cov(q, rowvar=False)))[-1]
+                    / np.sqrt(np.clip(np.linalg.eigvalsh(np.cov(q, rowvar=False)), 0, None)).sum()
+                ),
+            ),
+            (
                 "this is the smallest eigenvalue's share; the first component has the largest",
                 lambda q: np.linalg.eigvalsh(np.cov(q, rowvar=False))[0] / np.trace(np.cov(q, rowvar=False)),
             ),

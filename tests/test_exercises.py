@@ -510,3 +510,54 @@ def test_the_learners_td_error_and_correlation_in_the_loop_are_named_when_they_f
     ):
         run = we.correlation_gait(fn, cfg, 1.0)
         assert run.stopped and expected in run.stopped, run.describe()
+
+
+# More of the usual slips, each named (the checks of lessons 04, 05, 07 and 10)
+MORE_SLIPS = [
+    (
+        "check_test_inputs",
+        lambda n, steps: 0.5 * np.sin(2 * np.pi * np.arange(steps)[:, None] / (50 + 7 * np.arange(n))),
+        "the phase + i is missing",
+    ),
+    (
+        "check_test_inputs",
+        lambda n, steps: (
+            0.5
+            * np.sin(2 * np.pi * np.arange(1, steps + 1)[:, None] / (50 + 7 * np.arange(n)) + np.arange(n))
+        ),
+        "the steps are counted from 1",
+    ),
+    ("check_propagate", lambda W_A, V: W_A * (V >= 0), "set to zero where V < 0"),
+    ("check_propagate", lambda W_A, V: -W_A * np.where(V < 0, -1.0, 1.0), "the actor is negated where V > 0"),
+    (
+        "check_normal_modes",
+        lambda g, length, m, k: np.sqrt([g / length, g / length + 2 * k / m]) / (2 * np.pi),
+        "not 2k/m",
+    ),
+    (
+        "check_normal_modes",
+        lambda g, length, m, k: np.sqrt([g / length, g / length + 2 * k / (m * length**2)]),
+        "an angular frequency",
+    ),
+]
+
+
+@pytest.mark.parametrize("check, answer, expected", MORE_SLIPS, ids=[f"{c}-{e}" for c, _, e in MORE_SLIPS])
+def test_more_slips_are_named(check, answer, expected):
+    result = getattr(ex, check)(answer)
+    assert not result.passed and expected in result.message, result.message
+
+
+def test_the_pc1_share_slips_are_named():
+    from sim import world_exercises as we
+
+    def share_of_std(q):
+        lam = np.clip(np.linalg.eigvalsh(np.cov(q, rowvar=False)), 0, None)
+        return np.sqrt(lam[-1]) / np.sqrt(lam).sum()
+
+    result = we.check_pc1_share(share_of_std)
+    assert not result.passed and "share of the standard deviation" in result.message, result.message
+    result = we.check_pc1_share(
+        lambda q: np.linalg.svd(q, compute_uv=False)[0] ** 2 / np.sum(np.linalg.svd(q, compute_uv=False) ** 2)
+    )
+    assert not result.passed and "subtract each joint's mean" in result.message, result.message
