@@ -278,8 +278,12 @@ def read_system(path):
     """(parameters, stop time, step size) of an SSP file: parameters as 'component.name' → value
     from every component's parameter bindings, the DefaultExperiment's stopTime and the fixed-step
     annotation's baseStepSize (None where absent)."""
-    with zipfile.ZipFile(path) as z:
-        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("SystemStructure.ssd"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as e:
+        why = "no SystemStructure.ssd" if isinstance(e, KeyError) else f"{type(e).__name__}: {e}"
+        raise HomeoError(f"{path}: not an SSP file homeo can read ({why})") from None
     values = {}
     for comp in root.iter(f"{SSD}Component"):
         for p in comp.iter(f"{SSV}Parameter"):

@@ -102,3 +102,11 @@ def test_the_noisy_wrapper_passes_the_checker(pendulums, tmp_path):
     world.write_bytes(zipfile.ZipFile(pendulums).read("resources/world.fmu"))
     v = check_fmu(world)
     assert v.ok and "state round trip (serialized too)" in v.passed, v.line()
+
+
+def test_a_file_that_is_not_an_ssp_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.ssp"
+    bad.write_text("not a zip")
+    assert main(["ssp", "run", str(bad), "--tool", "fmpy"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bad.ssp: not an SSP file homeo can read" in err, err
