@@ -20,6 +20,7 @@ x[1..n]; its Float64 inputs, in order, the motors y[1..m]; a scalar Float64 outp
 is one, is the reward and not a sensor. `environment.toml` chooses a plant with `[world] fmu = "…"`.
 """
 
+import ctypes
 import shutil
 import tempfile
 from pathlib import Path
@@ -326,17 +327,21 @@ class HexapodFmuWorld(PlantWorld):
         by_name = {v.name: v for v in self.md.modelVariables}
         self._read = [by_name[c if c in POSE + ("up", "r") else f"{c[0]}[{c[1:]}]"].valueReference
                       for c in HEXAPOD_COLUMNS[1:25] + ("r",) + POSE + ("up",)]  # fmt: skip
+        self._refs_c = (ctypes.c_uint32 * len(self._read))(*self._read)
+        self._buffer = (ctypes.c_double * len(self._read))()
+        self._values = np.frombuffer(self._buffer, dtype=float)
         sensors = [by_name[f"x[{i}]"] for i in range(1, N_JOINTS + 1)]
         motors = [by_name[f"y[{i}]"] for i in range(1, N_JOINTS + 1)]
         return sensors, motors, by_name["r"]
 
     def observe(self, q):
-        """x (with noise) into `self.x`, q into q, the pose and up into `tail`; returns r."""
-        values = self.instance.get_real(self._read, len(self._read))
-        n = N_JOINTS
-        self.x = np.asarray(values[:n], dtype=float)
+        """x (with noise) into `self.x`, q into q, the pose and up into `tail`; returns r (one
+        fmi2GetReal into a buffer made once)."""
+        self.instance._call("fmi2GetReal", self._refs_c, len(self._read), self._buffer)
+        values, n = self._values, N_JOINTS
+        self.x = values[:n].copy()
         q[:] = values[n : 2 * n]
-        self.tail = tuple(float(v) for v in values[2 * n + 1 :])
+        self.tail = tuple(values[2 * n + 1 :].tolist())
         return float(values[2 * n])
 
     def final_pose(self):

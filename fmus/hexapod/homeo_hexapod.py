@@ -28,6 +28,9 @@ from pythonfmu.variables import Boolean, Integer, Real
 
 N = physics.N_JOINTS
 POSE = ("px", "py", "pz", "roll", "pitch", "yaw")
+X = [f"x[{i}]" for i in range(1, N + 1)]
+Q = [f"q[{i}]" for i in range(1, N + 1)]
+Y = [f"y[{i}]" for i in range(1, N + 1)]
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _CAUSALITY = {c.name: c for c in Fmi2Causality}
 _VARIABILITY = {v.name: v for v in Fmi2Variability}
@@ -109,10 +112,9 @@ class Hexapod(Fmi2Slave):
         }
         self.prev_pose = pose
         out = self.values
-        for i in range(N):
-            out[f"x[{i + 1}]"], out[f"q[{i + 1}]"] = float(x[i]), float(q[i])
-        for name, value in zip(POSE, pose):
-            out[name] = float(value)
+        out.update(zip(X, x.tolist()))
+        out.update(zip(Q, q.tolist()))
+        out.update(zip(POSE, map(float, pose)))
         out["up"] = float(up)
         out.update(rewards)
         out["r"] = rewards[("forward_x", "heading")[int(out["reward"])]]
@@ -124,7 +126,7 @@ class Hexapod(Fmi2Slave):
         except physics.HomeoError as e:
             self.log(str(e), Fmi2Status.error)
             return False
-        self.hexapod.set_motors(np.array([self.values[f"y[{i + 1}]"] for i in range(N)]))
+        self.hexapod.set_motors(np.array([self.values[name] for name in Y]))
         for _ in range(substeps):
             self.hexapod.step()
         self._observe(step_size)
