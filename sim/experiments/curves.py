@@ -23,7 +23,7 @@ docs/theory/actor_critic.md):
   later: that horizon), and how many runs reach it within that horizon;
 - area under the learning curve: ∫|v5| dt over the whole run and over the part after the switch (m);
 - stuck: runs whose final actor, driving on its own, moves the leg less than
-  `sim.experiments.pretraining.STUCK` on both axes (only when the runs were probed);
+  `STUCK` on both axes (only when the runs were probed);
 - intervals: a bootstrap 95 % percentile interval (BOOTSTRAP resamples, a fixed generator) of each
   condition's mean or median and of the difference H − R; for a count, the Wilson 95 % interval.
 """
@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy import stats
 
-from sim.experiments.low_dim import LowDimConfig, config_dict
+from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
 
 # Fig. 3's switch: after 300 s of pre-training, half of the seed's 600 s — the pre-training study's
 # winner (`homeo reproduce pretraining`, docs/results.md); `--set pretrain=600` is the seed's.
@@ -69,6 +69,65 @@ class Fig3Config:
 class Fig3Result:
     config: Fig3Config
     runs: dict  # condition → list of RunOutcome, in seed order
+
+
+# ---------------------------------------------------------------------------------------------
+# What a final actor does on its own
+# ---------------------------------------------------------------------------------------------
+
+# Leg amplitude (std of the virtual lift and swing) below which the leg is stuck. Set after the first
+# 20 final actors were seen (run E's R and H): each moved either ≤ 0.054 on both axes or ≥ 0.21 on
+# both; 0.1 lies between.
+STUCK = 0.1
+
+
+def frozen_actor(task_W):
+    """What an actor does on its own: task_W = (LowDimConfig as dict, W_A). The numpy rule with
+    that actor, no probe, no learning, drives the robot from rest for 20 s; returns speed (m/s, net
+    over the last 10 s), amplitude [lift, swing], mean posture [lift, swing], the signed area rate of
+    the (swing, lift) path (its sense of rotation) and `stuck` (both amplitudes below STUCK)."""
+    from homeo.actor_critic import ActorCritic
+    from sim.experiments.low_dim import ACTOR_CRITIC, LowDimConfig, critic_reward
+    from sim.master import COLUMNS
+    from sim.runner import drive, hexapod_loop
+    from sim.units import NumpyUnit
+    from sim.wiring import wiring_matrices
+
+    task, W = task_W
+    task = LowDimConfig(**task)
+    h = task.control_interval
+    params = {**ACTOR_CRITIC, **task.actor_critic, "sigma0": 0.0, "eta_A": 0.0, "eta_V": 0.0, "dt": h}
+    ac = ActorCritic(2, 2, **params)
+    ac.W_A = np.array(W, dtype=float)
+    noise = task.joint_noise
+    S, _ = wiring_matrices("virtual_leg", 2, 2)
+    half = int(round(10.0 / h))
+    units = [(NumpyUnit(ac, "actor", reward=critic_reward("speed")), "virtual_leg")]
+    loop = hexapod_loop(units, h, noise, 0, robot=task.robot_params(), physics=task.physics_params())
+    with loop as master:
+        hexapod = master.world.hexapod
+        drive(master, half)
+        x0 = hexapod.trunk_position()[0]
+        rows = drive(master, half)
+        x1 = hexapod.trunk_position()[0]
+    q = rows[:, COLUMNS.index("q1") : COLUMNS.index("q12") + 1] @ S.T  # (lift, swing), noise-free
+    lift, swing = q[:, 0] - q[:, 0].mean(), q[:, 1] - q[:, 1].mean()
+    amplitude = q.std(axis=0)
+    return {
+        "speed": float((x1 - x0) / (half * h)),
+        "amplitude": [float(a) for a in amplitude],
+        "posture": [float(m) for m in q.mean(axis=0)],
+        "sense": float(0.5 * np.mean(swing[:-1] * lift[1:] - swing[1:] * lift[:-1]) / h),
+        "stuck": bool(np.all(amplitude < STUCK)),
+    }
+
+
+def run_and_probe(task):
+    """`run_task(task)`, its final actor probed on its own (`frozen_actor`, kept as `.frozen`):
+    one task of the sweeps of Fig. 3 and of the pre-training study."""
+    run = run_task(task)
+    run.frozen = frozen_actor((task[0], run.W_A_final))
+    return run
 
 
 # ---------------------------------------------------------------------------------------------

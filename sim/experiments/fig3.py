@@ -18,18 +18,18 @@ from sim.experiments.curves import (  # noqa: F401 — re-exported: the figure's
     band,
     final_speed,
     plot_fig3,
+    run_and_probe,
     summarise,
     time_to_threshold,
 )
 from sim.experiments.low_dim import config_dict
-from sim.experiments.pretraining import run_and_probe
 from sim.results import write_summary
 from sim.sweep import map_tasks
 
 
 def fig3(config=None, sweep=None):
     """Run `config.seeds` seeds of conditions R and H where `sweep` (a `sim.sweep.Sweep`) says, each
-    run's final actor then probed on its own (`sim.experiments.pretraining.frozen_actor`); returns a
+    run's final actor then probed on its own (`sim.experiments.curves.frozen_actor`); returns a
     Fig3Result."""
     if config is None:
         config = Fig3Config.fast() if fast() else Fig3Config()

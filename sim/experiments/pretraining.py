@@ -18,7 +18,7 @@ The metrics, per candidate over the seeds:
 - the speed after the switch, mean |v5| over the `span` seconds after it, and the drop at the switch:
   that minus the mean over the `span` seconds before it;
 - the centres the propagation negated (or reflected), per seed;
-- what each run's final actor does on its own (`frozen_actor`): the actor drives the robot from rest
+- what each run's final actor does on its own (`sim.experiments.curves.frozen_actor`): the actor drives the robot from rest
   for 20 s without probe or learning (the numpy rule); over the last 10 s, the speed, the leg's
   amplitude (standard deviation of the virtual lift and swing) and mean posture, and its sense of
   rotation; amplitude below STUCK (0.1) on both axes counts as "stuck" (a latched posture).
@@ -35,8 +35,16 @@ import numpy as np
 
 from homeo.errors import HomeoError
 from homeo.fast import fast
-from sim.experiments.curves import Fig3Config, Fig3Result, plot_fig3, summarise
-from sim.experiments.low_dim import LowDimConfig, config_dict, run_task
+from sim.experiments.curves import (  # noqa: F401 — frozen_actor, STUCK: the study's probe, shared with fig3
+    STUCK,
+    Fig3Config,
+    Fig3Result,
+    frozen_actor,
+    plot_fig3,
+    run_and_probe,
+    summarise,
+)
+from sim.experiments.low_dim import LowDimConfig, config_dict
 from sim.sweep import map_tasks
 
 # name → (what it changes, changes of the task of condition H: under "actor_critic" the ActorCritic
@@ -146,61 +154,6 @@ def switch_drop(run, span):
     """Mean |v5| over `span` s after the switch minus over `span` s before it (m/s)."""
     before, after = switch_speeds(run, span)
     return after - before
-
-
-# Leg amplitude (std of the virtual lift and swing) below which the leg is stuck. Set after the first
-# 20 final actors were seen (run E's R and H): each moved either ≤ 0.054 on both axes or ≥ 0.21 on
-# both; 0.1 lies between.
-STUCK = 0.1
-
-
-def frozen_actor(task_W):
-    """What an actor does on its own: task_W = (LowDimConfig as dict, W_A). The numpy rule with
-    that actor, no probe, no learning, drives the robot from rest for 20 s; returns speed (m/s, net
-    over the last 10 s), amplitude [lift, swing], mean posture [lift, swing], the signed area rate of
-    the (swing, lift) path (its sense of rotation) and `stuck` (both amplitudes below STUCK)."""
-    from homeo.actor_critic import ActorCritic
-    from sim.experiments.low_dim import ACTOR_CRITIC, LowDimConfig, critic_reward
-    from sim.master import COLUMNS
-    from sim.runner import drive, hexapod_loop
-    from sim.units import NumpyUnit
-    from sim.wiring import wiring_matrices
-
-    task, W = task_W
-    task = LowDimConfig(**task)
-    h = task.control_interval
-    params = {**ACTOR_CRITIC, **task.actor_critic, "sigma0": 0.0, "eta_A": 0.0, "eta_V": 0.0, "dt": h}
-    ac = ActorCritic(2, 2, **params)
-    ac.W_A = np.array(W, dtype=float)
-    noise = task.joint_noise
-    S, _ = wiring_matrices("virtual_leg", 2, 2)
-    half = int(round(10.0 / h))
-    units = [(NumpyUnit(ac, "actor", reward=critic_reward("speed")), "virtual_leg")]
-    loop = hexapod_loop(units, h, noise, 0, robot=task.robot_params(), physics=task.physics_params())
-    with loop as master:
-        hexapod = master.world.hexapod
-        drive(master, half)
-        x0 = hexapod.trunk_position()[0]
-        rows = drive(master, half)
-        x1 = hexapod.trunk_position()[0]
-    q = rows[:, COLUMNS.index("q1") : COLUMNS.index("q12") + 1] @ S.T  # (lift, swing), noise-free
-    lift, swing = q[:, 0] - q[:, 0].mean(), q[:, 1] - q[:, 1].mean()
-    amplitude = q.std(axis=0)
-    return {
-        "speed": float((x1 - x0) / (half * h)),
-        "amplitude": [float(a) for a in amplitude],
-        "posture": [float(m) for m in q.mean(axis=0)],
-        "sense": float(0.5 * np.mean(swing[:-1] * lift[1:] - swing[1:] * lift[:-1]) / h),
-        "stuck": bool(np.all(amplitude < STUCK)),
-    }
-
-
-def run_and_probe(task):
-    """`run_task(task)`, its final actor probed on its own (`frozen_actor`, kept as `.frozen`):
-    one task of the study's sweep."""
-    run = run_task(task)
-    run.frozen = frozen_actor((task[0], run.W_A_final))
-    return run
 
 
 def run(config=None, sweep=None):
