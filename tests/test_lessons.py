@@ -79,7 +79,8 @@ def _prose(source):
     """A Markdown cell's sentences: code spans, fenced blocks and link targets removed."""
     source = re.sub(r"```.*?```", " ", source, flags=re.S)
     source = re.sub(r"`[^`]*`", " ", source)
-    return re.sub(r"\]\([^)]*\)", "]", source)
+    source = re.sub(r"\]\([^)]*\)", "]", source)
+    return source.replace("$", "")  # maths reads as prose: "$0.25$ %" is "0.25 %"
 
 
 def quantity_words(source):
@@ -90,6 +91,7 @@ def quantity_words(source):
 def test_quantity_words_are_found():
     assert quantity_words("grows more than tenfold") == ["more than", "tenfold"]
     assert quantity_words("halves the step; 3 × the speed, above 0.5 m/s") == ["halves", "3 ×", "above 0.5"]
+    assert quantity_words("longer by $0.25$ %") == ["0.25 %"]
     assert quantity_words("a 12 × 12 matrix, `x more than y`, [a](more_than_2.md)") == []
 
 
