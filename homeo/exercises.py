@@ -635,6 +635,18 @@ def check_tripod_pattern(fn, t, expected, frequency):
                 "lift and swing are swapped (the order is lift0, swing0, lift1, …)",
                 lambda t, f: _tripod(t, f)[:, np.arange(12) ^ 1],
             ),
+            (
+                "every leg has the same sign: the two tripods {0, 3, 4} and {1, 2, 5} move in anti-phase",
+                lambda t, f: np.tile(_tripod(t, f)[:, :2], 6),
+            ),
+            (
+                "swing leads lift: the swing is sin(2πft) and the lift cos(2πft), so lift leads by a quarter period",
+                lambda t, f: _tripod(t, f, direction=-1),
+            ),
+            (
+                "2π is missing: the phase is 2πft (f in Hz)",
+                lambda t, f: _tripod(t, f / (2 * np.pi)),
+            ),
         ],
         what="the unit's outputs",
     )

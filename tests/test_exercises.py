@@ -561,3 +561,21 @@ def test_the_pc1_share_slips_are_named():
         lambda q: np.linalg.svd(q, compute_uv=False)[0] ** 2 / np.sum(np.linalg.svd(q, compute_uv=False) ** 2)
     )
     assert not result.passed and "subtract each joint's mean" in result.message, result.message
+
+
+def test_the_tripod_pattern_slips_are_named():
+    t = (np.arange(100) + 1) * 0.01
+    ys = sol.tripod_pattern(t, 1.0)
+    cases = [
+        (
+            lambda t, f: np.tile(np.column_stack([np.cos(2 * np.pi * f * t), np.sin(2 * np.pi * f * t)]), 6),
+            "every leg has the same sign",
+        ),
+        (lambda t, f: sol.tripod_pattern(t, f) * np.tile([1, -1], 6), "swing leads lift"),
+        (lambda t, f: sol.tripod_pattern(t / (2 * np.pi), f), "2π is missing"),
+        (lambda t, f: sol.tripod_pattern(t - 0.01, f), "one step early"),
+    ]
+    assert ex.check_tripod_pattern(sol.tripod_pattern, t, ys, 1.0).passed
+    for fn, expected in cases:
+        result = ex.check_tripod_pattern(fn, t, ys, 1.0)
+        assert not result.passed and expected in result.message, result.message
