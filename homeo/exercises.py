@@ -165,6 +165,21 @@ def _call(fn, args):
     return out, None
 
 
+def _scalar(name, out, what):
+    """The learner's result as one finite float, or a message saying why it is not (`what` says
+    what the number is)."""
+    try:
+        a = np.asarray(out, dtype=float)
+    except (TypeError, ValueError):
+        return None, f"{name}: expected a number ({what}), got {type(out).__name__}"
+    if a.size != 1:
+        return None, f"{name}: expected a scalar, got an array of shape {a.shape} ({what})"
+    value = float(a.reshape(()))
+    if not np.isfinite(value):
+        return None, f"{name}: your function returned {value} ({what})"
+    return value, None
+
+
 def _not_attempted(msg):
     return (
         Check(False, "your function returned nothing yet — fill in the missing lines", attempted=False)
@@ -343,10 +358,10 @@ def check_time_loop_error(fn, trials=6, seed=1):
         out, msg = _call(fn, (C, c, D, x, eta))
         if msg:
             return _not_attempted(msg)
-        a = np.asarray(out, dtype=float)
-        if a.size != 1:
-            return Check(False, f"E: expected a scalar, got an array of shape {a.shape} (E is one number)")
-        got.append(float(a.reshape(())))
+        value, msg = _scalar("E", out, "E is one number")
+        if msg:
+            return Check(False, msg)
+        got.append(value)
         ref.append(hk.time_loop_error(C, c, D, x, eta))
         g = np.tanh(C @ x + c)
         R = C @ D
@@ -389,7 +404,10 @@ def check_td_error(fn, trials=200, seed=2):
     rng = np.random.default_rng(seed)
     got, ref, variants, draws = [], [], {}, []
     slips = {
-        "the time derivative V̇ is (V − V_prev)/Δt, not (V_prev − V)/Δt": lambda r, V, Vp, dt, tau: (
+        "the sign of V̇ is flipped: V̇ = (V − V_prev)/Δt, not (V_prev − V)/Δt": lambda r, V, Vp, dt, tau: (
+            r - V / tau - (V - Vp) / dt
+        ),
+        "V̇ and the discount are both turned around (this is r + V_prev/τ + (V_prev − V)/Δt): δ = r − V/τ + (V − V_prev)/Δt": lambda r, V, Vp, dt, tau: (
             r + ((1 + dt / tau) * Vp - V) / dt
         ),
         "the discount term −V/τ is missing (δ = r + V̇ would not discount the future)": lambda r, V, Vp, dt, tau: (
@@ -420,10 +438,10 @@ def check_td_error(fn, trials=200, seed=2):
         out, msg = _call(fn, args)
         if msg:
             return _not_attempted(msg)
-        a = np.asarray(out, dtype=float)
-        if a.size != 1:
-            return Check(False, f"δ: expected a scalar, got shape {a.shape}")
-        got.append(float(a.reshape(())))
+        value, msg = _scalar("δ", out, "δ is one number per step")
+        if msg:
+            return Check(False, msg)
+        got.append(value)
         ref.append(td_error(*args))
         for words, slip in slips.items():
             variants.setdefault(words, []).append(slip(*args))
@@ -617,6 +635,18 @@ def check_tripod_pattern(fn, t, expected, frequency):
                 "lift and swing are swapped (the order is lift0, swing0, lift1, …)",
                 lambda t, f: _tripod(t, f)[:, np.arange(12) ^ 1],
             ),
+            (
+                "every leg has the same sign: the two tripods {0, 3, 4} and {1, 2, 5} move in anti-phase",
+                lambda t, f: np.tile(_tripod(t, f)[:, :2], 6),
+            ),
+            (
+                "swing leads lift: the swing is sin(2πft) and the lift cos(2πft), so lift leads by a quarter period",
+                lambda t, f: _tripod(t, f, direction=-1),
+            ),
+            (
+                "2π is missing: the phase is 2πft (f in Hz)",
+                lambda t, f: _tripod(t, f / (2 * np.pi)),
+            ),
         ],
         what="the unit's outputs",
     )
@@ -660,6 +690,21 @@ def check_test_inputs(fn):
                     )
                 ),
             ),
+            (
+                "the phase + i is missing: input i starts at sin(i), not at 0",
+                lambda n, steps: (
+                    0.5 * np.sin(2 * np.pi * np.arange(steps)[:, None] / (50 + 7 * np.arange(n)))
+                ),
+            ),
+            (
+                "the steps are counted from 1; the first row is step k = 0",
+                lambda n, steps: (
+                    0.5
+                    * np.sin(
+                        2 * np.pi * np.arange(1, steps + 1)[:, None] / (50 + 7 * np.arange(n)) + np.arange(n)
+                    )
+                ),
+            ),
         ],
         what="x_k[i] of the rollouts",
     )
@@ -700,6 +745,11 @@ def check_propagate(fn, trials=4, seed=5):
             (
                 "negated where V is below its mean: that is mode 1; the seed's rule compares V with 0",
                 lambda W_A, V: W_A * np.where(V < V.mean(), -1.0, 1.0),
+            ),
+            (
+                "set to zero where V < 0: the propagation negates the command there (the opposite move), "
+                "it does not switch it off",
+                lambda W_A, V: W_A * (V >= 0),
             ),
         ],
         what="the seed's propagation",
@@ -778,6 +828,10 @@ def check_normal_modes(fn, trials=4, seed=7):
                 "the modes are in the wrong order: the in-phase mode does not stretch the spring, so it is the slower",
                 lambda g, length, m, k: reference(g, length, m, k)[::-1],
             ),
+            (
+                "the spring's term is 2k/(m l²) — its torque over the inertia m l² — not 2k/m",
+                lambda g, length, m, k: np.sqrt([g / length, g / length + 2 * k / m]) / (2 * np.pi),
+            ),
         ],
         what="the linearised normal modes",
         rtol=1e-6,
@@ -804,14 +858,9 @@ def _gait_variant(x, gain, theta, c, coupling=None, scale=None, squash=np.tanh):
     return squash((gain / (1.0 + c) if scale is None else scale) * P @ np.asarray(x, dtype=float))
 
 
-def check_tripod_gait(fn, trials=4, seed=11):
-    """Check `fn(x, gain, theta, c) -> y` (12 motor commands) against `tripod_gait`, naming the
-    slips: R(θ)ᵀ for R(θ), the coupling c dropped, no division by ρ(P) = 1 + c, no tanh, the tripod
-    signs or the diagonal of T missing."""
-    from homeo.correlation import TRIPOD_SIGN
-
+def _gait_draws(trials, seed):
     rng = np.random.default_rng(seed)
-    draws = [(rng.uniform(-1, 1, 12), 2.0, 0.8, 0.5)] + [
+    return [(rng.uniform(-1, 1, 12), 2.0, 0.8, 0.5)] + [
         (
             rng.uniform(-1, 1, 12),
             float(rng.uniform(0.5, 3)),
@@ -820,47 +869,185 @@ def check_tripod_gait(fn, trials=4, seed=11):
         )
         for _ in range(trials - 1)
     ]
+
+
+def _gait_slips():
+    """The usual slips of the tripod gait's step, each as (words, the gait with that slip)."""
+    from homeo.correlation import TRIPOD_SIGN
+
     s = TRIPOD_SIGN
+    return [
+        (
+            "each leg turns the other way: that is R(θ)ᵀ = R(−θ), and this robot would walk backward "
+            "(R(θ) = [[cos θ, −sin θ], [sin θ, cos θ]] maps (lift, swing) to (lift cos θ − swing sin θ, …))",
+            lambda x, g, th, c: tripod_gait(x, g, -th, c),
+        ),
+        (
+            "the legs are not coupled: the c·T term is missing (each leg's u_a = x_a + c Σ_b T_ab x_b)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.zeros((6, 6))),
+        ),
+        (
+            "c is dropped altogether: this is the gait with c = 0, uncoupled legs "
+            "(each leg's u_a = x_a + c Σ_b T_ab x_b, scaled by g/(1 + c))",
+            lambda x, g, th, c: tripod_gait(x, g, th, 0.0),
+        ),
+        (
+            "the gain is not divided by ρ(P) = 1 + c (the loop gain would be g(1 + c), not g)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, scale=g),
+        ),
+        (
+            "tanh is missing: the commands must stay in [−1, 1]",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, squash=lambda z: z),
+        ),
+        (
+            "every pair of legs is coupled with +c/5: the tripod signs are missing "
+            "(T_ab = s_a s_b / 5: +1/5 within a tripod, −1/5 across)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=(np.ones((6, 6)) - np.eye(6)) / 5),
+        ),
+        (
+            "each leg is coupled to itself too: T = s sᵀ/5 where (s sᵀ − I)/5 is meant (T_aa = 0)",
+            lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.outer(s, s) / 5),
+        ),
+        (
+            "each leg's two commands are swapped: y[2a] is leg a's lift, y[2a + 1] its swing",
+            lambda x, g, th, c: tripod_gait(x, g, th, c).reshape(6, 2)[:, ::-1].ravel(),
+        ),
+    ]
+
+
+def check_tripod_gait(fn, trials=4, seed=11):
+    """Check `fn(x, gain, theta, c) -> y` (12 motor commands) against `tripod_gait`, naming the
+    slips of `_gait_slips`: R(θ)ᵀ for R(θ), the coupling c dropped, no division by ρ(P) = 1 + c,
+    no tanh, the tripod signs or the diagonal of T missing, lift and swing swapped."""
     return check_values(
         fn,
-        draws,
+        _gait_draws(trials, seed),
         tripod_gait,
         "y",
         dims=lambda *a: "12 motor commands, [lift0, swing0, …, lift5, swing5]",
+        slips=_gait_slips(),
+        what="tanh(g/(1 + c) · P x)",
+        rtol=1e-9,
+    )
+
+
+NOT_WRITTEN = "model_step is not written yet"  # the reason the skeleton of lesson 11's step gives
+
+
+def _first_lines(text, count=3):
+    """The compiler's first error lines (gcc prints the file, line and what is wrong on each)."""
+    lines = [line.strip() for line in text.splitlines() if "error" in line]
+    return "; ".join((lines or text.splitlines())[:count])
+
+
+def check_tripod_step(declaration, trials=4, seed=11):
+    """Check lesson 11's C step: build the unit that the file `declaration` declares (FMI 2.0, into
+    a temporary folder, with homeo's builder), step a fresh instance once per draw of
+    `check_tripod_gait` with that draw's gain, θ and c, and compare its commands with
+    `tripod_gait`, naming the same slips. A build that fails is one finding (the compiler's first
+    error lines); the skeleton's step, which refuses with NOT_WRITTEN, is "not attempted"."""
+    import tempfile
+    from pathlib import Path
+
+    from homeo.errors import HomeoError
+    from homeo.fmu.build import build_unit, load_declaration
+    from homeo.fmu.session import Session
+
+    with tempfile.TemporaryDirectory(prefix="homeo-step-") as tmp:
+        try:
+            unit = load_declaration(declaration)
+            built = build_unit(unit, 2, dist=Path(tmp), build=Path(tmp) / "build", force=True)
+        except HomeoError as e:
+            text = str(e)
+            if "failed:" in text:
+                head, errors = text.split("failed:", 1)
+                return Check(False, f"the C code does not compile ({head.strip()}): {_first_lines(errors)}")
+            return Check(False, text)
+
+        def step(x, gain, theta, c):
+            session = Session(
+                built.path, params={"gain": gain, "theta": theta, "c": c}, h=0.02, logging_on=True
+            )
+            try:
+                return session.step(x)
+            except Exception as e:  # FMPy's or homeo's: the unit's own reason is in its log
+                reasons = " ".join(text for _, _, text in session.messages)
+                if NOT_WRITTEN in reasons:
+                    return None  # the skeleton: not attempted
+                raise HomeoError(f"the unit refused the step: {reasons or e}") from None
+            finally:
+                try:
+                    session.close()
+                except Exception:
+                    pass  # an instance that refused a step may refuse to terminate: it is freed
+
+        return check_values(
+            step,
+            _gait_draws(trials, seed),
+            tripod_gait,
+            "y",
+            dims=lambda *a: "12 motor commands, [lift0, swing0, …, lift5, swing5]",
+            slips=_gait_slips(),
+            passed=f"the C step of {unit.name} agrees with tanh(g/(1 + c) · P x) on {trials} draws",
+            what="tanh(g/(1 + c) · P x)",
+            rtol=1e-9,
+        )
+
+
+# 12 · Modelica plants: the period of the damped pendulum -----------------------------------------
+
+
+def damped_period(g, length, m, d):
+    """The period of small oscillations of lesson 12's pendulum, φ̈ = (−m g l φ − d φ̇)/(m l²):
+    T = 2π/ω_d, ω_d = √(ω₀² − γ²/4), ω₀² = g/l, γ = d/(m l²)."""
+    omega0_sq, gamma = g / length, d / (m * length**2)
+    return 2 * np.pi / np.sqrt(omega0_sq - gamma**2 / 4)
+
+
+def check_damped_period(fn, trials=4, seed=12):
+    """Check `fn(g, length, m, d) -> T` (seconds) against `damped_period` on underdamped draws,
+    naming the usual slips: ω for T, Hz for s, the damping left out or with the wrong sign, γ = d/m."""
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(trials):
+        g, length, m = 9.81, float(rng.uniform(0.1, 1.0)), float(rng.uniform(0.05, 1.0))
+        gamma = float(rng.uniform(0.3, 1.2)) * np.sqrt(g / length)  # γ/2 < ω₀: it oscillates
+        draws.append((g, length, m, gamma * m * length**2))
+
+    def parts(g, length, m, d):
+        return g / length, d / (m * length**2)
+
+    return check_values(
+        fn,
+        draws,
+        damped_period,
+        "T",
         slips=[
+            ("this is ω_d (rad/s), not the period: T = 2π/ω_d", lambda *a: 2 * np.pi / damped_period(*a)),
             (
-                "each leg turns the other way: that is R(θ)ᵀ = R(−θ), and this robot would walk backward "
-                "(R(θ) = [[cos θ, −sin θ], [sin θ, cos θ]] maps (lift, swing) to (lift cos θ − swing sin θ, …))",
-                lambda x, g, th, c: tripod_gait(x, g, -th, c),
+                "2π is missing: ω_d is in rad/s, the period is 2π/ω_d",
+                lambda *a: damped_period(*a) / (2 * np.pi),
+            ),
+            ("this is the frequency in Hz, 1/T; the period is its inverse", lambda *a: 1 / damped_period(*a)),
+            (
+                "the damping is left out: that is the undamped period 2π√(l/g); damping slows the swing, "
+                "ω_d = √(ω₀² − γ²/4)",
+                lambda g, length, m, d: 2 * np.pi * np.sqrt(length / g),
             ),
             (
-                "the legs are not coupled: the c·T term is missing (each leg's u_a = x_a + c Σ_b T_ab x_b)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.zeros((6, 6))),
+                "γ²/4 has the wrong sign: damping lowers the frequency, ω_d = √(ω₀² − γ²/4)",
+                lambda *a: 2 * np.pi / np.sqrt(parts(*a)[0] + parts(*a)[1] ** 2 / 4),
             ),
             (
-                "c is dropped altogether: this is the gait with c = 0, uncoupled legs "
-                "(each leg's u_a = x_a + c Σ_b T_ab x_b, scaled by g/(1 + c))",
-                lambda x, g, th, c: tripod_gait(x, g, th, 0.0),
-            ),
-            (
-                "the gain is not divided by ρ(P) = 1 + c (the loop gain would be g(1 + c), not g)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, scale=g),
-            ),
-            (
-                "tanh is missing: the commands must stay in [−1, 1]",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, squash=lambda z: z),
-            ),
-            (
-                "every pair of legs is coupled with +c/5: the tripod signs are missing "
-                "(T_ab = s_a s_b / 5: +1/5 within a tripod, −1/5 across)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=(np.ones((6, 6)) - np.eye(6)) / 5),
-            ),
-            (
-                "each leg is coupled to itself too: T = s sᵀ/5 where (s sᵀ − I)/5 is meant (T_aa = 0)",
-                lambda x, g, th, c: _gait_variant(x, g, th, c, coupling=np.outer(s, s) / 5),
+                "γ is d/(m l²) — the torque d·φ̇ divided by the inertia m l² — not d/m",
+                lambda g, length, m, d: (
+                    2 * np.pi / np.sqrt(g / length - (d / m) ** 2 / 4 + 0j).real
+                    if g / length > (d / m) ** 2 / 4
+                    else np.nan
+                ),
             ),
         ],
-        what="tanh(g/(1 + c) · P x)",
+        what="2π/√(g/l − γ²/4), γ = d/(m l²)",
         rtol=1e-9,
     )
 
