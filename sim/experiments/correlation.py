@@ -34,6 +34,7 @@ from sim.experiment_file import CORRELATION_KEYS, Keys, defaults, parameter_chec
 from sim.hexapod import PhysicsParams, RobotParams
 from sim.rollout import FEET, rollout
 from sim.seeds import spawn
+from sim.sweep import map_tasks
 from sim.world import REWARDS
 
 # The units of the family, by the name their `[units.<unit>]` table has, and the parameters the
@@ -496,6 +497,30 @@ def experiment_file(cfg, units):
             table["parameters"] = dict(cfg.parameters[unit])
     out["experiment"] = d
     return out
+
+
+def named_candidates(spec, candidates):
+    """The candidates (each with a `key`) that `spec` names, comma-separated keys in its order
+    ("" = all); an unknown key is one line."""
+    by_key = {c.key: c for c in candidates}
+    keys = [k.strip() for k in spec.split(",") if k.strip()] or list(by_key)
+    unknown = [k for k in keys if k not in by_key]
+    if unknown:
+        raise HomeoError(f"candidates: unknown {unknown[0]!r}; expected some of {', '.join(by_key)}")
+    return [by_key[k] for k in keys]
+
+
+def candidate_sweep(cfg, candidates, task, sweep=None):
+    """`task((cfg at seed s, candidate key))` for every candidate and seed cfg.seed … cfg.seed +
+    seeds − 1, one task each, where `sweep` says (`sim.sweep.map_tasks`): (the seeds, {key:
+    {str(seed): result}})."""
+    seeds = [cfg.seed + i for i in range(cfg.seeds)]
+    tasks = [(replace(cfg, seed=s), c.key) for c in candidates for s in seeds]
+    results = map_tasks(task, tasks, sweep, labels=[f"{k} seed {c.seed}" for c, k in tasks])
+    per = {c.key: {} for c in candidates}
+    for (c, key), res in zip(tasks, results):
+        per[key][str(c.seed)] = res
+    return seeds, per
 
 
 def describe_condition(label, d):

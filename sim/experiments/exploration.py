@@ -10,22 +10,23 @@ matrix P (`walk_report`, `verdict`). The thresholds and the study's results: doc
 "Coherent 12-DoF exploration".
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from homeo.correlation import leading_angle
-from homeo.errors import HomeoError
 from homeo.linear_controller import closed_loop_matrix
 from sim.backends import RULES, make_unit
 from sim.experiments.correlation import (
     WALKS,
+    candidate_sweep,
     config_unit,
     designed,
     learn,
     matrix_report,
     measure,
+    named_candidates,
     rollout_world,
     streams,
     unit_backend,
@@ -41,7 +42,6 @@ from sim.metrics import (
     tripod_index,
 )
 from sim.rollout import rollout
-from sim.sweep import map_tasks
 
 
 @dataclass(frozen=True)
@@ -122,11 +122,7 @@ ENOUGH = 4  # seeds of 6
 
 def selected(cfg):
     """The candidates `cfg.candidates` names (comma-separated keys; "" = all)."""
-    keys = [k.strip() for k in cfg.candidates.split(",") if k.strip()] or [c.key for c in CANDIDATES]
-    unknown = [k for k in keys if k not in BY_KEY]
-    if unknown:
-        raise HomeoError(f"candidates: unknown {unknown[0]!r}; expected some of {', '.join(BY_KEY)}")
-    return [BY_KEY[k] for k in keys]
+    return named_candidates(cfg.candidates, CANDIDATES)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -348,12 +344,7 @@ def run(cfg, sweep=None):
     """Every selected candidate on seeds cfg.seed … cfg.seed + seeds − 1, one task each, where
     `sweep` says (`sim.sweep.map_tasks`)."""
     cands = selected(cfg)
-    seeds = [cfg.seed + i for i in range(cfg.seeds)]
-    tasks = [(replace(cfg, seed=s), c.key) for c in cands for s in seeds]
-    results = map_tasks(one_task, tasks, sweep, labels=[f"{k} seed {c.seed}" for c, k in tasks])
-    per = {c.key: {} for c in cands}
-    for (c, key), res in zip(tasks, results):
-        per[key][str(c.seed)] = res
+    seeds, per = candidate_sweep(cfg, cands, one_task, sweep)
     table = {key: over_seeds(list(runs.values())) for key, runs in per.items()}
     summary = {
         "seeds": seeds,

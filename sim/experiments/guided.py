@@ -20,22 +20,23 @@ The metrics and the rule that picks the winner are fixed here, before any run (`
 `winner`); the study's results: docs/results.md, "Guided 12-DoF self-organisation".
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from homeo.correlation import leading_angle
-from homeo.errors import HomeoError
 from homeo.guided import GuidedHomeokinetic
 from homeo.linear_controller import closed_loop_matrix
 from sim.experiments.correlation import (
     WALKS,
+    candidate_sweep,
     config_unit,
     designed,
     learn,
     matrix_report,
     measure,
+    named_candidates,
     rollout_world,
     streams,
     variant,
@@ -43,7 +44,6 @@ from sim.experiments.correlation import (
 from sim.master import _Q
 from sim.metrics import leg_cycle_sense, pc1_share, tripod_index
 from sim.rollout import rollout
-from sim.sweep import map_tasks
 
 # ---------------------------------------------------------------------------------------------
 # The metrics and the winner's rule (fixed before the first run)
@@ -156,11 +156,7 @@ BY_KEY = {c.key: c for c in CANDIDATES}
 
 def selected(cfg):
     """The candidates `cfg.candidates` names (comma-separated keys; "" = all)."""
-    keys = [k.strip() for k in cfg.candidates.split(",") if k.strip()] or [c.key for c in CANDIDATES]
-    unknown = [k for k in keys if k not in BY_KEY]
-    if unknown:
-        raise HomeoError(f"candidates: unknown {unknown[0]!r}; expected some of {', '.join(BY_KEY)}")
-    return [BY_KEY[k] for k in keys]
+    return named_candidates(cfg.candidates, CANDIDATES)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -280,12 +276,7 @@ def run(cfg, sweep=None):
     """Every selected candidate on seeds cfg.seed … cfg.seed + seeds − 1, one task each, where
     `sweep` says (`sim.sweep.map_tasks`)."""
     cands = selected(cfg)
-    seeds = [cfg.seed + i for i in range(cfg.seeds)]
-    tasks = [(replace(cfg, seed=s), c.key) for c in cands for s in seeds]
-    results = map_tasks(one_task, tasks, sweep, labels=[f"{k} seed {c.seed}" for c, k in tasks])
-    per = {c.key: {} for c in cands}
-    for (c, key), res in zip(tasks, results):
-        per[key][str(c.seed)] = res
+    seeds, per = candidate_sweep(cfg, cands, one_task, sweep)
     table = {key: over_seeds(list(runs.values())) for key, runs in per.items()}
     first = per[cands[0].key][str(seeds[0])]
     best = winner(table)
