@@ -1,9 +1,12 @@
-"""`environment.toml`: the co-simulation environment, loaded, checked and resolved.
+"""Settings files — `environment.toml` and the experiment files — read, checked and resolved.
 
-Every key the file may hold is listed once in `SCHEMA` (type, default, range, meaning); a key not
-listed, a value of the wrong type or out of range, a missing FMU and a TOML syntax error are each a
-`HomeoError` whose one-line message names the file and the key. `--set key=value` overrides any key
-(dotted, e.g. `physics.dt=0.005`, `units.controller.parameters.eps_C=0.05`).
+One reader, `read_file`, turns a settings file into flat canonical dotted keys (`physics.dt`,
+`units.controller.parameters.eps_C`, `experiment.gain`); `read_sets` does the same for `--set
+key=value` and `read_settings` merges files, options and `--set`. Every value has one check,
+`check_setting`: its spec from the schema (`ENVIRONMENT`: `SCHEMA`, `UNIT_KEYS`, `WORLD_KEYS`; an
+experiment family's `sim.experiment_file.Keys`) and `check_value` for its type, range, choices and
+FMU path. Anything wrong is a `HomeoError` whose one-line message names the file (or `--set`) and
+the key. `resolve` makes an environment's keys the run's config (defaults, the keys checked together).
 
 Units live under `[units.<name>]`: `fmu` (path, relative to the file's folder), `role`
 (`controller`: its outputs y drive the motors — exactly one; `observer`: it only reads x, y, r),
@@ -52,11 +55,12 @@ class Key:
     open_low: bool = False
     why: str = ""  # said after an error below the range: what the lower limit protects
     unit: str = ""  # "s" (simulated seconds) or "steps" (control steps): held to MEMORY_LIMIT
+    fmu: bool = False  # the path of an FMU file, relative to the settings file's folder
 
 
 SCHEMA = {
     "name": Key(str, "hexapod", description="experiment name: runs go to <output.dir>/<name>/"),
-    "duration": Key(float, 60.0, 0.0, 1e6, open_low=True, description="simulated time (s)"),
+    "duration": Key(float, 60.0, 0.0, 1e6, open_low=True, description="simulated time (s)", unit="s"),
     "seed": Key(int, 0, 0, 2**32 - 1, description="root seed; one SeedSequence spawned per component"),
     "control_interval": Key(
         float,
@@ -161,7 +165,9 @@ SCHEMA = {
 }
 
 UNIT_KEYS = {
-    "fmu": Key(str, None, description="path of the FMU (relative to the environment file's folder)"),
+    "fmu": Key(
+        str, None, description="path of the FMU (relative to the environment file's folder)", fmu=True
+    ),
     "role": Key(
         str,
         "controller",
@@ -207,9 +213,15 @@ def shown(value, limit=60):
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
-def check_value(where, key, spec, value):
-    """Return `value` converted to `spec.type`, or raise a one-line HomeoError naming `where: key`."""
+def check_value(where, key, spec, value, base_dir="."):
+    """`value` held to `spec` and converted: its type (an integer where a number is expected becomes
+    a float; a list is a TOML array or a comma-separated string, its items held to the range), a
+    finite number in range, one of the choices, text without NUL, an FMU path resolved from
+    `base_dir` to an existing file ('' where that is the default: homeo's own unit). Anything wrong
+    is one line naming `where: key` — the one check of every settings value."""
     t = spec.type
+    if t is tuple:
+        return _items(where, key, spec, value)
     ok = (
         isinstance(value, bool)
         if t is bool
@@ -239,7 +251,28 @@ def check_value(where, key, spec, value):
         raise HomeoError(
             f"{where}: {key}: expected one of {', '.join(map(repr, spec.choices))}, got {shown(value)}"
         )
+    if spec.fmu and not (value == "" == spec.default):
+        return fmu_file(where, key, value, base_dir)
     return value
+
+
+def _items(where, key, spec, value):
+    """A list setting (`check_value` of a `tuple` key): a TOML array or '3,4', at most 1000 integers
+    or strings, each held to the key's range (`key[i]` in a message)."""
+    if isinstance(value, str):
+        value = [v.strip() for v in value.split(",") if v.strip()]
+        value = [int(v) if v.lstrip("-").isascii() and v.lstrip("-").isdigit() else v for v in value]
+    if not (isinstance(value, (list, tuple)) and all(isinstance(v, (int, str)) for v in value)):
+        raise HomeoError(f"{where}: {key}: expected a list (e.g. [3, 4] or 3,4), got {shown(value)}")
+    if len(value) > 1000:
+        raise HomeoError(f"{where}: {key}: expected at most 1000 items, got {len(value)}")
+    bounded = math.isfinite(spec.low) or math.isfinite(spec.high)
+    return tuple(
+        check_value(
+            where, f"{key}[{i}]", Key(int, None, spec.low, spec.high) if bounded else Key(type(v), None), v
+        )
+        for i, v in enumerate(value)
+    )
 
 
 def check_depth(where, table, limit=MAX_DEPTH):
@@ -287,64 +320,24 @@ def fmu_file(where, key, value, base_dir):
     return str(path)
 
 
-def flatten(table, prefix="", keep=()):
-    """{'physics': {'dt': 0.01}} → {'physics.dt': 0.01}; the tables named in `keep` (dotted, e.g.
-    'units') stay whole (environment files and experiment files)."""
+def flatten(table, prefix=""):
+    """{'physics': {'dt': 0.01}} → {'physics.dt': 0.01}: the dotted keys of a settings table."""
     out = {}
     for k, v in table.items():
         key = f"{prefix}{k}"
-        if isinstance(v, dict) and key not in keep:
-            out.update(flatten(v, key + ".", keep))
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
         else:
             out[key] = v
     return out
 
 
-def _check_units(where, units, base_dir):
-    if not isinstance(units, dict) or not units:
-        raise HomeoError(f"{where}: units: expected at least one [units.<name>] table with an fmu")
-    resolved = {}
-    for name, unit in units.items():
-        if not isinstance(unit, dict):
-            raise HomeoError(f"{where}: units.{name}: expected a table, got {unit!r}")
-        u = {}
-        for k, v in unit.items():
-            key = f"units.{name}.{k}"
-            if k == "parameters":
-                if not isinstance(v, dict):
-                    raise HomeoError(f"{where}: {key}: expected a table of parameter values, got {v!r}")
-                for pk, pv in v.items():
-                    if isinstance(pv, dict) or isinstance(pv, str) or isinstance(pv, list):
-                        raise HomeoError(f"{where}: {key}.{pk}: expected a number or true/false, got {pv!r}")
-                u["parameters"] = dict(v)
-            elif k in UNIT_KEYS:
-                u[k] = check_value(where, key, UNIT_KEYS[k], v)
-            else:
-                raise HomeoError(
-                    f"{where}: unknown key {key!r}; expected one of "
-                    f"{', '.join(sorted([*UNIT_KEYS, 'parameters']))}"
-                )
-        if "fmu" not in u:
-            raise HomeoError(f"{where}: units.{name}.fmu: missing; expected the path of an FMU")
-        u["fmu"] = fmu_file(where, f"units.{name}.fmu", u["fmu"], base_dir)
-        u.setdefault("role", "controller")
-        u.setdefault("wiring", "direct")
-        u.setdefault("isolation", "auto")
-        u.setdefault("timeout", 10.0)
-        u.setdefault("parameters", {})
-        resolved[name] = u
-    controllers = [n for n, u in resolved.items() if u["role"] == "controller"]
-    if len(controllers) > 1:
-        raise HomeoError(
-            f"{where}: units: expected one unit with role 'controller', got {len(controllers)} "
-            f"({', '.join(controllers)})"
-        )
-    return resolved
-
-
 WORLD_KEYS = {
     "fmu": Key(
-        str, None, description="a plant FMU as the world: its outputs are the sensors, its inputs the motors"
+        str,
+        None,
+        description="a plant FMU as the world: its outputs are the sensors, its inputs the motors",
+        fmu=True,
     ),
     "sensor_noise": Key(float, 0.05, 0.0, 1e3, description="std of Gaussian noise added to each sensor"),
     "coupling": Key(
@@ -360,32 +353,56 @@ WORLD_KEYS = {
 }
 
 
-def _check_world(where, world, base_dir):
-    """`[world]`: a plant FMU instead of the hexapod (sim.plant), its noise and parameters."""
-    if not isinstance(world, dict):
-        raise HomeoError(f'{where}: world: expected a table with fmu = "…", got {world!r}')
-    out = {}
-    for k, v in world.items():
-        key = f"world.{k}"
-        if k == "parameters":
-            if not isinstance(v, dict) or any(isinstance(x, (dict, list, str, bool)) for x in v.values()):
-                raise HomeoError(f"{where}: {key}: expected a table of numbers, got {v!r}")
-            out["parameters"] = dict(v)
-        elif k in WORLD_KEYS:
-            out[k] = check_value(where, key, WORLD_KEYS[k], v)
+def _unit_parameter(where, key, value):
+    """`units.<name>.parameters.<p>`: a number or true/false (its FMU's modelDescription checks it
+    further when the master loads the unit)."""
+    if not isinstance(value, (int, float)):
+        raise HomeoError(f"{where}: {key}: expected a number or true/false, got {shown(value)}")
+    return value
+
+
+def _plant_parameter(where, key, value):
+    """`world.parameters.<p>`: a number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise HomeoError(f"{where}: {key}: expected a number, got {shown(value)}")
+    return value
+
+
+class EnvironmentKeys:
+    """The keys of an environment file (what `check_setting` asks): SCHEMA's, `units.<name>.*`
+    (UNIT_KEYS and `parameters.<p>`) for any unit name, and `world.*` (WORLD_KEYS, `parameters.<p>`)."""
+
+    what = "environment file"
+    full = False  # no [full] table: that is an experiment file's
+
+    def canonical(self, key):
+        """The keys a `--set` key stands for: itself (an environment file has no shorthands)."""
+        return (key,)
+
+    def spec(self, where, key, shown_key):
+        """The `Key` (or checking function) of canonical `key`; an unknown one is one line."""
+        if key in SCHEMA:
+            return SCHEMA[key]
+        head, _, rest = key.partition(".")
+        if head == "units":
+            rest = rest.partition(".")[2]  # after the unit's name
+        if head in ("units", "world"):
+            if not rest:
+                table = "[units.<name>]" if head == "units" else "[world]"
+                raise HomeoError(f"{where}: {shown_key}: expected a {table} table with fmu = …")
+            table = UNIT_KEYS if head == "units" else WORLD_KEYS
+            if rest in table:
+                return table[rest]
+            if rest.startswith("parameters."):
+                return _unit_parameter if head == "units" else _plant_parameter
+            near = sorted([*table, "parameters"])
         else:
-            raise HomeoError(
-                f"{where}: unknown key {key!r}; expected one of {', '.join(sorted([*WORLD_KEYS, 'parameters']))}"
-            )
-    if "fmu" not in out:
-        raise HomeoError(f"{where}: world.fmu: missing; expected the path of a plant FMU")
-    out["fmu"] = fmu_file(where, "world.fmu", out["fmu"], base_dir)
-    out.setdefault("sensor_noise", WORLD_KEYS["sensor_noise"].default)
-    out.setdefault("coupling", WORLD_KEYS["coupling"].default)
-    out.setdefault("isolation", WORLD_KEYS["isolation"].default)
-    out.setdefault("timeout", WORLD_KEYS["timeout"].default)
-    out.setdefault("parameters", {})
-    return out
+            section = key.rsplit(".", 1)[0] + "." if "." in key else ""
+            near = sorted(k for k in SCHEMA if k.startswith(section)) or sorted(SCHEMA)
+        raise HomeoError(f"{where}: unknown key {shown(shown_key)}; expected one of {', '.join(near)}")
+
+
+ENVIRONMENT = EnvironmentKeys()
 
 
 def nested(flat):
@@ -400,63 +417,110 @@ def nested(flat):
     return out
 
 
-def validate(raw, where, base_dir):
-    """Check a parsed environment table; return the resolved config (nested dicts, defaults filled)."""
-    check_depth(where, raw)
-    flat = flatten(raw, keep=("units", "world"))
-    units = flat.pop("units", None)
-    world = flat.pop("world", None)
-    for key in flat:
-        if key not in SCHEMA:
-            section = key.rsplit(".", 1)[0] + "." if "." in key else ""
-            near = sorted(k for k in SCHEMA if k.startswith(section)) or sorted(SCHEMA)
-            raise HomeoError(f"{where}: unknown key {shown(key)}; expected one of {', '.join(near)}")
-    values = {k: check_value(where, k, spec, flat.get(k, spec.default)) for k, spec in SCHEMA.items()}
-    check_name(where, "name", values["name"])
-    check_interval(where, values["control_interval"], values["physics.dt"])
-    if values["duration"] < values["control_interval"]:
+def _tables(values, head):
+    """The tables `units.<name>` (head 'units': {name: table}) or `world` (head 'world':
+    {'world': table}) of the flat `values`, in file order, each parameter under `parameters`."""
+    out = {}
+    for key, value in values.items():
+        if key.startswith(head + "."):
+            name, rest = (
+                ("world", key[len(head) + 1 :]) if head == "world" else key[len(head) + 1 :].split(".", 1)
+            )
+            table = out.setdefault(name, {})
+            if rest.startswith("parameters."):
+                table.setdefault("parameters", {})[rest.partition(".")[2]] = value
+            else:
+                table[rest] = value
+    return out
+
+
+def resolve(values, where):
+    """The environment of the checked flat `values` (`check_setting`): defaults filled, the keys that
+    depend on each other checked (the run name, the control interval, the duration, the memory,
+    one controller, every unit's and the world's fmu given, no [task] beside a [world]), as nested
+    dicts."""
+    flat = {k: values.get(k, spec.default) for k, spec in SCHEMA.items()}
+    check_name(where, "name", flat["name"])
+    check_interval(where, flat["control_interval"], flat["physics.dt"])
+    if flat["duration"] < flat["control_interval"]:
         raise HomeoError(
             f"{where}: duration: expected at least one control interval "
-            f"({values['control_interval']!r} s), got {values['duration']!r}"
+            f"({flat['control_interval']!r} s), got {flat['duration']!r}"
         )
-    check_memory(where, values)
-    config = nested(values)
-    config["units"] = _check_units(where, units if units is not None else {}, base_dir)
+    check_memory(where, flat, SCHEMA, flat["control_interval"])
+    check_frames(where, flat)
+    config = nested(flat)
+    units = _tables(values, "units")
+    if not units:
+        raise HomeoError(f"{where}: units: expected at least one [units.<name>] table with an fmu")
+    for name, unit in units.items():
+        if "fmu" not in unit:
+            raise HomeoError(f"{where}: units.{name}.fmu: missing; expected the path of an FMU")
+        units[name] = {**unit, **{k: unit.get(k, s.default) for k, s in UNIT_KEYS.items()}}
+        units[name]["parameters"] = unit.get("parameters", {})
+    controllers = [n for n, u in units.items() if u["role"] == "controller"]
+    if len(controllers) > 1:
+        raise HomeoError(
+            f"{where}: units: expected one unit with role 'controller', got {len(controllers)} "
+            f"({', '.join(controllers)})"
+        )
+    config["units"] = units
+    world = _tables(values, "world").get("world")
     if world is not None:
-        given = sorted(k for k in flat if k.startswith("task."))
+        given = sorted(k for k in values if k.startswith("task."))
         if given:
             raise HomeoError(
                 f"{where}: {given[0]}: a [world] plant pays its own output r; the [task] table is the hexapod's"
             )
+        if "fmu" not in world:
+            raise HomeoError(f"{where}: world.fmu: missing; expected the path of a plant FMU")
         del config["task"]
-        config["world"] = _check_world(where, world, base_dir)
+        config["world"] = {**world, **{k: world.get(k, s.default) for k, s in WORLD_KEYS.items()}}
+        config["world"]["parameters"] = world.get("parameters", {})
     return config
 
 
-def run_bytes(values):
-    """(bytes of the rows a run keeps, bytes of its GIF frames) for the flat, checked `values`."""
+def validate(raw, where, base_dir):
+    """Check a parsed environment table (relative FMU paths from `base_dir`); return the resolved
+    config (nested dicts, defaults filled)."""
+    check_depth(where, raw)
+    return resolve(check_table(where, raw, ENVIRONMENT, base_dir), where)
+
+
+def check_memory(where, values, specs, control_interval, prefix=""):
+    """Refuse a duration — a key of `values` whose `specs` entry has unit "s" (simulated seconds at
+    `control_interval`) or "steps" (control steps) — whose rows (ROW_COLUMNS × 8 bytes a step) need
+    more than `MEMORY_LIMIT` bytes: one line naming `where` and the key (`prefix` + key)."""
+    for key, value in values.items():
+        spec = specs.get(key)
+        if spec is None or spec.unit not in ("s", "steps") or not isinstance(value, (int, float)):
+            continue
+        steps = value if spec.unit == "steps" else value / control_interval
+        rows = steps * ROW_COLUMNS * 8
+        if rows > MEMORY_LIMIT:
+            asked = (
+                f"{value!r} control steps"
+                if spec.unit == "steps"
+                else f"{value!r} s is {steps:.3g} control steps of {control_interval!r} s"
+            )
+            raise HomeoError(
+                f"{where}: {prefix}{key}: {asked}: {rows / 2**30:.3g} GiB of rows ({ROW_COLUMNS} values "
+                f"× 8 bytes a step); expected at most {MEMORY_LIMIT / 2**30:g} GiB"
+            )
+
+
+def check_frames(where, values):
+    """Refuse GIF settings whose frames, with the rows of the run, would need more than
+    `MEMORY_LIMIT` bytes (the flat, checked environment `values`): one line naming the keys."""
     steps = int(round(values["duration"] / values["control_interval"]))
     width = values["output.gif_width"]
     frames = min(steps, values["output.gif_frames"]) if values["output.gif"] else 0
-    return steps * ROW_COLUMNS * 8, frames * width * (width * 3 // 4) * 3
-
-
-def check_memory(where, values):
-    """Refuse a duration and control interval whose rows, or GIF settings whose frames with the rows,
-    would need more than `MEMORY_LIMIT` bytes: one line naming the keys and the limit."""
-    rows, frames = run_bytes(values)
-    gib, limit = 2**30, f"expected at most {MEMORY_LIMIT / 2**30:g} GiB"
-    if rows > MEMORY_LIMIT:
-        raise HomeoError(
-            f"{where}: duration / control_interval: {values['duration']!r} s at {values['control_interval']!r} s "
-            f"needs {rows / gib:.3g} GiB of rows ({ROW_COLUMNS} values × 8 bytes a step); {limit}"
-        )
-    if rows + frames > MEMORY_LIMIT:
-        width = values["output.gif_width"]
+    rows, pixels = steps * ROW_COLUMNS * 8, frames * width * (width * 3 // 4) * 3
+    if rows + pixels > MEMORY_LIMIT:
         raise HomeoError(
             f"{where}: output.gif_frames / output.gif_width: {values['output.gif_frames']} frames of "
-            f"{width} × {width * 3 // 4} pixels need {frames / gib:.3g} GiB besides {rows / gib:.3g} GiB of rows; "
-            f"{limit} in all"
+            f"{width} × {width * 3 // 4} pixels need {pixels / 2**30:.3g} GiB besides {rows / 2**30:.3g} GiB "
+            f"of rows; expected at most {MEMORY_LIMIT / 2**30:g} GiB in all"
         )
 
 
@@ -538,18 +602,6 @@ def parse_toml(text, where, strict=True):
         raise HomeoError(f"{where}: TOML value out of range ({str(e).split(':')[0]})") from None
 
 
-def apply_override(raw, key, value):
-    """Set the dotted `key` in the nested table `raw` (creating tables on the way)."""
-    node = raw
-    *parents, leaf = key.split(".")
-    for p in parents:
-        nxt = node.setdefault(p, {})
-        if not isinstance(nxt, dict):
-            raise HomeoError(f"--set {key}: {p!r} is a value, not a table")
-        node = nxt
-    node[leaf] = value
-
-
 def read_text(path, what="environment file"):
     """The UTF-8 text of the settings file at `path`, refused in one line naming the file when it is
     missing, a folder, not a regular file (a FIFO is not waited on), larger than `MAX_FILE_BYTES`,
@@ -617,38 +669,100 @@ def source_of(config):
     return getattr(config, "where", "environment.toml")
 
 
-def load_config(path="environment.toml", overrides=(), controller=None, duration=None, seed=None):
-    """Load, override and check the environment at `path`; return the resolved config dict (an
-    `Environment`, which remembers `path`).
+def check_setting(where, key, value, keys, base_dir, shown_key=None):
+    """The canonical `key`'s `value`, checked against its spec in `keys` (`ENVIRONMENT`, or an
+    experiment family's `sim.experiment_file.Keys`): by `check_value`, or by the spec's own function
+    (a unit's parameters). Anything wrong is one line naming `where` and the key as the reader
+    wrote it (`shown_key`, e.g. 'full.experiment.seeds' or the shorthand 'gain')."""
+    shown_key = shown_key or key
+    spec = keys.spec(where, key, shown_key)
+    if callable(spec):
+        return spec(where, shown_key, value)
+    return check_value(where, shown_key, spec, value, base_dir)
 
-    `overrides` are 'key=value' strings (`--set`); `controller` replaces the FMU of the controller
-    unit (its parameters then start from the new FMU's own defaults); `duration` and `seed` override
-    the keys of the same name. Relative FMU paths are taken from the file's folder, except
-    `controller`, which is taken from the working directory.
-    """
+
+def check_table(where, table, keys, base_dir, prefix=""):
+    """The flat canonical settings of the nested `table` (`flatten`), each checked (`check_setting`;
+    `prefix` is what the reader wrote before the keys, e.g. 'full.')."""
+    return {k: check_setting(where, k, v, keys, base_dir, prefix + k) for k, v in flatten(table).items()}
+
+
+def read_file(path, keys=ENVIRONMENT, fast=False):
+    """The one reader of settings files: the flat canonical settings of the environment or experiment
+    file at `path` (its top level; the `[full]` of an experiment file too unless `fast`), each
+    checked by `check_setting` against `keys`; relative FMU paths are taken from the file's folder."""
     path = Path(path)
-    where = str(path)
-    raw = read_toml(path)
+    where, base_dir = str(path), path.resolve().parent
+    raw = read_toml(path, keys.what)
+    full = raw.pop("full", {}) if keys.full else {}
+    if not isinstance(full, dict):
+        raise HomeoError(f"{where}: full: expected a table of settings for full mode, got {full!r}")
+    if "full" in full:
+        raise HomeoError(f"{where}: unknown key 'full.full'; expected the tables of the top level")
+    out = check_table(where, raw, keys, base_dir)
+    if not fast:
+        out.update(check_table(where, full, keys, base_dir, "full."))
+    return out
+
+
+def read_sets(items, keys=ENVIRONMENT):
+    """The canonical settings of `--set KEY=VALUE` strings: the value read as TOML (else as a
+    string), the key canonical or a shorthand (`keys.canonical`); FMU paths from the working
+    directory."""
+    out = {}
+    for item in items or ():
+        key, value = parse_override(item)
+        for name, v in flatten({key: value}).items():  # a table value: each of its keys
+            for canonical in keys.canonical(name):
+                out[canonical] = check_setting(f"--set {item!r}", canonical, v, keys, Path.cwd(), name)
+    return out
+
+
+def read_settings(files, keys=ENVIRONMENT, fast=False, options=(), sets=()):
+    """The canonical settings of a run, later ones winning: the settings `files` (`read_file`; None
+    is skipped), the command line's `options` ((flag, key, value); a None value is skipped), then
+    the `--set` strings `sets` (`read_sets`) — each value checked against `keys`."""
+    out = {}
+    for path in files:
+        if path is not None:
+            out.update(read_file(path, keys, fast))
+    for flag, key, value in options:
+        if value is not None:
+            out[key] = check_setting(flag, key, value, keys, Path.cwd())
+    out.update(read_sets(sets, keys))
+    return out
+
+
+def load_config(path="environment.toml", overrides=(), controller=None, duration=None, seed=None):
+    """The resolved environment (`resolve`) of the file at `path`, `controller` (`--controller`:
+    the FMU that replaces the controller unit's, whose parameters then start from the new FMU's own
+    defaults), `duration`, `seed` and the `--set` strings `overrides` (`read_settings`), as an
+    `Environment`, which remembers `path`. Relative FMU paths are taken from the file's folder,
+    those of `controller` and `overrides` from the working directory."""
+    values = read_file(path)
     if controller is not None:
-        units = raw.setdefault("units", {})
-        names = [
-            n for n, u in units.items() if isinstance(u, dict) and u.get("role", "controller") == "controller"
-        ]
-        name = names[0] if names else "controller"
-        units[name] = {
-            "fmu": str(Path(controller).expanduser().resolve()),
-            "role": "controller",
-            "wiring": units.get(name, {}).get("wiring", "direct") if names else "direct",
-        }
-    for text_kv in overrides:
-        apply_override(raw, *parse_override(text_kv))
-    if duration is not None:
-        raw["duration"] = duration
-    if seed is not None:
-        raw["seed"] = seed
-    config = Environment(validate(raw, where, path.resolve().parent))
-    config.where = where
+        values = _with_controller(values, controller)
+    options = (("--duration", "duration", duration), ("--seed", "seed", seed))
+    values.update(read_settings((), options=options, sets=overrides))
+    config = Environment(resolve(values, str(path)))
+    config.where = str(path)
     return config
+
+
+def _with_controller(values, fmu):
+    """The flat environment `values` with the controller unit (the first of role controller, else
+    the one named 'controller') replaced, in its place, by the FMU `fmu` (`--controller`)."""
+    units = _tables(values, "units")
+    name = next((n for n, u in units.items() if u.get("role", "controller") == "controller"), "controller")
+    unit = {"fmu": fmu, "role": "controller", "wiring": units.get(name, {}).get("wiring", "direct")}
+    new = check_table("--controller", {"units": {name: unit}}, ENVIRONMENT, Path.cwd())
+    out = {}
+    for key, value in values.items():
+        if key.startswith(f"units.{name}."):
+            out.update(new)  # the new unit where the old one was
+        else:
+            out[key] = value
+    return {**out, **new}
 
 
 def _toml_value(v):

@@ -6,11 +6,10 @@ the hexapod, from rest, sensor noise on, for a minute of simulated time.
 
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 from homeo.errors import HomeoError
-from sim.config import load_config
+from sim.config import flatten, load_config, read_toml
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_ENVIRONMENT = ROOT / "environment.toml"
@@ -19,17 +18,13 @@ DEFAULT_ENVIRONMENT = ROOT / "environment.toml"
 def missing_units(path):
     """FMU paths named in the environment file at `path` that do not exist (relative to its folder)."""
     try:
-        raw = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError):
+        values = flatten(read_toml(path))
+    except HomeoError:
         return []  # load_config reports it properly
-    out = []
-    for unit in raw.get("units", {}).values():
-        if isinstance(unit, dict) and isinstance(unit.get("fmu"), str):
-            p = Path(unit["fmu"])
-            p = p if p.is_absolute() else Path(path).resolve().parent / p
-            if not p.is_file():
-                out.append(p)
-    return out
+    folder = Path(path).resolve().parent
+    named = (v for k, v in values.items() if k.startswith("units.") and k.endswith(".fmu"))
+    fmus = [folder / Path(v).expanduser() for v in named if isinstance(v, str)]
+    return [p for p in fmus if not p.is_file()]
 
 
 def build_units():

@@ -1,45 +1,27 @@
-"""Experiment files: every experiment (`sim/experiments/<name>.toml`) and the `config.toml` of every
-result folder are environment files extended with what an experiment needs.
+"""The keys of experiment files: every experiment (`sim/experiments/<name>.toml`) and the
+`config.toml` of every result folder are environment files extended with what an experiment needs,
+read by the one reader `sim.config.read_file` (and `read_sets`, `read_settings`).
 
-    seed = 0                        # the environment schema's keys (sim.config.SCHEMA), checked
-    control_interval = 0.02         # by the same `check_value`, with the same one-line errors
+    seed = 0                        # the environment schema's shared keys (sim.config.SCHEMA)
+    control_interval = 0.02
     [physics]  …                    # physics.*: only what differs from the defaults
     [robot]  …                      # robot.*
-    [units.<unit>]
-    fmu = "path/to/Your.fmu"        # another FMU with the port convention in place of homeo's
-    [units.<unit>.parameters]  …    # the unit's parameters (the low-dimensional units)
-    [experiment]  …                 # the family's own keys (gains, durations, backend, seeds, …)
+    [units.<unit>]                  # backend = "fmu" or "numpy"; fmu = another FMU with the port
+    [units.<unit>.parameters]  …    # convention in place of homeo's; the unit's parameters
+    [experiment]  …                 # the family's own keys (gains, durations, seeds, …)
     [full]  …                       # the same tables, applied only outside fast mode
 
-Every source of settings (the experiment's own file, a user's `--config FILE`, `--seed`,
-`--seeds`, `--set KEY=VALUE`) becomes a flat dict of canonical dotted keys — 'seed',
-'robot.servo', 'units.correlation.fmu', 'units.actor_critic.parameters.propagate_mode',
-'experiment.gain' — each value checked where it was read: a bad one is one line naming the file (or
-`--set`) and the key. Relative FMU paths are taken from the file's folder (from the working
-directory for `--set`), as for environment files. A family (`Keys`) says which `[experiment]` keys,
-units and parameters it reads and which flat shorthands (`gain=2.5`, `backend=numpy`) stand for
-which canonical keys; `CORRELATION_KEYS` and `LOW_DIM_KEYS` give every `[experiment]` key's range and meaning
-(the one place they are written), and `Keys.only` narrows a family to the keys one experiment reads:
-another key is refused, not recorded and ignored.
+A family (`Keys`) says which `[experiment]` keys, units and parameters it reads and which flat
+shorthands (`gain=2.5`, `backend=numpy`) stand for which canonical keys; `CORRELATION_KEYS` and
+`LOW_DIM_KEYS` give every `[experiment]` key's range and meaning (the one place they are written),
+and `Keys.only` narrows a family to the keys one experiment reads: another key is refused.
 """
 
 import math
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 from homeo.errors import HomeoError
-from sim.config import (
-    MEMORY_LIMIT,
-    ROW_COLUMNS,
-    SCHEMA,
-    Key,
-    check_value,
-    flatten,
-    fmu_file,
-    parse_override,
-    read_toml,
-    type_name,
-)
+from sim.config import SCHEMA, Key
 from sim.config import shown as brief
 from sim.world import REWARDS
 
@@ -170,13 +152,17 @@ LOW_DIM_KEYS = {
 }
 
 
-# `[units.<unit>] backend`: how an experiment runs the unit (the shorthand `backend` sets every unit's).
-BACKEND = Key(
-    str,
-    "fmu",
-    choices=("fmu", "numpy"),
-    description="the unit's FMU (fmus/dist, or its `fmu`) or its numpy rule",
-)
+# `[units.<unit>]` of an experiment: how it runs the unit (the shorthand `backend` sets every unit's)
+# and another FMU with the port convention in place of homeo's ('': homeo's own).
+EXPERIMENT_UNIT_KEYS = {
+    "backend": Key(
+        str,
+        "fmu",
+        choices=("fmu", "numpy"),
+        description="the unit's FMU (fmus/dist, or its `fmu`) or its numpy rule",
+    ),
+    "fmu": Key(str, "", description="another FMU in place of homeo's ('': homeo's own)", fmu=True),
+}
 
 
 def parameter_check(specs, owner):
@@ -187,7 +173,8 @@ def parameter_check(specs, owner):
 
     by_name = {p.name: p for p in specs}
 
-    def check(where, key, name, value):
+    def check(where, key, value):
+        name = key.rpartition(".")[2]
         if name not in by_name:
             raise HomeoError(f"{where}: unknown key {key!r}; expected a parameter of {', '.join(by_name)}")
         p = by_name[name]
@@ -211,7 +198,7 @@ class Keys:
 
     `experiment` maps each `[experiment]` key to its type (float, int, str or tuple: a TOML array
     or a comma-separated string); `units` names the units whose `fmu` may be set; `parameters` maps
-    a unit whose parameters may be set to a function (where, key, name, value) → checked value;
+    a unit whose parameters may be set to a function (where, key, value) → checked value;
     `aliases` maps a flat shorthand of `--set` to its canonical key or keys. Every unit of `units`
     has `[units.<unit>] fmu` and `backend`."""
 
@@ -225,6 +212,8 @@ class Keys:
     name: str = ""  # the one experiment these keys are narrowed to (`only`)
     unused: frozenset = frozenset()  # the family's canonical keys that experiment does not read
     idle: tuple = ()  # the family's units that experiment does not run: none of their keys is read
+    what = "experiment file"  # what `sim.config.read_file` calls it in a message
+    full = True  # it may have a [full] table
 
     def only(self, name, reads=None, units=None):
         """These keys narrowed to experiment `name`, which reads the `[experiment]` keys `reads` and
@@ -254,6 +243,39 @@ class Keys:
         parts = key.split(".")
         return parts[0] == "units" and len(parts) > 2 and parts[1] in self.idle
 
+    def spec(self, where, key, shown):
+        """The `Key` (or checking function) of canonical `key` (`sim.config.check_setting`): the
+        schema's for the shared keys, the family's for the others; a key this experiment does not
+        read, an unknown or a moved one is one line naming `where` and `shown`."""
+        if key in SHARED:
+            return SHARED[key]
+        if key in self.unused or self.is_idle(key):
+            raise HomeoError(
+                f"{where}: {shown}: `homeo reproduce {self.name}` does not use this key "
+                "(docs/environment.md lists the keys each experiment reads)"
+            )
+        parts = key.split(".")
+        if parts[0] == "experiment" and len(parts) == 2 and parts[1] in self.experiment:
+            return self.specs[parts[1]]
+        if (
+            parts[0] == "units"
+            and len(parts) == 3
+            and parts[1] in self.units
+            and parts[2] in EXPERIMENT_UNIT_KEYS
+        ):
+            return EXPERIMENT_UNIT_KEYS[parts[2]]
+        if (
+            parts[0] == "units"
+            and len(parts) == 4
+            and parts[1] in self.parameters
+            and parts[2] == "parameters"
+        ):
+            return self.parameters[parts[1]]
+        moved = MOVED.get(key) or MOVED.get(f"experiment.{key}")
+        if moved:
+            raise HomeoError(f"{where}: {shown}: this key is now {moved}")
+        raise HomeoError(f"{where}: unknown key {brief(shown)}; expected one of {_expected(self, key)}")
+
 
 # Keys that earlier experiment files (and result folders' config.toml) spelt another way.
 MOVED = {
@@ -277,128 +299,6 @@ def _expected(keys, key):
         units += [f"units.{u}.parameters.<name>" for u in keys.parameters if u not in keys.idle]
         return ", ".join(units)
     return "seed, control_interval, [physics], [robot], [units.<unit>], [experiment], [full]"
-
-
-def _typed(where, key, kind, value):
-    """An `[experiment]` value as `kind`; a wrong type is one line naming `where: key`."""
-    if kind is tuple:
-        if isinstance(value, str):
-            value = [v.strip() for v in value.split(",") if v.strip()]
-            value = [int(v) if v.lstrip("-").isascii() and v.lstrip("-").isdigit() else v for v in value]
-        if isinstance(value, (list, tuple)) and all(isinstance(v, (int, str)) for v in value):
-            return tuple(value)
-        raise HomeoError(f"{where}: {key}: expected a list (e.g. [3, 4] or 3,4), got {brief(value)}")
-    if kind is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if type(value) is not kind:
-        raise HomeoError(f"{where}: {key}: expected {type_name(kind)}, got {brief(value)}")
-    return value
-
-
-def _in_range(where, key, spec, value):
-    """`value` held to `spec` (`check_value`: range, choices, no NUL); a list's items to its range."""
-    if spec is None:
-        return value
-    if spec.type is not tuple:
-        return check_value(where, key, spec, value)
-    if len(value) > 1000:
-        raise HomeoError(f"{where}: {key}: expected at most 1000 items, got {len(value)}")
-    if math.isfinite(spec.low) or math.isfinite(spec.high):
-        item = Key(int, None, spec.low, spec.high)
-        return tuple(check_value(where, f"{key}[{i}]", item, v) for i, v in enumerate(value))
-    return tuple(
-        check_value(where, f"{key}[{i}]", Key(str, None), v) if isinstance(v, str) else v
-        for i, v in enumerate(value)
-    )
-
-
-def _fmu(where, key, value, base_dir):
-    """`units.<unit>.fmu`: '' (homeo's own unit) or the absolute path of an existing file."""
-    if not isinstance(value, str):
-        raise HomeoError(f"{where}: {key}: expected the path of an FMU (a string), got {brief(value)}")
-    if not value:
-        return ""
-    return fmu_file(where, key, value, base_dir)
-
-
-def check_setting(where, key, value, keys, base_dir, shown=None):
-    """The canonical `key`'s `value`, checked (SCHEMA's `check_value` for the shared keys, the
-    family's types for the others); anything wrong is one line naming `where` and the key as the
-    reader wrote it (`shown`, e.g. 'full.experiment.seeds')."""
-    shown = shown or key
-    if key in SHARED:
-        return check_value(where, shown, SHARED[key], value)
-    if key in keys.unused or keys.is_idle(key):
-        raise HomeoError(
-            f"{where}: {shown}: `homeo reproduce {keys.name}` does not use this key "
-            "(docs/environment.md lists the keys each experiment reads)"
-        )
-    parts = key.split(".")
-    if parts[0] == "experiment" and len(parts) == 2 and parts[1] in keys.experiment:
-        value = _typed(where, shown, keys.experiment[parts[1]], value)
-        return _in_range(where, shown, keys.specs.get(parts[1]), value)
-    if parts[0] == "units" and len(parts) == 3 and parts[1] in keys.units and parts[2] == "fmu":
-        return _fmu(where, shown, value, base_dir)
-    if parts[0] == "units" and len(parts) == 3 and parts[1] in keys.units and parts[2] == "backend":
-        return check_value(where, shown, BACKEND, value)
-    if parts[0] == "units" and len(parts) == 4 and parts[1] in keys.parameters and parts[2] == "parameters":
-        return keys.parameters[parts[1]](where, shown, parts[3], value)
-    moved = MOVED.get(key) or MOVED.get(f"experiment.{key}")
-    if moved:
-        raise HomeoError(f"{where}: {shown}: this key is now {moved}")
-    raise HomeoError(f"{where}: unknown key {brief(shown)}; expected one of {_expected(keys, key)}")
-
-
-def check_memory(where, values, specs, control_interval):
-    """Refuse an `[experiment]` duration (a key of unit "s" or "steps" in `specs`) longer than the
-    control steps whose rows fit in `MEMORY_LIMIT` (ROW_COLUMNS × 8 bytes a step) at
-    `control_interval`; `values` are the resolved keys (one line naming `where` and the key)."""
-    limit = MEMORY_LIMIT // (ROW_COLUMNS * 8)
-    for key, value in values.items():
-        spec = specs.get(key)
-        if spec is None or spec.unit not in ("s", "steps") or not isinstance(value, (int, float)):
-            continue
-        steps = value if spec.unit == "steps" else value / control_interval
-        if steps > limit:
-            asked = (
-                f"{value!r} control steps"
-                if spec.unit == "steps"
-                else f"{value!r} s is {steps:.3g} control steps of {control_interval!r} s"
-            )
-            raise HomeoError(
-                f"{where}: experiment.{key}: {asked}; expected at most {limit} "
-                f"({MEMORY_LIMIT // 2**30} GiB of rows of {ROW_COLUMNS} values × 8 bytes)"
-            )
-
-
-def read_file(path, keys, fast):
-    """The canonical settings of the experiment file at `path` (its top level; `[full]` too unless
-    `fast`), each checked; relative FMU paths are taken from the file's folder."""
-    path = Path(path)
-    where, base_dir = str(path), path.resolve().parent
-    raw = read_toml(path, "experiment file")
-    full = raw.pop("full", {})
-    if not isinstance(full, dict):
-        raise HomeoError(f"{where}: full: expected a table of settings for full mode, got {full!r}")
-    if "full" in full:
-        raise HomeoError(f"{where}: unknown key 'full.full'; expected the tables of the top level")
-    out = {key: check_setting(where, key, v, keys, base_dir) for key, v in flatten(raw).items()}
-    if not fast:
-        for key, v in flatten(full).items():
-            out[key] = check_setting(where, key, v, keys, base_dir, shown=f"full.{key}")
-    return out
-
-
-def read_sets(items, keys):
-    """The canonical settings of `--set KEY=VALUE` strings: the value read as TOML (else as a
-    string), the key canonical or a shorthand (`Keys.canonical`); FMU paths from the working
-    directory."""
-    out = {}
-    for item in items or ():
-        key, value = parse_override(item)
-        for canonical in keys.canonical(key):
-            out[canonical] = check_setting(f"--set {item!r}", canonical, value, keys, Path.cwd(), shown=key)
-    return out
 
 
 def section(settings, prefix):

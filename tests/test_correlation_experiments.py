@@ -195,7 +195,7 @@ def test_same_config_same_figure_result():
 
 def test_settings_are_typed_and_bad_ones_named(capsys):
     from sim.cli import main
-    from sim.experiment_file import read_sets
+    from sim.config import read_sets
     from sim.experiments.correlation import KEYS
 
     assert read_sets(["eps_W=1e-5", "lag=4", "lag_candidates=2,3", "experiment.gain=2"], KEYS) == {
@@ -228,7 +228,7 @@ def test_a_user_experiment_file_is_read_like_an_environment_file(tmp_path):
     folder; --set wins over the file; every mistake is one line naming the file and the key."""
     from homeo.errors import HomeoError
     from sim.cli import main
-    from sim.experiment_file import read_file
+    from sim.config import read_file
     from sim.experiments.correlation import KEYS
 
     good = tmp_path / "mine.toml"

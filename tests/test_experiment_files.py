@@ -8,8 +8,7 @@ import tomllib
 import pytest
 
 from homeo.errors import HomeoError
-from sim.config import SCHEMA
-from sim.experiment_file import read_file, read_sets
+from sim.config import SCHEMA, read_file, read_sets
 from sim.experiments.correlation import KEYS
 from sim.experiments.reproduce import low_dim_keys, reproduce
 from sim.hexapod import Hexapod, PhysicsParams, RobotParams

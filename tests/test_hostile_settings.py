@@ -167,7 +167,7 @@ def test_a_duration_and_step_asking_for_terabytes(homeo):
         "control_interval=0.0001",
         "--set",
         "physics.dt=0.0001",
-        fragments=("duration / control_interval", "3.35e+03 GiB of rows", "expected at most 4 GiB"),
+        fragments=("duration: 1000000.0 s is 1e+10 control steps", "3.35e+03 GiB of rows", "at most 4 GiB"),
     )
 
 
@@ -324,7 +324,7 @@ def test_a_phase_whose_rows_exceed_the_memory_limit(homeo):
         "control_interval=0.0001",
         "--set",
         "physics.dt=0.0001",
-        fragments=("fig3: experiment.duration: 2400.0 s is 2.4e+07 control steps", "4 GiB of rows"),
+        fragments=("fig3: experiment.duration: 2400.0 s is 2.4e+07 control steps", "expected at most 4 GiB"),
     )
 
 

@@ -204,7 +204,7 @@ def test_actor_critic_settings_reach_the_run_and_the_panel(tmp_path):
     reward (V > 0 everywhere) it negates centres where the printed rule negates none, and panel (d)
     marks exactly the centres `propagate` negated. Unknown names and values out of range: one line."""
     from homeo.actor_critic import propagate
-    from sim.experiment_file import read_sets
+    from sim.config import read_sets
     from sim.experiments.reproduce import low_dim_config, low_dim_keys, reproduce
 
     def configured(*settings):
@@ -264,7 +264,7 @@ def test_reflected_propagation_reaches_panel_d():
     reference, the columns `homeo.actor_critic.reflect` gives (2c − u about each centre, computed
     here from the learned actor alone), and the learned columns everywhere else."""
     from homeo.actor_critic import propagate, reflect
-    from sim.experiment_file import read_sets
+    from sim.config import read_sets
     from sim.experiments.reproduce import low_dim_config, low_dim_keys
 
     sets = ("actor_critic.propagate_mode=1", "actor_critic.propagate_opposite=1")

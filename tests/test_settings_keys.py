@@ -118,8 +118,8 @@ def test_every_schema_key_is_in_the_table_and_set_in_the_shipped_file():
     from sim.config import SCHEMA, flatten
 
     assert set(SCHEMA) <= set(documented_keys())
-    shipped = flatten(tomllib.loads((ROOT / "environment.toml").read_text()), keep=("units",))
-    assert set(shipped) - {"units"} <= set(SCHEMA)
+    shipped = flatten(tomllib.loads((ROOT / "environment.toml").read_text()))
+    assert {k for k in shipped if not k.startswith("units.")} <= set(SCHEMA)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -94,20 +94,13 @@ def write_config_and_meta(folder, name, config, seed, units, backends, fmus=None
 
 
 def canonical_settings(exp, keys, fast, config=None, seeds=None, settings=(), seed=None):
-    """The canonical settings of a run of `exp`, later ones winning: the experiment's own file
-    (`exp.settings_file`), the user's experiment file `config`, `seed`, `seeds`, then the `--set`
-    strings `settings` (canonical keys or the family's shorthands)."""
-    from sim.experiment_file import check_setting, read_file, read_sets
+    """The canonical settings of a run of `exp` (`sim.config.read_settings`), later ones winning:
+    the experiment's own file (`exp.settings_file`), the user's experiment file `config`, `seed`,
+    `seeds`, then the `--set` strings `settings` (canonical keys or the family's shorthands)."""
+    from sim.config import read_settings
 
-    out = {}
-    for path in (exp.settings_file, config):
-        if path is not None:
-            out.update(read_file(path, keys, fast))
-    for where, key, value in (("--seed", "seed", seed), ("--seeds", "experiment.seeds", seeds)):
-        if value is not None:
-            out[key] = check_setting(where, key, value, keys, Path.cwd())
-    out.update(read_sets(settings, keys))
-    return out
+    options = (("--seed", "seed", seed), ("--seeds", "experiment.seeds", seeds))
+    return read_settings((exp.settings_file, config), keys, fast, options, settings)
 
 
 # The low-dimensional experiments: [experiment] holds the task's keys (LowDimConfig's) and the
@@ -141,7 +134,8 @@ def low_dim_keys(name):
 def low_dim_config(name, fast, settings):
     """The figure config of low-dimensional experiment `name` (Fig2Config, Fig3Config or
     PretrainingConfig: the fast or the full one) with the canonical `settings` applied."""
-    from sim.experiment_file import LOW_DIM_KEYS, check_memory, section
+    from sim.config import check_memory
+    from sim.experiment_file import LOW_DIM_KEYS, section
     from sim.experiments.low_dim import with_task_settings
 
     if name == "fig2":
@@ -158,7 +152,9 @@ def low_dim_config(name, fast, settings):
     task = with_task_settings(config.figure.task if name == "pretraining" else config.task, settings)
     if root is not None:
         task = dataclasses.replace(task, root_seed=root)
-    check_memory(name, {**dataclasses.asdict(task), **own}, LOW_DIM_KEYS, task.control_interval)
+    check_memory(
+        name, {**dataclasses.asdict(task), **own}, LOW_DIM_KEYS, task.control_interval, "experiment."
+    )
     if name == "pretraining":
         return dataclasses.replace(config, figure=dataclasses.replace(config.figure, task=task), **own)
     return dataclasses.replace(config, task=task, **own)
@@ -260,7 +256,8 @@ def reproduce_correlation(
     experiment file), meta.json and summary.json; return (folder, summary dict, figure path). The
     settings come from the experiment's file, the user's experiment file `config`, `seed`, `seeds`
     and `settings` ("key=value" strings), in that order (`experiment_settings`)."""
-    from sim.experiment_file import CORRELATION_KEYS, check_memory
+    from sim.config import check_memory
+    from sim.experiment_file import CORRELATION_KEYS
     from sim.experiments.correlation import (
         experiment_file,
         make_config,
@@ -274,7 +271,7 @@ def reproduce_correlation(
     fast = fast or fast_env()
     changes = experiment_settings(exp, fast, config, seed, seeds, settings)
     cfg = make_config(fast, **changes)
-    check_memory(name, dataclasses.asdict(cfg), CORRELATION_KEYS, cfg.control_interval)
+    check_memory(name, dataclasses.asdict(cfg), CORRELATION_KEYS, cfg.control_interval, "experiment.")
     sweep = _keeping(sweep, out, name, cfg.seed)
     result = exp.run(cfg, sweep) if exp.sweeps else map_tasks(exp.run, [cfg], sweep, labels=[name])[0]
     folder = _folder(out, name, cfg.seed)  # only now: a failed run leaves no folder (but partial.json)

@@ -46,16 +46,10 @@ STORY_KEYS = dataclasses.replace(KEYS, experiment={**KEYS.experiment, "walk_seco
 
 def story_config(fast, seed=None, config=None, settings=()):
     """(`Config`, walk seconds) of the story: story.toml, the experiment file `config`, `seed`,
-    then the `--set` strings `settings` (sim.experiment_file)."""
-    from sim.experiment_file import read_file, read_sets
+    then the `--set` strings `settings` (sim.config.read_settings)."""
+    from sim.config import read_settings
 
-    found = {}
-    for path in (STORY_FILE, config):
-        if path is not None:
-            found.update(read_file(path, STORY_KEYS, fast))
-    if seed is not None:
-        found["seed"] = seed
-    found.update(read_sets(settings, STORY_KEYS))
+    found = read_settings((STORY_FILE, config), STORY_KEYS, fast, (("--seed", "seed", seed),), settings)
     walk = found.pop("experiment.walk_seconds", 30.0)
     return make_config(fast, **config_changes(found)), walk
 
