@@ -196,8 +196,8 @@ def parameter_check(specs, owner):
 class Keys:
     """What one family of experiments reads.
 
-    `experiment` maps each `[experiment]` key to its type (float, int, str or tuple: a TOML array
-    or a comma-separated string); `units` names the units whose `fmu` may be set; `parameters` maps
+    `experiment` maps each `[experiment]` key to its `Key` (type, range, meaning: CORRELATION_KEYS'
+    or LOW_DIM_KEYS'; a list is a TOML array or a comma-separated string); `units` names the units whose `fmu` may be set; `parameters` maps
     a unit whose parameters may be set to a function (where, key, value) → checked value;
     `aliases` maps a flat shorthand of `--set` to its canonical key or keys. Every unit of `units`
     has `[units.<unit>] fmu` and `backend`."""
@@ -206,9 +206,6 @@ class Keys:
     units: tuple
     parameters: dict = field(default_factory=dict)
     aliases: dict = field(default_factory=dict)
-    specs: dict = field(
-        default_factory=dict
-    )  # [experiment] key → its Key (range, meaning): CORRELATION_KEYS, LOW_DIM_KEYS
     name: str = ""  # the one experiment these keys are narrowed to (`only`)
     unused: frozenset = frozenset()  # the family's canonical keys that experiment does not read
     idle: tuple = ()  # the family's units that experiment does not run: none of their keys is read
@@ -256,7 +253,7 @@ class Keys:
             )
         parts = key.split(".")
         if parts[0] == "experiment" and len(parts) == 2 and parts[1] in self.experiment:
-            return self.specs[parts[1]]
+            return self.experiment[parts[1]]
         if (
             parts[0] == "units"
             and len(parts) == 3

@@ -187,20 +187,30 @@ def test_the_issue_example_fig9_reads_no_eval_seconds():
         experiment_settings(EXPERIMENTS["fig4"], True, settings=["eval_seconds=-5"])
 
 
-def test_every_experiment_key_has_a_spec_of_its_type():
+def test_every_experiment_key_has_a_spec_of_its_config_fields_type():
+    """Each family's `[experiment]` keys are its config classes' fields, each with the spec of the
+    field's type (the defaults of Config, LowDimConfig and the figures' configs), every spec used."""
     from sim.experiment_file import CORRELATION_KEYS, LOW_DIM_KEYS
-    from sim.experiments.correlation import KEYS
-    from sim.experiments.reproduce import low_dim_keys
+    from sim.experiments.correlation import KEYS, Config
+    from sim.experiments.reproduce import LOW_DIM_FIGURE_KEYS, low_dim_config, low_dim_keys
     from sim.experiments.story import STORY_KEYS
 
-    families = [KEYS, STORY_KEYS] + [low_dim_keys(n) for n in ("fig2", "fig3", "pretraining")]
-    used = {id(CORRELATION_KEYS): set(), id(LOW_DIM_KEYS): set()}
-    for keys in families:
-        for key, kind in keys.experiment.items():
-            assert key in keys.specs and keys.specs[key].type is kind, key
-            used[id(keys.specs)].add(key)
-    assert used[id(CORRELATION_KEYS)] == set(CORRELATION_KEYS)
-    assert used[id(LOW_DIM_KEYS)] == set(LOW_DIM_KEYS)
+    used = set()
+    for keys in (KEYS, STORY_KEYS):
+        for key, spec in keys.experiment.items():
+            default = 30.0 if key == "walk_seconds" else getattr(Config(), key)  # story_config's
+            assert spec is CORRELATION_KEYS[key] and type(default) is spec.type, key
+            used.add(key)
+    assert used == set(CORRELATION_KEYS)
+    used = set()
+    for name in ("fig2", "fig3", "pretraining"):
+        config = low_dim_config(name, False, {})
+        task = config.figure.task if name == "pretraining" else config.task
+        for key, spec in low_dim_keys(name).experiment.items():
+            default = getattr(config if key in LOW_DIM_FIGURE_KEYS[name] else task, key)
+            assert spec is LOW_DIM_KEYS[key] and type(default) is spec.type, (name, key)
+            used.add(key)
+    assert used == set(LOW_DIM_KEYS)
 
 
 def test_the_row_width_of_the_memory_limit_is_the_masters():

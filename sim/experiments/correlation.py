@@ -428,13 +428,9 @@ UNIT_FIELDS = ("backends", "parameters")
 UNIT_NAMES = tuple(FMU_KEYS.values())
 
 
-def _field_type(f):
-    return type(getattr(Config(), f.name))
-
-
 KEYS = Keys(
     experiment={
-        f.name: _field_type(f)
+        f.name: CORRELATION_KEYS[f.name]
         for f in fields(Config)
         if f.name not in SHARED_FIELDS + UNIT_FIELDS and not f.name.startswith("fmu_")
     },
@@ -444,7 +440,6 @@ KEYS = Keys(
         **{name: f"units.{name.removeprefix('fmu_')}.fmu" for name in UNIT_NAMES},
         "backend": tuple(f"units.{u}.backend" for u in UNITS),
     },
-    specs=CORRELATION_KEYS,
 )
 
 

@@ -393,7 +393,7 @@ NOT_EXPERIMENT = ("control_interval", "robot", "physics", "backends", *UNIT_FIEL
 
 def task_keys():
     """The [experiment] keys of the task: every LowDimConfig field but the shared and unit ones."""
-    return {f.name: type(f.default) for f in fields(LowDimConfig) if f.name not in NOT_EXPERIMENT}
+    return tuple(f.name for f in fields(LowDimConfig) if f.name not in NOT_EXPERIMENT)
 
 
 PARAMETERS = {

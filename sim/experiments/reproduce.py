@@ -106,15 +106,9 @@ def canonical_settings(exp, keys, fast, config=None, seeds=None, settings=(), se
 # The low-dimensional experiments: [experiment] holds the task's keys (LowDimConfig's) and the
 # figure's own; `seed` is Fig. 2's run seed and the root seed of Fig. 3 and of the study.
 LOW_DIM_FIGURE_KEYS = {
-    "fig2": {"grid": int, "trail": float},
-    "fig3": {
-        "seeds": int,
-        "final": float,
-        "smooth": float,
-        "threshold_frac": float,
-        "threshold_speed": float,
-    },
-    "pretraining": {"seeds": int, "candidates": tuple, "span": float},
+    "fig2": ("grid", "trail"),
+    "fig3": ("seeds", "final", "smooth", "threshold_frac", "threshold_speed"),
+    "pretraining": ("seeds", "candidates", "span"),
 }
 
 
@@ -123,12 +117,12 @@ def low_dim_keys(name):
     from sim.experiment_file import LOW_DIM_KEYS, Keys
     from sim.experiments.low_dim import PARAMETERS, task_keys
 
-    experiment = {**task_keys(), **LOW_DIM_FIGURE_KEYS[name]}
+    experiment = {k: LOW_DIM_KEYS[k] for k in (*task_keys(), *LOW_DIM_FIGURE_KEYS[name])}
     aliases = {"backend": ("units.homeokinetic.backend", "units.actor_critic.backend")}
     if name != "fig2":
         experiment.pop("root_seed")
         aliases["root_seed"] = "seed"
-    return Keys(experiment, ("homeokinetic", "actor_critic"), PARAMETERS, aliases, specs=LOW_DIM_KEYS)
+    return Keys(experiment, ("homeokinetic", "actor_critic"), PARAMETERS, aliases)
 
 
 def low_dim_config(name, fast, settings):

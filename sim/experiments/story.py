@@ -19,6 +19,7 @@ import numpy as np
 
 from homeo.fast import fast as fast_env
 from homeo.linear_controller import closed_loop_matrix
+from sim.experiment_file import CORRELATION_KEYS
 from sim.experiments.correlation import (
     KEYS,
     config_changes,
@@ -41,7 +42,9 @@ from sim.results import write_summary
 UNITS = (("homeokinetic", 2), ("correlation", 12), ("linear_controller", 12))
 # The story's experiment file and its keys: correlation.Config's, and walk_seconds
 STORY_FILE = Path(__file__).with_name("story.toml")
-STORY_KEYS = dataclasses.replace(KEYS, experiment={**KEYS.experiment, "walk_seconds": float})
+STORY_KEYS = dataclasses.replace(
+    KEYS, experiment={**KEYS.experiment, "walk_seconds": CORRELATION_KEYS["walk_seconds"]}
+)
 
 
 def story_config(fast, seed=None, config=None, settings=()):
