@@ -395,6 +395,8 @@ class EnvironmentKeys:
                 return table[rest]
             if rest.startswith("parameters."):
                 return _unit_parameter if head == "units" else _plant_parameter
+            if rest == "parameters":
+                raise HomeoError(f"{where}: {shown_key}: expected a table of parameter values")
             near = sorted([*table, "parameters"])
         else:
             section = key.rsplit(".", 1)[0] + "." if "." in key else ""
