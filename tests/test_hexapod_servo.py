@@ -107,11 +107,11 @@ def test_bad_robot_params_are_one_line_errors(kw, needle):
         ('robot.servo_kd="x"', "robot.servo_kd: expected a number, got 'x'"),
     ],
 )
-def test_bad_servo_keys_in_an_environment_file_are_one_line_errors(setting, needle):
+def test_bad_servo_keys_of_set_are_one_line_errors_naming_the_set(setting, needle):
     with pytest.raises(HomeoError) as e:
         load_config(ROOT / "environment.toml", overrides=[setting])
     msg = str(e.value)
-    assert msg.startswith(str(ROOT / "environment.toml")) and needle in msg and "\n" not in msg
+    assert msg.startswith(f"--set {setting!r}: ") and needle in msg and "\n" not in msg
 
 
 def test_the_command_line_reports_a_bad_servo_in_one_line():
