@@ -288,7 +288,7 @@ def _expected(keys, key):
     """The keys a misspelt `key` might have meant, as one phrase."""
     head = key.partition(".")[0]
     if head in ("physics", "robot"):
-        return ", ".join(k for k in SHARED if k.startswith(head + "."))
+        return ", ".join(sorted(k for k in SHARED if k.startswith(head + ".")))  # as sim.config's
     if head == "experiment":
         return ", ".join(f"experiment.{k}" for k in keys.experiment)
     if head == "units":

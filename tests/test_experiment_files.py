@@ -40,6 +40,32 @@ def test_schema_errors_are_one_line_naming_the_file_and_the_key(tmp_path, text, 
     one_line(e, f"{path}: ", key, expected)
 
 
+@pytest.mark.parametrize(
+    "text, item",
+    [
+        ("[robot]\nservo = 'hydraulic'", "robot.servo=hydraulic"),
+        ("[physics]\ndt = 0.5", "physics.dt=0.5"),
+        ("control_interval = 'x'", "control_interval=x"),
+        ("[robot]\nservoo = 1", "robot.servoo=1"),
+    ],
+)
+def test_environment_and_experiment_files_are_read_and_checked_alike(tmp_path, text, item):
+    """The one reader and the one check: a shared key's error in an environment file and in an
+    experiment file (and from `--set`) is the same line."""
+    from sim.config import ENVIRONMENT
+
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    for read in (lambda keys: read_file(path, keys), lambda keys: read_sets([item], keys)):
+        messages = []
+        for keys in (ENVIRONMENT, KEYS):
+            with pytest.raises(HomeoError) as e:
+                read(keys)
+            messages.append(str(e.value))
+        assert messages[0] == messages[1] and "\n" not in messages[0], messages
+    assert str(e.value).startswith(f"--set {item!r}: ")
+
+
 def test_the_same_errors_from_set_and_for_the_low_dimensional_units():
     with pytest.raises(HomeoError) as e:
         read_sets(["robot.servo=hydraulic"], KEYS)
