@@ -397,6 +397,7 @@ class Hexapod:
         self.joints = [names[f"leg{leg}_{axis}"] for leg in range(N_LEGS) for axis in ("lift", "swing")]
         self.knees = [names[f"leg{leg}_knee"] for leg in range(N_LEGS)] if rb.knee == "spring" else []
         self.tibias = [names[f"leg{leg}_knee"] for leg in range(N_LEGS)]  # tibia link index = its joint
+        self._tibia_leg = {link: leg for leg, link in enumerate(self.tibias)}
         c.changeDynamics(self.plane, -1, lateralFriction=1.0)
         for link in range(-1, c.getNumJoints(self.body)):
             c.changeDynamics(self.body, link, lateralFriction=ph.friction)
@@ -529,6 +530,16 @@ class Hexapod:
         bpos, born = c.getBasePositionAndOrientation(self.body)
         inv_pos, inv_orn = c.invertTransform(bpos, born)
         return np.array(c.multiplyTransforms(inv_pos, inv_orn, pos, [0, 0, 0, 1])[0])
+
+    def foot_contacts(self):
+        """Per leg 0–5, 1.0 while its foot link (the tibia) touches the floor, else 0.0: a contact
+        point of the last physics step between the two with a normal force > 0 (Bullet also lists
+        points up to its contact threshold above the floor, which carry no force)."""
+        out = np.zeros(N_LEGS)
+        for point in self.client.getContactPoints(bodyA=self.body, bodyB=self.plane):
+            if point[9] > 0.0 and point[3] in self._tibia_leg:
+                out[self._tibia_leg[point[3]]] = 1.0
+        return out
 
     def render(self, width=320, height=240):
         """An RGB frame (height × width × 3, uint8) from the headless renderer, following the trunk."""

@@ -115,6 +115,7 @@ class Master:
         if (
             self._compiled
             and self.world.kind == "hexapod"
+            and self.world.n_sensors == N_JOINTS  # not with the contact sensors (sim.world)
             and not self.jacobi
             and type(self).step is Master.step
             and len(self.units) == 1

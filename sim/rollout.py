@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.hexapod import PhysicsParams, RobotParams, check_interval
-from sim.master import _POSE, _R, _UP, _X, _Y, COLUMNS
+from sim.master import COLUMNS
 from sim.runner import drive, hexapod_loop
 from sim.units import NumpyUnit
 from sim.world import forward_reward
@@ -25,8 +25,10 @@ FEET = (4, 3, 5)  # front right, middle left (same tripod), front left (other tr
 
 @dataclass
 class Record:
-    """Per control step: time t, sensors x, motors y, reward r earned by y, trunk (x, y, z) at the
-    end of the step, up-axis z, and the horizontal (x, trunk frame) positions of the feet in `FEET`."""
+    """Per control step: time t, sensors x (the 12 joint angles), motors y, reward r earned by y,
+    trunk (x, y, z) at the end of the step, up-axis z, and the horizontal (x, trunk frame) positions
+    of the feet in `FEET`; with the contact sensors, `contact` holds the six noise-free contact
+    signals (q13..q18) and x stays the joint angles."""
 
     h: float
     t: np.ndarray
@@ -38,6 +40,8 @@ class Record:
     feet: np.ndarray
     rows: np.ndarray = None  # the master's rows (columns sim.master.COLUMNS), for replays and GIFs
     pose: np.ndarray = None  # trunk pose (x, y, z, roll, pitch, yaw) at t_k, and after the last step
+    contact: np.ndarray = None  # the feet's contact signals (steps × 6), with the contact sensors
+    columns: tuple = COLUMNS  # the columns of `rows`
 
     def mean_speed(self, start=0.0):
         """Net forward speed (m/s) from time `start` to the end: trunk displacement / time."""
@@ -69,6 +73,7 @@ def rollout(
     reward="forward_x",
     robot=RobotParams(),
     physics=PhysicsParams(),
+    contact=False,
 ):
     """Run `controller` for `seconds` of simulated time; return a `Record`.
 
@@ -81,15 +86,18 @@ def rollout(
     `SeedSequence`) seeds the sensor noise of std `noise` on each joint. `keep_rows` keeps the
     master's rows in the record (for `sim.animation`). `reward` is how r is measured
     (`sim.world.forward_reward`: 'forward_x' along the world's +x, 'heading' along the trunk's own
-    heading).
+    heading). `contact` adds the feet's contact signals to the sensors (`sim.world.HexapodWorld`:
+    the controller then has 18 inputs, the noise is drawn on all 18).
     """
     unit = controller if hasattr(controller, "do_step") else NumpyUnit(controller)
     h = check_interval("rollout", control_interval, physics.dt) * physics.dt  # a whole number of dt
     steps = int(round(seconds / h))
     feet = np.zeros((steps, len(FEET)))
-    with hexapod_loop([(unit, wiring)], h, noise, seed, reward, robot, physics) as master:
+    with hexapod_loop([(unit, wiring)], h, noise, seed, reward, robot, physics, contact=contact) as master:
         bot = master.world.hexapod
-        rows = np.zeros((steps + 1, len(COLUMNS)))
+        columns, Y, R = master.columns, master._y, master._r
+        X, POSE, UP = slice(1, 13), slice(R + 1, R + 7), R + 7  # the joint sensors, the tail
+        rows = np.zeros((steps + 1, len(columns)))
 
         def before(k):
             for hook in hooks:
@@ -99,7 +107,7 @@ def rollout(
             feet[k] = [bot.foot_position(leg)[0] for leg in FEET]
             if k >= 1:
                 for obs in observers:
-                    obs(k - 1, rows[k - 1, _X], rows[k - 1, _Y], rows[k, _R])
+                    obs(k - 1, rows[k - 1, X], rows[k - 1, Y], rows[k, R])
             if k + 1 < steps:
                 before(k + 1)
 
@@ -109,20 +117,23 @@ def rollout(
         # The reward of the last command: one more sensor read's worth of trunk displacement.
         last_pose = np.array(bot.state()[1])
     last = last_pose[:3]
-    r_last = forward_reward(rows[steps - 1, _POSE], last_pose, h, reward) if steps else 0.0
-    r = np.append(rows[1:steps, _R], r_last) if steps else np.zeros(0)
-    trunk = np.vstack([rows[1:steps, _POSE][:, :3], last]) if steps else np.zeros((0, 3))
+    r_last = forward_reward(rows[steps - 1, POSE], last_pose, h, reward) if steps else 0.0
+    r = np.append(rows[1:steps, R], r_last) if steps else np.zeros(0)
+    trunk = np.vstack([rows[1:steps, POSE][:, :3], last]) if steps else np.zeros((0, 3))
+    contact_q = [columns.index(f"q{i}") for i in range(13, 19)] if contact else None
     rec = Record(
         h,
         np.arange(steps) * h,
-        rows[:steps, _X].copy(),
-        rows[:steps, _Y].copy(),
+        rows[:steps, X].copy(),
+        rows[:steps, Y].copy(),
         r,
         trunk,
-        rows[:steps, _UP].copy(),
+        rows[:steps, UP].copy(),
         feet,
         rows[:steps] if keep_rows else None,
-        np.vstack([rows[:steps, _POSE], last_pose]) if steps else np.zeros((0, 6)),
+        np.vstack([rows[:steps, POSE], last_pose]) if steps else np.zeros((0, 6)),
+        rows[:steps, contact_q].copy() if contact else None,
+        columns,
     )
     for obs in observers:
         if steps:

@@ -44,12 +44,14 @@ def hexapod_loop(
     physics=PhysicsParams(),
     t0=0.0,
     compiled=True,
+    contact=False,
 ):
     """A master on a fresh hexapod of `robot` and `physics`, paying `reward` (sim.world), its sensor
-    noise seeded by `seed` (an int or a SeedSequence); the hexapod is closed on exit. The hexapod
-    itself is `master.world.hexapod`."""
+    noise seeded by `seed` (an int or a SeedSequence), with the feet's contact sensors when
+    `contact` (`sim.world.HexapodWorld`); the hexapod is closed on exit. The hexapod itself is
+    `master.world.hexapod`."""
     with Hexapod(robot, physics) as hexapod:
-        world = HexapodWorld(hexapod, reward)
+        world = HexapodWorld(hexapod, reward, contact)
         rng = np.random.default_rng(seed)
         yield open_master(world, units, h, noise_std, rng, t0=t0, compiled=compiled)
 

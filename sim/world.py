@@ -32,7 +32,7 @@ from homeo.fmu.access import read_description
 from homeo.fmu.archive import safe_extract
 from homeo.fmu.instance import Instance
 from sim.faults import UnitLog
-from sim.hexapod import N_JOINTS, check_interval, forward_reward
+from sim.hexapod import N_JOINTS, N_LEGS, check_interval, forward_reward
 from sim.units import check_parameters
 from sim.wiring import wiring_matrices
 
@@ -55,6 +55,8 @@ def columns(n_sensors, n_motors, q=False, tail=()):
 
 
 HEXAPOD_COLUMNS = columns(N_JOINTS, N_JOINTS, q=True, tail=POSE + ("up",))
+# With the feet's contact signals: x13..x18 (and q13..q18) after the 12 joint angles.
+CONTACT_COLUMNS = columns(N_JOINTS + N_LEGS, N_JOINTS, q=True, tail=POSE + ("up",))
 
 
 class HexapodWorld:
@@ -63,6 +65,9 @@ class HexapodWorld:
     Sensors are the joint angles over their limits (q, recorded noise-free beside x); the reward is
     the forward displacement / h along world x or the trunk's heading (`reward`, `forward_reward`);
     the row's tail is the trunk pose (x, y, z, roll, pitch, yaw) at t_k and its up-axis z component.
+    With `contact`, six more sensors follow the twelve angles: x[13..18] = 1 while foot (tibia) l
+    of legs 0–5 touches the floor, else 0 (`Hexapod.foot_contacts`); a unit wired to this world
+    then has 18 inputs and 12 outputs.
     """
 
     kind = "hexapod"
@@ -71,11 +76,16 @@ class HexapodWorld:
     tail_columns = POSE + ("up",)
     bounded = True
     noise_inside = False  # the master adds the sensor noise
+    contact = False
 
-    def __init__(self, hexapod, reward="forward_x"):
+    def __init__(self, hexapod, reward="forward_x", contact=False):
         if reward not in REWARDS:
             raise HomeoError(f"reward {reward!r}: expected one of {', '.join(REWARDS)}")
         self.hexapod, self.reward = hexapod, reward
+        self.contact = bool(contact)
+        if self.contact:  # instance attributes over the class's 12-sensor ones
+            self.n_sensors = N_JOINTS + N_LEGS
+            self.columns = CONTACT_COLUMNS
         self.limits = np.array([hexapod.robot.lift_limit, hexapod.robot.swing_limit] * (N_JOINTS // 2))
         self.substeps = 1
         self.h = None
@@ -93,7 +103,16 @@ class HexapodWorld:
         self.h = float(h)
 
     def wiring(self, kind, unit, where):
-        """(S, M) of `sim.wiring` for `unit`'s ports ('direct': None, None, the identity)."""
+        """(S, M) of `sim.wiring` for `unit`'s ports ('direct': None, None, the identity); with
+        contact sensors only 'direct', a unit of 18 inputs and 12 (or no) outputs."""
+        if self.contact:
+            if kind != "direct" or unit.n_inputs != self.n_sensors or unit.n_outputs not in (0, N_JOINTS):
+                raise HomeoError(
+                    f"{where}: the hexapod with contact sensors takes wiring 'direct' and a unit with "
+                    f"{self.n_sensors} inputs x and {N_JOINTS} outputs y, got wiring {kind!r}, "
+                    f"{unit.n_inputs} inputs, {unit.n_outputs} outputs"
+                )
+            return None, None
         S, M = wiring_matrices(kind, unit.n_inputs, unit.n_outputs, where=where)
         return (None, None) if kind == "direct" else (S, M)
 
@@ -101,7 +120,11 @@ class HexapodWorld:
         """θ/limit into q (not clipped: the master clips x = q + noise and q together), the trunk's
         pose and up axis into `tail`; returns the reward of the interval that ended now."""
         angles, pose, up = self.hexapod.state()
-        np.divide(angles, self.limits, out=q)
+        if self.contact:
+            np.divide(angles, self.limits, out=q[:N_JOINTS])
+            q[N_JOINTS:] = self.hexapod.foot_contacts()
+        else:
+            np.divide(angles, self.limits, out=q)
         self.tail = (*pose, up)
         return self.reward_at(pose)
 
@@ -321,6 +344,7 @@ class HexapodFmuWorld(PlantWorld):
     tail_columns = POSE + ("up",)
     bounded = True
     noise_inside = True
+    contact = False  # its sensors are the 12 joint angles
     wiring = HexapodWorld.wiring
 
     def _ports(self):
