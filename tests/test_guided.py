@@ -16,7 +16,12 @@ def study(built_units, tmp_path_factory):
 
     out = tmp_path_factory.mktemp("runs")
     return reproduce_correlation(
-        "guided", out=out, fast=True, settings=["candidates=legs_reward_iterate,once,iterate"]
+        "guided",
+        out=out,
+        fast=True,
+        settings=[
+            "candidates=legs_reward_iterate,once,iterate,contact_stiff,contact_compliant,contact_reward_iterate"
+        ],
     )
 
 
@@ -53,6 +58,44 @@ def test_the_verdicts_follow_from_the_speeds(study):
             angles = {int(k): a for k, a in r["lag_angles"].items()}
             assert r["lag"] == min(angles, key=lambda k: abs(angles[k] - 0.8))
     assert s["winner"] in s["table"]
+
+
+def test_the_contact_candidates_explore_with_18_inputs_and_read_out_12_by_12(study):
+    _, s, _ = study
+    for key in ("contact_stiff", "contact_compliant", "contact_reward_iterate"):
+        assert s["candidates"][key]["contact"] is True
+        run = s["per_seed"][key]["0"]
+        assert [r["round"] for r in run["rounds"]] == [1, 2]
+        for r in run["rounds"]:
+            share = r["exploration"]["foot_on_floor"]  # each foot's time on the floor, last half
+            assert len(share) == 6 and all(0.0 <= v <= 1.0 for v in share) and max(share) > 0.0
+        assert np.array(run["final_H"]).shape == (12, 12)
+    assert "contact" not in s["candidates"]["iterate"]
+    assert "foot_on_floor" not in s["per_seed"]["iterate"]["0"]["rounds"][0]["exploration"]
+    # the contact inputs change the exploration: not the 12-joint explorer's first round
+    ours, theirs = (s["per_seed"][k]["0"]["rounds"][0]["exploration"] for k in ("contact_stiff", "iterate"))
+    assert ours["pc1_share"] != theirs["pc1_share"]
+    # each candidate's designed matrix runs on its own body: the PD body's differs from the stiff one's
+    designed = {k: s["per_seed"][k]["0"]["designed_speed"] for k in ("contact_compliant", "contact_stiff")}
+    assert designed["contact_stiff"] == s["per_seed"]["iterate"]["0"]["designed_speed"]
+    assert designed["contact_compliant"] != designed["contact_stiff"]
+
+
+def test_the_contact_rule_blends_h_on_the_joints_only():
+    from homeo.guided import GuidedHomeokinetic
+    from homeo.homeokinetic import Homeokinetic
+
+    rng = np.random.default_rng(5)
+    H = rng.normal(size=(12, 12)) * 0.3
+    padded = np.hstack([H, np.zeros((12, 6))])  # as one_task blends a 12 × 12 H into the 18-input rule
+    guided = GuidedHomeokinetic(18, 12, "homeokinetic", {"eps_C": 0.1}, H=padded, gamma=0.5)
+    twin = Homeokinetic(18, 12, eps_C=0.1)
+    for _ in range(50):
+        x = np.concatenate([np.tanh(rng.normal(size=12)), rng.integers(0, 2, 6).astype(float)])
+        twin.step(x)
+        y = np.tanh(0.5 * (twin.C @ x + twin.c) + 0.5 * (H @ x[:12]))
+        twin.y_prev = y.copy()
+        assert np.allclose(guided.step(x), y, atol=1e-12)
 
 
 def test_the_winner_is_most_walks_then_the_ratio_then_the_shorter_time():

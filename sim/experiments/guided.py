@@ -14,7 +14,9 @@ Per candidate (`CANDIDATES`) and seed, from the same root streams
 
 The homeokinetic rule carries over from round to round (C, D and the reward averages); the robot
 starts each round at rest. Nothing in any matrix or wiring couples the legs by hand: no virtual
-leg, no cross-motor teaching; H is read out of the robot's own record.
+leg, no cross-motor teaching; H is read out of the robot's own record. The contact candidates'
+explorer also senses whether each foot touches the floor (18 inputs, 12 outputs); Eq. 14, H and
+every closed loop stay on the 12 joint angles.
 
 The metrics and the rule that picks the winner are fixed here, before any run (`METRICS`,
 `winner`); the study's results: docs/results.md, "Guided 12-DoF self-organisation".
@@ -41,7 +43,7 @@ from sim.experiments.correlation import (
     streams,
     variant,
 )
-from sim.master import _Q
+from sim.hexapod import N_LEGS
 from sim.metrics import leg_cycle_sense, pc1_share, tripod_index
 from sim.rollout import rollout
 
@@ -92,7 +94,8 @@ class Candidate:
     """One guided exploration: the base rule ('homeokinetic' on all joints, 'homeokinetic_legs' per
     leg) with `params`, sensor noise `noise`, on the config's robot with the changes `robot`;
     `rounds` (None: the config's), blend γ from round 2 on, reward modulation β (`advantage`: of
-    r̄ minus its slow mean)."""
+    r̄ minus its slow mean); with `contact` the explorer also senses the six feet's contact
+    (`sim.world.HexapodWorld`: 18 inputs, 12 outputs), and Eq. 14 and H keep to the 12 joints."""
 
     key: str
     label: str
@@ -104,6 +107,7 @@ class Candidate:
     gamma: float = 0.0
     beta: float = 0.0
     advantage: bool = False
+    contact: bool = False
 
 
 HK = {"eps_C": 0.1}  # 12-DoF homeokinesis as `make demo`
@@ -150,7 +154,31 @@ CANDIDATES = (
         PD,
         gamma=0.5,
     ),
+    Candidate(
+        "contact_stiff",
+        "18 × 12 homeokinesis, joints + foot contacts, rounds blended",
+        params=HK,
+        gamma=0.5,
+        contact=True,
+    ),
+    Candidate(
+        "contact_compliant",
+        "18 × 12 homeokinesis with contacts on the PD body, rounds blended",
+        params=HK,
+        robot=PD,
+        gamma=0.5,
+        contact=True,
+    ),
+    Candidate(
+        "contact_reward_iterate",
+        "18 × 12 homeokinesis with contacts, reward-modulated, blended",
+        params=HK,
+        gamma=0.5,
+        beta=BETA,
+        contact=True,
+    ),
 )
+CONTACTS = N_LEGS  # the contact candidates' extra inputs x[13..18], one per foot
 BY_KEY = {c.key: c for c in CANDIDATES}
 
 
@@ -174,6 +202,7 @@ def explore(cfg, cand, rule, seed):
         noise=cand.noise,
         reward="heading",
         keep_rows=True,
+        contact=cand.contact,
         **rollout_world(cfg, cand.noise, cand.robot),
     )
 
@@ -209,10 +238,12 @@ def read_out(rec, cfg):
 
 def exploration_report(rec):
     """A round's exploration over its last half, from the noise-free joint angles: PC1 share,
-    tripod index, per-leg cycle sense; its speed along the heading and net along +x."""
-    q = rec.rows[len(rec.rows) // 2 :, _Q]
+    tripod index, per-leg cycle sense; its speed along the heading and net along +x; with the
+    contact sensors, each foot's share of the time on the floor."""
+    q1 = rec.columns.index("q1")  # the joint angles q1..q12, whether or not contacts follow them
+    q = rec.rows[len(rec.rows) // 2 :, q1 : q1 + 12]
     half = len(rec.r) // 2
-    return {
+    out = {
         "pc1_share": pc1_share(q),
         "tripod_index": tripod_index(q),
         "leg_cycle_sense": leg_cycle_sense(q),
@@ -220,6 +251,9 @@ def exploration_report(rec):
         "net_speed_x": rec.mean_speed(rec.t[half]) if half < len(rec.t) else 0.0,
         "upright": bool(np.min(rec.up) > 0.0),
     }
+    if rec.contact is not None:
+        out["foot_on_floor"] = np.mean(rec.contact[half:], axis=0).tolist()
+    return out
 
 
 def one_task(task):
@@ -231,13 +265,14 @@ def one_task(task):
     rounds = cand.rounds or cfg.rounds
     noise_seeds = st["homeokinetic"].spawn(rounds)
     params = {**cand.params, "seed": int(cfg.seed)}
-    rule = GuidedHomeokinetic(12, 12, cand.base, params, beta=cand.beta, advantage=cand.advantage)
+    n = 12 + (CONTACTS if cand.contact else 0)
+    rule = GuidedHomeokinetic(n, 12, cand.base, params, beta=cand.beta, advantage=cand.advantage)
     P = designed(cfg)
     out = {"rounds": []}
     H = None
     for k in range(rounds):
-        if k > 0:
-            rule.set_blend(H, cand.gamma)
+        if k > 0:  # H acts on the joints; the contact inputs (if any) get no column of it
+            rule.set_blend(np.hstack([H, np.zeros((12, n - 12))]), cand.gamma)
         rec = explore(cfg, cand, rule, noise_seeds[k])
         W, lag, angles = read_out(rec, cfg)
         row = {"round": k + 1, "gamma": rule.gamma, "exploration": exploration_report(rec), "lag": lag}
@@ -300,6 +335,7 @@ def run(cfg, sweep=None):
                 "gamma": c.gamma,
                 "beta": c.beta,
                 "advantage": c.advantage,
+                **({"contact": True} if c.contact else {}),
             }
             for c in cands
         },
