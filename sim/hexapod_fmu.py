@@ -15,6 +15,7 @@ The host needs CPython 3.11 with numpy and pybullet importable: the binary runs 
 Python of the process that loads it (docs/fmu_reference.md, "The hexapod FMU").
 """
 
+import os
 from pathlib import Path
 
 from homeo.errors import HomeoError
@@ -117,11 +118,13 @@ def build_hexapod(dist=None, build=None, force=False):
     if not force and out.exists() and stamp.exists() and stamp.read_text() == key:
         return Built(out, False, token)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")  # builds may run in parallel
     tmp.write_bytes(_zip_bytes(files))
     tmp.replace(out)
     stamp.parent.mkdir(parents=True, exist_ok=True)
-    stamp.write_text(key)
+    tmp_stamp = stamp.with_name(f".{stamp.name}.{os.getpid()}.tmp")
+    tmp_stamp.write_text(key)
+    tmp_stamp.replace(stamp)
     return Built(out, True, token)
 
 

@@ -23,9 +23,7 @@ from homeo.units import all_units, homeokinetic
 ALL = [B.DIST / f"fmi{v}" / f"{u.name}.fmu" for u in all_units() for v in (2, 3)]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def units():
-    B.build_all()
+pytestmark = pytest.mark.usefixtures("built_units")  # fmus/dist up to date (tests/conftest.py)
 
 
 def test_every_unit_passes_fmpy_validate_fmutool_determinism_and_state_checks():

@@ -432,18 +432,26 @@ def build(tmp_path, mo, *extra, env_extra=None):
     )
 
 
-def test_a_build_reads_only_the_named_file_and_writes_only_into_out(tmp_path):
+def fmus_build():
+    """snapshot() of homeo's own build folder, fmus/build, but its cstep/ (the master's compiled
+    step, compiled on first use by any run: another pytest-xdist worker may be compiling it now)."""
+    return {p: s for p, s in snapshot(ROOT / "fmus/build").items() if p.split("/")[0] != "cstep"}
+
+
+def test_a_build_reads_only_the_named_file_and_writes_only_into_out(tmp_path, built_units, hexapod_fmu):
     """LagPlant.mo beside Deep.mo (which crashes rumoca when read) and MODELICAPATH pointing at that
-    folder too: the build succeeds, every file it writes is below --out (the stamps too)."""
+    folder too: the build succeeds, every file it writes is below --out (the stamps too). (The
+    fixtures bring the stamps of homeo's units in fmus/build up to date first: no other worker
+    writes them during the build.)"""
     project = tmp_path / "project"
     project.mkdir()
     (project / "LagPlant.mo").write_text((PLANTS / "LagPlant.mo").read_text())
     (project / "Deep.mo").write_text(DEEP)
-    before = {"project": snapshot(project), "fmus": snapshot(ROOT / "fmus/build")}
+    before = {"project": snapshot(project), "fmus": fmus_build()}
     r = build(tmp_path, project / "LagPlant.mo", env_extra={"MODELICAPATH": str(project)})
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr
-    assert {"project": snapshot(project), "fmus": snapshot(ROOT / "fmus/build")} == before
+    assert {"project": snapshot(project), "fmus": fmus_build()} == before
     assert snapshot(tmp_path / "cwd") == {} and snapshot(tmp_path / "tmp") == {}
     written = sorted(p for p in snapshot(tmp_path / "out") if not (tmp_path / "out" / p).is_dir())
     assert written == [
