@@ -171,17 +171,18 @@ def test_story_runs_in_fast_mode_and_writes_its_folder(tmp_path):
 
 
 def test_demo_with_story_prints_both_folders(tmp_path, monkeypatch, capsys):
+    """One demo with --story and --seed: both folders printed, the story beside the run, with the
+    demo's seed (the story's default seed 0 is test_story_runs_in_fast_mode_and_writes_its_folder's)."""
     from sim.cli import main
 
     monkeypatch.setenv("HOMEO_FAST", "1")
-    assert main(["demo", "--duration", "2", "--story", "--out", str(tmp_path)]) == 0
+    assert main(["demo", "--duration", "2", "--story", "--seed", "2", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "run folder:" in out and "story:" in out and "closed loop" in out
+    assert "rotation sense of H" in out
     assert len(list(tmp_path.glob("story/*/hexapod.gif"))) == 1
-    assert main(["demo", "--duration", "2", "--story", "--seed", "2", "--out", str(tmp_path / "s2")]) == 0
-    (story_summary,) = tmp_path.glob("s2/story/*_s2/summary.json")
+    (story_summary,) = tmp_path.glob("story/*_s2/summary.json")
     assert json.loads(story_summary.read_text())["seed"] == 2
-    assert "rotation sense of H" in capsys.readouterr().out
 
 
 def test_same_config_same_figure_result():

@@ -144,8 +144,10 @@ def on_a_terminal(*args, size=(40, 120), fast=False):
 
 
 def test_on_a_terminal_the_line_is_shown_and_quiet_silences_it_in_the_workers_too(tmp_path):
+    """The units appear on the line after its first redraw (half a second into the loop): 60
+    simulated seconds are some seconds of wall time, several redraws, on a fast machine too."""
     out = str(tmp_path / "a")
-    status, shown = on_a_terminal("run", "--duration", "300", "--set", "output.gif=false", "--out", out)
+    status, shown = on_a_terminal("run", "--duration", "60", "--set", "output.gif=false", "--out", out)
     assert status == 0 and "s simulated" in shown and "Homeokinetic" in shown, shown
     status, quiet = on_a_terminal(
         "reproduce", "fig3", "--fast", "--workers", "2", "--quiet", "--out", str(tmp_path / "b")
