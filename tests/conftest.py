@@ -75,3 +75,14 @@ def hexapod_fmu(tmp_path_factory):
 
     with workers_lock(tmp_path_factory, "fmus"):
         return build_hexapod().path
+
+
+@pytest.fixture(scope="session")
+def fig3_fast(built_units):
+    """Fig. 3 in fast mode on two local workers, `fig3(Fig3Config.fast(), Sweep(workers=2))` (a
+    Fig3Result), computed once for the tests that read it (each marked xdist_group("fig3_fast"), so
+    that they run on one worker)."""
+    from sim.experiments import fig3
+    from sim.sweep import Sweep
+
+    return fig3.fig3(fig3.Fig3Config.fast(), Sweep(workers=2))

@@ -110,15 +110,17 @@ def test_sweep_results_do_not_depend_on_workers_or_dask():
     assert not _same(one[0], one[2])  # different seeds differ
 
 
-def test_fast_pipeline_fig2_and_fig3(tmp_path):
+@pytest.mark.xdist_group("fig3_fast")
+def test_fast_pipeline_fig2_and_fig3(tmp_path, fig3_fast):
+    """Fig. 2, and Fig. 3 on two local workers (`fig3_fast`, shared with test_pretraining), written
+    as figures and summaries."""
     res2 = fig2_mod.fig2(fig2_mod.Fig2Config.fast())
     s2, p2 = fig2_mod.write_fig2(res2, tmp_path / "fig2")
     assert p2.is_file() and p2.stat().st_size > 10000
     toy, walk = s2["rewards"]["lift"], s2["rewards"]["speed"]
     assert walk["flipped_centres"] == 0 and walk["V_range"][0] > 0  # |v| ≥ 0: V > 0 everywhere
     assert 0 < toy["flipped_centres"] < toy["of_centres"]  # the toy reward changes sign
-    res3 = fig3_mod.fig3(fig3_mod.Fig3Config.fast(), Sweep(workers=2))
-    s3, p3 = fig3_mod.write_fig3(res3, tmp_path / "fig3")
+    s3, p3 = fig3_mod.write_fig3(fig3_fast, tmp_path / "fig3")
     assert p3.is_file()
     saved = json.loads((tmp_path / "fig3" / "summary.json").read_text())
     assert saved["per_seed"]["H"][0]["switch_time"] == 10.0  # Fig. 3 switches at half the seed's time

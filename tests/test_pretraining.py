@@ -53,11 +53,13 @@ def test_bad_candidate_is_one_line():
         study.PretrainingConfig(candidates=("printed", "nope")).check()
 
 
-def test_the_early_candidate_is_fig3s_default_and_printed_is_the_seeds_setup(tmp_path):
+@pytest.mark.xdist_group("fig3_fast")
+def test_the_early_candidate_is_fig3s_default_and_printed_is_the_seeds_setup(tmp_path, fig3_fast):
     """The study's 'early' H runs are Fig. 3's default H (switch at half the base pre-training), its
-    'printed' H runs are Fig. 3 with the seed's switch time; R is Fig. 3's R (fast mode)."""
+    'printed' H runs are Fig. 3 with the seed's switch time; R is Fig. 3's R (fast mode). (Fig. 3's
+    default, `fig3_fast`, ran on two local workers, the rest here.)"""
     config, runs = study.run(study.PretrainingConfig.fast())
-    figure = fig3_mod.fig3(fig3_mod.Fig3Config.fast())
+    figure = fig3_fast
     seeds_setup = fig3_mod.fig3(fig3_mod.Fig3Config.fast(pretrain=20.0))
     for name, other in (("early", figure), ("printed", seeds_setup)):
         for ours, theirs in zip(runs[name], other.runs["H"]):
