@@ -23,10 +23,10 @@ units: $(STAMP)
 demo: units
 	$(VENV)/bin/homeo demo --story
 
-# On two pytest-xdist workers, one per core; --dist loadgroup keeps the tests that share a
-# module-scoped fixture on one worker (tests/conftest.py).
+# On two pytest-xdist workers, one per core (--dist loadgroup, from pyproject.toml's addopts, keeps
+# the tests that share a module-scoped fixture on one worker: tests/conftest.py).
 test: units
-	OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q -n 2 --dist loadgroup
+	OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q -n 2
 
 # The checks of .pre-commit-config.yaml over the whole tree, changing nothing (the suite runs them too).
 lint: $(STAMP)

@@ -2,10 +2,11 @@
 prerequisites name and the machine lacks fails the tests that need it with one line naming it (no
 traceback).
 
-`make test` runs the suite on two pytest-xdist workers (`-n 2 --dist loadgroup`): each worker is a
-session of its own, so the session fixtures that build into fmus/ take a lock shared by the workers
-(the second finds the first's build up to date), and the tests of a file that share one of its
-module-scoped fixtures are kept on one worker (`pytest_collection_modifyitems`), which builds it once.
+`make test` runs the suite on two pytest-xdist workers (`-n 2`; `--dist loadgroup` comes from
+pyproject.toml): each worker is a session of its own, so the session fixtures that build into fmus/
+take a lock shared by the workers (the second finds the first's build up to date), and the tests of
+a file that share one of its module-scoped fixtures are kept on one worker
+(`pytest_collection_modifyitems`), which builds it once.
 """
 
 import fcntl
