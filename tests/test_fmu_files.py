@@ -1,8 +1,11 @@
 """Broken and hostile FMU files are refused with one line naming the file and what was expected,
 before any importer sees them, and nothing is ever written outside the extraction folder."""
 
+import shutil
 import stat
+import tempfile
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -163,16 +166,27 @@ def test_damaged_member_data(tmp_path):
 def test_escaping_entries_are_refused_and_nothing_is_written_outside(tmp_path, evil):
     box = tmp_path / "box"
     box.mkdir()
+    outside = tmp_path
     if evil == "ABSOLUTE":
-        evil = str(tmp_path / "escaped.txt")
+        # a folder of its own with a short absolute name: the message names an entry of at most 80
+        # characters in full (a pytest-xdist worker's tmp_path may be longer than that)
+        outside = Path(tempfile.mkdtemp(prefix="homeo-abs-"))
+        evil = str(outside / "escaped.txt")
+        assert len(evil) <= 80, evil
     fmu = make_fmu(box / "evil.fmu", {**good_entries(), evil: "pwned"})
     dest = box / "out"
     before = files_under(tmp_path)
-    for call in (inspect_fmu, lambda p: safe_extract(p, dest)):
-        with pytest.raises(HomeoError) as e:
-            call(fmu)
-        assert "refused" in str(e.value) and repr(evil) in str(e.value)
-    assert not (tmp_path / "escaped.txt").exists()
+    try:
+        for call in (inspect_fmu, lambda p: safe_extract(p, dest)):
+            with pytest.raises(HomeoError) as e:
+                call(fmu)
+            assert "refused" in str(e.value) and repr(evil) in str(e.value)
+        assert not (outside / "escaped.txt").exists() and not (tmp_path / "escaped.txt").exists()
+        if outside != tmp_path:
+            assert files_under(outside) == []
+    finally:
+        if outside != tmp_path:
+            shutil.rmtree(outside, ignore_errors=True)
     # Nothing new anywhere: not outside, not even a partial extraction inside.
     assert files_under(tmp_path) == before + (["box/out"] if dest.exists() else [])
     assert not dest.exists() or files_under(dest) == []
