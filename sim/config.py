@@ -604,11 +604,11 @@ def parse_toml(text, where, strict=True):
         raise HomeoError(f"{where}: TOML value out of range ({str(e).split(':')[0]})") from None
 
 
-def read_text(path, what="environment file"):
-    """The UTF-8 text of the settings file at `path`, refused in one line naming the file when it is
-    missing, a folder, not a regular file (a FIFO is not waited on), larger than `MAX_FILE_BYTES`,
-    binary (a NUL byte) or not UTF-8."""
-    where, an = str(path), "an" if what[0] in "aeiou" else "a"
+def read_text(path, what="environment file", where=None):
+    """The UTF-8 text of the settings file at `path`, refused in one line naming the file (or
+    `where`) when it is missing, a folder, not a regular file (a FIFO is not waited on), larger than
+    `MAX_FILE_BYTES`, binary (a NUL byte) or not UTF-8."""
+    where, an = where or str(path), "an" if what[0] in "aeiou" else "a"
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO opens without waiting for a writer
     except FileNotFoundError:
@@ -650,12 +650,13 @@ def read_text(path, what="environment file"):
         ) from None
 
 
-def read_toml(path, what="environment file"):
+def read_toml(path, what="environment file", where=None):
     """The TOML table of the file at `path` (`read_text`, then `parse_toml`), nested at most
-    `MAX_DEPTH` deep: anything wrong is one line naming the file (the reader of environment files
-    and of experiment files)."""
-    table = parse_toml(read_text(path, what), str(path))
-    check_depth(str(path), table)
+    `MAX_DEPTH` deep: anything wrong is one line naming the file, or `where` (the reader of
+    environment files, of experiment files and of the environment an SSP file carries)."""
+    where = where or str(path)
+    table = parse_toml(read_text(path, what, where), where)
+    check_depth(where, table)
     return table
 
 

@@ -14,7 +14,6 @@ libcosim runs in a child process (a crash there is one line).
 import subprocess
 import sys
 import tempfile
-import tomllib
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,13 +65,14 @@ def _extract(path, folder):
 
 
 def _carried(path, folder):
-    """The environment the SSP carries (parsed TOML), its units' FMUs taken from the SSP."""
-    try:
-        raw = tomllib.loads((Path(folder) / ENVIRONMENT).read_text())
-    except FileNotFoundError:
-        raise HomeoError(
-            f"{path}: no {ENVIRONMENT}; expected an SSP file written by homeo ssp export"
-        ) from None
+    """The environment the SSP carries (parsed TOML by `sim.config.read_toml`: anything wrong is one
+    line naming the SSP file), its units' FMUs taken from the SSP."""
+    from sim.config import read_toml
+
+    file = Path(folder) / ENVIRONMENT
+    if not file.exists():
+        raise HomeoError(f"{path}: no {ENVIRONMENT}; expected an SSP file written by homeo ssp export")
+    raw = read_toml(file, where=f"{path}: {ENVIRONMENT}")
     for name, unit in raw.get("units", {}).items():
         unit["fmu"] = str(Path(folder) / "resources" / f"{name}.fmu")
     raw.setdefault("output", {}).update(gif=False, plots=False)

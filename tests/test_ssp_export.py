@@ -110,3 +110,22 @@ def test_a_file_that_is_not_an_ssp_is_one_line(tmp_path, capsys):
     assert main(["ssp", "run", str(bad), "--tool", "fmpy"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "bad.ssp: not an SSP file homeo can read" in err, err
+
+
+@pytest.mark.parametrize(
+    "text, why",
+    [
+        (b"duration = 3\n\0\0", "a binary file (a NUL byte at offset 13)"),
+        (b"duration = 3 # \xff\n", "not UTF-8 text (byte 0xff at offset 15)"),
+        (b"duration = " + b"[" * 2000, "tables or arrays nested too deeply"),
+        (b"duration = = 3\n", "TOML syntax error"),
+    ],
+)
+def test_a_hostile_carried_environment_is_one_line_naming_the_ssp(tmp_path, capsys, text, why):
+    bad = tmp_path / "hostile.ssp"
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("SystemStructure.ssd", '<ssd:SystemStructureDescription xmlns:ssd="x"/>')
+        z.writestr("resources/homeo/environment.toml", text)
+    assert main(["ssp", "run", str(bad), "--tool", "homeo"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"hostile.ssp: resources/homeo/environment.toml: {why}" in err, err
