@@ -30,7 +30,6 @@ SHARED = {
     for k, spec in SCHEMA.items()
     if k in ("seed", "control_interval") or k.startswith(("physics.", "robot."))
 }
-TABLES = ("physics", "robot", "units", "experiment", "full")
 
 SECONDS = 1e5  # the longest phase an experiment runs (simulated s); MEMORY_LIMIT bounds it too
 SEEDS = 1000
