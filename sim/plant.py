@@ -55,7 +55,7 @@ def plot_plant_run(result, folder):
     """sensors.png (every sensor and motor over the last 10 s, and x1 against x2) and C_<unit>.png."""
     import matplotlib.pyplot as plt
 
-    from sim.plots import plot_learned
+    from sim.plots import plot_learned, save_figure
 
     folder = Path(folder)
     h = result.config["control_interval"]
@@ -76,11 +76,7 @@ def plot_plant_run(result, folder):
         f"{s.get('dominant_frequency', 0):.2f} Hz, sensor std last 20 s {s['sensor_std_last_20s']:.3f}",
         fontsize=10,
     )
-    fig.tight_layout()
-    paths = [folder / "sensors.png"]
-    fig.savefig(paths[0], dpi=100)
-    plt.close(fig)
-    return paths + plot_learned(result, folder)
+    return [save_figure(fig, folder / "sensors.png", 100)] + plot_learned(result, folder)
 
 
 def describe_plant(result):

@@ -8,6 +8,14 @@ import numpy as np
 from sim.hexapod import LEG_NAMES, N_LEGS, lift_index, swing_index
 
 
+def save_figure(fig, path, dpi):
+    """Lay `fig` out tightly, write it to `path` at `dpi` and close it; returns `path`."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def plot_reward(result, ax):
     """Reward r (forward trunk speed over each control interval) and its 1 s running mean."""
     t, r = result.column("t"), result.column("r")
@@ -68,10 +76,7 @@ def plot_learned(result, folder):
         if "C" in mats:
             fig, ax = plt.subplots(figsize=(5.2, 4.4))
             plot_matrix(mats["C"], ax, f"learned C of unit {name!r} at the end")
-            fig.tight_layout()
-            paths.append(folder / f"C_{name}.png")
-            fig.savefig(paths[-1], dpi=100)
-            plt.close(fig)
+            paths.append(save_figure(fig, folder / f"C_{name}.png", 100))
     return paths
 
 
@@ -81,10 +86,7 @@ def plot_run(result, folder):
     paths = []
     fig, ax = plt.subplots(figsize=(9, 3.5))
     plot_reward(result, ax)
-    fig.tight_layout()
-    paths.append(folder / "reward.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+    paths.append(save_figure(fig, folder / "reward.png", 100))
 
     fig = plt.figure(figsize=(15, 5.5))
     plot_legs(result, fig)

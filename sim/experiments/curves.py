@@ -337,6 +337,8 @@ def plot_fig3(result, path, summary=None):
     """Learning curves (mean and 95 % band, thin lines per seed), final speeds, times to threshold."""
     import matplotlib.pyplot as plt
 
+    from sim.plots import save_figure
+
     summary = summary or summarise(result)
     cfg = result.config
     fig = plt.figure(figsize=(11, 7.5))
@@ -398,7 +400,4 @@ def plot_fig3(result, path, summary=None):
         ylabel="condition (× never)",
         title=f"threshold {summary['threshold']:.3f} m/s ({cfg.threshold_frac:.0%} of R's final mean)",
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, 110)

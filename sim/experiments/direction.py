@@ -188,6 +188,8 @@ def plot(result, out_dir):
     """Forward speed per candidate and seed (dots), the designed matrix's median as a line."""
     import matplotlib.pyplot as plt
 
+    from sim.plots import save_figure
+
     s = result["summary"]
     keys = list(s["table"])
     fig, ax = plt.subplots(figsize=(10, 0.42 * len(keys) + 1.2))
@@ -202,11 +204,7 @@ def plot(result, out_dir):
     ax.invert_yaxis()
     ax.set(xlabel="net forward speed in closed loop (m/s)", title=f"direction study, {len(s['seeds'])} seeds")
     ax.legend(loc="lower left", fontsize=8)
-    fig.tight_layout()
-    path = Path(out_dir) / "direction.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(out_dir) / "direction.png", 110)
 
 
 def describe(s):

@@ -480,6 +480,8 @@ def plot(result, out_dir):
     of the learned matrix over the designed one's (right)."""
     import matplotlib.pyplot as plt
 
+    from sim.plots import save_figure
+
     s = result["summary"]
     keys = list(s["table"])
     fig, axes = plt.subplots(1, 3, figsize=(13, 0.45 * len(keys) + 1.6), sharey=True)
@@ -499,8 +501,4 @@ def plot(result, out_dir):
     axes[1].set(xlabel="tripod index, last half")
     axes[2].set(xlabel="Eq. 14's H: heading speed / designed")
     fig.suptitle(f"12-DoF exploration candidates, seeds {s['seeds'][0]}–{s['seeds'][-1]}")
-    fig.tight_layout()
-    path = Path(out_dir) / "exploration_study.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(out_dir) / "exploration_study.png", 110)

@@ -153,6 +153,8 @@ def plot_fig2(result, path):
     """2 rows (toy, walking reward) × 4 maps over the (swing, lift) plane."""
     import matplotlib.pyplot as plt
 
+    from sim.plots import save_figure
+
     net, g = result.net, result.config.grid
     lo, hi = net.centres.min(), net.centres.max()
     axis = np.linspace(lo, hi, g)
@@ -216,10 +218,7 @@ def plot_fig2(result, path):
         f"{result.config.trail:g} s of the leg's path)",
         fontsize=10,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, 100)
 
 
 def write_fig2(result, folder):

@@ -61,20 +61,14 @@ def run(cfg):
 def _figure(ncols=3):
     import matplotlib.pyplot as plt
 
-    return plt, *plt.subplots(1, ncols, figsize=(14, 3.8))
-
-
-def _save(plt, fig, out_dir, name):
-    fig.tight_layout()
-    path = Path(out_dir) / name
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return plt.subplots(1, ncols, figsize=(14, 3.8))
 
 
 def plot_fig5(result, out_dir):
     """Front-right lift and swing over the last seconds, one panel per controller."""
-    plt, fig, axes = _figure()
+    from sim.plots import save_figure
+
+    fig, axes = _figure()
     for ax, (name, tr) in zip(axes, result["traces"].items()):
         ax.plot(tr["t"], tr["lift"], label="lift")
         ax.plot(tr["t"], tr["swing"], label="swing")
@@ -85,29 +79,33 @@ def plot_fig5(result, out_dir):
             ylim=(-1.05, 1.05),
         )
         ax.legend(loc="upper right", fontsize=8)
-    return _save(plt, fig, out_dir, "fig5_leg_over_time.png")
+    return save_figure(fig, Path(out_dir) / "fig5_leg_over_time.png", 110)
 
 
 def plot_fig6(result, out_dir):
     """Front-right (swing, lift) trajectories."""
-    plt, fig, axes = _figure()
+    from sim.plots import save_figure
+
+    fig, axes = _figure()
     for ax, (name, tr) in zip(axes, result["traces"].items()):
         ax.plot(tr["swing"], tr["lift"], lw=0.8)
         ax.set(title=name, xlabel="swing", ylabel="lift", xlim=(-1.05, 1.05), ylim=(-1.05, 1.05))
         ax.set_aspect("equal")
-    return _save(plt, fig, out_dir, "fig6_configuration_space.png")
+    return save_figure(fig, Path(out_dir) / "fig6_configuration_space.png", 110)
 
 
 def plot_fig7(result, out_dir):
     """Front-right vs middle-left (and front-left) foot horizontal positions."""
-    plt, fig, axes = _figure()
+    from sim.plots import save_figure
+
+    fig, axes = _figure()
     for ax, (name, tr) in zip(axes, result["traces"].items()):
         s = result["summary"][name]
         ax.plot(tr["FR"], tr["ML"], lw=0.8, label=f"ML (corr {s['corr_FR_ML']:+.2f})")
         ax.plot(tr["FR"], tr["FL"], lw=0.8, label=f"FL (corr {s['corr_FR_FL']:+.2f})")
         ax.set(title=name, xlabel="front-right foot x (m, trunk frame)", ylabel="foot x (m, trunk frame)")
         ax.legend(fontsize=8)
-    return _save(plt, fig, out_dir, "fig7_tripod_phase.png")
+    return save_figure(fig, Path(out_dir) / "fig7_tripod_phase.png", 110)
 
 
 def describe(s):

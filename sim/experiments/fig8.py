@@ -112,6 +112,8 @@ def plot(result, out_dir):
     """Forward reward (1-s means, smoothed over 10 s) against time, per condition; seeds overlaid."""
     import matplotlib.pyplot as plt
 
+    from sim.plots import save_figure
+
     fig, ax = plt.subplots(figsize=(10, 4.2))
     colours = {"designed": "C0", "homeokinetic": "C7", "learned": "C3", "printed": "C2"}
     for i, (_seed, curves) in enumerate(result["curves"].items()):
@@ -133,8 +135,4 @@ def plot(result, out_dir):
         title=f"closed loop, {len(result['curves'])} seed(s)",
     )
     ax.legend()
-    fig.tight_layout()
-    path = Path(out_dir) / "fig8_forward_reward.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(out_dir) / "fig8_forward_reward.png", 110)

@@ -123,6 +123,8 @@ def plot(result, out_dir):
     """Trunk position against time for both branches, with γ on a second axis."""
     import matplotlib.pyplot as plt
 
+    from sim.plots import save_figure
+
     fig, ax = plt.subplots(figsize=(10, 4.2))
     for name, c in result["curves"].items():
         s = result["summary"][name]["closed_loop"]["mean_speed"]
@@ -133,8 +135,4 @@ def plot(result, out_dir):
     ax2.set(ylabel="γ", ylim=(-0.05, 1.05))
     ax.set(xlabel="time (s)", ylabel="trunk x (m)", title="blending from P into the learned H")
     ax.legend(loc="upper left")
-    fig.tight_layout()
-    path = Path(out_dir) / "fig9_blending.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(out_dir) / "fig9_blending.png", 110)

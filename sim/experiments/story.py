@@ -127,6 +127,8 @@ def story(out, seed=0, fast=False, walk_seconds=None, config=None, settings=()):
 def _plot(explore, walk, W_bar, s, path):
     import matplotlib.pyplot as plt
 
+    from sim.plots import save_figure
+
     fig, ax = plt.subplots(1, 3, figsize=(15, 4), gridspec_kw={"width_ratios": [2, 1, 1.2]})
     ax[0].plot(explore.t / 60, explore.trunk[:, 0], lw=0.8)
     ax[0].set(
@@ -148,9 +150,7 @@ def _plot(explore, walk, W_bar, s, path):
         title=f"3. closed loop y = tanh(Hx)\n{walk_verdict(s['walk']['mean_speed'])}: "
         f"{s['walk']['mean_speed']:+.2f} m/s",
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, 100)
 
 
 def describe_story(summary, folder):
