@@ -92,25 +92,27 @@ def write_summary(folder, summary):
     return write_json(Path(folder) / "summary.json", summary)
 
 
-def versions():
-    """The versions that made a result: homeo, Python, numpy, PyBullet, FMPy and the platform."""
+def package_version(name):
+    """The installed version of the distribution `name`, or None where it is not installed."""
     from importlib.metadata import PackageNotFoundError, version
 
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return None
+
+
+def versions():
+    """The versions that made a result: homeo, Python, numpy, PyBullet, FMPy and the platform."""
     import fmpy
 
     import sim.hexapod  # noqa: F401  (imports pybullet with its build-time line silenced)
 
-    def v(name):
-        try:
-            return version(name)
-        except PackageNotFoundError:
-            return None
-
     return {
-        "homeo": v("homeo"),
+        "homeo": package_version("homeo"),
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "pybullet": v("pybullet"),
+        "pybullet": package_version("pybullet"),
         "fmpy": fmpy.__version__,
         "platform": platform.platform(),
     }

@@ -35,7 +35,7 @@ from pathlib import Path
 
 from homeo.errors import HomeoError
 from sim import progress
-from sim.results import jsonable, write_atomic
+from sim.results import jsonable, package_version, write_atomic
 
 CONNECT_TIMEOUT = 10.0  # seconds for a Dask scheduler to answer
 WORKER_TIMEOUT = 60.0  # seconds a Dask cluster may have no worker before the sweep ends
@@ -399,17 +399,10 @@ def identity():
     and Python, the sha256 of homeo's Python sources and of every file of fmus/dist, the thread
     variables. Computed in each Dask worker (`client.run`) and here."""
     import platform
-    from importlib.metadata import PackageNotFoundError, version
 
     import homeo
     import sim
     from homeo.fmu.build import DIST
-
-    def v(name):
-        try:
-            return version(name)
-        except PackageNotFoundError:
-            return None
 
     sources = hashlib.sha256()
     for package in (homeo, sim):
@@ -423,7 +416,7 @@ def identity():
         if path.is_file()
     }
     return {
-        "versions": {"python": platform.python_version(), **{p: v(p) for p in PACKAGES}},
+        "versions": {"python": platform.python_version(), **{p: package_version(p) for p in PACKAGES}},
         "sources": sources.hexdigest(),
         "fmus": fmus,
         "threads": {k: os.environ.get(k) for k in THREAD_VARIABLES},
