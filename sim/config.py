@@ -757,7 +757,11 @@ def _with_controller(values, fmu):
     the one named 'controller') replaced, in its place, by the FMU `fmu` (`--controller`)."""
     units = _tables(values, "units")
     name = next((n for n, u in units.items() if u.get("role", "controller") == "controller"), "controller")
-    unit = {"fmu": fmu, "role": "controller", "wiring": units.get(name, {}).get("wiring", "direct")}
+    unit = {
+        "fmu": os.fspath(fmu),
+        "role": "controller",
+        "wiring": units.get(name, {}).get("wiring", "direct"),
+    }
     new = check_table("--controller", {"units": {name: unit}}, ENVIRONMENT, Path.cwd())
     out = {}
     for key, value in values.items():
