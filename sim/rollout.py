@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.hexapod import PhysicsParams, RobotParams, check_interval
+from sim.hexapod import N_JOINTS, PhysicsParams, RobotParams, check_interval
 from sim.master import COLUMNS
 from sim.runner import drive, hexapod_loop
 from sim.units import NumpyUnit
@@ -95,8 +95,10 @@ def rollout(
     feet = np.zeros((steps, len(FEET)))
     with hexapod_loop([(unit, wiring)], h, noise, seed, reward, robot, physics, contact=contact) as master:
         bot = master.world.hexapod
-        columns, Y, R = master.columns, master._y, master._r
-        X, POSE, UP = slice(1, 13), slice(R + 1, R + 7), R + 7  # the joint sensors, the tail
+        columns = master.columns  # the row's layout, by name (sim.world.columns)
+        at = columns.index
+        X, Y = slice(at("x1"), at("x1") + N_JOINTS), slice(at("y1"), at("y1") + N_JOINTS)
+        R, POSE, UP = at("r"), slice(at("px"), at("px") + 6), at("up")
         rows = np.zeros((steps + 1, len(columns)))
 
         def before(k):
